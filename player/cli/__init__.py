@@ -1,0 +1,101 @@
+"""The ``player`` command line: subcommands, and the only place that prints for users and maps errors to exit codes.
+
+Each subcommand lives in its own module under ``player.cli`` and exposes ``register(subparsers)``; heavy libraries
+(MuJoCo, the Dynamixel SDK, matplotlib) are imported inside the command, so ``player sample`` starts quickly.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import warnings
+from collections.abc import Sequence
+
+from player.errors import PlayerError, PlayerWarning
+
+#: Subcommand modules, in the order ``--help`` lists them.
+COMMANDS = ("demo", "play", "check", "sample", "plot", "info", "teach", "emulate", "scan", "doctor")
+
+DESCRIPTION = """\
+Play keyframe animations on Dynamixel servos or on a simulated MuJoCo arm.
+
+Start with `player demo` (plays the shipped demo on the simulated arm), then `player play ANIM`.
+Animations are YAML files (see README.md): joint tracks in degrees by default, pose tracks in metres.
+"""
+
+EPILOG = """\
+examples:
+  player demo                                   play the demo animation on the simulated arm
+  player sample configs/animations/wave.yaml    print the interpolated tracks as CSV (100 Hz)
+  player check configs/animations/wave.yaml     list every limit violation before anything moves
+  player play configs/animations/wave.yaml --fast --log run.csv
+  player emulate                                serve an emulated Dynamixel bus on a pseudo-terminal
+
+exit codes: 0 success, 1 failure (or violations found by `check`), 2 bad input (nothing moved).
+Add --debug to any command to see the traceback behind an error.
+"""
+
+
+def common_options() -> argparse.ArgumentParser:
+    """A parent parser with the options every subcommand takes (pass as ``parents=[common_options()]``)."""
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument(
+        "--debug", action="store_true", default=argparse.SUPPRESS, help="show the traceback behind an error"
+    )
+    return common
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the argument parser with every subcommand registered."""
+    parser = argparse.ArgumentParser(
+        prog="player",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--debug", action="store_true", help="show tracebacks instead of one-line errors")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        try:
+            module = importlib.import_module(f"player.cli.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name == f"player.cli.{name}":
+                continue  # a command not built yet
+            raise
+        module.register(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    debug = bool(getattr(args, "debug", False))
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", PlayerWarning)
+        warnings.showwarning = _show_warning
+        try:
+            return int(args.run(args))
+        except PlayerError as exc:
+            if debug:
+                raise
+            print(f"player {args.command}: error: {exc}", file=sys.stderr)
+            return exc.exit_code
+        except KeyboardInterrupt:
+            print(f"player {args.command}: interrupted", file=sys.stderr)
+            return 130
+        except BrokenPipeError:
+            return 0
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):  # type: ignore[no-untyped-def]
+    print(f"warning: {message}", file=sys.stderr)
+
+
+def entry_point() -> None:
+    """Console-script entry point."""
+    sys.exit(main())

@@ -1,0 +1,124 @@
+"""The exception tree: every error the player raises derives from :class:`PlayerError`.
+
+Library code raises these with structured fields; only the CLI turns them into one-line messages and exit codes.
+Errors from third-party libraries (YAML, MuJoCo, the Dynamixel SDK) are re-raised as ours so that callers never
+depend on what sits underneath.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+
+class PlayerError(Exception):
+    """Base class of every error raised by the player."""
+
+    #: Exit code the CLI uses for this kind of error.
+    exit_code = 1
+
+
+class InputError(PlayerError):
+    """Bad user input (a file, a field, an option): nothing has moved.
+
+    Attributes:
+        source: The file (or option) the bad value came from, or ``None``.
+        field: Where in that source, as a dotted path such as ``tracks.elbow.keys[3].t``, or ``None``.
+        problem: What was found and what was expected.
+    """
+
+    exit_code = 2
+
+    def __init__(self, problem: str, *, source: str | None = None, field: str | None = None) -> None:
+        self.source = source
+        self.field = field
+        self.problem = problem
+        parts = [p for p in (source, field) if p]
+        super().__init__(": ".join([*parts, problem]))
+
+
+class AnimationError(InputError):
+    """An animation file is malformed or inconsistent."""
+
+
+class RobotConfigError(InputError):
+    """A robot description file is malformed or inconsistent."""
+
+
+class UnknownNameError(InputError):
+    """A name is not one of the valid choices; the message lists them."""
+
+    def __init__(
+        self,
+        kind: str,
+        name: object,
+        valid: Iterable[str],
+        *,
+        source: str | None = None,
+        field: str | None = None,
+    ) -> None:
+        self.kind = kind
+        self.name = name
+        self.valid = tuple(valid)
+        super().__init__(
+            f"unknown {kind} {name!r}; expected one of: {', '.join(self.valid)}", source=source, field=field
+        )
+
+
+class LimitViolationError(InputError):
+    """The pre-flight check found setpoints beyond the robot's limits, and clamping was not requested.
+
+    Attributes:
+        violations: The violations found (see :class:`player.safety.Violation`).
+    """
+
+    def __init__(self, message: str, violations: tuple[object, ...]) -> None:
+        self.violations = violations
+        super().__init__(message)
+
+
+class BackendError(PlayerError):
+    """A backend (simulator or servo bus) failed."""
+
+
+class CommunicationError(BackendError):
+    """Talking to the servo bus failed (timeouts, corrupt replies, a missing servo) beyond the retry budget."""
+
+
+class ServoHardwareError(BackendError):
+    """A servo reported a hardware error (overload, overheating, input voltage, electrical shock...).
+
+    Attributes:
+        servo_id: The servo's bus ID.
+        joint: The joint it drives.
+        bits: The decoded Hardware Error Status bit names.
+    """
+
+    def __init__(self, servo_id: int, joint: str, bits: tuple[str, ...]) -> None:
+        self.servo_id = servo_id
+        self.joint = joint
+        self.bits = bits
+        super().__init__(
+            f"servo {servo_id} ({joint}) reported a hardware error: {', '.join(bits) or 'unknown'}"
+        )
+
+
+class PortBusyError(BackendError):
+    """Another process holds the servo bus; only one player may write to a bus at a time."""
+
+    exit_code = 2
+
+
+class KinematicsError(PlayerError):
+    """Inverse kinematics could not follow a pose track (unreachable targets, branch flips)."""
+
+    exit_code = 2
+
+
+class NotSupportedError(PlayerError):
+    """The backend or servo cannot do what was asked (for example compliant mode on a servo without it)."""
+
+    exit_code = 2
+
+
+class PlayerWarning(UserWarning):
+    """Something the user should know that does not stop the work (a normalised quaternion, a clamp)."""

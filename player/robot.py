@@ -1,0 +1,279 @@
+"""The robot description: joints, limits, servo mapping, bus settings and the MJCF model.
+
+One file describes both the simulated arm and the real one. Humans write degrees (``units: deg``, the default);
+everything here is SI: radians, rad/s, rad/s^2, seconds.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from player.errors import RobotConfigError
+from player.schema import FieldReader, load_yaml
+
+#: Servo models the Dynamixel backend knows (see ``player.backends.control_table``).
+SERVO_MODELS = ("XM430-W350", "XL430-W250", "XL330-M288", "XM540-W270", "XH430-W350")
+FAULT_POLICIES = ("hold", "torque_off")
+UNITS = {"deg": math.pi / 180.0, "rad": 1.0}
+
+
+@dataclass(frozen=True)
+class ServoSpec:
+    """How one joint maps to one Dynamixel servo.
+
+    Attributes:
+        id: Bus ID (0-252).
+        model: Model name, one of :data:`SERVO_MODELS`.
+        offset_rad: Joint angle minus servo angle (servo angle 0 rad = position 2048 pulses).
+        direction: +1, or -1 when the servo turns the opposite way to the joint.
+    """
+
+    id: int
+    model: str
+    offset_rad: float = 0.0
+    direction: int = 1
+
+
+@dataclass(frozen=True)
+class JointSpec:
+    """One joint of the robot.
+
+    Attributes:
+        name: Joint name (also the MJCF joint and actuator name).
+        lower: Lower position limit (rad).
+        upper: Upper position limit (rad).
+        velocity_limit: Largest speed (rad/s).
+        acceleration_limit: Largest acceleration (rad/s^2).
+        home: Home position (rad).
+        lag_s: The measured lag of the servo behind its setpoint (s), used by ``--lead auto``.
+        servo: The servo that drives it.
+    """
+
+    name: str
+    lower: float
+    upper: float
+    velocity_limit: float
+    acceleration_limit: float
+    home: float
+    lag_s: float
+    servo: ServoSpec
+
+
+@dataclass(frozen=True)
+class BusConfig:
+    """Dynamixel bus settings.
+
+    Attributes:
+        port: Serial device, e.g. ``/dev/ttyUSB0``.
+        baud: Baud rate (bit/s).
+        watchdog_s: Bus watchdog period (s); servos stop when no packet arrives for this long. 0 disables it.
+        on_fault: What a persistent fault does: ``hold`` (torque stays on, servos hold) or ``torque_off``.
+        max_consecutive_failures: Failed ticks in a row before a safe stop.
+        return_delay_us: Return Delay Time to configure (microseconds, multiple of 2).
+        fast_sync_read: Use Fast Sync Read when every servo's firmware supports it.
+        torque_off_on_close: Switch torque off when the player exits normally (otherwise servos hold).
+    """
+
+    port: str = "/dev/ttyUSB0"
+    baud: int = 1_000_000
+    watchdog_s: float = 0.1
+    on_fault: str = "hold"
+    max_consecutive_failures: int = 3
+    return_delay_us: int = 0
+    fast_sync_read: bool = True
+    torque_off_on_close: bool = False
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A robot description.
+
+    Attributes:
+        name: Human-readable name.
+        source: The file it came from.
+        model_path: Absolute path of the MJCF scene (resolved relative to the robot file).
+        joints: Joints in bus and column order.
+        bus: Dynamixel bus settings.
+    """
+
+    name: str
+    source: str
+    model_path: Path
+    joints: tuple[JointSpec, ...]
+    bus: BusConfig
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Joint names in order."""
+        return tuple(j.name for j in self.joints)
+
+    def joint(self, name: str) -> JointSpec:
+        """Return the joint called ``name``."""
+        for spec in self.joints:
+            if spec.name == name:
+                return spec
+        raise KeyError(name)
+
+    @property
+    def home(self) -> tuple[float, ...]:
+        """Home pose (rad) in joint order."""
+        return tuple(j.home for j in self.joints)
+
+
+def default_robot_path() -> Path:
+    """The shipped simulated arm's description, used when ``--robot`` is omitted."""
+    return configs_dir() / "robots" / "sim_arm.yaml"
+
+
+def configs_dir() -> Path:
+    """The ``configs/`` folder of this checkout (installed in editable mode)."""
+    return Path(__file__).resolve().parent.parent / "configs"
+
+
+def load_robot(path: str | os.PathLike[str] | None = None) -> Robot:
+    """Load and validate a robot description (the shipped sim arm when ``path`` is None).
+
+    Raises:
+        RobotConfigError: Naming the file and the field when anything is wrong.
+    """
+    path = Path(path) if path is not None else default_robot_path()
+    data = load_yaml(path, RobotConfigError)
+    return parse_robot(data, str(path), base_dir=path.resolve().parent)
+
+
+_TOP_KEYS = ("version", "name", "model", "units", "bus", "joints")
+_JOINT_KEYS = ("limits", "home", "lag_s", "servo")
+_LIMIT_KEYS = ("lower", "upper", "velocity", "acceleration")
+_SERVO_KEYS = ("id", "model", "offset", "direction")
+_BUS_KEYS = (
+    "port",
+    "baud",
+    "watchdog_ms",
+    "on_fault",
+    "max_consecutive_failures",
+    "return_delay_us",
+    "fast_sync_read",
+    "torque_off_on_close",
+)
+
+
+def parse_robot(data: Any, source: str, base_dir: Path) -> Robot:
+    """Validate a parsed robot document (see :func:`load_robot`)."""
+    r = FieldReader(source, RobotConfigError)
+    doc = r.mapping(data, None)
+    r.unknown_keys(doc, _TOP_KEYS, None)
+    version = r.integer(r.required(doc, "version", None), "version")
+    if version != 1:
+        raise r.fail("version", f"unsupported version {version}; expected 1")
+    name = r.string(doc.get("name", Path(source).stem), "name")
+    units = r.choice(doc.get("units", "deg"), "units", UNITS, "unit")
+    scale = UNITS[units]
+    model_rel = r.string(r.required(doc, "model", None), "model")
+    model_path = (base_dir / model_rel).resolve()
+    if not model_path.is_file():
+        raise r.fail("model", f"MJCF file not found: {model_path}")
+    bus = _parse_bus(r, doc.get("bus", {}))
+    joints_doc = r.mapping(r.required(doc, "joints", None), "joints")
+    if not joints_doc:
+        raise r.fail("joints", "expected at least one joint")
+    joints = tuple(_parse_joint(r, name, spec, scale) for name, spec in joints_doc.items())
+    ids = [j.servo.id for j in joints]
+    for joint in joints:
+        if ids.count(joint.servo.id) > 1:
+            raise r.fail(
+                f"joints.{joint.name}.servo.id", f"servo ID {joint.servo.id} is used by more than one joint"
+            )
+    return Robot(name=name, source=source, model_path=model_path, joints=joints, bus=bus)
+
+
+def _parse_joint(r: FieldReader, name: str, spec: Any, scale: float) -> JointSpec:
+    field = f"joints.{name}"
+    doc = r.mapping(spec, field)
+    r.unknown_keys(doc, _JOINT_KEYS, field)
+    limits = r.mapping(r.required(doc, "limits", field), f"{field}.limits")
+    r.unknown_keys(limits, _LIMIT_KEYS, f"{field}.limits")
+    lower = r.number(r.required(limits, "lower", f"{field}.limits"), f"{field}.limits.lower") * scale
+    upper = r.number(r.required(limits, "upper", f"{field}.limits"), f"{field}.limits.upper") * scale
+    if not lower < upper:
+        raise r.fail(f"{field}.limits", f"expected lower < upper, found {lower / scale} >= {upper / scale}")
+    velocity = r.number(
+        r.required(limits, "velocity", f"{field}.limits"), f"{field}.limits.velocity", positive=True
+    )
+    accel = r.number(
+        r.required(limits, "acceleration", f"{field}.limits"), f"{field}.limits.acceleration", positive=True
+    )
+    home = r.number(doc.get("home", 0.0), f"{field}.home") * scale
+    if not lower <= home <= upper:
+        raise r.fail(
+            f"{field}.home", f"home {home / scale} is outside the limits [{lower / scale}, {upper / scale}]"
+        )
+    lag = r.number(doc.get("lag_s", 0.0), f"{field}.lag_s", non_negative=True)
+    servo_doc = r.mapping(r.required(doc, "servo", field), f"{field}.servo")
+    r.unknown_keys(servo_doc, _SERVO_KEYS, f"{field}.servo")
+    servo = ServoSpec(
+        id=r.integer(r.required(servo_doc, "id", f"{field}.servo"), f"{field}.servo.id", lower=0, upper=252),
+        model=r.choice(
+            servo_doc.get("model", "XM430-W350"), f"{field}.servo.model", SERVO_MODELS, "servo model"
+        ),
+        offset_rad=r.number(servo_doc.get("offset", 0.0), f"{field}.servo.offset") * scale,
+        direction=_direction(r, servo_doc.get("direction", 1), f"{field}.servo.direction"),
+    )
+    return JointSpec(
+        name=name,
+        lower=lower,
+        upper=upper,
+        velocity_limit=velocity * scale,
+        acceleration_limit=accel * scale,
+        home=home,
+        lag_s=lag,
+        servo=servo,
+    )
+
+
+def _direction(r: FieldReader, value: Any, field: str) -> int:
+    direction = r.integer(value, field)
+    if direction not in (1, -1):
+        raise r.fail(field, f"expected 1 or -1, found {direction}")
+    return direction
+
+
+def _parse_bus(r: FieldReader, value: Any) -> BusConfig:
+    doc: Mapping[str, Any] = r.mapping(value, "bus")
+    r.unknown_keys(doc, _BUS_KEYS, "bus")
+    default = BusConfig()
+    rdt = r.integer(
+        doc.get("return_delay_us", default.return_delay_us), "bus.return_delay_us", lower=0, upper=508
+    )
+    return BusConfig(
+        port=r.string(doc.get("port", default.port), "bus.port"),
+        baud=r.integer(doc.get("baud", default.baud), "bus.baud", lower=9600, upper=4_500_000),
+        watchdog_s=r.number(
+            doc.get("watchdog_ms", default.watchdog_s * 1000), "bus.watchdog_ms", non_negative=True
+        )
+        / 1000.0,
+        on_fault=r.choice(
+            doc.get("on_fault", default.on_fault), "bus.on_fault", FAULT_POLICIES, "fault policy"
+        ),
+        max_consecutive_failures=r.integer(
+            doc.get("max_consecutive_failures", default.max_consecutive_failures),
+            "bus.max_consecutive_failures",
+            lower=1,
+            upper=1000,
+        ),
+        return_delay_us=rdt,
+        fast_sync_read=_boolean(r, doc.get("fast_sync_read", default.fast_sync_read), "bus.fast_sync_read"),
+        torque_off_on_close=_boolean(
+            r, doc.get("torque_off_on_close", default.torque_off_on_close), "bus.torque_off_on_close"
+        ),
+    )
+
+
+def _boolean(r: FieldReader, value: Any, field: str) -> bool:
+    if not isinstance(value, bool):
+        raise r.fail(field, f"expected true or false, found {value!r}")
+    return value
