@@ -1,0 +1,217 @@
+"""ArmSimulation: the thin owner of a MuJoCo model and its state, seen through a robot's joints.
+
+Shared by the sim backend (``sim/backend.py``, stepped once per control tick) and the Dynamixel bus emulator
+(``sim/bus``, stepped in wall-clock time). Everything is SI: radians, rad/s, N m, seconds. Joint and actuator
+indices are resolved once here so that the per-tick methods do no name lookups and no Python loops over joints.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from player.errors import RobotConfigError
+
+#: Name of the keyframe used when no initial positions are given.
+HOME_KEYFRAME = "home"
+
+
+class ArmSimulation:
+    """A MuJoCo arm driven by one position actuator per joint (actuator name = joint name).
+
+    Args:
+        model_path: The MJCF file (usually ``sim/scene.xml``).
+        joint_names: The robot's joints, in the order of every tuple taken or returned here.
+        initial_positions: Start pose (rad) in ``joint_names`` order; ``None`` starts from the ``home`` keyframe
+            (or the model's reference pose when it has none). Actuator setpoints start at the same pose.
+        timestep: Physics step (s); ``None`` keeps the model's ``<option timestep>``.
+
+    Raises:
+        RobotConfigError: When the model does not load, or lacks a hinge/slide joint or an actuator for one of
+            ``joint_names`` (the message names the joint and the model file).
+    """
+
+    def __init__(
+        self,
+        model_path: str | os.PathLike[str],
+        joint_names: Sequence[str],
+        initial_positions: Sequence[float] | None = None,
+        *,
+        timestep: float | None = None,
+    ) -> None:
+        self.model_path = Path(model_path)
+        self.joint_names = tuple(joint_names)
+        self.model = _load_model(self.model_path)
+        if timestep is not None:
+            if not timestep > 0.0:
+                raise ValueError(f"`timestep` must be positive, found {timestep}")
+            self.model.opt.timestep = timestep
+        self.data = mujoco.MjData(self.model)
+        qpos_adr, dof_adr, actuators = _resolve(self.model, self.model_path, self.joint_names)
+        self._qpos_adr = np.asarray(qpos_adr, dtype=int)
+        self._dof_adr = np.asarray(dof_adr, dtype=int)
+        self._qpos_index = _as_index(qpos_adr)
+        self._dof_index = _as_index(dof_adr)
+        self._ctrl_index = _as_index(actuators)
+        self._actuators = np.asarray(actuators, dtype=int)
+        # Position actuator: force = gain * ctrl + bias1 * qpos + bias2 * qvel. Limp = all three zero.
+        self._gain = self.model.actuator_gainprm[self._actuators, 0].copy()
+        self._bias = self.model.actuator_biasprm[self._actuators, 1:3].copy()
+        self._remainder = 0.0
+        self.reset(initial_positions)
+
+    @property
+    def timestep(self) -> float:
+        """The physics step (s)."""
+        return float(self.model.opt.timestep)
+
+    @property
+    def time(self) -> float:
+        """Simulated time since the start (s)."""
+        return float(self.data.time)
+
+    def reset(self, positions: Sequence[float] | None = None) -> None:
+        """Go back to time 0, at rest at ``positions`` (rad) or the ``home`` keyframe when ``None``."""
+        key = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, HOME_KEYFRAME)
+        if key >= 0:
+            mujoco.mj_resetDataKeyframe(self.model, self.data, key)
+        else:
+            mujoco.mj_resetData(self.model, self.data)
+        if positions is not None:
+            self.data.qpos[self._qpos_index] = self._vector(positions, "positions")
+        self.data.qvel[:] = 0.0
+        self.data.ctrl[self._ctrl_index] = self.data.qpos[self._qpos_index]
+        self.data.time = 0.0
+        self._remainder = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
+    def set_targets(self, positions: Sequence[float]) -> None:
+        """Set the position-actuator setpoints (rad), one per joint; MuJoCo clamps them to the joint range."""
+        self.data.ctrl[self._ctrl_index] = positions
+
+    def targets(self) -> tuple[float, ...]:
+        """The present setpoints (rad)."""
+        return tuple(self.data.ctrl[self._ctrl_index].tolist())
+
+    def set_limp(self, index: int, limp: bool) -> None:
+        """Torque off (``limp=True``) or on for the joint at ``index``: a limp actuator exerts no force.
+
+        The joint keeps its passive damping and armature (the gearbox), so a limp joint falls under gravity at a
+        bounded speed. Switching torque back on makes the servo pull towards its present setpoint.
+        """
+        actuator = self._actuators[index]
+        scale = 0.0 if limp else 1.0
+        self.model.actuator_gainprm[actuator, 0] = scale * self._gain[index]
+        self.model.actuator_biasprm[actuator, 1:3] = scale * self._bias[index]
+
+    def is_limp(self, index: int) -> bool:
+        """Whether the joint at ``index`` has its torque off."""
+        return bool(self.model.actuator_gainprm[self._actuators[index], 0] == 0.0)
+
+    def set_positions(self, positions: Sequence[float], indices: Sequence[int] | None = None) -> None:
+        """Teleport joints to ``positions`` (rad) at rest, e.g. a hand moving a limp joint.
+
+        Args:
+            positions: New positions, one per entry of ``indices`` (or per joint when ``indices`` is None).
+            indices: Joint indices (into ``joint_names``) the positions are for; ``None`` means all joints.
+        """
+        if indices is None:
+            self.data.qpos[self._qpos_index] = self._vector(positions, "positions")
+            self.data.qvel[self._dof_index] = 0.0
+        else:
+            chosen = np.asarray(indices, dtype=int)
+            self.data.qpos[self._qpos_adr[chosen]] = positions
+            self.data.qvel[self._dof_adr[chosen]] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
+    def step(self, duration: float) -> None:
+        """Advance the physics by ``duration`` seconds in whole steps; the fraction of a step left is carried.
+
+        Never sleeps: pacing (real time or as fast as possible) is the caller's business.
+        """
+        total = duration + self._remainder
+        steps = int(total / self.model.opt.timestep + 1e-9)
+        self._remainder = total - steps * self.model.opt.timestep
+        if steps > 0:
+            mujoco.mj_step(self.model, self.data, steps)
+
+    def positions(self) -> tuple[float, ...]:
+        """Joint positions (rad)."""
+        return tuple(self.data.qpos[self._qpos_index].tolist())
+
+    def velocities(self) -> tuple[float, ...]:
+        """Joint velocities (rad/s)."""
+        return tuple(self.data.qvel[self._dof_index].tolist())
+
+    def efforts(self) -> tuple[float, ...]:
+        """Actuator torques (N m), after the force-range clamp (the stall torque)."""
+        return tuple(self.data.actuator_force[self._ctrl_index].tolist())
+
+    def site_pose(self, site: str) -> tuple[np.ndarray, np.ndarray]:
+        """Pose of the site called ``site`` in the world frame: ``(position (3,), quat_wxyz (4,))``.
+
+        Raises:
+            KeyError: When the model has no such site.
+        """
+        site_id = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, site)
+        if site_id < 0:
+            raise KeyError(site)
+        position = self.data.site_xpos[site_id].copy()
+        quat_wxyz = np.empty(4)
+        mujoco.mju_mat2Quat(quat_wxyz, self.data.site_xmat[site_id])
+        position.setflags(write=False)
+        quat_wxyz.setflags(write=False)
+        return position, quat_wxyz
+
+    def _vector(self, values: Sequence[float], name: str) -> np.ndarray:
+        array = np.asarray(values, dtype=float)
+        if array.shape != (len(self.joint_names),):
+            raise ValueError(f"`{name}` must have {len(self.joint_names)} values, found shape {array.shape}")
+        return array
+
+
+def _load_model(path: Path) -> mujoco.MjModel:
+    try:
+        return mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as exc:  # MuJoCo's XML and compile errors
+        message = " ".join(str(exc).split())
+        raise RobotConfigError(f"MuJoCo cannot load the model: {message}", source=str(path)) from exc
+
+
+def _resolve(
+    model: mujoco.MjModel, path: Path, joint_names: Sequence[str]
+) -> tuple[list[int], list[int], list[int]]:
+    """Return the qpos addresses, dof addresses and actuator ids of the named joints."""
+    hinge_like = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+    qpos_adr, dof_adr, actuators = [], [], []
+    for name in joint_names:
+        joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if joint < 0:
+            raise RobotConfigError(f"the model has no joint {name!r}", source=str(path))
+        if int(model.jnt_type[joint]) not in hinge_like:
+            raise RobotConfigError(f"joint {name!r} is not a hinge or slide joint", source=str(path))
+        actuator = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+        if actuator < 0:
+            raise RobotConfigError(f"the model has no actuator {name!r} for joint {name!r}", source=str(path))
+        if (
+            int(model.actuator_trntype[actuator]) != int(mujoco.mjtTrn.mjTRN_JOINT)
+            or model.actuator_trnid[actuator, 0] != joint
+        ):
+            raise RobotConfigError(f"actuator {name!r} does not drive joint {name!r}", source=str(path))
+        if model.actuator_biasprm[actuator, 1] != -model.actuator_gainprm[actuator, 0]:
+            raise RobotConfigError(f"actuator {name!r} is not a position actuator", source=str(path))
+        qpos_adr.append(int(model.jnt_qposadr[joint]))
+        dof_adr.append(int(model.jnt_dofadr[joint]))
+        actuators.append(actuator)
+    return qpos_adr, dof_adr, actuators
+
+
+def _as_index(addresses: Sequence[int]) -> slice | np.ndarray:
+    """A slice when the addresses are consecutive (cheapest to index), else an index array."""
+    if addresses and list(addresses) == list(range(addresses[0], addresses[0] + len(addresses))):
+        return slice(addresses[0], addresses[0] + len(addresses))
+    return np.asarray(addresses, dtype=int)
