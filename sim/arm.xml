@@ -101,6 +101,6 @@
 
   <keyframe>
     <!-- Ready pose: upper arm leaning 15 deg forward, forearm 90 deg further, tool pointing straight down. -->
-    <key name="home" qpos="0 0.2618 1.309 1.5708 0 0" ctrl="0 0.2618 1.309 1.5708 0 0"/>
+    <key name="home" qpos="0 0.2617994 1.3089969 1.5707963 0 0" ctrl="0 0.2617994 1.3089969 1.5707963 0 0"/>
   </keyframe>
 </mujoco>
