@@ -1,0 +1,257 @@
+"""The playback loop: clock + motion + safety + backend + telemetry.
+
+It orchestrates and never touches bytes or physics. One run is: read the present pose; ramp smoothly to the
+first frame (negative animation time, ending at t = 0); play the motion at the scheduled tick times (``--loop``
+times); then hold the last frame or return home. A stop request (Ctrl-C, SIGTERM) at any point becomes a
+bounded deceleration to rest. Every command passes the :class:`~player.safety.SafetyFilter` just before
+``Backend.send``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+from player.backends.base import Backend
+from player.clock import Clock, Ticker
+from player.errors import InputError
+from player.motion import Motion, RobotFrame
+from player.robot import Robot
+from player.safety import SafetyFilter, ramp, stop_ramp
+from player.telemetry import JointTracking, Telemetry
+
+END_POSES = ("hold", "home")
+#: A tick is counted late when it starts more than this fraction of a period after its deadline.
+LATE_FRACTION = 0.1
+#: After the last setpoint, how long (s) the loop may keep sending it while the filter brings joints to rest.
+SETTLE_MAX_S = 2.0
+
+
+@dataclass(frozen=True)
+class PlaybackOptions:
+    """How to play.
+
+    Attributes:
+        rate: Control rate (Hz).
+        speed: Time scale: 2 plays twice as fast.
+        loops: How many times to play the [start, end] span.
+        start: Animation time to start from (s).
+        end: Animation time to end at (s); None means the animation's duration.
+        lead_s: Per-joint lead (s, robot order): each joint's setpoint is sampled that much ahead, to cancel the
+            servo's lag. None for no lead.
+        end_pose: ``hold`` (keep the last frame) or ``home`` (ramp to the robot's home pose).
+    """
+
+    rate: float = 100.0
+    speed: float = 1.0
+    loops: int = 1
+    start: float = 0.0
+    end: float | None = None
+    lead_s: tuple[float, ...] | None = None
+    end_pose: str = "hold"
+
+    @property
+    def dt(self) -> float:
+        """The control period (s)."""
+        return 1.0 / self.rate
+
+    def validate(self) -> None:
+        """Raise :class:`InputError` naming the option that is out of range."""
+        if not (math.isfinite(self.rate) and self.rate > 0):
+            raise InputError(f"expected a positive rate in Hz, found {self.rate}", field="--rate")
+        if not (math.isfinite(self.speed) and self.speed > 0):
+            raise InputError(f"expected a positive time scale, found {self.speed}", field="--speed")
+        if self.loops < 1:
+            raise InputError(f"expected at least 1 loop, found {self.loops}", field="--loop")
+        if not (math.isfinite(self.start) and self.start >= 0):
+            raise InputError(f"expected a time >= 0 s, found {self.start}", field="--start")
+        if self.end is not None and not (math.isfinite(self.end) and self.end > self.start):
+            raise InputError(
+                f"expected a time after --start ({self.start} s), found {self.end}", field="--end"
+            )
+        if self.end_pose not in END_POSES:
+            raise InputError(
+                f"expected one of {', '.join(END_POSES)}, found {self.end_pose!r}", field="--end-pose"
+            )
+
+
+def animation_times(options: PlaybackOptions, duration: float) -> list[float]:
+    """The animation time sampled at each tick of the animation phase, over all loops.
+
+    Ticks are ``dt`` apart in wall time, so ``dt * speed`` apart on the animation clock; each loop runs from
+    ``start`` to ``end`` inclusive (the last tick lands exactly on ``end``).
+    """
+    end = duration if options.end is None else min(options.end, duration)
+    start = min(options.start, end)
+    step = options.dt * options.speed
+    n = max(0, round((end - start) / step))
+    one_loop = [min(start + k * step, end) for k in range(n + 1)]
+    return one_loop * options.loops
+
+
+@dataclass(frozen=True)
+class PlaybackSummary:
+    """What happened during a run.
+
+    Attributes:
+        ticks: Ticks run (sent commands).
+        late_ticks: Ticks that started more than :data:`LATE_FRACTION` of a period late.
+        missed_ticks: Ticks skipped because the loop fell a whole period or more behind.
+        worst_lateness_s: The largest lateness (s).
+        stopped: True when a stop request ended the run early.
+        clamps: Per joint, how many ticks the safety filter changed the setpoint.
+        tracking: Per-joint tracking error and lag.
+        backend_stats: Counters from the backend (retries...).
+    """
+
+    ticks: int
+    late_ticks: int
+    missed_ticks: int
+    worst_lateness_s: float
+    stopped: bool
+    clamps: dict[str, int]
+    tracking: list[JointTracking]
+    backend_stats: dict[str, float] = field(default_factory=dict)
+
+
+class Playback:
+    """Plays one motion on one backend.
+
+    Args:
+        motion: What to play.
+        robot: The robot (joint order, limits, home).
+        backend: Where the commands go; must be open.
+        clock: Time source (:class:`~player.clock.MonotonicClock` in real time, a fake clock for ``--fast``).
+        options: How to play.
+        telemetry: Collects the per-tick log; one is created when None.
+        on_tick: Called after every tick with (animation time, tick index); for status lines.
+    """
+
+    def __init__(
+        self,
+        motion: Motion,
+        robot: Robot,
+        backend: Backend,
+        clock: Clock,
+        options: PlaybackOptions,
+        telemetry: Telemetry | None = None,
+        on_tick: Callable[[float, int], None] | None = None,
+    ) -> None:
+        options.validate()
+        self.motion = motion
+        self.robot = robot
+        self.backend = backend
+        self.clock = clock
+        self.options = options
+        self.telemetry = telemetry if telemetry is not None else Telemetry(robot.joint_names)
+        self.on_tick = on_tick
+        self._stop_requested = False
+
+    def request_stop(self) -> None:
+        """Ask the loop to decelerate to rest and end (safe from a signal handler)."""
+        self._stop_requested = True
+
+    def run(self) -> PlaybackSummary:
+        """Play; return the summary. The telemetry log is written however the run ends."""
+        try:
+            return self._run()
+        finally:
+            self.telemetry.write()
+
+    def _run(self) -> PlaybackSummary:
+        robot, opts, backend, telemetry = self.robot, self.options, self.backend, self.telemetry
+        joints = robot.joints
+        dt = opts.dt
+        present = list(backend.read().positions)
+        frame = RobotFrame(self.motion, robot, hold=present, lead_s=opts.lead_s)
+        target_frame = RobotFrame(self.motion, robot, hold=present) if opts.lead_s is not None else None
+        times = animation_times(opts, self.motion.duration)
+        first = frame(times[0])
+        ramp_points = ramp(present, first, joints, dt)[:-1]
+        n_ramp = len(ramp_points)
+        n_anim = len(times)
+        t_step = dt * opts.speed
+        t_start = times[0]
+        safety = SafetyFilter(joints, dt, present)
+        ticker = Ticker(self.clock, dt)
+        tail: list[list[float]] | None = None
+        tail_kind = ""
+        tail_t0 = 0.0
+        tail_k0 = 0
+        final: list[float] = []
+        settle_ticks = int(math.ceil(SETTLE_MAX_S / dt))
+        late_limit = LATE_FRACTION * dt
+        ticks = late = missed = 0
+        worst = 0.0
+        stopped = False
+        last_t = t_start
+        while True:
+            tick = ticker.wait()
+            k = tick.index
+            missed += tick.missed
+            if self._stop_requested and tail_kind != "stop":
+                stopped = True
+                tail = stop_ramp(safety.positions, safety.velocities, joints, dt)
+                tail_kind, tail_t0, tail_k0 = "stop", last_t, k
+                final = tail[-1] if tail else list(safety.positions)
+            target_now: Sequence[float] | None = None
+            if tail is not None:
+                i = k - tail_k0
+                if i >= len(tail):
+                    # Keep the final setpoint until the filter has brought every joint to rest on it.
+                    if i >= len(tail) + settle_ticks or _settled(safety, final):
+                        break
+                    target = final
+                else:
+                    target = tail[i]
+                t = tail_t0 + (i + 1) * t_step
+            elif k < n_ramp:
+                target = ramp_points[k]
+                t = t_start + (k - n_ramp) * t_step
+            elif k < n_ramp + n_anim:
+                t = times[k - n_ramp]
+                target = frame(t)
+                if target_frame is not None:
+                    target_now = target_frame(t)
+            else:
+                last_frame = frame(times[-1])
+                if opts.end_pose == "home":
+                    tail = ramp(last_frame, list(robot.home), joints, dt)
+                else:
+                    tail = []
+                final = tail[-1] if tail else last_frame
+                tail_kind, tail_t0, tail_k0 = opts.end_pose, last_t, k
+                if _settled(safety, final):
+                    break
+                target = tail[0] if tail else final
+                t = tail_t0 + t_step
+            measured = backend.read().positions
+            command = safety.apply(target)
+            backend.send(command)
+            telemetry.record(t, tick.lateness, command, measured, target_now)
+            last_t = t
+            ticks += 1
+            if tick.lateness > late_limit:
+                late += 1
+            if tick.lateness > worst:
+                worst = tick.lateness
+            if self.on_tick is not None:
+                self.on_tick(t, k)
+        return PlaybackSummary(
+            ticks=ticks,
+            late_ticks=late,
+            missed_ticks=missed,
+            worst_lateness_s=worst,
+            stopped=stopped,
+            clamps={j.name: c for j, c in zip(joints, safety.clamp_counts, strict=True) if c},
+            tracking=telemetry.tracking(dt),
+            backend_stats=backend.stats(),
+        )
+
+
+def _settled(safety: SafetyFilter, goal: Sequence[float]) -> bool:
+    """True when the filter's last command is on ``goal`` and at rest."""
+    return all(abs(q - g) < 1e-9 for q, g in zip(safety.positions, goal, strict=True)) and all(
+        abs(v) < 1e-9 for v in safety.velocities
+    )

@@ -1,0 +1,280 @@
+"""Safety at the last boundary: the pre-flight check, the per-tick limiter, and the start and stop ramps.
+
+Every setpoint passes :meth:`SafetyFilter.apply` right before it leaves the process, whatever produced it
+(a file, IK, a live input later). The filter clamps to the position limits and limits each per-tick step so
+that speed and acceleration stay within the robot's limits, braking early enough never to hit a position limit
+at speed.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable, Sequence
+from typing import NamedTuple
+
+from player.errors import PlayerWarning
+from player.robot import JointSpec
+
+#: Differences below this (rad) are "the same pose" (a 4096-count encoder step is 1.5e-3 rad).
+POSE_TOLERANCE_RAD = 1e-3
+#: Nominal duration of a safe stop (s); joints faster than their acceleration limit allows take longer.
+STOP_TIME_S = 0.3
+_EPS = 1e-9
+
+
+class Violation(NamedTuple):
+    """A stretch of the motion that breaks a limit.
+
+    Attributes:
+        joint: Joint name.
+        kind: ``position``, ``velocity`` or ``acceleration``.
+        start: Animation time where it starts (s).
+        end: Animation time where it ends (s).
+        time: Animation time of the worst value (s).
+        value: The worst value (rad, rad/s or rad/s^2).
+        limit: The limit it breaks (same unit, signed: the bound that was crossed).
+    """
+
+    joint: str
+    kind: str
+    start: float
+    end: float
+    time: float
+    value: float
+    limit: float
+
+    def describe(self) -> str:
+        """One line for people, in degrees."""
+        unit = {"position": "deg", "velocity": "deg/s", "acceleration": "deg/s^2"}[self.kind]
+        span = (
+            f"t={self.time:.3f} s"
+            if self.end - self.start < 1e-9
+            else f"t={self.time:.3f} s (in {self.start:.3f}-{self.end:.3f} s)"
+        )
+        return (
+            f"{self.joint}: {self.kind} {math.degrees(self.value):.2f} {unit} at {span} "
+            f"exceeds the limit {math.degrees(self.limit):.2f} {unit}"
+        )
+
+
+def preflight(
+    sample: Callable[[float], Sequence[float]],
+    joints: Sequence[JointSpec],
+    times: Sequence[float],
+    dt: float,
+    start_pose: Sequence[float] | None = None,
+) -> list[Violation]:
+    """Sample a motion at the control rate and list every limit violation, grouped into intervals.
+
+    Args:
+        sample: Returns the commanded positions (rad, one per joint in ``joints``) at an animation time.
+        joints: The joints, with their limits.
+        times: The animation times of consecutive ticks (their wall-clock spacing is ``dt``).
+        dt: The control period (s); velocity and acceleration are finite differences over it.
+        start_pose: Unused by the check itself; reserved for callers that ramp first.
+
+    Returns:
+        The violations, ordered by joint then time.
+    """
+    n = len(joints)
+    found: list[list[Violation]] = [[] for _ in range(n)]
+    prev: list[float] | None = None
+    prev_v: list[float] | None = None
+    for t in times:
+        q = list(sample(t))
+        v = [(q[j] - prev[j]) / dt for j in range(n)] if prev is not None else None
+        a = [(v[j] - prev_v[j]) / dt for j in range(n)] if (v is not None and prev_v is not None) else None
+        for j, spec in enumerate(joints):
+            if q[j] > spec.upper + _EPS:
+                _add(found[j], spec.name, "position", t, q[j], spec.upper, dt)
+            elif q[j] < spec.lower - _EPS:
+                _add(found[j], spec.name, "position", t, q[j], spec.lower, dt)
+            if v is not None and abs(v[j]) > spec.velocity_limit * (1 + 1e-6) + _EPS:
+                _add(found[j], spec.name, "velocity", t, v[j], math.copysign(spec.velocity_limit, v[j]), dt)
+            if a is not None and abs(a[j]) > spec.acceleration_limit * (1 + 1e-6) + _EPS:
+                _add(
+                    found[j],
+                    spec.name,
+                    "acceleration",
+                    t,
+                    a[j],
+                    math.copysign(spec.acceleration_limit, a[j]),
+                    dt,
+                )
+        prev, prev_v = q, v
+    return [v for per_joint in found for v in sorted(per_joint, key=lambda x: (x.kind, x.start))]
+
+
+def _add(
+    found: list[Violation], joint: str, kind: str, t: float, value: float, limit: float, dt: float
+) -> None:
+    """Append a violation, merging it with the previous one of the same kind when they are adjacent ticks."""
+    for i in range(len(found) - 1, -1, -1):
+        last = found[i]
+        if last.kind != kind:
+            continue
+        if t - last.end <= dt * 1.5 and math.copysign(1, last.limit) == math.copysign(1, limit):
+            worse = abs(value) > abs(last.value)
+            found[i] = last._replace(
+                end=t, time=t if worse else last.time, value=value if worse else last.value
+            )
+            return
+        break
+    found.append(Violation(joint, kind, t, t, t, value, limit))
+
+
+class SafetyFilter:
+    """Per-tick limiter: position clamp, speed and acceleration limits, braking before position limits.
+
+    When the motion is within limits the filter passes it through unchanged. Each joint that the filter has to
+    change is warned about once (``PlayerWarning``) with its name, and counted in :attr:`clamp_counts`.
+
+    Args:
+        joints: The joints, with their limits.
+        dt: The control period (s).
+        initial: The present positions (rad); the first command starts from here at rest.
+    """
+
+    def __init__(self, joints: Sequence[JointSpec], dt: float, initial: Sequence[float]) -> None:
+        self.joints = tuple(joints)
+        self.dt = dt
+        self._lower = [j.lower for j in joints]
+        self._upper = [j.upper for j in joints]
+        self._vmax = [j.velocity_limit for j in joints]
+        self._amax = [j.acceleration_limit for j in joints]
+        self._dv = [a * dt for a in self._amax]
+        self.positions = [
+            min(max(q, lo), hi) for q, lo, hi in zip(initial, self._lower, self._upper, strict=True)
+        ]
+        self.velocities = [0.0] * len(self.joints)
+        self.clamp_counts = [0] * len(self.joints)
+        self._previous_goal = list(self.positions)
+
+    def reset(self, positions: Sequence[float], velocities: Sequence[float] | None = None) -> None:
+        """Restart from a known state (e.g. after a ramp computed elsewhere)."""
+        self.positions = list(positions)
+        self.velocities = list(velocities) if velocities is not None else [0.0] * len(self.joints)
+        self._previous_goal = list(self.positions)
+
+    def apply(self, targets: Sequence[float]) -> list[float]:
+        """Return the commands to send for ``targets`` (rad), updating the filter's state."""
+        dt = self.dt
+        out = self.positions
+        vel = self.velocities
+        previous_goal = self._previous_goal
+        for j, target in enumerate(targets):
+            lo = self._lower[j]
+            hi = self._upper[j]
+            goal = lo if target < lo else hi if target > hi else target
+            q = out[j]
+            v_prev = vel[j]
+            dv = self._dv[j]
+            # Track the goal's own speed plus a correction for the error left by earlier limiting; the
+            # correction is capped at the speed from which the error can be closed at 70% of a_max, so that a
+            # joint catching up after a limit converges without overshooting. In range, v == (goal - q) / dt.
+            feed = (goal - previous_goal[j]) / dt
+            previous_goal[j] = goal
+            error = goal - feed * dt - q
+            if error == 0.0:
+                v = feed
+            else:
+                catch_up = min(abs(error) / dt, math.sqrt(1.4 * self._amax[j] * abs(error)))
+                v = feed + (catch_up if error > 0 else -catch_up)
+            vmax = self._vmax[j]
+            # Speed from which the joint can still stop before the limit ahead, decelerating at a_max in whole
+            # ticks: distance v^2/2a + v*dt/2 <= room, with one tick of margin for the discretisation.
+            a = self._amax[j]
+            room = (hi - q) if v > 0 else (q - lo)
+            room = max(room - a * dt * dt, 0.0)
+            v_brake = -a * dt / 2 + math.sqrt((a * dt / 2) ** 2 + 2 * a * room)
+            v_lim = min(vmax, v_brake)
+            limited = v
+            if limited > v_lim:
+                limited = v_lim
+            elif limited < -v_lim:
+                limited = -v_lim
+            # Acceleration has the last word: it keeps the command smooth even when braking runs late.
+            if limited > v_prev + dv:
+                limited = v_prev + dv
+            elif limited < v_prev - dv:
+                limited = v_prev - dv
+            q_new = q + limited * dt
+            if q_new > hi:
+                q_new = hi
+            elif q_new < lo:
+                q_new = lo
+            if goal != target or abs(limited - v) > 1e-9 * max(1.0, abs(v)) or abs(error) > 1e-9:
+                self._report(j, target, q_new)
+            vel[j] = (q_new - q) / dt
+            out[j] = q_new
+        return list(out)
+
+    def _report(self, j: int, target: float, command: float) -> None:
+        self.clamp_counts[j] += 1
+        if self.clamp_counts[j] == 1:
+            name = self.joints[j].name
+            warnings.warn(
+                f"{name}: setpoint limited by the safety filter (target {math.degrees(target):.2f} deg, "
+                f"sent {math.degrees(command):.2f} deg); further limits on {name} are counted, not shown",
+                PlayerWarning,
+                stacklevel=3,
+            )
+
+
+def ramp(
+    start: Sequence[float], goal: Sequence[float], joints: Sequence[JointSpec], dt: float, margin: float = 0.8
+) -> list[list[float]]:
+    """Plan a smooth rest-to-rest move (minimum-jerk quintic, all joints arriving together) within the limits.
+
+    The duration is the shortest for which every joint stays under ``margin`` times its speed and acceleration
+    limits: a quintic over distance D and time T peaks at 1.875 D/T and 5.774 D/T^2.
+
+    Returns:
+        The setpoints of each tick after the start, the last one equal to ``goal``; empty when the poses
+        already agree within :data:`POSE_TOLERANCE_RAD`.
+    """
+    distances = [abs(g - s) for s, g in zip(start, goal, strict=True)]
+    if max(distances, default=0.0) < POSE_TOLERANCE_RAD:
+        return []
+    duration = 0.0
+    for d, spec in zip(distances, joints, strict=True):
+        duration = max(
+            duration,
+            1.875 * d / (margin * spec.velocity_limit),
+            math.sqrt(5.7735 * d / (margin * spec.acceleration_limit)),
+        )
+    n = max(1, math.ceil(duration / dt - 1e-9))
+    points = []
+    for k in range(1, n + 1):
+        s = k / n
+        blend = s * s * s * (10 - 15 * s + 6 * s * s)
+        points.append([a + (b - a) * blend for a, b in zip(start, goal, strict=True)])
+    return points
+
+
+def stop_ramp(
+    positions: Sequence[float], velocities: Sequence[float], joints: Sequence[JointSpec], dt: float
+) -> list[list[float]]:
+    """Plan a safe stop: each joint decelerates to rest, in :data:`STOP_TIME_S` when its limit allows.
+
+    A joint whose speed cannot be shed in that time at its acceleration limit takes ``|v| / a_max``. Positions
+    stay within the limits (the filter that produced ``velocities`` already brakes before them).
+
+    Returns:
+        The setpoints of each tick until every joint is at rest.
+    """
+    decel = []
+    for v, spec in zip(velocities, joints, strict=True):
+        decel.append(min(spec.acceleration_limit, max(abs(v) / STOP_TIME_S, 1e-12)))
+    n = max((math.ceil(abs(v) / (a * dt) - 1e-9) for v, a in zip(velocities, decel, strict=True)), default=0)
+    q = list(positions)
+    v = list(velocities)
+    points = []
+    for _ in range(n):
+        for j, spec in enumerate(joints):
+            step = decel[j] * dt
+            v[j] = 0.0 if abs(v[j]) <= step else v[j] - math.copysign(step, v[j])
+            q[j] = min(max(q[j] + v[j] * dt, spec.lower), spec.upper)
+        points.append(list(q))
+    return points

@@ -1,0 +1,139 @@
+"""The per-tick log and the end-of-run summary.
+
+Recording a tick appends a few floats to lists (no formatting, no I/O on the per-tick path); the CSV is written
+when the run ends, whatever way it ends. Columns: ``t`` (the animation's scheduled time; the soft-start ramp runs
+at negative t and ends at t = 0), ``lateness_s``, then ``<joint>.command`` and ``<joint>.measured`` per joint, in
+radians.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+#: Largest lag (s) the lag estimate searches.
+MAX_LAG_S = 0.3
+
+
+@dataclass(frozen=True)
+class JointTracking:
+    """How well one joint followed.
+
+    Attributes:
+        name: Joint name.
+        rms_error: RMS of measured minus command (rad), over the animation (t >= 0).
+        max_error: Largest |measured - command| (rad).
+        lag_s: The delay that best aligns measured with command (s).
+        rms_error_vs_target: RMS of measured minus the un-led animation target (rad), when a lead was used.
+    """
+
+    name: str
+    rms_error: float
+    max_error: float
+    lag_s: float
+    rms_error_vs_target: float | None = None
+
+
+class Telemetry:
+    """Collects one row per tick; writes the CSV log and computes the tracking summary.
+
+    Args:
+        joint_names: The joints, in robot order.
+        path: Where to write the CSV log, or None to keep it in memory only.
+    """
+
+    def __init__(self, joint_names: Sequence[str], path: str | os.PathLike[str] | None = None) -> None:
+        self.joint_names = tuple(joint_names)
+        self.path = Path(path) if path is not None else None
+        self.times: list[float] = []
+        self.lateness: list[float] = []
+        self.commands: list[Sequence[float]] = []
+        self.measured: list[Sequence[float]] = []
+        self.targets: list[Sequence[float] | None] = []
+
+    def record(
+        self,
+        t: float,
+        lateness: float,
+        command: Sequence[float],
+        measured: Sequence[float],
+        target: Sequence[float] | None = None,
+    ) -> None:
+        """Append one tick: animation time, lateness (s), command and measured positions (rad)."""
+        self.times.append(t)
+        self.lateness.append(lateness)
+        self.commands.append(command)
+        self.measured.append(measured)
+        self.targets.append(target)
+
+    def write(self) -> None:
+        """Write the CSV log (if a path was given), atomically."""
+        if self.path is None:
+            return
+        header = ["t", "lateness_s"]
+        for name in self.joint_names:
+            header += [f"{name}.command", f"{name}.measured"]
+        tmp = self.path.with_name(f".{self.path.name}.tmp")
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(",".join(header) + "\n")
+            for t, late, cmd, meas in zip(
+                self.times, self.lateness, self.commands, self.measured, strict=True
+            ):
+                cells = [repr(t), repr(late)]
+                for c, m in zip(cmd, meas, strict=True):
+                    cells += [repr(c), repr(m)]
+                f.write(",".join(cells) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, self.path)
+
+    def tracking(self, dt: float) -> list[JointTracking]:
+        """Per-joint tracking error and lag over the animation part of the run (t >= 0)."""
+        if not self.times:
+            return []
+        t = np.asarray(self.times)
+        keep = t >= -1e-12
+        cmd = np.asarray(self.commands, dtype=float)[keep]
+        meas = np.asarray(self.measured, dtype=float)[keep]
+        targets = [x for x, k in zip(self.targets, keep, strict=True) if k]
+        with_target = np.array([x is not None for x in targets], dtype=bool)
+        tgt = np.asarray([x for x in targets if x is not None], dtype=float) if with_target.any() else None
+        out = []
+        for j, name in enumerate(self.joint_names):
+            err = meas[:, j] - cmd[:, j]
+            rms = float(np.sqrt(np.mean(err**2))) if err.size else 0.0
+            worst = float(np.max(np.abs(err))) if err.size else 0.0
+            vs_target = None
+            if tgt is not None:
+                vs_target = float(np.sqrt(np.mean((meas[with_target, j] - tgt[:, j]) ** 2)))
+            out.append(JointTracking(name, rms, worst, estimate_lag(cmd[:, j], meas[:, j], dt), vs_target))
+        return out
+
+
+def estimate_lag(command: np.ndarray, measured: np.ndarray, dt: float) -> float:
+    """The delay (s) that minimises the RMS difference between measured and delayed command.
+
+    Searches whole ticks up to :data:`MAX_LAG_S` and refines with a parabola through the best three. Returns 0
+    for a joint that barely moved (nothing to align).
+    """
+    n = len(command)
+    if n < 4 or float(np.ptp(command)) < 1e-3:
+        return 0.0
+    max_shift = min(int(MAX_LAG_S / dt), n // 2)
+    costs = np.empty(max_shift + 1)
+    for s in range(max_shift + 1):
+        diff = measured[s:] - command[: n - s]
+        costs[s] = float(np.mean(diff * diff))
+    best = int(np.argmin(costs))
+    shift = float(best)
+    if 0 < best < max_shift:
+        c0, c1, c2 = costs[best - 1], costs[best], costs[best + 1]
+        denom = c0 - 2 * c1 + c2
+        if denom > 0:
+            shift += 0.5 * (c0 - c2) / denom
+    return shift * dt if math.isfinite(shift) else 0.0

@@ -1,0 +1,154 @@
+import math
+import random
+import warnings
+
+import pytest
+
+from player.clock import FakeClock
+from player.playback import Playback, PlaybackOptions, animation_times
+from player.telemetry import Telemetry, estimate_lag
+from tests.conftest import LagServo, make_robot
+
+
+class SineMotion:
+    """A smooth test motion on every joint of a robot."""
+
+    def __init__(self, names, duration=3.0, amp=0.4, freq=0.5, offset=0.3):
+        self.joint_names = tuple(names)
+        self.duration = duration
+        self.amp, self.freq, self.offset = amp, freq, offset
+
+    def positions(self, t):
+        # starts and ends at rest (sin^2 envelope of a whole number of half periods)
+        t = min(max(t, 0.0), self.duration)
+        s = math.sin(math.pi * t / self.duration) ** 2
+        return [
+            self.offset + s * self.amp * math.sin(2 * math.pi * self.freq * t + i)
+            for i in range(len(self.joint_names))
+        ]
+
+
+def _play(robot, motion, options, initial, stop_at=None, log=None):
+    backend = LagServo(robot, options.dt, initial)
+    telemetry = Telemetry(robot.joint_names, log)
+    playback = Playback(motion, robot, backend, FakeClock(), options, telemetry)
+    if stop_at is not None:
+        playback.on_tick = lambda t, k: playback.request_stop() if t >= stop_at else None
+    return playback.run(), backend, telemetry
+
+
+def test_animation_times_cover_start_to_end_inclusive_at_scaled_steps():
+    opts = PlaybackOptions(rate=100, speed=2.0, loops=2, start=0.5)
+    times = animation_times(opts, 1.5)
+    assert times[0] == 0.5 and times[50] == 1.5 and len(times) == 102
+    assert times[1] - times[0] == pytest.approx(0.02)
+
+
+def test_soft_start_ramps_at_negative_time_and_reaches_first_frame_at_zero(robot3):
+    motion = SineMotion(robot3.joint_names)
+    opts = PlaybackOptions(rate=100)
+    initial = [-1.0, 1.2, 0.0]
+    summary, backend, tel = _play(robot3, motion, opts, initial)
+    times = tel.times
+    assert times[0] < 0 and any(t == 0.0 for t in times)
+    first_anim = times.index(0.0)
+    assert all(t < 0 for t in times[:first_anim])
+    assert tel.commands[first_anim] == pytest.approx(motion.positions(0.0), abs=1e-9)
+    # no step above the velocity limit anywhere, including the first tick after the present pose
+    prev = initial
+    for cmd in backend.sent:
+        for j, spec in enumerate(robot3.joints):
+            assert abs(cmd[j] - prev[j]) <= spec.velocity_limit * opts.dt + 1e-12
+        prev = cmd
+    assert summary.ticks == len(backend.sent) and summary.late_ticks == 0 and not summary.stopped
+
+
+def test_motion_within_limits_is_sent_unchanged_and_tracks_with_the_servo_lag(robot3):
+    motion = SineMotion(robot3.joint_names, duration=4.0, amp=0.3)
+    opts = PlaybackOptions(rate=100)
+    summary, backend, tel = _play(robot3, motion, opts, motion.positions(0.0))
+    anim_rows = [i for i, t in enumerate(tel.times) if t >= 0]
+    for i in anim_rows:
+        assert tel.commands[i] == pytest.approx(motion.positions(tel.times[i]), abs=1e-9)
+    assert summary.clamps == {}
+    for tr in summary.tracking:
+        # first-order servo with tau 30 ms sampled before each send: lag about tau + one tick
+        assert 0.025 <= tr.lag_s <= 0.05
+        assert tr.max_error < 0.05
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_stop_mid_play_decelerates_without_jump(seed):
+    rng = random.Random(seed)
+    robot = make_robot(3, vel_deg=rng.uniform(60, 200), acc_deg=rng.uniform(300, 1500))
+    motion = SineMotion(robot.joint_names, duration=5.0, amp=0.8, freq=0.3)
+    opts = PlaybackOptions(rate=200)
+    stop_at = rng.uniform(1.0, 4.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # some of these limits are slower than the sine: the filter says so
+        summary, backend, tel = _play(robot, motion, opts, motion.positions(0.0), stop_at=stop_at)
+    assert summary.stopped
+    i_stop = next(i for i, t in enumerate(tel.times) if t >= stop_at)
+    tail = backend.sent[i_stop:]
+    bound = max(0.3, max(j.velocity_limit / j.acceleration_limit for j in robot.joints)) + 2 * opts.dt
+    assert len(tail) * opts.dt <= bound
+    cmds = backend.sent
+    for k in range(2, len(cmds)):
+        for j, spec in enumerate(robot.joints):
+            v1 = (cmds[k - 1][j] - cmds[k - 2][j]) / opts.dt
+            v2 = (cmds[k][j] - cmds[k - 1][j]) / opts.dt
+            assert abs(v2) <= spec.velocity_limit * (1 + 1e-9)
+            assert abs(v2 - v1) <= spec.acceleration_limit * opts.dt * (1 + 1e-6) + 1e-9
+    last_v = [(cmds[-1][j] - cmds[-2][j]) / opts.dt for j in range(3)]
+    assert last_v == pytest.approx([0, 0, 0], abs=1e-6)
+
+
+def test_end_pose_home_returns_home_smoothly(robot3):
+    motion = SineMotion(robot3.joint_names)
+    summary, backend, tel = _play(robot3, motion, PlaybackOptions(end_pose="home"), motion.positions(0.0))
+    assert backend.sent[-1] == pytest.approx(list(robot3.home), abs=1e-12)
+    assert tel.times[-1] > motion.duration
+
+
+def test_lead_samples_ahead_and_reduces_error_against_the_animation(robot3):
+    motion = SineMotion(robot3.joint_names, duration=6.0, amp=0.3, freq=0.8)
+    base, _, _ = _play(robot3, motion, PlaybackOptions(), motion.positions(0.0))
+    lag = base.tracking[0].lag_s
+    led, _, tel = _play(robot3, motion, PlaybackOptions(lead_s=(lag,) * 3), motion.positions(lag))
+    i = tel.times.index(1.0)
+    assert tel.commands[i] == pytest.approx(motion.positions(1.0 + lag), abs=1e-9)
+    before = base.tracking[0].rms_error  # without lead, command == animation
+    after = led.tracking[0].rms_error_vs_target
+    assert after < before / 3
+
+
+def test_two_runs_with_the_fake_clock_give_identical_telemetry(robot3, tmp_path):
+    motion = SineMotion(robot3.joint_names)
+    _, _, a = _play(robot3, motion, PlaybackOptions(), [0.5, -0.5, 0.1], log=tmp_path / "a.csv")
+    _, _, b = _play(robot3, motion, PlaybackOptions(), [0.5, -0.5, 0.1], log=tmp_path / "b.csv")
+    assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
+    header = (tmp_path / "a.csv").read_text().splitlines()[0]
+    assert header == "t,lateness_s,j0.command,j0.measured,j1.command,j1.measured,j2.command,j2.measured"
+
+
+def test_estimate_lag_recovers_a_known_delay():
+    dt = 0.002
+    cmd = [math.sin(2 * math.pi * 0.7 * k * dt) for k in range(3000)]
+    import numpy as np
+
+    delay = 0.047
+    meas = [math.sin(2 * math.pi * 0.7 * (k * dt - delay)) for k in range(3000)]
+    assert estimate_lag(np.array(cmd), np.array(meas), dt) == pytest.approx(delay, abs=0.001)
+
+
+def test_bad_options_are_input_errors(robot3):
+    from player.errors import InputError
+
+    for opts in (
+        PlaybackOptions(rate=0),
+        PlaybackOptions(speed=-1),
+        PlaybackOptions(loops=0),
+        PlaybackOptions(end_pose="x"),
+    ):
+        with pytest.raises(InputError):
+            Playback(SineMotion(robot3.joint_names), robot3, LagServo(robot3, 0.01), FakeClock(), opts)
