@@ -161,30 +161,42 @@ class IKSolver:
         self.data = mujoco.MjData(m)
         n = len(ids)
         self._n = n
+        # Working memory, allocated once. The chain's dofs are usually the model's first n: then the Jacobian
+        # is used in place, otherwise its chain columns are gathered into _jc.
         self._jac = np.zeros((6, m.nv))
-        self._jw = np.zeros((6, n))
-        self._weights = np.array([1.0, 1.0, 1.0, *([self.orientation_weight] * 3)]).reshape(6, 1)
+        self._gather = not np.array_equal(self._dof_index, np.arange(m.nv))
+        self._jc = np.zeros((6, n)) if self._gather else self._jac
+        self._w2 = np.array([1.0, 1.0, 1.0, *([self.orientation_weight**2] * 3)])
         self._e = np.zeros(6)
-        self._ew = np.zeros(6)
+        self._we = np.zeros(6)
         self._a = np.zeros((n, n))
+        self._a_flat = self._a.reshape(-1)
+        self._eye_flat = np.eye(n).reshape(-1)
         self._b = np.zeros(n)
         self._dq = np.zeros(n)
-        self._q = np.zeros(n)
-        self._best = np.zeros(n)
         self._target_pos = np.zeros(3)
         self._target_quat = np.zeros(4)
         self._quat = np.zeros(4)
         self._quat_inv = np.zeros(4)
         self._quat_err = np.zeros(4)
-        self._diag = np.arange(n) * (n + 1)
+        self._site_xpos = self.data.site_xpos[self._site_id]
+        self._site_xmat = self.data.site_xmat[self._site_id]
+        self._lower_list = self.lower.tolist()
+        self._upper_list = self.upper.tolist()
+        self._home_list = self.home.tolist()
+        self._qpos_slice = (
+            slice(int(self._qpos_index[0]), int(self._qpos_index[0]) + n)
+            if np.array_equal(self._qpos_index, np.arange(self._qpos_index[0], self._qpos_index[0] + n))
+            else self._qpos_index
+        )
 
     def forward(self, q: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
         """Forward kinematics: the site's (position (m), quat_wxyz) in the world frame for chain positions ``q``."""
         self.data.qpos[self._qpos_index] = q
         mujoco.mj_kinematics(self.model, self.data)
         quat = np.zeros(4)
-        mujoco.mju_mat2Quat(quat, self.data.site_xmat[self._site_id])
-        return self.data.site_xpos[self._site_id].copy(), quat
+        mujoco.mju_mat2Quat(quat, self._site_xmat)
+        return self._site_xpos.copy(), quat
 
     def solve(
         self,
@@ -208,45 +220,44 @@ class IKSolver:
         """
         m, d, sid = self.model, self.data, self._site_id
         cap = self.max_iterations if max_iterations is None else max_iterations
-        q, dq, e, ew, jw, jac, a, b = (
-            self._q,
-            self._dq,
-            self._e,
-            self._ew,
-            self._jw,
-            self._jac,
-            self._a,
-            self._b,
-        )
-        self._target_pos[:] = position
-        self._target_quat[:] = quat_wxyz
-        mujoco.mju_normalize4(self._target_quat)
-        np.clip(self.home if initial is None else initial, self.lower, self.upper, out=q)
-        qpos, qidx, didx = d.qpos, self._qpos_index, self._dof_index
-        site_xpos, site_xmat = d.site_xpos[sid], d.site_xmat[sid]
+        e, we, jac, jc, a, b, dq = self._e, self._we, self._jac, self._jc, self._a, self._b, self._dq
+        a_flat, eye_flat, w2 = self._a_flat, self._eye_flat, self._w2
+        target_pos, target_quat = self._target_pos, self._target_quat
+        quat, quat_inv, quat_err = self._quat, self._quat_inv, self._quat_err
+        site_xpos, site_xmat = self._site_xpos, self._site_xmat
+        lower, upper = self._lower_list, self._upper_list
+        qpos, qslice, didx, gather = d.qpos, self._qpos_slice, self._dof_index, self._gather
+        target_pos[:] = position
+        target_quat[:] = quat_wxyz
+        mujoco.mju_normalize4(target_quat)
+        q = [
+            lo if v < lo else hi if v > hi else v
+            for v, lo, hi in zip(self._home_list if initial is None else initial, lower, upper, strict=True)
+        ]
+        n = len(q)
         e_pos, e_rot = e[:3], e[3:]
-        weights, w_rot = self._weights, self.orientation_weight
+        w_rot2 = w2[3]
         tol_p2, tol_o2 = self.position_tolerance**2, self.orientation_tolerance**2
-        best_cost = math.inf
-        best_p2 = best_o2 = math.inf
+        damping, max_step = self.damping, self.max_step
+        best_q = q
+        best_cost = best_p2 = best_o2 = math.inf
         stalled = 0
         iterations = 0
         while True:
-            qpos[qidx] = q
+            qpos[qslice] = q
             mujoco.mj_kinematics(m, d)
-            np.subtract(self._target_pos, site_xpos, out=e_pos)
-            mujoco.mju_mat2Quat(self._quat, site_xmat)
-            mujoco.mju_negQuat(self._quat_inv, self._quat)
-            mujoco.mju_mulQuat(self._quat_err, self._target_quat, self._quat_inv)
-            mujoco.mju_quat2Vel(e_rot, self._quat_err, 1.0)
-            p2 = float(e_pos @ e_pos)
-            o2 = float(e_rot @ e_rot)
-            cost = p2 + w_rot * w_rot * o2
+            mujoco.mju_sub3(e_pos, target_pos, site_xpos)
+            mujoco.mju_mat2Quat(quat, site_xmat)
+            mujoco.mju_negQuat(quat_inv, quat)
+            mujoco.mju_mulQuat(quat_err, target_quat, quat_inv)
+            mujoco.mju_quat2Vel(e_rot, quat_err, 1.0)
+            p2 = mujoco.mju_dot3(e_pos, e_pos)
+            o2 = mujoco.mju_dot3(e_rot, e_rot)
+            cost = p2 + w_rot2 * o2
             if cost < best_cost:
-                # A real improvement resets the stall counter; tiny ones (< 1 %) do not.
+                # A real improvement resets the stall counter; tiny ones (< 2 %) do not.
                 stalled = 0 if cost < 0.98 * best_cost else stalled + 1
-                best_cost, best_p2, best_o2 = cost, p2, o2
-                self._best[:] = q
+                best_cost, best_p2, best_o2, best_q = cost, p2, o2, q
             else:
                 stalled += 1
             if (p2 <= tol_p2 and o2 <= tol_o2) or iterations >= cap or stalled >= 5:
@@ -254,44 +265,54 @@ class IKSolver:
             iterations += 1
             mujoco.mj_comPos(m, d)
             mujoco.mj_jacSite(m, d, jac[:3], jac[3:], sid)
-            np.multiply(jac[:, didx], weights, out=jw)
-            np.multiply(e, weights[:, 0], out=ew)
-            lam = self.damping + 0.5 * cost
-            self._step(jw, ew, a, b, dq, lam, q)
-            q += dq
-            np.clip(q, self.lower, self.upper, out=q)
+            if gather:
+                np.take(jac, didx, axis=1, out=jc)
+            # Normal equations of the weighted problem: (J^T W J + lambda I) dq = J^T W e.
+            np.multiply(e, w2, out=we)
+            lam = damping + 0.5 * cost
+            self._solve_step(jc, w2, we, a, a_flat, eye_flat, b, dq, lam)
+            step = dq.tolist()
+            blocked = [
+                i
+                for i in range(n)
+                if (q[i] <= lower[i] and step[i] < 0.0) or (q[i] >= upper[i] and step[i] > 0.0)
+            ]
+            if blocked:
+                # Active set: drop the joints held at a limit from the least-squares problem and solve again.
+                jc[:, blocked] = 0.0
+                self._solve_step(jc, w2, we, a, a_flat, eye_flat, b, dq, lam)
+                step = dq.tolist()
+                for i in blocked:
+                    step[i] = 0.0
+            norm = math.sqrt(sum(s * s for s in step))
+            scale = max_step / norm if norm > max_step else 1.0
+            q = [
+                lo if v < lo else hi if v > hi else v
+                for v, lo, hi in zip(
+                    (qi + scale * si for qi, si in zip(q, step, strict=True)), lower, upper, strict=True
+                )
+            ]
         converged = best_p2 <= tol_p2 and best_o2 <= tol_o2
-        return IKResult(
-            tuple(self._best.tolist()), math.sqrt(best_p2), math.sqrt(best_o2), converged, iterations
-        )
+        return IKResult(tuple(best_q), math.sqrt(best_p2), math.sqrt(best_o2), converged, iterations)
 
-    def _step(
-        self,
-        jw: np.ndarray,
-        ew: np.ndarray,
+    @staticmethod
+    def _solve_step(
+        jc: np.ndarray,
+        w2: np.ndarray,
+        we: np.ndarray,
         a: np.ndarray,
+        a_flat: np.ndarray,
+        eye_flat: np.ndarray,
         b: np.ndarray,
         dq: np.ndarray,
         lam: float,
-        q: np.ndarray,
     ) -> None:
-        """Levenberg-Marquardt step into ``dq``, freezing joints whose step would push past a limit."""
-        np.dot(jw.T, jw, out=a)
-        a.flat[self._diag] += lam
-        np.dot(jw.T, ew, out=b)
-        dq[:] = np.linalg.solve(a, b)
-        blocked = ((q <= self.lower) & (dq < 0.0)) | ((q >= self.upper) & (dq > 0.0))
-        if blocked.any():
-            # Active set: drop the blocked joints from the least-squares problem and solve again.
-            jw[:, blocked] = 0.0
-            np.dot(jw.T, jw, out=a)
-            a.flat[self._diag] += lam
-            np.dot(jw.T, ew, out=b)
-            dq[:] = np.linalg.solve(a, b)
-            dq[blocked] = 0.0
-        largest = float(np.max(np.abs(dq)))
-        if largest > self.max_step:
-            dq *= self.max_step / largest
+        """Solve ``(J^T W J + lam I) dq = J^T W e`` (``w2`` = diag W) by Cholesky (MuJoCo's dense routines: no allocation)."""
+        mujoco.mju_sqrMatTD(a, jc, w2)
+        mujoco.mju_addToScl(a_flat, eye_flat, lam)
+        mujoco.mju_mulMatTVec(b, jc, we)
+        mujoco.mju_cholFactor(a, 0.0)
+        mujoco.mju_cholSolve(dq, a, b)
 
 
 def _readonly(array: np.ndarray) -> np.ndarray:

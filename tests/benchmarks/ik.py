@@ -1,0 +1,150 @@
+"""Benchmark: warm-started IK on the shipped arm, ours vs mink, at equal tolerance; and a full pose-track compile.
+
+Run: ``.venv/bin/python tests/benchmarks/ik.py [--poses N]``
+
+Both solvers get the same sequence of reachable targets (forward kinematics of a smooth random joint trajectory
+sampled at 500 Hz), start from the same configuration, warm-start every solve from the previous solution and
+iterate until the site is within 0.5 mm and 0.1 deg of the target (or 50 iterations). mink: ``FrameTask`` on the
+``tool`` site with the same orientation weight, ``ConfigurationLimit``, QP solver ``daqp``, LM damping 1e-12
+(its default), one ``solve_ik`` + ``integrate_inplace`` per iteration. The errors of both are measured the same
+way, from MuJoCo's site pose. Timings are wall-clock on a shared machine: read the ratio, measured in one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import mujoco
+import numpy as np
+
+from player.kinematics import IKSolver, load_model
+from player.robot import load_robot
+
+RATE = 500.0
+
+
+#: Centre and amplitude (deg) of the benchmark's joint motion: a large workspace sweep that keeps the elbow bent
+#: (away from the stretched-arm singularity at elbow = 0) and wrist_roll away from +-90 deg (where the wrist_yaw
+#: axis lines up with wrist_pitch's), so that the warm-started solution stays on one IK branch.
+CENTRE_DEG = (0.0, 10.0, 70.0, 60.0, 0.0, 0.0)
+AMPLITUDE_DEG = (60.0, 25.0, 30.0, 30.0, 50.0, 50.0)
+
+
+def smooth_trajectory(count: int, seed: int = 1) -> np.ndarray:
+    """A smooth joint trajectory (rad) at 500 Hz: per joint, a sum of three slow sines (0.1-0.5 Hz)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(count) / RATE
+    q = np.empty((count, len(CENTRE_DEG)))
+    for j, (centre, amplitude) in enumerate(zip(CENTRE_DEG, AMPLITUDE_DEG, strict=True)):
+        freqs = rng.uniform(0.1, 0.5, 3)
+        phases = rng.uniform(0, 2 * math.pi, 3)
+        wave = sum(np.sin(2 * math.pi * f * t + p) for f, p in zip(freqs, phases, strict=True)) / 3
+        q[:, j] = np.radians(centre + amplitude * wave)
+    return q
+
+
+def site_error(model: mujoco.MjModel, data: mujoco.MjData, site: int, pos: np.ndarray, quat: np.ndarray):
+    """(position error m, orientation error rad) of ``site`` in ``data`` (after kinematics)."""
+    cur = np.zeros(4)
+    mujoco.mju_mat2Quat(cur, data.site_xmat[site])
+    dot = abs(float(cur @ quat))
+    return float(np.linalg.norm(pos - data.site_xpos[site])), 2 * math.acos(min(1.0, dot))
+
+
+def run_ours(solver: IKSolver, targets, q0) -> tuple[float, np.ndarray, int]:
+    """Solve every target warm-started; returns (seconds, errors (n, 2), iterations)."""
+    errors = np.zeros((len(targets), 2))
+    iterations = 0
+    q = q0
+    start = time.perf_counter()
+    for k, (pos, quat) in enumerate(targets):
+        result = solver.solve(pos, quat, q)
+        q = result.q
+        errors[k] = result.position_error, result.orientation_error
+        iterations += result.iterations
+    return time.perf_counter() - start, errors, iterations
+
+
+def run_mink(model: mujoco.MjModel, site: str, targets, q0, weight: float, tol_p: float, tol_o: float):
+    """The same with mink; returns (seconds, errors (n, 2), iterations)."""
+    import mink
+
+    configuration = mink.Configuration(model)
+    task = mink.FrameTask(site, "site", position_cost=1.0, orientation_cost=weight)
+    limits = [mink.ConfigurationLimit(model)]
+    site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
+    configuration.update(np.asarray(q0, dtype=float))
+    errors = np.zeros((len(targets), 2))
+    iterations = 0
+    dt = 1.0 / RATE
+    start = time.perf_counter()
+    for k, (pos, quat) in enumerate(targets):
+        task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3(np.asarray(quat)), np.asarray(pos)))
+        for it in range(51):
+            p_err, o_err = site_error(model, configuration.data, site_id, pos, quat)
+            if (p_err <= tol_p and o_err <= tol_o) or it == 50:
+                break
+            velocity = mink.solve_ik(configuration, [task], dt, "daqp", limits=limits)
+            configuration.integrate_inplace(velocity, dt)
+            iterations += 1
+        errors[k] = p_err, o_err
+    return time.perf_counter() - start, errors, iterations
+
+
+def compile_demo(robot, solver: IKSolver) -> tuple[float, int, bool]:
+    """Compile a 10 s pose animation (keys from FK of smooth joint motion) at 500 Hz; returns (s, samples, clean)."""
+    from player.animation import parse_animation
+    from player.kinematics import compile_pose_tracks
+
+    key_times = np.linspace(0.0, 10.0, 11)
+    q = smooth_trajectory(5001, seed=7)[(key_times * RATE).astype(int)]
+    keys = []
+    for t, qk in zip(key_times, q, strict=True):
+        pos, quat = solver.forward(qk)
+        keys.append({"t": float(t), "position": pos.tolist(), "quat": quat.tolist()})
+    doc = {"version": 1, "poses": {"tool": {"orientation": "slerp", "keys": keys}}}
+    animation = parse_animation(doc, "<benchmark>")
+    start = time.perf_counter()
+    compiled = compile_pose_tracks(animation, robot, RATE, model=solver.model)
+    return time.perf_counter() - start, len(compiled.table), compiled.report.is_clean
+
+
+def main() -> None:
+    """Run the benchmark and print the figures."""
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--poses", type=int, default=2000, help="number of poses (default %(default)s)")
+    args = parser.parse_args()
+
+    robot = load_robot()
+    model = load_model(robot)
+    solver = IKSolver(robot, "tool", model=model)
+    q_path = smooth_trajectory(args.poses)
+    targets = [tuple(a.copy() for a in solver.forward(q)) for q in q_path]
+    q0 = q_path[0]
+
+    ours_s, ours_err, ours_it = run_ours(solver, targets, q0)
+    mink_s, mink_err, mink_it = run_mink(
+        model, "tool", targets, q0, solver.orientation_weight, solver.position_tolerance, solver.orientation_tolerance
+    )
+    n = len(targets)
+    print(f"IK benchmark: {n} warm-started poses on {robot.name} site 'tool' (500 Hz path), tolerance 0.5 mm / 0.1 deg")
+    print(f"{'':8} {'solves/s':>10} {'us/solve':>9} {'iter/solve':>10} {'max mm':>8} {'max deg':>8} {'failed':>6}")
+    for name, seconds, err, its in (("ours", ours_s, ours_err, ours_it), ("mink", mink_s, mink_err, mink_it)):
+        failed = int(np.sum((err[:, 0] > solver.position_tolerance) | (err[:, 1] > solver.orientation_tolerance)))
+        print(
+            f"{name:8} {n / seconds:10.0f} {seconds / n * 1e6:9.1f} {its / n:10.2f} "
+            f"{err[:, 0].max() * 1000:8.3f} {math.degrees(err[:, 1].max()):8.3f} {failed:6d}"
+        )
+    print(f"ratio ours/mink: {mink_s / ours_s:.1f}x  (target >= 2x)")
+
+    seconds, samples, clean = compile_demo(robot, solver)
+    print(
+        f"compile_pose_tracks: 10 s pose animation at 500 Hz, {samples} samples in {seconds:.3f} s "
+        f"({samples / seconds:.0f} samples/s, report clean: {clean})  (target < 1 s)"
+    )
+
+
+if __name__ == "__main__":
+    main()
