@@ -8,13 +8,14 @@ inputs layered on a clip will be motions too.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 from player.errors import AnimationError, UnknownNameError
 from player.robot import Robot
 
 if TYPE_CHECKING:
     from player.animation import Animation, JointTrack
+    from player.ik_report import IKReport
 
 
 class Motion(Protocol):
@@ -110,18 +111,34 @@ class RobotFrame:
         return out
 
 
-def build_motion(animation: Animation, robot: Robot, rate: float, progress: bool = False) -> Motion:
-    """Turn an animation into a motion for ``robot``: joint tracks directly, pose tracks through IK.
+class BuiltMotion(NamedTuple):
+    """An animation made playable.
+
+    Attributes:
+        motion: What the playback loop samples.
+        ik_report: Problems found while compiling pose tracks (None when there are no pose tracks).
+    """
+
+    motion: Motion
+    ik_report: IKReport | None
+
+
+def build_motion(animation: Animation, robot: Robot, rate: float) -> BuiltMotion:
+    """Turn an animation into a motion for ``robot``: joint tracks directly, pose tracks compiled by IK.
+
+    Pose tracks are solved at the control rate before anything moves; the report lists unreachable targets and
+    branch flips (the caller decides whether to refuse).
 
     Raises:
         UnknownNameError: A joint track names a joint the robot does not have (the message lists them).
-        AnimationError: The animation has no tracks.
+        AnimationError: The animation has no tracks, or a joint track and a pose track drive the same joint.
     """
     names = robot.joint_names
     for name in animation.tracks:
         if name not in names:
             raise UnknownNameError("joint", name, names, source=animation.source, field=f"tracks.{name}")
     parts: list[Motion] = []
+    report = None
     if animation.tracks:
         parts.append(TrackMotion(list(animation.tracks.values()), animation.duration))
     if animation.poses:
@@ -129,6 +146,8 @@ def build_motion(animation: Animation, robot: Robot, rate: float, progress: bool
 
         compiled = compile_pose_tracks(animation, robot, rate)
         parts.append(compiled)
+        report = compiled.report
     if not parts:
         raise AnimationError("no tracks to play", source=animation.source)
-    return parts[0] if len(parts) == 1 else CombinedMotion(parts)
+    motion = parts[0] if len(parts) == 1 else CombinedMotion(parts)
+    return BuiltMotion(motion, report)

@@ -1,0 +1,54 @@
+"""`player check`: the pre-flight report, without moving anything."""
+
+from __future__ import annotations
+
+import argparse
+
+from player.cli import common_options
+from player.cli.playing import add_timing_arguments, prepare
+
+EPILOG = """\
+examples:
+  player check configs/animations/wave.yaml
+  player check my_anim.yaml --robot my_robot.yaml --rate 500 --speed 1.5
+
+The animation is sampled at the control rate exactly as `play` would send it (same --speed, --loop,
+--start, --end, --lead) and every stretch that breaks a position, velocity or acceleration limit is listed
+with the joint, the time, the worst value and the limit (degrees). Pose tracks are solved by inverse
+kinematics first; unreachable targets and branch flips are listed too.
+exit status: 0 when clean, 1 when anything is listed, 2 for bad input.
+"""
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the `check` subcommand."""
+    parser = subparsers.add_parser(
+        "check",
+        parents=[common_options()],
+        help="list every limit violation before anything moves",
+        description="Pre-flight check of an animation against a robot's limits.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("animation", metavar="ANIM", help="animation file (YAML or JSON, version 1)")
+    add_timing_arguments(parser)
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run `player check`."""
+    prepared = prepare(args, args.animation)
+    lines = [v.describe() for v in prepared.violations]
+    if prepared.ik_report is not None:
+        lines += prepared.ik_report.lines()
+    robot = prepared.robot
+    print(f"{prepared.animation_path} on {robot.name} at {prepared.options.rate:g} Hz: ", end="")
+    if not lines:
+        print(f"clean ({len(robot.joints)} joints within position, velocity and acceleration limits)")
+        if prepared.ik_report is not None:
+            print(prepared.ik_report.format())
+        return 0
+    print(f"{len(lines)} problem(s)")
+    for line in lines:
+        print(f"  {line}")
+    return 1

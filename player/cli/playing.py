@@ -1,0 +1,322 @@
+"""What `play`, `check` and `demo` share: their options, turning them into a prepared run, and the summary."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import signal
+import sys
+import time
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from types import FrameType
+
+from player.errors import InputError, LimitViolationError, PlayerWarning
+from player.ik_report import IKReport
+from player.motion import Motion, RobotFrame, build_motion
+from player.playback import END_POSES, PlaybackOptions, PlaybackSummary, animation_times
+from player.robot import Robot, load_robot
+from player.safety import Violation, preflight
+
+
+def add_robot_argument(parser: argparse.ArgumentParser) -> None:
+    """Add ``--robot``."""
+    parser.add_argument(
+        "--robot",
+        metavar="FILE",
+        help="robot description (YAML); default: the shipped simulated arm, configs/robots/sim_arm.yaml",
+    )
+
+
+def add_timing_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the options that decide which setpoints are produced (shared by play, check and demo)."""
+    add_robot_argument(parser)
+    parser.add_argument(
+        "--rate", type=float, default=100.0, metavar="HZ", help="control rate in Hz (default: %(default)s)"
+    )
+    parser.add_argument(
+        "--speed", type=float, default=1.0, help="time scale: 2 plays twice as fast (default: %(default)s)"
+    )
+    parser.add_argument(
+        "--loop", type=int, default=1, metavar="N", help="play N times (default: %(default)s)"
+    )
+    parser.add_argument(
+        "--start", type=float, default=0.0, metavar="S", help="start at this animation time, s (default: 0)"
+    )
+    parser.add_argument(
+        "--end",
+        type=float,
+        default=None,
+        metavar="S",
+        help="end at this animation time, s (default: the end)",
+    )
+    parser.add_argument(
+        "--lead",
+        default=None,
+        metavar="auto|SECONDS",
+        help="send each setpoint this far ahead of its time to cancel servo lag; auto uses each joint's lag_s "
+        "from the robot file (default: no lead)",
+    )
+
+
+def add_play_arguments(parser: argparse.ArgumentParser, *, backend_choice: bool = True) -> None:
+    """Add the options of a run that moves something."""
+    if backend_choice:
+        parser.add_argument(
+            "--backend",
+            default="sim",
+            choices=("sim", "dynamixel"),
+            help="where setpoints go: the simulated arm (default) or Dynamixel servos",
+        )
+        parser.add_argument(
+            "--port", help="serial port for --backend dynamixel (default: from the robot file)"
+        )
+        parser.add_argument(
+            "--baud", type=int, help="baud rate for --backend dynamixel (default: from the robot file)"
+        )
+    pace = parser.add_mutually_exclusive_group()
+    pace.add_argument("--realtime", dest="fast", action="store_false", help="run on the wall clock (default)")
+    pace.add_argument(
+        "--fast", dest="fast", action="store_true", help="sim only: run as fast as possible, never sleep"
+    )
+    parser.set_defaults(fast=False)
+    parser.add_argument(
+        "--log",
+        metavar="FILE.csv",
+        help="write one row per tick: t, lateness_s, <joint>.command/.measured (rad)",
+    )
+    parser.add_argument(
+        "--clamp",
+        action="store_true",
+        help="play even if the pre-flight check finds limit violations (they are clamped)",
+    )
+    parser.add_argument(
+        "--end-pose",
+        choices=END_POSES,
+        default="hold",
+        help="after the last frame: hold it (default) or ramp home",
+    )
+    parser.add_argument(
+        "--view", action="store_true", help="sim only: open MuJoCo's interactive viewer (needs a display)"
+    )
+    parser.add_argument(
+        "--rt-priority",
+        type=int,
+        metavar="N",
+        default=None,
+        help="opt-in real-time scheduling (SCHED_FIFO priority N, 1-99; needs root or CAP_SYS_NICE) for lower jitter",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no live status line and no summary")
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """Everything decided before anything moves."""
+
+    robot: Robot
+    animation_path: str
+    motion: Motion
+    options: PlaybackOptions
+    violations: list[Violation]
+    ik_report: IKReport | None
+
+
+def prepare(args: argparse.Namespace, animation_path: str) -> Prepared:
+    """Load the robot and the animation, build the motion, and run the pre-flight check."""
+    from player.animation import load_animation
+
+    robot = load_robot(args.robot)
+    animation = load_animation(animation_path)
+    options = PlaybackOptions(
+        rate=args.rate,
+        speed=args.speed,
+        loops=args.loop,
+        start=args.start,
+        end=args.end,
+        lead_s=_lead(args.lead, robot),
+        end_pose=getattr(args, "end_pose", "hold"),
+    )
+    options.validate()
+    built = build_motion(animation, robot, options.rate)
+    frame = RobotFrame(built.motion, robot, hold=robot.home, lead_s=options.lead_s)
+    times = animation_times(options, built.motion.duration)
+    violations = preflight(frame, robot.joints, times, options.dt)
+    return Prepared(robot, animation_path, built.motion, options, violations, built.ik_report)
+
+
+def _lead(value: str | None, robot: Robot) -> tuple[float, ...] | None:
+    if value is None:
+        return None
+    if value == "auto":
+        return tuple(j.lag_s for j in robot.joints)
+    try:
+        seconds = float(value)
+    except ValueError:
+        raise InputError(f"expected auto or a number of seconds, found {value!r}", field="--lead") from None
+    if not (math.isfinite(seconds) and 0 <= seconds <= 1.0):
+        raise InputError(f"expected a lead between 0 and 1 s, found {value}", field="--lead")
+    return (seconds,) * len(robot.joints)
+
+
+def refuse_if_unsafe(prepared: Prepared, clamp: bool) -> None:
+    """Raise before anything moves when the motion breaks limits or IK failed, unless clamping was asked for."""
+    problems = len(prepared.violations)
+    ik_problems = 0 if prepared.ik_report is None else len(prepared.ik_report.lines())
+    if not (problems or ik_problems):
+        return
+    if clamp:
+        warnings.warn(
+            f"{problems} limit violation(s) and {ik_problems} IK problem(s): playing anyway with --clamp "
+            "(setpoints are limited before they are sent)",
+            PlayerWarning,
+            stacklevel=2,
+        )
+        return
+    first = prepared.violations[0].describe() if problems else prepared.ik_report.lines()[0]  # type: ignore[union-attr]
+    raise LimitViolationError(
+        f"{prepared.animation_path}: refusing to play: {problems} limit violation(s), {ik_problems} IK problem(s); "
+        f"first: {first}. Run `player check {prepared.animation_path}` for the list, or pass --clamp",
+        tuple(prepared.violations),
+    )
+
+
+@contextmanager
+def stop_on_signals(request_stop: object) -> Iterator[None]:
+    """Turn SIGINT and SIGTERM into a smooth stop; a second Ctrl-C aborts (the backend still closes safely)."""
+    count = 0
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        nonlocal count
+        count += 1
+        if count > 1:
+            raise KeyboardInterrupt
+        request_stop()  # type: ignore[operator]
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+def set_realtime_priority(priority: int | None) -> None:
+    """Switch this process to SCHED_FIFO (opt-in); warn and carry on where that is not allowed."""
+    if priority is None:
+        return
+    if not 1 <= priority <= 99:
+        raise InputError(f"expected a priority from 1 to 99, found {priority}", field="--rt-priority")
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, OSError, AttributeError) as exc:
+        warnings.warn(
+            f"--rt-priority {priority} not applied ({exc}); running with normal scheduling",
+            PlayerWarning,
+            stacklevel=2,
+        )
+
+
+class StatusLine:
+    """A live one-line status on stderr (only on a terminal), refreshed at most 10 times a second."""
+
+    def __init__(self, duration: float, enabled: bool) -> None:
+        self.duration = duration
+        self.enabled = enabled and sys.stderr.isatty()
+        self._next = 0.0
+        self.late = 0
+
+    def __call__(self, t: float, k: int) -> None:
+        """Update the line for animation time ``t``."""
+        if not self.enabled:
+            return
+        now = time.monotonic()
+        if now < self._next:
+            return
+        self._next = now + 0.1
+        width = 30
+        frac = min(max(t / self.duration, 0.0), 1.0) if self.duration > 0 else 1.0
+        bar = "#" * int(frac * width)
+        phase = "ramp to start" if t < 0 else "playing" if t <= self.duration else "finishing"
+        sys.stderr.write(f"\r[{bar:<{width}}] t = {t:6.2f} / {self.duration:.2f} s  {phase:<13}")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        """End the line."""
+        if self.enabled:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def print_summary(summary: PlaybackSummary, log: str | None, lead: bool) -> None:
+    """Print the end-of-run summary (degrees and milliseconds, for people)."""
+    out = sys.stdout
+    state = "stopped early (safe stop)" if summary.stopped else "finished"
+    print(
+        f"{state}: {summary.ticks} ticks, {summary.late_ticks} late, {summary.missed_ticks} missed, "
+        f"worst lateness {summary.worst_lateness_s * 1e3:.3f} ms",
+        file=out,
+    )
+    header = f"{'joint':<14}{'rms err deg':>12}{'max err deg':>12}{'lag ms':>9}"
+    if lead:
+        header += f"{'rms vs anim deg':>17}"
+    print(header, file=out)
+    for tr in summary.tracking:
+        line = f"{tr.name:<14}{math.degrees(tr.rms_error):>12.3f}{math.degrees(tr.max_error):>12.3f}{tr.lag_s * 1e3:>9.1f}"
+        if lead and tr.rms_error_vs_target is not None:
+            line += f"{math.degrees(tr.rms_error_vs_target):>17.3f}"
+        print(line, file=out)
+    if summary.clamps:
+        print(
+            "limited by the safety filter: "
+            + ", ".join(f"{k} ({v} ticks)" for k, v in summary.clamps.items()),
+            file=out,
+        )
+    if summary.backend_stats:
+        print("backend: " + ", ".join(f"{k} {v:g}" for k, v in summary.backend_stats.items()), file=out)
+    if log:
+        print(f"log written to {Path(log)}", file=out)
+
+
+def run_playback(args: argparse.Namespace, prepared: Prepared) -> int:
+    """Refuse unsafe motion, open the backend, play with signals turned into smooth stops, print the summary."""
+    from player.backends.registry import create_backend
+    from player.clock import FakeClock, MonotonicClock
+    from player.playback import Playback
+    from player.telemetry import Telemetry
+
+    refuse_if_unsafe(prepared, args.clamp)
+    backend_name = getattr(args, "backend", "sim")
+    if args.fast and backend_name != "sim":
+        raise InputError(
+            "--fast runs only on the simulated arm; real servos need the wall clock", field="--fast"
+        )
+    if args.view and backend_name != "sim":
+        raise InputError("--view shows the simulated arm only", field="--view")
+    options: dict[str, object] = {"dt": prepared.options.dt}
+    if backend_name == "sim":
+        options["view"] = args.view
+    else:
+        options["port"] = getattr(args, "port", None)
+        options["baud"] = getattr(args, "baud", None)
+    backend = create_backend(backend_name, prepared.robot, **options)
+    clock = FakeClock() if args.fast else MonotonicClock()
+    if not args.fast:
+        set_realtime_priority(args.rt_priority)
+    telemetry = Telemetry(prepared.robot.joint_names, args.log)
+    status = StatusLine(prepared.motion.duration, enabled=not args.quiet and not args.fast)
+    with backend:
+        playback = Playback(
+            prepared.motion, prepared.robot, backend, clock, prepared.options, telemetry, on_tick=status
+        )
+        with stop_on_signals(playback.request_stop):
+            try:
+                summary = playback.run()
+            finally:
+                status.close()
+    if not args.quiet:
+        print_summary(summary, args.log, lead=prepared.options.lead_s is not None)
+    return 0
