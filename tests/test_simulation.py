@@ -31,7 +31,11 @@ def arm() -> ArmSimulation:
 
 
 def sine_lag(joint: int, freq: float = 0.5, amp: float = 0.25, periods: int = 3) -> float:
-    """Lag (s) of the measured position behind a sine setpoint on one joint, from the fitted phase."""
+    """Lag (s) of the measured position behind a sine setpoint on one joint, from the fitted phase.
+
+    Each step's setpoint is the sine at the middle of the step, so that holding it for the step adds no delay
+    (a zero-order hold of length dt delays by dt / 2): this is the servo's own lag.
+    """
     sim = ArmSimulation(SCENE_XML, NAMES)
     dt = sim.timestep
     settle = 1.0
@@ -41,7 +45,7 @@ def sine_lag(joint: int, freq: float = 0.5, amp: float = 0.25, periods: int = 3)
     times = np.arange(1, n + 1) * dt  # measured after each step
     measured = np.empty(n)
     for i in range(n):
-        target[joint] = HOME[joint] + amp * math.sin(omega * i * dt)
+        target[joint] = HOME[joint] + amp * math.sin(omega * (i + 0.5) * dt)
         sim.set_targets(target)
         sim.step(dt)
         measured[i] = sim.positions()[joint]
