@@ -205,6 +205,7 @@ class IKSolver:
         initial: Sequence[float] | None = None,
         *,
         max_iterations: int | None = None,
+        min_iterations: int = 0,
     ) -> IKResult:
         """Find chain joint positions placing the site at ``position`` (m) with orientation ``quat_wxyz``.
 
@@ -214,6 +215,9 @@ class IKSolver:
             initial: Start configuration (the previous solution for a warm start); home when omitted. Clipped
                 to the limits.
             max_iterations: Overrides the solver's iteration cap for this call.
+            min_iterations: Steps to take even when ``initial`` is already within tolerance. One step from a
+                warm start lands far inside the tolerance (the convergence is quadratic), so a stream of solves
+                with ``min_iterations=1`` is smooth instead of a staircase of tolerance-sized steps.
 
         Returns:
             The best configuration found (within the limits), its errors and whether it converged.
@@ -260,7 +264,11 @@ class IKSolver:
                 best_cost, best_p2, best_o2, best_q = cost, p2, o2, q
             else:
                 stalled += 1
-            if (p2 <= tol_p2 and o2 <= tol_o2) or iterations >= cap or stalled >= 5:
+            if (
+                (p2 <= tol_p2 and o2 <= tol_o2 and iterations >= min_iterations)
+                or iterations >= cap
+                or stalled >= 5
+            ):
                 break
             iterations += 1
             mujoco.mj_comPos(m, d)

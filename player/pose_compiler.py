@@ -199,7 +199,7 @@ def _solve_track(
     for k in range(count):
         if k:
             position, quat = track.sample(k / rate)
-            result = solver.solve(position, quat, result.q)
+            result = solver.solve(position, quat, result.q, min_iterations=1)
         q[k] = result.q
         p_err[k] = result.position_error
         o_err[k] = result.orientation_error

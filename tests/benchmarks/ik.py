@@ -45,12 +45,22 @@ def smooth_trajectory(count: int, seed: int = 1) -> np.ndarray:
     return q
 
 
-def site_error(model: mujoco.MjModel, data: mujoco.MjData, site: int, pos: np.ndarray, quat: np.ndarray):
-    """(position error m, orientation error rad) of ``site`` in ``data`` (after kinematics)."""
-    cur = np.zeros(4)
-    mujoco.mju_mat2Quat(cur, data.site_xmat[site])
-    dot = abs(float(cur @ quat))
-    return float(np.linalg.norm(pos - data.site_xpos[site])), 2 * math.acos(min(1.0, dot))
+class SiteError:
+    """The pose error of a site measured exactly as our solver measures it (MuJoCo routines, preallocated)."""
+
+    def __init__(self, data: mujoco.MjData, site: int) -> None:
+        self.xpos = data.site_xpos[site]
+        self.xmat = data.site_xmat[site]
+        self.quat, self.inv, self.err, self.vel, self.dp = (np.zeros(n) for n in (4, 4, 4, 3, 3))
+
+    def __call__(self, pos: np.ndarray, quat: np.ndarray) -> tuple[float, float]:
+        """(position error m, orientation error rad) after kinematics."""
+        mujoco.mju_sub3(self.dp, pos, self.xpos)
+        mujoco.mju_mat2Quat(self.quat, self.xmat)
+        mujoco.mju_negQuat(self.inv, self.quat)
+        mujoco.mju_mulQuat(self.err, quat, self.inv)
+        mujoco.mju_quat2Vel(self.vel, self.err, 1.0)
+        return mujoco.mju_norm3(self.dp), mujoco.mju_norm3(self.vel)
 
 
 def run_ours(solver: IKSolver, targets, q0) -> tuple[float, np.ndarray, int]:
@@ -74,7 +84,7 @@ def run_mink(model: mujoco.MjModel, site: str, targets, q0, weight: float, tol_p
     configuration = mink.Configuration(model)
     task = mink.FrameTask(site, "site", position_cost=1.0, orientation_cost=weight)
     limits = [mink.ConfigurationLimit(model)]
-    site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
+    site_error = SiteError(configuration.data, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site))
     configuration.update(np.asarray(q0, dtype=float))
     errors = np.zeros((len(targets), 2))
     iterations = 0
@@ -83,7 +93,7 @@ def run_mink(model: mujoco.MjModel, site: str, targets, q0, weight: float, tol_p
     for k, (pos, quat) in enumerate(targets):
         task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3(np.asarray(quat)), np.asarray(pos)))
         for it in range(51):
-            p_err, o_err = site_error(model, configuration.data, site_id, pos, quat)
+            p_err, o_err = site_error(pos, quat)
             if (p_err <= tol_p and o_err <= tol_o) or it == 50:
                 break
             velocity = mink.solve_ik(configuration, [task], dt, "daqp", limits=limits)
@@ -93,27 +103,23 @@ def run_mink(model: mujoco.MjModel, site: str, targets, q0, weight: float, tol_p
     return time.perf_counter() - start, errors, iterations
 
 
-def compile_demo(robot, solver: IKSolver) -> tuple[float, int, bool]:
-    """Compile a 10 s pose animation (keys from FK of smooth joint motion) at 500 Hz; returns (s, samples, clean)."""
-    from player.animation import parse_animation
+def compile_demo(robot, model: mujoco.MjModel) -> tuple[float, int, bool]:
+    """Compile the shipped 10 s pose demo at 500 Hz; returns (seconds, samples, report clean)."""
+    from player.animation import load_animation
     from player.kinematics import compile_pose_tracks
+    from player.robot import configs_dir
 
-    key_times = np.linspace(0.0, 10.0, 11)
-    q = smooth_trajectory(5001, seed=7)[(key_times * RATE).astype(int)]
-    keys = []
-    for t, qk in zip(key_times, q, strict=True):
-        pos, quat = solver.forward(qk)
-        keys.append({"t": float(t), "position": pos.tolist(), "quat": quat.tolist()})
-    doc = {"version": 1, "poses": {"tool": {"orientation": "slerp", "keys": keys}}}
-    animation = parse_animation(doc, "<benchmark>")
+    animation = load_animation(configs_dir() / "animations" / "pose_demo.yaml")
     start = time.perf_counter()
-    compiled = compile_pose_tracks(animation, robot, RATE, model=solver.model)
+    compiled = compile_pose_tracks(animation, robot, RATE, model=model)
     return time.perf_counter() - start, len(compiled.table), compiled.report.is_clean
 
 
 def main() -> None:
     """Run the benchmark and print the figures."""
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--poses", type=int, default=2000, help="number of poses (default %(default)s)")
     args = parser.parse_args()
 
@@ -126,22 +132,34 @@ def main() -> None:
 
     ours_s, ours_err, ours_it = run_ours(solver, targets, q0)
     mink_s, mink_err, mink_it = run_mink(
-        model, "tool", targets, q0, solver.orientation_weight, solver.position_tolerance, solver.orientation_tolerance
+        model,
+        "tool",
+        targets,
+        q0,
+        solver.orientation_weight,
+        solver.position_tolerance,
+        solver.orientation_tolerance,
     )
     n = len(targets)
-    print(f"IK benchmark: {n} warm-started poses on {robot.name} site 'tool' (500 Hz path), tolerance 0.5 mm / 0.1 deg")
-    print(f"{'':8} {'solves/s':>10} {'us/solve':>9} {'iter/solve':>10} {'max mm':>8} {'max deg':>8} {'failed':>6}")
+    print(
+        f"IK benchmark: {n} warm-started poses on {robot.name} site 'tool' (500 Hz path), tolerance 0.5 mm / 0.1 deg"
+    )
+    print(
+        f"{'':8} {'solves/s':>10} {'us/solve':>9} {'iter/solve':>10} {'max mm':>8} {'max deg':>8} {'failed':>6}"
+    )
     for name, seconds, err, its in (("ours", ours_s, ours_err, ours_it), ("mink", mink_s, mink_err, mink_it)):
-        failed = int(np.sum((err[:, 0] > solver.position_tolerance) | (err[:, 1] > solver.orientation_tolerance)))
+        failed = int(
+            np.sum((err[:, 0] > solver.position_tolerance) | (err[:, 1] > solver.orientation_tolerance))
+        )
         print(
             f"{name:8} {n / seconds:10.0f} {seconds / n * 1e6:9.1f} {its / n:10.2f} "
             f"{err[:, 0].max() * 1000:8.3f} {math.degrees(err[:, 1].max()):8.3f} {failed:6d}"
         )
     print(f"ratio ours/mink: {mink_s / ours_s:.1f}x  (target >= 2x)")
 
-    seconds, samples, clean = compile_demo(robot, solver)
+    seconds, samples, clean = compile_demo(robot, model)
     print(
-        f"compile_pose_tracks: 10 s pose animation at 500 Hz, {samples} samples in {seconds:.3f} s "
+        f"compile_pose_tracks: configs/animations/pose_demo.yaml (10 s) at 500 Hz, {samples} samples in {seconds:.3f} s "
         f"({samples / seconds:.0f} samples/s, report clean: {clean})  (target < 1 s)"
     )
 
