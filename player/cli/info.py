@@ -1,0 +1,119 @@
+"""``player info``: what an animation holds: tracks, modes, key counts, duration, ranges, peak speeds."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from player.animation import Animation, JointTrack, PoseTrack, load_animation
+from player.cli import common_options
+
+EPILOG = """\
+Peak velocity and acceleration are those of the interpolated curve (what playback sends), in the file's units
+for joint tracks; range is the smallest and largest value reached. Step tracks jump (infinite speed) and linear
+tracks have kinks (infinite acceleration) at their keys; info says so instead of printing a number.
+
+examples:
+  player info configs/animations/demo.yaml
+  player info configs/animations/pose_demo.yaml
+"""
+
+#: Sampling step for ranges and pose-track peaks (s).
+_STEP_S = 0.001
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the ``info`` subcommand."""
+    parser = subparsers.add_parser(
+        "info",
+        parents=[common_options()],
+        help="summarise an animation: tracks, modes, duration, peak speeds",
+        description="Validate an animation file and print its tracks, modes, key counts, duration, value "
+        "ranges and per-track peak velocity and acceleration.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("animation", metavar="ANIM", help="animation file (YAML or JSON, format version 1)")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the summary."""
+    animation = load_animation(args.animation)
+    print("\n".join(describe(animation)))
+    return 0
+
+
+def describe(animation: Animation) -> list[str]:
+    """The lines ``player info`` prints."""
+    lines = [
+        f"{animation.source}: format version 1, joint units {animation.units}, duration {animation.duration:.3f} s, "
+        f"{len(animation.tracks)} joint track(s), {len(animation.poses)} pose track(s)"
+    ]
+    u = animation.units
+    if animation.tracks:
+        lines.append("")
+        lines.append(
+            _row(
+                "joint track", "interpolation", "tangents", "keys", "start s", "end s",
+                f"range {u}", f"peak |v| {u}/s", f"peak |a| {u}/s^2",
+            )
+        )  # fmt: skip
+        lines += [_joint_row(track) for track in animation.tracks.values()]
+    if animation.poses:
+        lines.append("")
+        lines.append(
+            _row(
+                "pose track", "orientation", "tangents", "keys", "start s", "end s",
+                "peak |v| m/s", "peak |a| m/s^2", "peak |w| deg/s",
+            )
+        )  # fmt: skip
+        lines += [_pose_row(pose) for pose in animation.poses.values()]
+    return lines
+
+
+def _row(*cells: str) -> str:
+    widths = (14, 13, 16, 5, 8, 8, 18, 15, 17)
+    return "  ".join(
+        cell.ljust(w) if i < 3 else cell.rjust(w)
+        for i, (cell, w) in enumerate(zip(cells, widths, strict=True))
+    ).rstrip()
+
+
+def _dense_times(start: float, end: float) -> np.ndarray:
+    return np.linspace(start, end, max(2, int(np.ceil((end - start) / _STEP_S)) + 1))
+
+
+def _joint_row(track: JointTrack) -> str:
+    curve = track.curve
+    values = curve(_dense_times(curve.start, curve.end))
+    lo, hi = (
+        min(float(values.min()), *curve.values.tolist()),
+        max(float(values.max()), *curve.values.tolist()),
+    )
+    moving = len(curve.keys) > 1 and curve.values.min() != curve.values.max()
+    if curve.interpolation == "step" and moving:
+        velocity, acceleration = "jumps", "jumps"
+    else:
+        velocity = f"{curve.peak_velocity:.2f}"
+        acceleration = (
+            "kinks" if curve.interpolation == "linear" and moving else f"{curve.peak_acceleration:.2f}"
+        )
+    tangents = curve.tangents if curve.interpolation == "hermite" else "-"
+    return _row(
+        track.name, curve.interpolation, tangents, str(len(curve.keys)), f"{curve.start:.3f}", f"{curve.end:.3f}",
+        f"{lo:.2f} .. {hi:.2f}", velocity, acceleration,
+    )  # fmt: skip
+
+
+def _pose_row(pose: PoseTrack) -> str:
+    times = _dense_times(pose.start, pose.end)
+    velocity = np.stack([axis(times, 1) for axis in pose.position], axis=1)
+    acceleration = np.stack([axis(times, 2) for axis in pose.position], axis=1)
+    omega = pose.orientation.angular_velocity(times)
+    return _row(
+        pose.site, pose.orientation_method, pose.tangents, str(len(pose.times)), f"{pose.start:.3f}",
+        f"{pose.end:.3f}", f"{np.linalg.norm(velocity, axis=1).max():.3f}",
+        f"{np.linalg.norm(acceleration, axis=1).max():.3f}", f"{np.degrees(np.linalg.norm(omega, axis=1).max()):.2f}",
+    )  # fmt: skip

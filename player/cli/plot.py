@@ -1,0 +1,61 @@
+"""``player plot``: draw an animation's tracks (or compare rotation interpolation methods) to a PNG file."""
+
+from __future__ import annotations
+
+import argparse
+
+from player.animation import load_animation
+from player.cli import common_options
+from player.errors import InputError
+
+EPILOG = """\
+The default figure has one row per joint track (two per pose track): position on the left, velocity on the
+right, keys marked as dots and grey lines. --compare-rotations draws, for each pose track, the angle travelled
+and the angular speed under slerp, squad, nlerp, Euler-angle lerp and axis-angle lerp, and how far entry-wise
+matrix lerp strays from a rotation (max |R^T R - I|).
+
+examples:
+  player plot configs/animations/demo.yaml --out demo.png
+  player plot configs/animations/pose_demo.yaml --compare-rotations --out rotations.png
+"""
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the ``plot`` subcommand."""
+    parser = subparsers.add_parser(
+        "plot",
+        parents=[common_options()],
+        help="draw an animation's tracks to a PNG file",
+        description="Plot position and velocity of every track over time, with the keys marked.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("animation", metavar="ANIM", help="animation file (YAML or JSON, format version 1)")
+    parser.add_argument("--out", metavar="FILE.png", required=True, help="image file to write (PNG)")
+    parser.add_argument(
+        "--compare-rotations",
+        action="store_true",
+        help="compare rotation interpolation methods on each pose track instead",
+    )
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Load the animation and draw the figure."""
+    animation = load_animation(args.animation)
+    from player import plotting  # matplotlib is heavy: import only when plotting
+
+    if args.compare_rotations and not animation.poses:
+        raise InputError(
+            "--compare-rotations needs a pose track (poses:), found joint tracks only",
+            source=animation.source,
+        )
+    try:
+        if args.compare_rotations:
+            plotting.plot_rotation_comparison(animation, args.out)
+        else:
+            plotting.plot_tracks(animation, args.out)
+    except OSError as exc:
+        raise InputError(f"cannot write: {exc}", source=args.out) from None
+    print(f"wrote {args.out}")
+    return 0

@@ -1,0 +1,101 @@
+"""``player sample``: print an animation's interpolated tracks as CSV, one row per sample time."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import math
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import TextIO
+
+from player.animation import Animation, load_animation, sample_times
+from player.cli import common_options
+from player.errors import InputError
+
+EPILOG = """\
+columns:
+  t                      sample time (s): k / rate for k = 0 .. round(duration * rate)
+  <joint>                a joint track, in the file's units (deg or rad), full float precision
+  <site>.x .y .z         a pose track's position (m)
+  <site>.qw .qx .qy .qz  a pose track's orientation (unit quaternion, w first)
+
+examples:
+  player sample configs/animations/wave.yaml                 CSV at 100 Hz on stdout
+  player sample configs/animations/demo.yaml --rate 50 --out demo.csv
+"""
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the ``sample`` subcommand."""
+    parser = subparsers.add_parser(
+        "sample",
+        parents=[common_options()],
+        help="print an animation's interpolated tracks as CSV",
+        description="Sample every track of an animation at a fixed rate and write CSV (stdout or --out).",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("animation", metavar="ANIM", help="animation file (YAML or JSON, format version 1)")
+    parser.add_argument(
+        "--rate", type=float, default=100.0, metavar="HZ", help="samples per second (default: %(default)s Hz)"
+    )
+    parser.add_argument("--out", metavar="FILE.csv", help="write the CSV to this file (default: stdout)")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Sample the animation and write the CSV."""
+    rate = check_rate(args.rate)
+    animation = load_animation(args.animation)
+    if args.out is None:
+        write_csv(animation, rate, sys.stdout)
+        return 0
+    buffer = io.StringIO()
+    write_csv(animation, rate, buffer)
+    try:
+        Path(args.out).write_text(buffer.getvalue(), encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot write: {exc}", source=args.out) from None
+    return 0
+
+
+def check_rate(rate: float) -> float:
+    """Return ``rate`` if it is a positive finite number of Hz.
+
+    Raises:
+        InputError: Otherwise.
+    """
+    if not (math.isfinite(rate) and rate > 0):
+        raise InputError(f"expected a positive number of samples per second, found {rate}", field="--rate")
+    return rate
+
+
+def header(animation: Animation) -> list[str]:
+    """The CSV header: ``t``, the joint tracks in file order, then seven columns per pose track."""
+    columns = ["t", *animation.tracks]
+    for site in animation.poses:
+        columns += [f"{site}.{c}" for c in ("x", "y", "z", "qw", "qx", "qy", "qz")]
+    return columns
+
+
+def rows(animation: Animation, rate: float) -> Iterator[list[float]]:
+    """The CSV rows as floats (joint tracks in the file's units), sampled through the batch curve path."""
+    times = sample_times(animation.duration, rate)
+    columns = [times.tolist()]
+    for track in animation.tracks.values():
+        columns.append(track.curve(times).tolist())
+    for pose in animation.poses.values():
+        columns += [axis(times).tolist() for axis in pose.position]
+        columns += pose.orientation(times).T.tolist()
+    return (list(row) for row in zip(*columns, strict=True))
+
+
+def write_csv(animation: Animation, rate: float, out: TextIO) -> None:
+    """Write the header and rows, each float as its shortest exact ``repr``."""
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(header(animation))
+    for row in rows(animation, rate):
+        writer.writerow([repr(v) for v in row])

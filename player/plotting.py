@@ -1,0 +1,171 @@
+"""Figures for ``player plot``: track positions and velocities, and the rotation-interpolation comparison.
+
+Matplotlib is imported here and nowhere else in the library; the CLI imports this module inside its command so
+that other commands start without it. Figures are drawn with the object API (no pyplot state, Agg canvas).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Any
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from player.animation import Animation, JointTrack, PoseTrack
+
+__all__ = ["plot_rotation_comparison", "plot_tracks"]
+
+#: Samples per second used to draw curves.
+PLOT_RATE_HZ = 500.0
+#: Line style per comparison method: colour, label.
+_METHOD_STYLE = {
+    "slerp": ("tab:blue", "slerp (default)"),
+    "squad": ("tab:green", "squad"),
+    "nlerp": ("tab:orange", "nlerp"),
+    "euler": ("tab:red", "Euler-angle lerp"),
+    "axis-angle": ("tab:purple", "axis-angle lerp"),
+    "matrix": ("tab:gray", "matrix lerp"),
+}
+
+
+def plot_tracks(animation: Animation, path: str | os.PathLike[str]) -> None:
+    """Draw position (left) and velocity (right) of every track over time, keys marked; save as PNG."""
+    rows = len(animation.tracks) + 2 * len(animation.poses)
+    figure = _figure(rows, 2, title=f"{os.path.basename(animation.source)}  ({animation.duration:g} s)")
+    axes = figure.subplots(rows, 2, sharex=True, squeeze=False)
+    times = _times(animation.duration)
+    row = 0
+    for track in animation.tracks.values():
+        _joint_row(axes[row], track, times, animation.units)
+        row += 1
+    for pose in animation.poses.values():
+        _pose_rows(axes[row], axes[row + 1], pose, times)
+        row += 2
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    axes[0][0].set_title("position")
+    axes[0][1].set_title("velocity")
+    _save(figure, path)
+
+
+def plot_rotation_comparison(animation: Animation, path: str | os.PathLike[str]) -> None:
+    """For each pose track: angle travelled, angular speed and matrix-lerp orthogonality error per method."""
+    from player.rotation_comparison import compare_methods
+
+    poses = list(animation.poses.values())
+    figure = _figure(
+        len(poses), 3, title="rotation interpolation compared: why slerp is the default", row_height=3.4
+    )
+    axes = figure.subplots(len(poses), 3, sharex=True, squeeze=False)
+    times = _times(animation.duration)
+    for row, pose in zip(axes, poses, strict=True):
+        with np.errstate(divide="ignore", invalid="ignore"):  # 180-degree keys hit masked divisions
+            traces = compare_methods(pose.orientation.times, pose.orientation.quats_wxyz, times)
+        angle_ax, speed_ax, error_ax = row
+        for name, trace in traces.items():
+            color, label = _METHOD_STYLE.get(name, ("black", name))
+            if name == "matrix":
+                error_ax.plot(times, _field(trace, "orthogonality_error"), color=color, lw=1.4, label=label)
+                continue
+            angle_ax.plot(
+                times, np.degrees(_field(trace, "angle_travelled")), color=color, label=label, lw=1.4
+            )
+            speed_ax.plot(times, np.degrees(_field(trace, "angular_speed")), color=color, label=label, lw=1.4)
+        for ax in row:
+            _mark_keys(ax, pose.times)
+            ax.grid(alpha=0.3)
+        angle_ax.set_ylabel(f"{pose.site}\nangle travelled (deg)")
+        speed_ax.set_ylabel("angular speed (deg/s)")
+        error_ax.set_ylabel("matrix lerp: max |R^T R - I|")
+        angle_ax.legend(fontsize=7, loc="upper left")
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    axes[0][0].set_title("angle travelled from the first key")
+    axes[0][1].set_title("angular speed")
+    axes[0][2].set_title("matrix lerp is not a rotation")
+    _save(figure, path)
+
+
+def _field(trace: Any, name: str) -> np.ndarray:
+    return np.asarray(getattr(trace, name), dtype=float)
+
+
+def _figure(rows: int, columns: int, title: str, row_height: float = 1.9) -> Figure:
+    figure = Figure(figsize=(5.2 * columns, row_height * rows + 0.9), layout="constrained")
+    FigureCanvasAgg(figure)
+    figure.suptitle(title)
+    return figure
+
+
+def _times(duration: float) -> np.ndarray:
+    end = max(duration, 1e-3) * 1.02
+    return np.linspace(0.0, end, max(2, int(math.ceil(end * PLOT_RATE_HZ)) + 1))
+
+
+def _mark_keys(ax: Any, key_times: np.ndarray) -> None:
+    for t in key_times:
+        ax.axvline(float(t), color="0.8", lw=0.6, zorder=0)
+
+
+def _joint_row(row: Any, track: JointTrack, times: np.ndarray, units: str) -> None:
+    position_ax, velocity_ax = row
+    curve = track.curve
+    mode = curve.interpolation if curve.interpolation != "hermite" else f"hermite, {curve.tangents}"
+    position_ax.plot(times, curve(times), color="tab:blue", lw=1.5)
+    position_ax.plot(curve.times, curve.values, "o", color="tab:red", ms=4, label="keys")
+    position_ax.set_ylabel(f"{track.name} ({units})")
+    position_ax.text(0.01, 0.95, mode, transform=position_ax.transAxes, va="top", fontsize=8, color="0.35")
+    velocity_ax.plot(times, curve(times, 1), color="tab:green", lw=1.5)
+    # At a key the curve reports the leaving slope (0 at the last key: the hold); mark the arriving one there.
+    key_velocity = [*curve.tangents_out.tolist()[:-1], float(curve.tangents_in[-1])]
+    velocity_ax.plot(
+        curve.times,
+        key_velocity if curve.interpolation != "step" else 0 * curve.times,
+        "o",
+        color="tab:red",
+        ms=3,
+    )
+    velocity_ax.set_ylabel(f"{units}/s")
+    for ax in row:
+        _mark_keys(ax, curve.times)
+        ax.grid(alpha=0.3)
+
+
+def _pose_rows(position_row: Any, orientation_row: Any, pose: PoseTrack, times: np.ndarray) -> None:
+    position_ax, velocity_ax = position_row
+    for axis, color, name in zip(pose.position, ("tab:red", "tab:green", "tab:blue"), "xyz", strict=True):
+        position_ax.plot(times, axis(times), color=color, lw=1.5, label=name)
+        position_ax.plot(axis.times, axis.values, "o", color=color, ms=4)
+        velocity_ax.plot(times, axis(times, 1), color=color, lw=1.5, label=name)
+    position_ax.set_ylabel(f"{pose.site} position (m)")
+    velocity_ax.set_ylabel("m/s")
+    position_ax.legend(fontsize=7, loc="upper right", ncols=3)
+    angle_ax, speed_ax = orientation_row
+    quats = pose.orientation(times)
+    first = pose.orientation.quats_wxyz[0]
+    angle = 2.0 * np.arctan2(
+        np.linalg.norm(quats - first, axis=1), np.linalg.norm(quats + first, axis=1)
+    )  # geodesic angle, stable near 0 and pi
+    key_quats = pose.orientation(pose.times)
+    key_angle = 2.0 * np.arctan2(
+        np.linalg.norm(key_quats - first, axis=1), np.linalg.norm(key_quats + first, axis=1)
+    )
+    angle_ax.plot(times, np.degrees(angle), color="tab:purple", lw=1.5)
+    angle_ax.plot(pose.times, np.degrees(key_angle), "o", color="tab:red", ms=4)
+    angle_ax.set_ylabel(f"{pose.site} angle from key 0 (deg)")
+    angle_ax.text(
+        0.01, 0.95, pose.orientation_method, transform=angle_ax.transAxes, va="top", fontsize=8, color="0.35"
+    )
+    speed = np.linalg.norm(pose.orientation.angular_velocity(times), axis=1)
+    speed_ax.plot(times, np.degrees(speed), color="tab:purple", lw=1.5)
+    speed_ax.set_ylabel("angular speed (deg/s)")
+    for ax in (*position_row, *orientation_row):
+        _mark_keys(ax, pose.times)
+        ax.grid(alpha=0.3)
+
+
+def _save(figure: Figure, path: str | os.PathLike[str]) -> None:
+    figure.savefig(path, dpi=110)

@@ -1,0 +1,5 @@
+version: 1
+poses:
+  tool:
+    keys:
+      - {t: 0, position: [0.2, 0.0, 0.15]}

@@ -1,0 +1,4 @@
+units: deg
+tracks:
+  elbow:
+    keys: [[0, 0], [1, 45]]

@@ -1,0 +1,3 @@
+version: 1
+units: deg
+tracks: {}
