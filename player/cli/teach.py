@@ -1,0 +1,269 @@
+"""``player teach``: hand-guide the arm with torque off and save what you did as an animation."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import select
+import signal
+import sys
+import termios
+import time
+import tty
+from collections.abc import Iterator
+from contextlib import contextmanager
+from types import FrameType
+from typing import Any
+
+from player.errors import InputError
+
+DESCRIPTION = """\
+Switch torque off on the taught joints, move the arm by hand, and save a take as a version-1 animation.
+
+keyframes (default): Enter captures the present pose as a key at the elapsed time; with --spacing S key i
+  goes at i*S seconds instead (pose to pose). u takes back the last key, q finishes.
+continuous (--continuous): records present positions at --rate Hz with measured timestamps until q, Ctrl-C or
+  --duration seconds; the raw take is kept as TAKE.raw.csv and reduced to the fewest keys whose monotone Hermite
+  curve stays within --tolerance degrees of the raw samples (keys kept and worst deviation are printed).
+
+While recording, every sample is journaled to TAKE.yaml.journal (fsynced at least every 0.5 s); after a crash,
+`player teach --recover TAKE.yaml.journal --out TAKE.yaml` turns it into a take. Final files are written
+atomically. Torque STAYS OFF on the taught joints when teach ends: hold the arm, then replay with `player play`.
+With --duration no keyboard is read (scripts, tests); keyframes then need --spacing (one key every S seconds).
+"""
+
+EPILOG = """\
+examples:
+  player teach --port /dev/ttyUSB0 --out wave.yaml                       keyframes: Enter, u, q
+  player teach --port /dev/ttyUSB0 --out wave.yaml --spacing 1.0          pose to pose, keys 1 s apart
+  player teach --port /dev/ttyUSB0 --out take.yaml --continuous --joints shoulder,elbow
+  player teach --port /dev/ttyUSB0 --out take.yaml --continuous --duration 10 --tolerance 0.5
+  player teach --recover take.yaml.journal --out take.yaml                after a crash or a pulled cable
+  player play take.yaml                                                   replay it
+"""
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``teach`` subcommand."""
+    from player.cli import common_options
+
+    parser = subparsers.add_parser(
+        "teach",
+        parents=[common_options()],
+        help="hand-guide the arm (torque off) and save keyframes or a continuous take",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--robot", metavar="R", help="robot description YAML (default: the shipped sim arm)")
+    parser.add_argument(
+        "--backend",
+        choices=("dynamixel", "sim"),
+        default="dynamixel",
+        help="where the arm is: a Dynamixel bus or the MuJoCo arm (default: %(default)s)",
+    )
+    parser.add_argument("--port", metavar="P", help="serial port (default: the robot file's bus.port)")
+    parser.add_argument(
+        "--baud", metavar="B", type=int, help="baud rate, bit/s (default: the robot file's bus.baud)"
+    )
+    parser.add_argument("--out", metavar="TAKE.yaml", required=True, help="the animation to write")
+    parser.add_argument(
+        "--joints", metavar="a,b,...", help="comma-separated joints to teach (default: all); others hold"
+    )
+    parser.add_argument("--continuous", action="store_true", help="record a continuous take instead of keys")
+    parser.add_argument(
+        "--rate", metavar="HZ", type=float, default=100.0, help="sampling rate, Hz (default: %(default)s)"
+    )
+    parser.add_argument(
+        "--duration", metavar="S", type=float, help="stop after S seconds; no keyboard is read (headless)"
+    )
+    parser.add_argument(
+        "--spacing",
+        metavar="S",
+        type=float,
+        help="keyframes: key i at i*S seconds (headless: one key every S s)",
+    )
+    parser.add_argument(
+        "--tolerance",
+        metavar="DEG",
+        type=float,
+        default=0.3,
+        help="continuous: largest deviation of the reduced curve from the raw take, degrees (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--compliant",
+        action="store_true",
+        help="current-based compliant mode instead of torque off, where the servo supports it",
+    )
+    parser.add_argument(
+        "--recover", metavar="JOURNAL", help="turn the journal of an interrupted take into --out, then exit"
+    )
+    parser.add_argument(
+        "--keep-journal", action="store_true", help="with --recover: keep the journal after writing the take"
+    )
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``player teach``."""
+    from player.teach import recover
+
+    if args.recover:
+        files = recover(args.recover, args.out, args.tolerance, keep_journal=args.keep_journal)
+        _print_files(files)
+        if not args.keep_journal:
+            print(f"removed the journal {args.recover}")
+        return 0
+    return _teach(args)
+
+
+def _teach(args: argparse.Namespace) -> int:
+    from player.backends.registry import create_backend
+    from player.robot import load_robot
+    from player.teach import TeachSession, TeachStatus
+
+    if args.continuous and args.spacing is not None:
+        raise InputError("--spacing is for keyframe capture; drop it or --continuous", field="--spacing")
+    headless = args.duration is not None
+    if not headless and not sys.stdin.isatty():
+        raise InputError(
+            "teach reads keys from a terminal and stdin is not one; give --duration S to run headless",
+            field="stdin",
+        )
+    robot = load_robot(args.robot)
+    joints = [name.strip() for name in args.joints.split(",") if name.strip()] if args.joints else None
+    options: dict[str, Any] = {"dt": 1.0 / args.rate} if args.rate > 0 else {}
+    if args.backend == "dynamixel":
+        options.update(port=args.port, baud=args.baud)
+    live = sys.stdout.isatty()
+    display = _Display(live)
+
+    def on_status(status: TeachStatus) -> None:
+        display.show(status)
+
+    mode = "continuous" if args.continuous else "keyframes"
+    with create_backend(args.backend, robot, **options) as backend:
+        session = TeachSession(
+            backend,
+            robot,
+            joints,
+            args.out,
+            mode=mode,
+            rate_hz=args.rate,
+            duration_s=args.duration,
+            spacing_s=args.spacing,
+            tolerance_deg=args.tolerance,
+            compliant=args.compliant,
+            advance_simulation=args.backend == "sim",
+            on_status=on_status,
+        )
+        how = "compliant" if args.compliant else "torque off"
+        print(f"teach ({mode}): {how} on {', '.join(session.joints)}; move the arm by hand")
+        if headless:
+            print(f"recording for {args.duration} s (no keyboard)")
+        elif mode == "continuous":
+            print("recording: q or Ctrl-C to finish")
+        else:
+            print("Enter: capture a key   u: undo the last key   q: finish")
+        sys.stdout.flush()
+        with _terminate_stops(session), _keyboard(not headless) as poll_key:
+            result = session.run(poll_key)
+    display.done()
+    print(f"stopped: {result.stop_reason}")
+    if result.files is None:
+        print("nothing captured; no file written")
+        print(f"torque stays OFF on {', '.join(session.joints)}")
+        return 1
+    _print_files(result.files)
+    print(
+        f"torque stays OFF on {', '.join(session.joints)}: support the arm; `player play {args.out}` replays it"
+    )
+    return 0
+
+
+def _print_files(files: Any) -> None:
+    if files.raw_path is not None:
+        print(
+            f"raw take: {files.raw_path} ({files.samples} samples, {files.dropped} dropped, {files.duration_s:.2f} s)"
+        )
+        print(f"keys kept: {files.keys_kept}   worst deviation: {files.worst_deviation_deg:.3f} deg")
+    else:
+        print(f"keys: {files.samples} per joint, last at {files.duration_s:.3f} s")
+    print(f"wrote {files.animation_path}")
+
+
+class _Display:
+    """The live status line (degrees) on a terminal; on a pipe only key events are printed."""
+
+    def __init__(self, live: bool) -> None:
+        self.live = live
+        self._last = -math.inf
+        self._shown = False
+
+    def show(self, status: Any) -> None:
+        if status.event and not self.live:
+            print(f"{status.event} at {status.elapsed_s:.3f} s ({status.keys} keys)", flush=True)
+        now = time.monotonic()
+        if not self.live or (now - self._last < 0.1 and not status.event):
+            return
+        self._last = now
+        angles = "  ".join(
+            f"{name} {'   ---' if math.isnan(p) else f'{math.degrees(p):7.2f}'}"
+            for name, p in zip(status.joints, status.positions, strict=True)
+        )
+        count = (
+            f"{status.samples} samples ({status.dropped} dropped)"
+            if status.samples
+            else f"{status.keys} keys"
+        )
+        sys.stdout.write(f"\r{status.elapsed_s:7.2f} s  {angles} deg  {count}\x1b[K")
+        sys.stdout.flush()
+        self._shown = True
+
+    def done(self) -> None:
+        if self._shown:
+            sys.stdout.write("\n")
+            sys.stdout.flush()
+
+
+@contextmanager
+def _keyboard(enabled: bool) -> Iterator[Any]:
+    """Single-key, non-blocking reads from the terminal (cbreak mode), restored on every exit path."""
+    if not enabled:
+        yield None
+        return
+    fd = sys.stdin.fileno()
+    saved = termios.tcgetattr(fd)
+    try:
+        tty.setcbreak(fd)  # no line buffering, no echo; Ctrl-C still raises KeyboardInterrupt
+
+        def poll(timeout_s: float) -> str | None:
+            ready, _, _ = select.select([fd], [], [], max(timeout_s, 0.0))
+            if not ready:
+                return None
+            data = os.read(fd, 1)
+            return data.decode("utf-8", "replace") if data else None
+
+        yield poll
+    finally:
+        termios.tcsetattr(fd, termios.TCSADRAIN, saved)
+
+
+@contextmanager
+def _terminate_stops(session: Any) -> Iterator[None]:
+    """SIGTERM (and SIGHUP) finish the take cleanly instead of killing it."""
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        session.request_stop()
+
+    try:
+        previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    except ValueError:  # not the main thread (main() called from a worker): leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)

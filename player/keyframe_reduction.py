@@ -1,0 +1,311 @@
+"""Keyframe reduction: turn a continuous take into the few keys an animator can edit.
+
+The recipe, per joint:
+
+1. **Filter** the raw samples with a zero-phase Savitzky-Golay smoother (quadratic fit over a short centred
+   window, :func:`smooth`), so that keys do not pick up sensor noise and quantisation.
+2. **Insert keys greedily**: start from the first and last sample; evaluate the Hermite curve with monotone
+   tangents (the player's default, identical to ``scipy.interpolate.PchipInterpolator``) at every sample time;
+   while the worst deviation from the **raw** samples exceeds ``tolerance``, add a key at the worst sample (value
+   from the filtered signal; if the worst sample is already a key, its value becomes the raw sample). This always
+   terminates: at worst every sample is a key holding its raw value.
+3. **Prune**: try removing each interior key in turn and keep the removal when the curve still stays within
+   ``tolerance``; greedy insertion sometimes leaves keys that later insertions made redundant.
+
+Keys are chosen **per joint** (each joint gets its own key times): a joint that rests needs two keys while a busy
+one needs many, so this keeps far fewer keys than shared key times would. The tolerance is measured against the
+raw samples, never against the filtered ones, so the promise "the replayed curve stays within ``tolerance`` of
+what you did" holds for the file as written. Key times and values are rounded to ``decimals`` (default 4) during
+the search, so the verified curve is exactly the one in the file. Values are in whatever unit the caller uses
+(``player teach`` passes degrees, the file's units) and ``tolerance`` is in the same unit.
+
+Cost: each insertion or removal re-evaluates only the samples near the changed key (monotone tangents are local:
+a key moves the tangents of at most two neighbours each side), so a 60 s take at 100 Hz with 6 joints reduces in
+well under a second.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
+
+#: Default filter window (samples, odd) and polynomial order of :func:`smooth`.
+SMOOTH_WINDOW = 7
+SMOOTH_ORDER = 2
+
+
+class JointReduction(NamedTuple):
+    """The keys kept for one joint.
+
+    Attributes:
+        times: Key times (s), strictly increasing, read-only.
+        values: Key values (caller's unit), read-only.
+        worst_deviation: Largest ``|curve(t_i) - raw_i|`` over the raw samples (caller's unit).
+    """
+
+    times: FloatArray
+    values: FloatArray
+    worst_deviation: float
+
+
+class Reduction(NamedTuple):
+    """The result of :func:`reduce_take`.
+
+    Attributes:
+        joints: Per-joint keys, in input order.
+        keys_kept: Total keys over all joints.
+        samples: Samples used per joint (finite, strictly increasing times).
+        worst_deviation: Largest deviation over all joints (caller's unit).
+    """
+
+    joints: Mapping[str, JointReduction]
+    keys_kept: int
+    samples: int
+    worst_deviation: float
+
+
+def reduce_take(
+    times: ArrayLike,
+    positions: Mapping[str, ArrayLike],
+    tolerance: float,
+    *,
+    window: int = SMOOTH_WINDOW,
+    decimals: int | None = 4,
+) -> Reduction:
+    """Reduce a continuous take to the fewest monotone-Hermite keys within ``tolerance`` of the raw samples.
+
+    Args:
+        times: Sample times (s), non-decreasing; samples whose (rounded) time does not increase are dropped.
+        positions: Joint name -> samples (same length as ``times``); NaN marks a failed read (skipped).
+        tolerance: Largest allowed deviation from the raw samples (caller's unit), > 0.
+        window: Filter window in samples (odd; 1 disables filtering).
+        decimals: Round key times and values to this many decimals (None: no rounding).
+
+    Returns:
+        The keys per joint, the number kept and the worst deviation from the raw samples.
+
+    Raises:
+        ValueError: On mismatched lengths, a non-positive tolerance, or a joint without any finite sample.
+    """
+    if not tolerance > 0:
+        raise ValueError(f"`tolerance` must be > 0, got {tolerance}")
+    t_all = np.asarray(times, dtype=float)
+    if decimals is not None:
+        t_all = np.round(t_all, decimals)
+        if tolerance <= 10.0**-decimals:
+            raise ValueError(f"`tolerance` must exceed the rounding step 1e-{decimals}")
+    joints: dict[str, JointReduction] = {}
+    used = 0
+    for name, column in positions.items():
+        y_all = np.asarray(column, dtype=float)
+        if y_all.shape != t_all.shape:
+            raise ValueError(f"joint {name!r}: {y_all.shape[0]} samples for {t_all.shape[0]} times")
+        t, y = _clean(t_all, y_all)
+        if t.size == 0:
+            raise ValueError(f"joint {name!r} has no finite sample")
+        joints[name] = reduce_joint(t, y, tolerance, window=window, decimals=decimals)
+        used = max(used, t.size)
+    return Reduction(
+        joints=joints,
+        keys_kept=sum(j.times.size for j in joints.values()),
+        samples=used,
+        worst_deviation=max((j.worst_deviation for j in joints.values()), default=0.0),
+    )
+
+
+def reduce_joint(
+    t: FloatArray, raw: FloatArray, tolerance: float, *, window: int = SMOOTH_WINDOW, decimals: int | None = 4
+) -> JointReduction:
+    """Reduce one joint's samples (finite, strictly increasing ``t``); see :func:`reduce_take`."""
+    n = t.size
+
+    def rounded(v: FloatArray) -> FloatArray:
+        return np.round(v, decimals) if decimals is not None else v
+
+    if n == 1:
+        value = rounded(raw.copy())
+        return _frozen(t.copy(), value, float(abs(value[0] - raw[0])))
+    candidate = rounded(smooth(raw, window))  # key values come from the filtered signal
+    raw_key = rounded(raw)
+    is_key = np.zeros(n, dtype=bool)
+    is_key[[0, -1]] = True
+    value = candidate.copy()  # value[i] is the key value used if sample i is a key
+    curve = _pchip_eval(t[is_key], value[is_key], t)
+    error = np.abs(curve - raw)
+    while True:
+        worst = int(np.argmax(error))
+        if error[worst] <= tolerance:
+            break
+        if is_key[worst]:
+            if (
+                value[worst] == raw_key[worst]
+            ):  # cannot do better here (tolerance below rounding): give up on it
+                error[worst] = -np.inf
+                continue
+            value[worst] = raw_key[worst]
+        is_key[worst] = True
+        _update(t, raw, is_key, value, error, worst)
+    error = np.abs(_pchip_eval(t[is_key], value[is_key], t) - raw)
+    _prune(t, raw, is_key, value, error, tolerance)
+    keys = np.flatnonzero(is_key)
+    worst_deviation = float(np.max(np.abs(_pchip_eval(t[keys], value[keys], t) - raw)))
+    return _frozen(t[keys].copy(), value[keys].copy(), worst_deviation)
+
+
+def smooth(values: ArrayLike, window: int = SMOOTH_WINDOW, order: int = SMOOTH_ORDER) -> FloatArray:
+    """Zero-phase Savitzky-Golay smoothing (numpy only), equal to ``scipy.signal.savgol_filter(mode='interp')``.
+
+    Each interior sample becomes the value at the centre of the least-squares polynomial of degree ``order``
+    over the ``window`` samples centred on it (Savitzky & Golay 1964); the first and last ``window // 2``
+    samples take the value of the polynomial fitted to the first or last window. Uniform spacing is assumed,
+    which absolute-deadline sampling gives. Signals shorter than the window are returned unchanged.
+    """
+    y = np.asarray(values, dtype=float)
+    if window % 2 == 0 or window < 1:
+        raise ValueError(f"`window` must be odd and >= 1, got {window}")
+    if window == 1 or y.size < window or order >= window:
+        return y.copy()
+    half = window // 2
+    offsets = np.arange(-half, half + 1, dtype=float)
+    vandermonde = np.vander(offsets, order + 1, increasing=True)
+    projector = np.linalg.pinv(vandermonde)  # rows: polynomial coefficients from the window's samples
+    out = y.copy()
+    # Interior: correlate with the row giving the constant term (the fitted value at the centre).
+    out[half:-half] = np.convolve(y, projector[0][::-1], mode="valid")
+    # Edges: evaluate the polynomial of the first / last full window at the edge samples.
+    for segment, positions, target in (
+        (y[:window], offsets[:half], slice(0, half)),
+        (y[-window:], offsets[half + 1 :], slice(y.size - half, y.size)),
+    ):
+        coefficients = projector @ segment
+        out[target] = np.vander(positions, order + 1, increasing=True) @ coefficients
+    return out
+
+
+def pchip_slopes(x: FloatArray, y: FloatArray) -> FloatArray:
+    """Monotone (Fritsch-Butland) key slopes, exactly as ``scipy.interpolate.PchipInterpolator``.
+
+    Interior: 0 where the neighbouring secants differ in sign or either is 0, else the weighted harmonic mean
+    (w1 + w2) / m = w1 / d[k-1] + w2 / d[k] with w1 = 2 h[k] + h[k-1], w2 = h[k] + 2 h[k-1]. Ends: the
+    shape-preserving three-point formula (scipy ``_edge_case``). Two keys: the secant (linear).
+    """
+    h = np.diff(x)
+    delta = np.diff(y) / h
+    if x.size == 2:
+        return np.full(2, delta[0])
+    slopes = np.zeros_like(y)
+    w1 = 2.0 * h[1:] + h[:-1]
+    w2 = h[1:] + 2.0 * h[:-1]
+    flat = (np.sign(delta[1:]) != np.sign(delta[:-1])) | (delta[1:] == 0.0) | (delta[:-1] == 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        harmonic = (w1 / delta[:-1] + w2 / delta[1:]) / (w1 + w2)
+        slopes[1:-1] = np.where(flat, 0.0, 1.0 / harmonic)
+    slopes[0] = _end_slope(h[0], h[1], delta[0], delta[1])
+    slopes[-1] = _end_slope(h[-1], h[-2], delta[-1], delta[-2])
+    return slopes
+
+
+def _end_slope(h0: float, h1: float, m0: float, m1: float) -> float:
+    d = ((2.0 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
+    if np.sign(d) != np.sign(m0):
+        return 0.0
+    if np.sign(m0) != np.sign(m1) and abs(d) > 3.0 * abs(m0):
+        return 3.0 * m0
+    return float(d)
+
+
+def _pchip_eval(x: FloatArray, y: FloatArray, t: FloatArray, slopes: FloatArray | None = None) -> FloatArray:
+    """Evaluate the monotone cubic Hermite through keys (x, y) at times t (holding the ends outside)."""
+    if x.size == 1:
+        return np.full(t.shape, y[0])
+    m = pchip_slopes(x, y) if slopes is None else slopes
+    k = np.clip(np.searchsorted(x, t, side="right") - 1, 0, x.size - 2)
+    h = x[k + 1] - x[k]
+    s = np.clip((t - x[k]) / h, 0.0, 1.0)
+    s2 = s * s
+    s3 = s2 * s
+    return (
+        (2.0 * s3 - 3.0 * s2 + 1.0) * y[k]
+        + (s3 - 2.0 * s2 + s) * h * m[k]
+        + (-2.0 * s3 + 3.0 * s2) * y[k + 1]
+        + (s3 - s2) * h * m[k + 1]
+    )
+
+
+def _window(t: FloatArray, is_key: NDArray[np.bool_], index: int) -> tuple[int, int, NDArray[np.intp]]:
+    """The sample range whose curve depends on the key at sample ``index`` (3 keys each side), and the keys."""
+    keys = np.flatnonzero(is_key)
+    position = int(np.searchsorted(keys, index))
+    lo = keys[max(position - 3, 0)]
+    hi = keys[min(position + 3, keys.size - 1)]
+    return int(lo), int(hi) + 1, keys
+
+
+def _update(
+    t: FloatArray,
+    raw: FloatArray,
+    is_key: NDArray[np.bool_],
+    value: FloatArray,
+    error: FloatArray,
+    index: int,
+) -> None:
+    """Refresh ``error`` near the key at sample ``index`` after it was added or changed."""
+    lo, hi, keys = _window(t, is_key, index)
+    error[lo:hi] = np.abs(_pchip_eval(t[keys], value[keys], t[lo:hi]) - raw[lo:hi])
+
+
+def _prune(
+    t: FloatArray,
+    raw: FloatArray,
+    is_key: NDArray[np.bool_],
+    value: FloatArray,
+    error: FloatArray,
+    tolerance: float,
+) -> None:
+    """Remove interior keys whose removal keeps every sample within ``tolerance``, left to right."""
+    limit = max(tolerance, float(np.max(error)))  # never make the result worse than it already is
+    for index in np.flatnonzero(is_key)[1:-1]:
+        is_key[index] = False
+        lo, hi, keys = _window(t, is_key, index)
+        trial = np.abs(_pchip_eval(t[keys], value[keys], t[lo:hi]) - raw[lo:hi])
+        if np.max(trial) <= limit:
+            error[lo:hi] = trial
+        else:
+            is_key[index] = True
+
+
+def _clean(t: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Keep finite samples whose time strictly increases."""
+    finite = np.isfinite(t) & np.isfinite(y)
+    t, y = t[finite], y[finite]
+    if t.size:
+        keep = np.concatenate(([True], t[1:] > np.maximum.accumulate(t)[:-1]))
+        t, y = t[keep], y[keep]
+    return t, y
+
+
+def _frozen(times: FloatArray, values: FloatArray, worst: float) -> JointReduction:
+    times.setflags(write=False)
+    values.setflags(write=False)
+    return JointReduction(times, values, worst)
+
+
+def keys_as_pairs(reduction: JointReduction) -> list[list[float]]:
+    """The keys as ``[[t, value], ...]`` plain floats, ready for an animation document."""
+    return [[float(a), float(b)] for a, b in zip(reduction.times, reduction.values, strict=True)]
+
+
+__all__: Sequence[str] = (
+    "JointReduction",
+    "Reduction",
+    "keys_as_pairs",
+    "pchip_slopes",
+    "reduce_joint",
+    "reduce_take",
+    "smooth",
+)
