@@ -131,8 +131,8 @@ class SimBackend(Backend):
                 raise UnknownNameError("joint", name, self.joint_names, source=self.robot.source)
             indices.append(self.joint_names.index(name))
         if enabled:
-            targets = np.array(self.simulation.targets())
-            present = np.array(self.simulation.positions())
+            targets = list(self.simulation.targets())
+            present = self.simulation.positions()
             for index in indices:
                 if self.simulation.is_limp(index):
                     targets[index] = present[index]

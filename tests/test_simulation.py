@@ -136,7 +136,7 @@ def test_tool_jacobian_has_full_rank_at_home_and_in_the_workspace(arm: ArmSimula
         sigma = np.linalg.svd(np.vstack([jacp, jacr]), compute_uv=False)
         well_conditioned += sigma[-1] > 1e-3
         if q is HOME:
-            assert sigma[-1] > 0.02, sigma
+            assert sigma[-1] > 0.04, sigma  # 0.062 measured
     assert well_conditioned >= 18  # random poses may fall near a wrist or elbow singularity, rarely
 
 
