@@ -168,44 +168,55 @@ class SafetyFilter:
             hi = self._upper[j]
             goal = lo if target < lo else hi if target > hi else target
             q = out[j]
-            v_prev = vel[j]
-            dv = self._dv[j]
             # Track the goal's own speed plus a correction for the error left by earlier limiting; the
             # correction is capped at the speed from which the error can be closed at 70% of a_max, so that a
-            # joint catching up after a limit converges without overshooting. In range, v == (goal - q) / dt.
-            feed = (goal - previous_goal[j]) / dt
+            # joint catching up after a limit converges without overshooting.
+            error = previous_goal[j] - q
+            v = (goal - previous_goal[j]) / dt
             previous_goal[j] = goal
-            error = goal - feed * dt - q
-            if error == 0.0:
-                v = feed
-            else:
-                catch_up = min(abs(error) / dt, math.sqrt(1.4 * self._amax[j] * abs(error)))
-                v = feed + (catch_up if error > 0 else -catch_up)
-            vmax = self._vmax[j]
-            # Speed from which the joint can still stop before the limit ahead, decelerating at a_max in whole
-            # ticks: distance v^2/2a + v*dt/2 <= room, with one tick of margin for the discretisation.
+            in_sync = -1e-12 < error < 1e-12
             a = self._amax[j]
-            room = (hi - q) if v > 0 else (q - lo)
-            room = max(room - a * dt * dt, 0.0)
-            v_brake = -a * dt / 2 + math.sqrt((a * dt / 2) ** 2 + 2 * a * room)
-            v_lim = min(vmax, v_brake)
+            if not in_sync:
+                catch_up = min(abs(error) / dt, math.sqrt(1.4 * a * abs(error)))
+                v += catch_up if error > 0 else -catch_up
             limited = v
-            if limited > v_lim:
-                limited = v_lim
-            elif limited < -v_lim:
-                limited = -v_lim
+            vmax = self._vmax[j]
+            if limited > vmax:
+                limited = vmax
+            elif limited < -vmax:
+                limited = -vmax
+            # Brake before the limit ahead: moving at v this tick and then slowing by a*dt per tick covers
+            # v*dt + dt*(m*v - a*dt*m*(m+1)/2) with m = floor(v / (a*dt)); when that overruns the room left,
+            # slow to the speed whose stopping distance v^2/2a + v*dt/2 fits in the room less a*dt^2/8 (the
+            # most by which the whole-tick distance exceeds that formula), so the next tick is safe too.
+            speed = limited if limited > 0 else -limited
+            room = hi - q if limited > 0 else q - lo
+            dv = self._dv[j]
+            m = int(speed / dv)
+            if speed * dt + dt * (m * speed - dv * m * (m + 1) / 2) > room:
+                half = a * dt / 2
+                room -= 0.125 * a * dt * dt
+                v_brake = -half + math.sqrt(half * half + 2 * a * (room if room > 0 else 0.0))
+                if limited > v_brake:
+                    limited = v_brake
+                elif limited < -v_brake:
+                    limited = -v_brake
             # Acceleration has the last word: it keeps the command smooth even when braking runs late.
+            v_prev = vel[j]
             if limited > v_prev + dv:
                 limited = v_prev + dv
             elif limited < v_prev - dv:
                 limited = v_prev - dv
-            q_new = q + limited * dt
-            if q_new > hi:
-                q_new = hi
-            elif q_new < lo:
-                q_new = lo
-            if goal != target or abs(limited - v) > 1e-9 * max(1.0, abs(v)) or abs(error) > 1e-9:
-                self._report(j, target, q_new)
+            if in_sync and limited == v and goal == target:
+                q_new = goal  # within limits: passed through exactly
+            else:
+                q_new = q + limited * dt
+                if q_new > hi:
+                    q_new = hi
+                elif q_new < lo:
+                    q_new = lo
+                if goal != target or abs(q_new - target) > 1e-9:
+                    self._report(j, target, q_new)
             vel[j] = (q_new - q) / dt
             out[j] = q_new
         return list(out)

@@ -125,3 +125,17 @@ def test_preflight_lists_position_and_velocity_violations_as_intervals():
     assert len(vel) == 1 and vel[0].time == pytest.approx(1.0, abs=1e-9)
     assert "j1: velocity" in vel[0].describe() and "deg/s" in vel[0].describe()
     assert preflight(lambda t: [0.1 * math.sin(t), 0.0], robot.joints, times, DT) == []
+
+
+def test_filter_lets_a_motion_within_limits_reach_a_limit_exactly():
+    robot = make_robot(1, upper_deg=90, vel_deg=100, acc_deg=500)
+    upper = robot.joints[0].upper
+    f = SafetyFilter(robot.joints, DT, [0.0])
+    n = 200
+    for k in range(1, n + 1):
+        s = k / n  # quintic rest-to-rest onto the upper limit, well within speed and acceleration limits
+        target = upper * s**3 * (10 - 15 * s + 6 * s * s)
+        cmd = f.apply([target])
+        assert cmd[0] == target
+    assert cmd[0] == upper
+    assert f.clamp_counts == [0]
