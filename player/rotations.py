@@ -236,7 +236,8 @@ def quat_from_axis_angle(axis: ArrayLike, angle: ArrayLike) -> np.ndarray:
     if np.any(norm == 0.0) or not np.all(np.isfinite(norm)):
         raise InputError("`axis` must be finite and non-zero")
     half = 0.5 * np.asarray(angle, dtype=float)[..., None]
-    return np.concatenate(np.broadcast_arrays(np.cos(half), np.sin(half) * a / norm), axis=-1)
+    vec = np.sin(half) * a / norm
+    return np.concatenate([np.broadcast_to(np.cos(half), (*vec.shape[:-1], 1)), vec], axis=-1)
 
 
 def axis_angle_from_quat(q: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
@@ -291,11 +292,12 @@ def rotvec_from_quat(q: ArrayLike) -> np.ndarray:
     v = a[..., 1:]
     s = np.linalg.norm(v, axis=-1, keepdims=True)
     angle = 2.0 * np.arctan2(s, w)
-    small = s < 1e-4
-    ratio = s / np.where(small, 1.0, w)
-    # angle / s = (2 / w) * atan(s / w) / (s / w), expanded for small s.
-    scale = np.where(small, (2.0 / np.where(small, w, 1.0)) * (1 - ratio**2 / 3 + ratio**4 / 5), 0.0)
-    scale = np.where(small, scale, angle / np.where(small, 1.0, s))
+    small = s < 1e-4  # then w ~ 1 (unit quaternion, w >= 0)
+    w_safe = np.where(small, w, 1.0)
+    ratio = s / w_safe
+    # angle / s = (2 / w) atan(s / w) / (s / w), expanded where the quotient would lose digits.
+    series = (2.0 / w_safe) * (1.0 - ratio**2 / 3.0 + ratio**4 / 5.0)
+    scale = np.where(small, series, angle / np.where(small, 1.0, s))
     return scale * v
 
 
