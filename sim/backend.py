@@ -84,7 +84,7 @@ class SimBackend(Backend):
         if self._closed:
             raise BackendError("the sim backend is closed")
         if self._view and self._viewer is None:
-            import mujoco.viewer  # noqa: F401 (the submodule is not loaded by `import mujoco`)
+            import mujoco.viewer  # a submodule that `import mujoco` does not load
 
             try:
                 self._viewer = mujoco.viewer.launch_passive(self._model, self._data)

@@ -157,3 +157,55 @@ def test_bad_arguments() -> None:
         SimBackend(ROBOT, dt=0.0)
     with pytest.raises(ValueError, match="substeps"):
         SimBackend(ROBOT, substeps=0)
+
+
+class FakeViewer:
+    """Stands in for mujoco.viewer's passive handle (no display in CI)."""
+
+    def __init__(self) -> None:
+        self.syncs = 0
+        self.closed = False
+
+    def is_running(self) -> bool:
+        return not self.closed
+
+    def sync(self) -> None:
+        self.syncs += 1
+
+    def close(self) -> None:
+        self.closed = True
+
+
+def test_view_opens_the_passive_viewer_and_syncs_it_every_send(monkeypatch: pytest.MonkeyPatch) -> None:
+    import mujoco.viewer
+
+    viewer = FakeViewer()
+    opened = []
+
+    def launch_passive(model: object, data: object) -> FakeViewer:
+        opened.append((model, data))
+        return viewer
+
+    monkeypatch.setenv("DISPLAY", ":99")
+    monkeypatch.setattr(mujoco.viewer, "launch_passive", launch_passive)
+    backend = SimBackend(ROBOT, view=True)
+    assert not opened  # nothing opens before open()
+    with backend:
+        assert opened == [(backend.simulation.model, backend.simulation.data)]
+        for _ in range(7):
+            backend.send(ROBOT.home)
+        assert viewer.syncs == 7
+    assert viewer.closed
+    backend.close()
+
+
+def test_viewer_that_fails_to_open_is_not_supported(monkeypatch: pytest.MonkeyPatch) -> None:
+    import mujoco.viewer
+
+    def launch_passive(model: object, data: object) -> None:
+        raise RuntimeError("could not initialize GLFW")
+
+    monkeypatch.setenv("DISPLAY", ":99")
+    monkeypatch.setattr(mujoco.viewer, "launch_passive", launch_passive)
+    with pytest.raises(NotSupportedError, match="--view needs a display.*GLFW"):
+        SimBackend(ROBOT, view=True).open()
