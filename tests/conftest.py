@@ -11,7 +11,9 @@ from player.backends.base import Backend, JointState
 from player.robot import BusConfig, JointSpec, Robot, ServoSpec
 
 
-def make_robot(n: int = 3, *, lower_deg: float = -90, upper_deg: float = 90, vel_deg: float = 120, acc_deg: float = 600):
+def make_robot(
+    n: int = 3, *, lower_deg: float = -90, upper_deg: float = 90, vel_deg: float = 120, acc_deg: float = 600
+):
     from pathlib import Path
 
     joints = tuple(
@@ -27,13 +29,17 @@ def make_robot(n: int = 3, *, lower_deg: float = -90, upper_deg: float = 90, vel
         )
         for i in range(n)
     )
-    return Robot(name="test", source="<test>", model_path=Path("/nonexistent.xml"), joints=joints, bus=BusConfig())
+    return Robot(
+        name="test", source="<test>", model_path=Path("/nonexistent.xml"), joints=joints, bus=BusConfig()
+    )
 
 
 class LagServo(Backend):
     """A first-order servo per joint (time constant tau), advanced by dt on every send: a test double."""
 
-    def __init__(self, robot: Robot, dt: float, initial: Sequence[float] | None = None, tau: float = 0.03) -> None:
+    def __init__(
+        self, robot: Robot, dt: float, initial: Sequence[float] | None = None, tau: float = 0.03
+    ) -> None:
         self.joint_names = robot.joint_names
         self.dt = dt
         self.alpha = 1 - math.exp(-dt / tau)
