@@ -1,0 +1,128 @@
+"""The emulated servos' bodies: robot joints simulated by MuJoCo, stepped in wall-clock time.
+
+Joint ``i`` of the robot file is servo ``joints[i].servo``. The mapping is the exact inverse of how the player reads a
+real servo: ``joint_rad = direction * (pulses - 2048) * 2*pi/4096 + offset_rad`` with Drive Mode 0 and Homing
+Offset 0, so the servo's shaft angle is ``(joint_rad - offset_rad) * direction``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol
+
+from player.robot import Robot
+from sim.bus.registers import BAUD_RATES
+from sim.bus.servo import Servo
+
+#: The longest physics step taken at once; a stalled emulator slows simulated time instead of jumping.
+MAX_STEP_S = 0.05
+
+
+class Plant(Protocol):
+    """What the emulator needs from a simulation (``sim.simulation.ArmSimulation`` satisfies it)."""
+
+    def set_targets(self, positions: Sequence[float]) -> None:
+        """Set actuator setpoints (rad)."""
+
+    def set_limp(self, index: int, limp: bool) -> None:
+        """Torque off or on for one joint."""
+
+    def set_positions(self, positions: Sequence[float], indices: Sequence[int] | None = None) -> None:
+        """Teleport joints (rad)."""
+
+    def step(self, duration: float) -> None:
+        """Advance by ``duration`` seconds."""
+
+    def positions(self) -> tuple[float, ...]:
+        """Joint positions (rad)."""
+
+    def velocities(self) -> tuple[float, ...]:
+        """Joint velocities (rad/s)."""
+
+    def efforts(self) -> tuple[float, ...]:
+        """Actuator torques (N m)."""
+
+
+class Hand(Protocol):
+    """Something that moves limp joints (see :class:`sim.bus.hand.ScriptedHand`)."""
+
+    def positions(self, now: float, limp: Sequence[bool]) -> dict[int, float]:
+        """Joint index -> position (rad) for the joints it holds at monotonic time ``now``."""
+
+
+def baud_code(baud: int) -> int | None:
+    """The Baud Rate register value for ``baud`` bit/s, or None when the X series has no such code."""
+    for code, rate in BAUD_RATES.items():
+        if rate == baud:
+            return code
+    return None
+
+
+class EmulatedArm:
+    """The robot's servos, each bound to its simulated joint.
+
+    Args:
+        robot: The robot description (joint order, servo IDs, models, offsets, directions).
+        plant: The simulation, with joints in ``robot.joints`` order.
+        now: Monotonic time (s) of power-on.
+        baud: The emulated bus baud rate (sets each servo's Baud Rate register when it has a code for it).
+        hand: Optional scripted hand moving limp joints.
+    """
+
+    def __init__(
+        self, robot: Robot, plant: Plant, now: float, baud: int = 1_000_000, hand: Hand | None = None
+    ):
+        self.robot = robot
+        self.plant = plant
+        self.hand = hand
+        code = baud_code(baud)
+        self._offsets = [j.servo.offset_rad for j in robot.joints]
+        self._directions = [j.servo.direction for j in robot.joints]
+        self.servos = tuple(Servo(j.servo.id, j.servo.model, now, code) for j in robot.joints)
+        self._limp = [True] * len(self.servos)
+        for index in range(len(self.servos)):
+            plant.set_limp(index, True)
+        self._last = now
+        self._push_state(0.0)
+        for servo in self.servos:
+            servo.boot(now)  # goal = present now that the servo knows where it is
+
+    def step(self, now: float) -> None:
+        """Apply the servos' targets, move the arm to ``now`` and report back to the servos."""
+        dt = min(max(now - self._last, 0.0), MAX_STEP_S)
+        self._last = now
+        positions = self.plant.positions()
+        targets = list(positions)
+        for index, servo in enumerate(self.servos):
+            shaft = servo.target_shaft_rad()
+            limp = shaft is None
+            if limp != self._limp[index]:
+                self.plant.set_limp(index, limp)
+                self._limp[index] = limp
+            if shaft is not None:
+                targets[index] = self._directions[index] * shaft + self._offsets[index]
+        self.plant.set_targets(targets)
+        if dt > 0:
+            self.plant.step(dt)
+        if self.hand is not None:  # after the step, so Present Position reads exactly where the hand is
+            held = self.hand.positions(now, self._limp)
+            if held:
+                self.plant.set_positions(list(held.values()), list(held.keys()))
+        self._push_state(dt)
+
+    def joint_positions(self) -> tuple[float, ...]:
+        """Simulated joint positions (rad), robot joint order."""
+        return tuple(self.plant.positions())
+
+    def _push_state(self, dt: float) -> None:
+        positions = self.plant.positions()
+        velocities = self.plant.velocities()
+        efforts = self.plant.efforts()
+        for index, servo in enumerate(self.servos):
+            direction = self._directions[index]
+            servo.update(
+                (positions[index] - self._offsets[index]) * direction,
+                velocities[index] * direction,
+                efforts[index] * direction,
+                dt,
+            )

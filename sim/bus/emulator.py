@@ -1,0 +1,46 @@
+"""Assemble an emulated bus for a robot: simulated arm, servos, dispatch, faults, optional scripted hand."""
+
+from __future__ import annotations
+
+import time
+
+from player.animation import Animation
+from player.robot import Robot
+from sim.bus.arm import EmulatedArm, Plant
+from sim.bus.bus import Bus
+from sim.bus.faults import FaultInjector, FaultSpec
+from sim.bus.hand import ScriptedHand
+from sim.bus.pty_server import PtyServer
+
+
+def create_emulator(
+    robot: Robot,
+    *,
+    baud: int = 1_000_000,
+    faults: FaultSpec | None = None,
+    hand: Animation | None = None,
+    plant: Plant | None = None,
+    physics_period: float = 0.002,
+) -> PtyServer:
+    """Build a ready-to-serve emulated bus for ``robot`` on a fresh pseudo-terminal.
+
+    Args:
+        robot: The robot; each joint's servo (ID, model, offset, direction) becomes an emulated servo.
+        baud: Emulated baud rate (bit/s) for wire time.
+        faults: Faults to inject from the start.
+        hand: An animation whose joint tracks move the joints whose torque is off (see :mod:`sim.bus.hand`).
+        plant: The simulation; default ``sim.simulation.ArmSimulation`` on the robot's model, at its home pose.
+        physics_period: Wall-clock period of physics steps between packets (s).
+
+    Returns:
+        The server; its ``port`` is the device path for the host. Call ``serve()``, then ``close()``.
+    """
+    if plant is None:
+        from sim.simulation import ArmSimulation
+
+        plant = ArmSimulation(robot.model_path, robot.joint_names, robot.home)
+    scripted = ScriptedHand(hand, robot.joint_names) if hand is not None else None
+    arm = EmulatedArm(robot, plant, time.perf_counter(), baud=baud, hand=scripted)
+    bus = Bus(arm.servos)
+    injector = FaultInjector(bus, faults)
+    return PtyServer(arm, bus, injector, baud=baud, physics_period=physics_period)

@@ -1,0 +1,194 @@
+"""Serve an emulated bus on a Linux pseudo-terminal, with wire time emulated at the configured baud.
+
+The host (the Dynamixel SDK through pyserial) opens the pty's slave side as if it were ``/dev/ttyUSB0``. The server
+keeps its own slave descriptor open for its whole life, so the master never sees a hang-up when the host closes and
+reopens the port (``PortHandler.setBaudRate`` does exactly that).
+
+Timing (8N1 = 10 bit times per byte, reference section 1.1): an instruction of ``n`` bytes occupies the wire for
+``10 n / baud`` seconds from when it is seen; each reply starts after the previous transmission plus the replying
+servo's Return Delay Time (plus any injected latency) and is written to the master in one piece at the moment its
+last byte would have arrived. Deadlines are absolute (``time.perf_counter``): the loop sleeps in ``select`` until
+shortly before a deadline, then spins. A pty has no baud rate, so a host opening the port at the wrong speed still
+talks to the emulator (a real bus would see garbage); that mismatch is not emulated.
+
+The simulated arm advances in wall-clock time: to "now" before every packet is executed and every
+``physics_period`` seconds in between.
+"""
+
+from __future__ import annotations
+
+import heapq
+import os
+import select
+import time
+import tty
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from sim.bus import packet as pk
+from sim.bus.arm import EmulatedArm
+from sim.bus.bus import Bus
+from sim.bus.faults import FaultInjector
+
+#: Wake this long before a reply deadline and spin for the rest (select oversleeps by up to ~0.1 ms when idle).
+SPIN_S = 0.0003
+BITS_PER_BYTE = 10
+
+
+@dataclass(order=True)
+class _Pending:
+    deadline: float
+    seq: int
+    data: bytes = field(compare=False)
+
+
+@dataclass
+class ServerStats:
+    """Counters of a running server (reported through the control channel).
+
+    Attributes:
+        packets: Instruction packets executed.
+        corrupt_packets: Instruction packets with a bad CRC.
+        replies: Status packets written to the host.
+        bytes_in: Bytes read from the host.
+        bytes_out: Bytes written to the host.
+        late_replies: Replies written more than 1 ms after their deadline (the host CPU was busy).
+    """
+
+    packets: int = 0
+    corrupt_packets: int = 0
+    replies: int = 0
+    bytes_in: int = 0
+    bytes_out: int = 0
+    late_replies: int = 0
+
+
+class PtyServer:
+    """The emulated bus behind a pseudo-terminal.
+
+    Args:
+        arm: The servos' bodies (stepped in wall-clock time).
+        bus: Instruction dispatch over the same servos.
+        faults: Fault injector applied to every reply.
+        baud: Emulated baud rate (bit/s) for wire time.
+        physics_period: Wall-clock period of the physics steps between packets (s).
+        clock: Monotonic clock (s); ``time.perf_counter`` by default.
+    """
+
+    def __init__(
+        self,
+        arm: EmulatedArm,
+        bus: Bus,
+        faults: FaultInjector,
+        baud: int = 1_000_000,
+        physics_period: float = 0.002,
+        clock: Callable[[], float] = time.perf_counter,
+    ) -> None:
+        self.arm = arm
+        self.bus = bus
+        self.faults = faults
+        self.baud = baud
+        self.byte_time = BITS_PER_BYTE / baud
+        self.physics_period = physics_period
+        self.clock = clock
+        self.stats = ServerStats()
+        self._parser = pk.InstructionParser()
+        self._pending: list[_Pending] = []
+        self._seq = 0
+        self._bus_free = 0.0
+        self._extra_fds: dict[int, Callable[[], None]] = {}
+        self._running = False
+        self._master, self._slave = os.openpty()
+        tty.setraw(self._slave)
+        os.set_blocking(self._master, False)
+        #: The slave device path to give the host, e.g. ``/dev/pts/3``.
+        self.port = os.ttyname(self._slave)
+
+    def add_reader(self, fd: int, callback: Callable[[], None]) -> None:
+        """Call ``callback`` from the serve loop whenever ``fd`` is readable (the control channel uses this)."""
+        self._extra_fds[fd] = callback
+
+    def remove_reader(self, fd: int) -> None:
+        """Stop watching ``fd``."""
+        self._extra_fds.pop(fd, None)
+
+    def stop(self) -> None:
+        """Ask :meth:`serve` to return (safe from a signal handler)."""
+        self._running = False
+
+    def close(self) -> None:
+        """Close the pty (both sides)."""
+        for fd in (self._master, self._slave):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+
+    def serve(self) -> None:
+        """Serve until :meth:`stop` is called."""
+        self._running = True
+        next_physics = self.clock() + self.physics_period
+        while self._running:
+            now = self.clock()
+            wake = next_physics
+            if self._pending:
+                wake = min(wake, self._pending[0].deadline - SPIN_S)
+            fds = [self._master, *self._extra_fds]
+            try:
+                readable, _, _ = select.select(fds, [], [], max(0.0, wake - now))
+            except InterruptedError:  # pragma: no cover - PEP 475 retries; kept for safety
+                continue
+            for fd in readable:
+                if fd == self._master:
+                    self._receive()
+                elif fd in self._extra_fds:
+                    self._extra_fds[fd]()
+            self._send_due()
+            now = self.clock()
+            if now >= next_physics:
+                self.arm.step(now)
+                self.bus.tick(now)
+                next_physics += self.physics_period
+                if next_physics < now:  # fell behind: do not try to catch up in a burst
+                    next_physics = now + self.physics_period
+
+    def _receive(self) -> None:
+        try:
+            data = os.read(self._master, 4096)
+        except (BlockingIOError, InterruptedError):
+            return
+        except OSError:  # EIO cannot happen while our slave fd is open; be defensive anyway
+            return
+        now = self.clock()
+        self.stats.bytes_in += len(data)
+        for received in self._parser.feed(data, now):
+            start = max(now, self._bus_free)
+            end = start + received.wire_size * self.byte_time
+            self.arm.step(now)
+            if isinstance(received, pk.CorruptPacket):
+                self.stats.corrupt_packets += 1
+            else:
+                self.stats.packets += 1
+            replies = self.faults.filter(self.bus.handle(received, now))
+            extra = self.faults.latency_s
+            for reply in replies:
+                start = end + reply.delay_s + extra
+                extra = 0.0
+                end = start + len(reply.data) * self.byte_time
+                self._seq += 1
+                heapq.heappush(self._pending, _Pending(end, self._seq, reply.data))
+            self._bus_free = end
+
+    def _send_due(self) -> None:
+        while self._pending and self._pending[0].deadline - SPIN_S <= self.clock():
+            item = heapq.heappop(self._pending)
+            while self.clock() < item.deadline:
+                pass  # spin for the last fraction of a millisecond: sleeping is too coarse
+            if self.clock() - item.deadline > 0.001:
+                self.stats.late_replies += 1
+            try:
+                os.write(self._master, item.data)
+            except (BlockingIOError, OSError):
+                continue
+            self.stats.replies += 1
+            self.stats.bytes_out += len(item.data)
