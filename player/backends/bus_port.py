@@ -1,0 +1,90 @@
+"""The SDK's PortHandler with three fixes for a control loop: real timeouts, a monotonic clock, no busy wait.
+
+``dynamixel_sdk.PortHandler`` (4.1.0) waits for a reply in a tight loop over a non-blocking pyserial port (one
+core at 100 % for the whole wait), times packets with ``time.time()`` (the wall clock jumps), and allows
+``bytes * 10/baud + 2*LATENCY_TIMER + 2`` ms with the module constant ``LATENCY_TIMER = 16`` -- so one missing
+reply costs ~35 ms, three and a half 100 Hz ticks. This subclass keeps the SDK's packet logic untouched and
+changes only the port:
+
+- ``latency_ms`` per port replaces the module constant (patching ``dynamixel_sdk.port_handler.LATENCY_TIMER``
+  would change every port in the process). Default: the adapter's own FTDI latency timer when Linux exposes it
+  (``/sys/bus/usb-serial/devices/<tty>/latency_timer``) -- a reply can be held that long in the adapter -- else
+  :data:`DEFAULT_LATENCY_MS` (a pseudo-terminal has no such buffer). With the recommended 1 ms setting a lost
+  reply costs ``wire time + 4 ms``, so a retry still fits in a 10 ms tick.
+- ``readPort`` waits in ``select()`` until bytes arrive or the packet deadline passes, instead of spinning.
+- ``getCurrentTime`` is ``time.monotonic()`` in milliseconds.
+"""
+
+from __future__ import annotations
+
+import os
+import select
+import time
+from pathlib import Path
+
+from dynamixel_sdk import PortHandler
+
+DEFAULT_LATENCY_MS = 1.0
+#: Slack on top of wire time and twice the latency (the SDK's own figure).
+TIMEOUT_SLACK_MS = 2.0
+SYSFS_USB_SERIAL = Path("/sys/bus/usb-serial/devices")
+
+
+def latency_timer_path(port: str) -> Path:
+    """Where Linux exposes the USB-serial adapter's latency timer for ``port`` (may not exist)."""
+    return SYSFS_USB_SERIAL / Path(os.path.realpath(port)).name / "latency_timer"
+
+
+def adapter_latency_ms(port: str) -> int | None:
+    """The adapter's latency timer (ms), or None when the port is not a USB-serial adapter (e.g. a pty)."""
+    try:
+        return int(latency_timer_path(port).read_text().strip())
+    except (OSError, ValueError):
+        return None
+
+
+class BusPort(PortHandler):  # type: ignore[misc]
+    """A ``PortHandler`` with per-port latency, a monotonic clock and a sleeping wait (see the module doc).
+
+    Args:
+        port_name: Serial device path.
+        latency_ms: Reply latency allowed twice in every timeout; None = the adapter's latency timer, else
+            :data:`DEFAULT_LATENCY_MS`.
+    """
+
+    def __init__(self, port_name: str, latency_ms: float | None = None) -> None:
+        super().__init__(port_name)
+        if latency_ms is None:
+            adapter = adapter_latency_ms(port_name)
+            latency_ms = float(adapter) if adapter is not None else DEFAULT_LATENCY_MS
+        self.latency_ms = latency_ms
+        #: Extra milliseconds added to the next timeout only (e.g. Return Delay Time x replies).
+        self.extra_timeout_ms = 0.0
+
+    def getCurrentTime(self) -> float:  # noqa: N802 (SDK name)
+        """Milliseconds on the monotonic clock."""
+        return time.monotonic() * 1000.0
+
+    def setPacketTimeout(self, packet_length: int) -> None:  # noqa: N802 (SDK name)
+        """Start a reply deadline for ``packet_length`` expected bytes."""
+        self.packet_start_time = self.getCurrentTime()
+        self.packet_timeout = (
+            self.tx_time_per_byte * packet_length
+            + 2.0 * self.latency_ms
+            + TIMEOUT_SLACK_MS
+            + self.extra_timeout_ms
+        )
+
+    def readPort(self, length: int) -> bytes:  # noqa: N802 (SDK name)
+        """Up to ``length`` bytes: whatever is buffered, else wait (sleeping) until some arrive or the deadline."""
+        if length <= 0 or self.ser is None:
+            return b""
+        fd = self.ser.fileno()
+        wait_s = max(0.0, (self.packet_start_time + self.packet_timeout - self.getCurrentTime()) / 1000.0)
+        ready, _, _ = select.select([fd], [], [], wait_s)
+        if not ready:
+            return b""
+        try:
+            return os.read(fd, length)
+        except BlockingIOError:
+            return b""

@@ -1,0 +1,534 @@
+"""The Dynamixel backend: a robot's joints driven over one Protocol 2.0 bus through dynamixel-sdk.
+
+Lifecycle (plain class): ``open()`` locks the port, finds every servo (all missing IDs and wrong models in one
+error), refuses servos with a hardware error, configures them with acknowledged writes, arms the bus watchdog and
+switches torque on; each tick ``send()`` is ONE unacknowledged Sync Write of the goal positions and ``read()`` ONE
+(Fast) Sync Read of present velocity + position; ``close()`` always leaves the bus safe.
+
+Faults. A failed read is retried while another attempt still fits in the tick (``dt`` from the start of
+``read()``); a tick whose read fails returns the last good state and is counted. After
+``robot.bus.max_consecutive_failures`` failed ticks in a row, or when a servo reports a hardware error (the
+Alert bit in any status packet, or Hardware Error Status polled every ``check_every`` ticks), the backend makes
+a safe stop per ``robot.bus.on_fault`` (``hold``: torque stays on at the last goal; ``torque_off``) and raises
+one error naming the servo and joint (:class:`~player.errors.ServoHardwareError`) or the servos that stopped
+answering (:class:`~player.errors.CommunicationError`). A tripped bus watchdog (the host was silent too long
+while playing) is a fault too: the servo has stopped and would ignore further goals.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from collections.abc import Sequence
+
+from player.backends.base import Backend, JointState
+from player.backends.control_table import (
+    BUS_WATCHDOG,
+    DRIVE_MODE,
+    DRIVE_MODE_DEFAULT,
+    GOAL_POSITION,
+    HARDWARE_ERROR_STATUS,
+    MAX_POSITION_LIMIT,
+    MIN_POSITION_LIMIT,
+    MODELS,
+    OPERATING_MODE,
+    OPERATING_MODE_POSITION,
+    PRESENT_POSITION,
+    PRESENT_VELOCITY_POSITION,
+    PROFILE_ACCELERATION,
+    PROFILE_VELOCITY,
+    RETURN_DELAY_TIME,
+    RETURN_DELAY_UNIT_US,
+    TORQUE_ENABLE,
+    WATCHDOG_TRIPPED,
+    PositionMapping,
+    Register,
+    decode_hardware_error,
+    model_name,
+    return_delay_units,
+    watchdog_units,
+)
+from player.backends.port_lock import PortLock
+from player.backends.servo_bus import ServoBus, SyncReader, SyncReadFailure, SyncWriter
+from player.errors import (
+    BackendError,
+    CommunicationError,
+    PlayerError,
+    PlayerWarning,
+    ServoHardwareError,
+    UnknownNameError,
+)
+from player.robot import Robot
+
+
+class DynamixelBackend(Backend):
+    """A robot's joints on a Dynamixel X-series bus (see the module docstring for the fault policy).
+
+    Args:
+        robot: The robot description (joints, servo IDs and models, bus settings).
+        port: Serial device; default ``robot.bus.port``.
+        baud: Baud rate; default ``robot.bus.baud``.
+        dt: Control period (s): the budget for retrying a failed read within one tick.
+        latency_ms: Reply latency allowed in timeouts (None = the adapter's latency timer, or 1 ms for a pty).
+        check_every: Ticks between polls of Hardware Error Status (and, offset by half, of the watchdog).
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        port: str | None = None,
+        baud: int | None = None,
+        dt: float = 0.01,
+        latency_ms: float | None = None,
+        check_every: int = 50,
+    ) -> None:
+        self.robot = robot
+        self.joint_names = robot.joint_names
+        self.port_name = port or robot.bus.port
+        self.baud = baud or robot.bus.baud
+        self.dt = dt
+        self.latency_ms = latency_ms
+        self.check_every = max(2, check_every)
+        self._ids = tuple(j.servo.id for j in robot.joints)
+        self._models = tuple(MODELS[j.servo.model] for j in robot.joints)
+        self._maps = tuple(PositionMapping(j.servo.offset_rad, j.servo.direction) for j in robot.joints)
+        # Validated now, so that a bad robot file fails before the port is touched.
+        self._limits = tuple(
+            m.pulse_limits(j.lower, j.upper, j.name) for m, j in zip(self._maps, robot.joints, strict=True)
+        )
+        self._watchdog = watchdog_units(robot.bus.watchdog_s)
+        self._return_delay = return_delay_units(robot.bus.return_delay_us)
+        self._lock = PortLock(self.port_name)
+        self._bus: ServoBus | None = None
+        self._reader: SyncReader | None = None
+        self._writer: SyncWriter | None = None
+        self._polls: dict[Register, SyncReader] = {}
+        self._fast = False
+        self._firmware: dict[int, int] = {}
+        self._torque = [False] * len(self._ids)
+        self._last = JointState(robot.home, (0.0,) * len(self._ids))
+        self._fault: PlayerError | None = None
+        self._first_send = True
+        self._clamp_warned: set[str] = set()
+        self._consecutive_failures = 0
+        #: Running mean duration of a successful read (s), for the retry budget.
+        self._read_s = 0.002
+        self._counts = dict.fromkeys(
+            ("ticks", "sends", "read_retries", "failed_ticks", "clamped_setpoints", "hardware_checks",
+             "check_failures", "watchdog_rearms"),
+            0,
+        )  # fmt: skip
+
+    # -- lifecycle ----------------------------------------------------------------------------------------
+
+    def open(self) -> None:
+        """Lock the port, find and configure every servo, arm the watchdog, torque on.
+
+        Raises:
+            PortBusyError: Another player holds the port.
+            CommunicationError: Servos missing or of the wrong model (all listed), or a refused write.
+            ServoHardwareError: A servo already reports a hardware error.
+        """
+        if self._bus is not None:
+            return
+        self._lock.acquire()
+        names = {j.servo.id: j.name for j in self.robot.joints}
+        try:
+            self._bus = ServoBus(self.port_name, self.baud, names=names, latency_ms=self.latency_ms)
+            self._bus.open()
+            self._find_servos()
+            self._check_hardware(self._ids)
+            self._configure()
+            self._last = self._read_once_at_open()
+        except BaseException:
+            self._abort_open()
+            raise
+
+    def close(self) -> None:
+        """Disarm the watchdog, torque off if configured (else hold), close the port, release the lock.
+
+        Idempotent, and safe after any error; problems while making the bus safe become a PlayerWarning.
+        """
+        bus = self._bus
+        if bus is None:
+            return
+        problems: list[str] = []
+        try:
+            if bus.is_open:
+                torque_off = self.robot.bus.torque_off_on_close
+                for i, servo_id in enumerate(self._ids):
+                    try:
+                        bus.write(servo_id, BUS_WATCHDOG, 0, attempts=2)
+                        if torque_off and self._torque[i]:
+                            bus.write(servo_id, TORQUE_ENABLE, 0, attempts=2)
+                            self._torque[i] = False
+                    except PlayerError as exc:
+                        problems.append(str(exc))
+        finally:
+            self._release()
+        if problems:
+            warnings.warn(
+                "dynamixel: the bus may not be safe after close: " + "; ".join(problems),
+                PlayerWarning,
+                stacklevel=2,
+            )
+
+    def _abort_open(self) -> None:
+        """A failed open leaves the bus as it found it, or safer: torque off and watchdog off where we set them."""
+        bus = self._bus
+        if bus is not None and bus.is_open:
+            for i, servo_id in enumerate(self._ids):
+                if self._torque[i]:
+                    try:
+                        bus.write(servo_id, TORQUE_ENABLE, 0, attempts=2)
+                        bus.write(servo_id, BUS_WATCHDOG, 0, attempts=2)
+                        self._torque[i] = False
+                    except PlayerError:
+                        pass
+        self._release()
+
+    def _release(self) -> None:
+        if self._bus is not None:
+            self._bus.close()
+        self._bus = None
+        self._reader = None
+        self._writer = None
+        self._lock.release()
+
+    # -- open() steps --------------------------------------------------------------------------------------
+
+    def _find_servos(self) -> None:
+        bus = self._require_bus()
+        problems = []
+        for joint, servo_id, model in zip(self.robot.joints, self._ids, self._models, strict=True):
+            ping = bus.ping(servo_id)
+            if ping is None:
+                problems.append(f"servo {servo_id} ({joint.name}) does not answer")
+            elif ping.model_number != model.model_number:
+                problems.append(
+                    f"servo {servo_id} ({joint.name}) is a {model_name(ping.model_number)}, expected {model.name}"
+                )
+            else:
+                self._firmware[servo_id] = ping.firmware
+        if problems:
+            raise CommunicationError(
+                f"{self.port_name} at {self.baud} baud: " + "; ".join(problems) + " (try `player scan --port "
+                f"{self.port_name} --all-bauds`)"
+            )
+        self._fast = self.robot.bus.fast_sync_read and all(
+            m.supports_fast_sync_read(self._firmware[i]) for i, m in zip(self._ids, self._models, strict=True)
+        )
+
+    def _configure(self) -> None:
+        """Acknowledged writes: a refused or lost configuration write must stop us before anything moves."""
+        bus = self._require_bus()
+        for i, servo_id in enumerate(self._ids):
+            bus.write(servo_id, TORQUE_ENABLE, 0)  # EEPROM items below are writable only with torque off
+            self._torque[i] = False
+            bus.write(
+                servo_id, BUS_WATCHDOG, 0
+            )  # clears a tripped watchdog (goals are refused while tripped)
+            low, high = self._limits[i]
+            for register, value in (
+                (OPERATING_MODE, OPERATING_MODE_POSITION),
+                (DRIVE_MODE, DRIVE_MODE_DEFAULT),
+                (RETURN_DELAY_TIME, self._return_delay),
+                (MIN_POSITION_LIMIT, low),
+                (MAX_POSITION_LIMIT, high),
+            ):
+                self._ensure_eeprom(servo_id, register, value)
+            bus.write(servo_id, PROFILE_VELOCITY, 0)  # no servo-side profile: the player shapes the motion
+            bus.write(servo_id, PROFILE_ACCELERATION, 0)
+        rdt_us = self._return_delay * RETURN_DELAY_UNIT_US
+        self._reader = bus.sync_reader(
+            PRESENT_VELOCITY_POSITION, self._ids, fast=self._fast, return_delay_us=rdt_us
+        )
+        self._writer = bus.sync_writer(GOAL_POSITION, self._ids)
+        self._polls = {
+            r: bus.sync_reader(r, self._ids, fast=self._fast) for r in (HARDWARE_ERROR_STATUS, BUS_WATCHDOG)
+        }
+        # Goal = present position (clamped) before torque on, so nothing jumps to a stale goal.
+        for i, servo_id in enumerate(self._ids):
+            present = bus.read(servo_id, PRESENT_POSITION)
+            low, high = self._limits[i]
+            goal = min(max(present, low), high)
+            if goal != present:
+                joint = self.robot.joints[i]
+                warnings.warn(
+                    f"dynamixel: joint {joint.name} is at {self._maps[i].rad(present):.3f} rad, outside its limits; "
+                    f"torque on moves it to {self._maps[i].rad(goal):.3f} rad",
+                    PlayerWarning,
+                    stacklevel=3,
+                )
+            bus.write(servo_id, GOAL_POSITION, goal)
+            bus.write(servo_id, BUS_WATCHDOG, self._watchdog)  # active only while torque is on
+            bus.write(servo_id, TORQUE_ENABLE, 1)
+            self._torque[i] = True
+
+    def _ensure_eeprom(self, servo_id: int, register: Register, value: int) -> None:
+        """Write an EEPROM item only when it differs (flash wears; every open would rewrite it)."""
+        bus = self._require_bus()
+        if bus.read(servo_id, register) != value:
+            bus.write(servo_id, register, value)
+
+    def _read_once_at_open(self) -> JointState:
+        reader = self._reader
+        assert reader is not None
+        try:
+            return self._decode(reader.read())
+        except SyncReadFailure:
+            if not self._fast:
+                raise
+        # Fast Sync Read failed although the firmware should support it: fall back to plain Sync Read.
+        warnings.warn("dynamixel: Fast Sync Read failed; using plain Sync Read", PlayerWarning, stacklevel=3)
+        self._fast = False
+        bus = self._require_bus()
+        rdt_us = self._return_delay * RETURN_DELAY_UNIT_US
+        self._reader = bus.sync_reader(
+            PRESENT_VELOCITY_POSITION, self._ids, fast=False, return_delay_us=rdt_us
+        )
+        self._polls = {r: bus.sync_reader(r, self._ids, fast=False) for r in self._polls}
+        return self._decode(self._reader.read())
+
+    # -- per tick -----------------------------------------------------------------------------------------
+
+    def send(self, positions: Sequence[float]) -> None:
+        """Send goal positions (rad) in ONE unacknowledged Sync Write; beyond-limit values are clamped and counted.
+
+        Raises:
+            BackendError: Wrong number of positions, a non-finite value, or the backend stopped after a fault.
+        """
+        self._check_usable()
+        if len(positions) != len(self._ids):
+            raise BackendError(
+                f"expected {len(self._ids)} positions ({', '.join(self.joint_names)}), got {len(positions)}"
+            )
+        pulses = []
+        for i, rad in enumerate(positions):
+            if not math.isfinite(rad):
+                raise BackendError(f"non-finite setpoint {rad} for joint {self.joint_names[i]}; nothing sent")
+            p = self._maps[i].pulses(rad)
+            low, high = self._limits[i]
+            if p < low or p > high:
+                p = low if p < low else high
+                self._note_clamp(i)
+            pulses.append(p)
+        if self._first_send:
+            self._rearm_watchdog_if_tripped()
+            self._first_send = False
+        writer = self._writer
+        assert writer is not None
+        writer.send(pulses)
+        self._counts["sends"] += 1
+
+    def read(self) -> JointState:
+        """Present positions (rad) and velocities (rad/s) from ONE (Fast) Sync Read, retried within the tick.
+
+        Raises:
+            CommunicationError: After ``max_consecutive_failures`` failed ticks (after a safe stop).
+            ServoHardwareError: When a servo reports a hardware error (after a safe stop).
+        """
+        self._check_usable()
+        reader = self._reader
+        bus = self._require_bus()
+        assert reader is not None
+        counts = self._counts
+        counts["ticks"] += 1
+        start = time.perf_counter()
+        while True:
+            attempt = time.perf_counter()
+            try:
+                state = self._decode(reader.read())
+                break
+            except SyncReadFailure as exc:
+                # Retry while a successful read (much shorter than a timed-out one) still fits in the tick.
+                if time.perf_counter() + self._read_s <= start + self.dt:
+                    counts["read_retries"] += 1
+                    continue
+                return self._failed_tick(exc)
+        self._read_s += 0.1 * (time.perf_counter() - attempt - self._read_s)
+        self._consecutive_failures = 0
+        self._last = state
+        if bus.alerts:
+            self._check_hardware(sorted(bus.alerts))
+        tick = counts["ticks"]
+        if tick % self.check_every == 0:
+            self._poll(HARDWARE_ERROR_STATUS)
+        elif tick % self.check_every == self.check_every // 2:
+            self._poll(BUS_WATCHDOG)
+        return state
+
+    def _decode(self, blocks: list[list[int]]) -> JointState:
+        positions = []
+        velocities = []
+        for mapping, data in zip(self._maps, blocks, strict=True):
+            # Present Velocity (128, 4 B) then Present Position (132, 4 B), both two's complement.
+            velocities.append(mapping.rad_s(int.from_bytes(bytes(data[0:4]), "little", signed=True)))
+            positions.append(mapping.rad(int.from_bytes(bytes(data[4:8]), "little", signed=True)))
+        return JointState(tuple(positions), tuple(velocities))
+
+    def _failed_tick(self, failure: SyncReadFailure) -> JointState:
+        self._counts["failed_ticks"] += 1
+        self._consecutive_failures += 1
+        if self._consecutive_failures >= self.robot.bus.max_consecutive_failures:
+            self._stop(self._diagnose(failure))
+        return self._last
+
+    def _note_clamp(self, index: int) -> None:
+        self._counts["clamped_setpoints"] += 1
+        name = self.joint_names[index]
+        if name not in self._clamp_warned:
+            self._clamp_warned.add(name)
+            warnings.warn(
+                f"dynamixel: setpoint for joint {name} beyond its limits; clamped (counted in stats)",
+                PlayerWarning,
+                stacklevel=3,
+            )
+
+    # -- faults -------------------------------------------------------------------------------------------
+
+    def _poll(self, register: Register) -> None:
+        """A low-rate 1-byte Sync Read of Hardware Error Status or Bus Watchdog for every servo."""
+        bus = self._require_bus()
+        try:
+            values = [register.decode(d) for d in self._polls[register].read()]
+        except SyncReadFailure:
+            self._counts["check_failures"] += 1
+            return
+        self._counts["hardware_checks"] += 1
+        if register == HARDWARE_ERROR_STATUS:
+            for servo_id, status in zip(self._ids, values, strict=True):
+                if status:
+                    self._stop(self._hardware_error(servo_id, status))
+        else:
+            tripped = [i for i, v in zip(self._ids, values, strict=True) if v == WATCHDOG_TRIPPED]
+            if tripped:
+                self._stop(
+                    CommunicationError(
+                        f"bus watchdog expired on {', '.join(bus.describe(i) for i in tripped)}: the host sent "
+                        f"nothing for more than {self.robot.bus.watchdog_s * 1000:g} ms and the servos stopped"
+                    )
+                )
+
+    def _check_hardware(self, ids: Sequence[int]) -> None:
+        """Read Hardware Error Status of ``ids`` one by one; raise (after a safe stop when open) on the first."""
+        bus = self._require_bus()
+        bus.alerts.difference_update(ids)
+        for servo_id in ids:
+            status = bus.read(servo_id, HARDWARE_ERROR_STATUS)
+            if status:
+                error = self._hardware_error(servo_id, status)
+                if self._reader is None:
+                    raise error  # still in open(): nothing was switched on
+                self._stop(error)
+
+    def _hardware_error(self, servo_id: int, status: int) -> ServoHardwareError:
+        joint = self.robot.joints[self._ids.index(servo_id)].name
+        return ServoHardwareError(servo_id, joint, decode_hardware_error(status))
+
+    def _diagnose(self, failure: SyncReadFailure) -> PlayerError:
+        """After persistent read failures: ping everyone, prefer a hardware error, else name who is silent."""
+        bus = self._require_bus()
+        silent = [i for i in self._ids if bus.ping(i) is None]
+        answering = [i for i in self._ids if i not in silent]
+        for servo_id in answering:
+            try:
+                status = bus.read(servo_id, HARDWARE_ERROR_STATUS, attempts=1)
+            except CommunicationError:
+                continue
+            if status:
+                return self._hardware_error(servo_id, status)
+        limit = self.robot.bus.max_consecutive_failures
+        if silent:
+            who = ", ".join(bus.describe(i) for i in silent)
+            return CommunicationError(
+                f"{limit} consecutive failed reads ({failure.reason}); not answering: {who}"
+            )
+        who = ", ".join(bus.describe(i) for i in failure.missing)
+        return CommunicationError(
+            f"{limit} consecutive failed reads ({failure.reason}) for {who}; every servo still answers pings "
+            "(replies lost or corrupt: check cabling, power and termination)"
+        )
+
+    def _stop(self, error: PlayerError) -> None:
+        """Safe stop per ``robot.bus.on_fault``, remember the fault, raise it."""
+        self._fault = error
+        if self.robot.bus.on_fault == "torque_off" and self._bus is not None:
+            for i, servo_id in enumerate(self._ids):
+                try:
+                    self._bus.write(servo_id, TORQUE_ENABLE, 0, attempts=1)
+                    self._torque[i] = False
+                except PlayerError:
+                    pass  # a silent servo cannot be switched off; its watchdog stops it
+        raise error
+
+    def _rearm_watchdog_if_tripped(self) -> None:
+        """Before the first goal: a pause between open() and playback may have tripped the watchdog; re-arm it."""
+        bus = self._require_bus()
+        try:
+            values = self._polls[BUS_WATCHDOG].read()
+        except SyncReadFailure:
+            return
+        for servo_id, data in zip(self._ids, values, strict=True):
+            if BUS_WATCHDOG.decode(data) == WATCHDOG_TRIPPED:
+                bus.write(servo_id, BUS_WATCHDOG, 0)
+                bus.write(servo_id, BUS_WATCHDOG, self._watchdog)
+                self._counts["watchdog_rearms"] += 1
+
+    def _check_usable(self) -> None:
+        if self._fault is not None:
+            raise BackendError(f"the Dynamixel backend stopped after a fault: {self._fault}")
+        if self._bus is None:
+            raise BackendError(
+                "the Dynamixel backend is not open (call open() or use it as a context manager)"
+            )
+
+    def _require_bus(self) -> ServoBus:
+        if self._bus is None:
+            raise BackendError("the Dynamixel backend is not open")
+        return self._bus
+
+    # -- teach support and counters -----------------------------------------------------------------------
+
+    def set_torque(self, enabled: bool, joints: Sequence[str] | None = None) -> None:
+        """Switch torque on or off (acknowledged writes). Switching on first sets goal = present position.
+
+        The bus watchdog only runs while torque is on, so a limp joint never trips it.
+
+        Raises:
+            UnknownNameError: For a joint name the robot does not have.
+            CommunicationError: When a servo does not acknowledge.
+        """
+        self._check_usable()
+        bus = self._require_bus()
+        names = self.joint_names if joints is None else tuple(joints)
+        for name in names:
+            if name not in self.joint_names:
+                raise UnknownNameError("joint", name, self.joint_names)
+        for name in names:
+            i = self.joint_names.index(name)
+            servo_id = self._ids[i]
+            if enabled:
+                low, high = self._limits[i]
+                present = bus.read(servo_id, PRESENT_POSITION)
+                bus.write(servo_id, GOAL_POSITION, min(max(present, low), high))
+            bus.write(servo_id, TORQUE_ENABLE, 1 if enabled else 0)
+            self._torque[i] = enabled
+
+    @property
+    def fast_sync_read(self) -> bool:
+        """Whether the per-tick read uses Fast Sync Read (decided at open from the servos' firmware)."""
+        return self._fast
+
+    @property
+    def firmware(self) -> dict[int, int]:
+        """Firmware version per servo ID (known after open)."""
+        return dict(self._firmware)
+
+    def stats(self) -> dict[str, float]:
+        """Counters: ticks, sends, read_retries, failed_ticks, clamped_setpoints, hardware_checks, ... ."""
+        out = {k: float(v) for k, v in self._counts.items()}
+        out["fast_sync_read"] = float(self._fast)
+        return out
