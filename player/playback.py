@@ -168,7 +168,11 @@ class Playback:
         target_frame = RobotFrame(self.motion, robot, hold=present) if opts.lead_s is not None else None
         times = animation_times(opts, self.motion.duration)
         first = frame(times[0])
-        ramp_points = ramp(present, first, joints, dt)[:-1]
+        # Arrive at the first frame with the speed the animation starts with (one tick's difference), so the
+        # hand-over from the soft start is smooth even when the first key is not at rest.
+        following = frame(times[1]) if len(times) > 1 else first
+        start_velocity = [(b - a) / dt for a, b in zip(first, following, strict=True)]
+        ramp_points = ramp(present, first, joints, dt, end_velocity=start_velocity)[:-1]
         n_ramp = len(ramp_points)
         n_anim = len(times)
         t_step = dt * opts.speed

@@ -234,12 +234,21 @@ class SafetyFilter:
 
 
 def ramp(
-    start: Sequence[float], goal: Sequence[float], joints: Sequence[JointSpec], dt: float, margin: float = 0.8
+    start: Sequence[float],
+    goal: Sequence[float],
+    joints: Sequence[JointSpec],
+    dt: float,
+    margin: float = 0.8,
+    end_velocity: Sequence[float] | None = None,
 ) -> list[list[float]]:
-    """Plan a smooth rest-to-rest move (minimum-jerk quintic, all joints arriving together) within the limits.
+    """Plan a smooth move from rest at ``start`` to ``goal`` (all joints arriving together) within the limits.
 
-    The duration is the shortest for which every joint stays under ``margin`` times its speed and acceleration
-    limits: a quintic over distance D and time T peaks at 1.875 D/T and 5.774 D/T^2.
+    Without ``end_velocity`` the move is a minimum-jerk quintic ending at rest; its duration is the shortest for
+    which every joint stays under ``margin`` times its speed and acceleration limits (a quintic over distance D
+    and time T peaks at 1.875 D/T and 5.774 D/T^2). With ``end_velocity`` (rad/s: the speed the motion that
+    follows starts with) the move is a cubic Hermite arriving at that speed, lengthened until its sampled speed,
+    acceleration and positions respect the limits, so the hand-over to a motion that starts moving is smooth
+    too; when no such cubic is found within 30 s the quintic is used.
 
     Returns:
         The setpoints of each tick after the start, the last one equal to ``goal``; empty when the poses
@@ -256,12 +265,62 @@ def ramp(
             math.sqrt(5.7735 * d / (margin * spec.acceleration_limit)),
         )
     n = max(1, math.ceil(duration / dt - 1e-9))
+    if end_velocity is not None and any(abs(v) > 1e-12 for v in end_velocity):
+        while n * dt <= 30.0:
+            points = _hermite_ramp(start, goal, end_velocity, n, dt)
+            if _within_limits(start, points, end_velocity, joints, dt, margin):
+                return points
+            n = max(n + 1, math.ceil(n * 1.15))
     points = []
     for k in range(1, n + 1):
         s = k / n
         blend = s * s * s * (10 - 15 * s + 6 * s * s)
         points.append([a + (b - a) * blend for a, b in zip(start, goal, strict=True)])
     return points
+
+
+def _hermite_ramp(
+    start: Sequence[float], goal: Sequence[float], end_velocity: Sequence[float], n: int, dt: float
+) -> list[list[float]]:
+    """Cubic Hermite from (start, 0) to (goal, end_velocity) over n ticks."""
+    duration = n * dt
+    points = []
+    for k in range(1, n + 1):
+        s = k / n
+        h01 = s * s * (3 - 2 * s)
+        h11 = s * s * (s - 1)
+        points.append(
+            [
+                a + (b - a) * h01 + duration * v * h11
+                for a, b, v in zip(start, goal, end_velocity, strict=True)
+            ]
+        )
+    return points
+
+
+def _within_limits(
+    start: Sequence[float],
+    points: Sequence[Sequence[float]],
+    end_velocity: Sequence[float],
+    joints: Sequence[JointSpec],
+    dt: float,
+    margin: float,
+) -> bool:
+    """Check a planned ramp tick by tick, including the hand-over to the motion that follows."""
+    prev = list(start)
+    prev_v = [0.0] * len(prev)
+    for p in [*points, [q + v * dt for q, v in zip(points[-1], end_velocity, strict=True)]]:
+        for j, spec in enumerate(joints):
+            v = (p[j] - prev[j]) / dt
+            if not spec.lower <= p[j] <= spec.upper and abs(p[j] - points[-1][j]) > 1e-12:
+                return False
+            if abs(v) > margin * spec.velocity_limit and abs(v) > abs(end_velocity[j]) + 1e-12:
+                return False
+            if abs(v - prev_v[j]) > margin * spec.acceleration_limit * dt:
+                return False
+            prev_v[j] = v
+        prev = p
+    return True
 
 
 def stop_ramp(

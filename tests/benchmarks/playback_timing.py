@@ -1,0 +1,170 @@
+"""Benchmark: real-time loop timing on the sim backend, fast-mode speed, and what --lead auto buys.
+
+Run: python tests/benchmarks/playback_timing.py [--seconds 10] [--skip-rt]
+
+Prints, measured in one run:
+  1. p50 / p99 / p99.9 lateness, late and missed ticks, and CPU use of the playback loop (demo animation on the
+     sim backend, MonotonicClock) at 500 Hz and 1 kHz, beside a plain `time.sleep(dt)` loop and a sleep-until-
+     deadline loop at the same rates; with and without SCHED_FIFO (opt-in --rt-priority) where allowed.
+  2. Fast mode (FakeClock): simulated seconds per wall second for the 6-DOF arm at 500 Hz control.
+  3. --lead auto on the demo: RMS error between the animation and the measured motion, without and with lead.
+Targets (issue 3): 500 Hz p99 lateness <= 50 us and <= 2 missed ticks in 10,000; fast >= 100x real time;
+lead auto cuts the RMS error >= 3x.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import resource
+import time
+import warnings
+
+import numpy as np
+
+from player.animation import load_animation
+from player.clock import FakeClock, MonotonicClock
+from player.motion import build_motion
+from player.playback import Playback, PlaybackOptions
+from player.robot import configs_dir, load_robot
+from player.telemetry import Telemetry
+from sim.backend import SimBackend
+
+DEMO = configs_dir() / "animations" / "demo.yaml"
+
+
+def cpu_seconds() -> float:
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
+def sleep_loop(rate: float, seconds: float) -> tuple[np.ndarray, int, float]:
+    """The naive loop: work, then time.sleep(dt). Lateness is measured against the ideal t0 + k*dt."""
+    dt = 1.0 / rate
+    n = int(seconds * rate)
+    late = np.empty(n)
+    t0 = time.perf_counter()
+    c0 = cpu_seconds()
+    for k in range(n):
+        late[k] = time.perf_counter() - (t0 + k * dt)
+        time.sleep(dt)
+    return late, 0, (cpu_seconds() - c0) / (time.perf_counter() - t0)
+
+
+def player_loop(rate: float, seconds: float) -> tuple[np.ndarray, int, float]:
+    robot = load_robot()
+    animation = load_animation(DEMO)
+    options = PlaybackOptions(rate=rate, loops=max(1, math.ceil(seconds / animation.duration)))
+    motion = build_motion(animation, robot, rate).motion
+    backend = SimBackend(robot, dt=options.dt)
+    telemetry = Telemetry(robot.joint_names)
+    limit = int(seconds * rate)
+    with backend:
+        playback = Playback(motion, robot, backend, MonotonicClock(), options, telemetry)
+        playback.on_tick = lambda t, k: playback.request_stop() if k >= limit else None
+        t0 = time.perf_counter()
+        c0 = cpu_seconds()
+        summary = playback.run()
+        cpu = (cpu_seconds() - c0) / (time.perf_counter() - t0)
+    return np.asarray(telemetry.lateness), summary.missed_ticks, cpu
+
+
+def row(name: str, late: np.ndarray, missed: int, cpu: float, rate: float) -> str:
+    us = late * 1e6
+    p50, p99, p999 = np.percentile(us, [50, 99, 99.9])
+    late_ticks = int(np.sum(late > 0.1 / rate))
+    return (
+        f"{name:<34}{p50:>9.1f}{p99:>10.1f}{p999:>11.1f}{us.max():>11.1f}{late_ticks:>7}{missed:>8}"
+        f"{len(late):>8}{cpu * 100:>7.0f}%"
+    )
+
+
+def timing(seconds: float, skip_rt: bool) -> None:
+    print(f"1. lateness over {seconds:g} s (us); late = more than 10% of a period; cpu = process CPU / wall")
+    print(f"{'loop':<34}{'p50':>9}{'p99':>10}{'p99.9':>11}{'max':>11}{'late':>7}{'missed':>8}{'ticks':>8}{'cpu':>8}")
+    modes = [("normal", None)]
+    if not skip_rt:
+        modes.append(("SCHED_FIFO 50", 50))
+    for label, prio in modes:
+        if prio is not None:
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+            except OSError as exc:
+                print(f"   ({label} not available: {exc})")
+                continue
+        for rate in (500.0, 1000.0):
+            print(row(f"time.sleep(dt) {rate:g} Hz [{label}]", *sleep_loop(rate, seconds), rate))
+            print(row(f"player on sim {rate:g} Hz [{label}]", *player_loop(rate, seconds), rate))
+        if prio is not None:
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+
+
+def fast_mode() -> None:
+    robot = load_robot()
+    animation = load_animation(DEMO)
+    rate = 500.0
+    options = PlaybackOptions(rate=rate, loops=3)
+    motion = build_motion(animation, robot, rate).motion
+    factors = []
+    for _ in range(3):
+        backend = SimBackend(robot, dt=options.dt)
+        with backend:
+            playback = Playback(motion, robot, backend, FakeClock(), options)
+            t0 = time.perf_counter()
+            summary = playback.run()
+            wall = time.perf_counter() - t0
+        factors.append(summary.ticks * options.dt / wall)
+    print(
+        f"2. fast mode, 6-DOF arm at {rate:g} Hz: {np.median(factors):.0f}x real time "
+        f"(runs: {', '.join(f'{f:.0f}x' for f in factors)}; target >= 100x)"
+    )
+
+
+def lead() -> None:
+    robot = load_robot()
+    animation = load_animation(DEMO)
+    rate = 100.0
+    motion = build_motion(animation, robot, rate).motion
+    results = {}
+    for label, lead_s in (("no lead", None), ("--lead auto", tuple(j.lag_s for j in robot.joints))):
+        options = PlaybackOptions(rate=rate, lead_s=lead_s)
+        telemetry = Telemetry(robot.joint_names)
+        backend = SimBackend(robot, dt=options.dt, initial_positions=robot.home)
+        with backend:
+            Playback(motion, robot, backend, FakeClock(), options, telemetry).run()
+        t = np.asarray(telemetry.times)
+        meas = np.asarray(telemetry.measured)
+        keep = (t >= 0) & (t <= motion.duration)
+        target = np.asarray([_full(motion, robot, x) for x in t[keep]])
+        err = meas[keep] - target
+        results[label] = np.sqrt(np.mean(err**2, axis=0))
+    print("3. RMS error between the animation and the measured motion (deg), demo at 100 Hz")
+    print(f"{'joint':<14}{'no lead':>10}{'lead auto':>11}{'ratio':>8}")
+    for j, name in enumerate(robot.joint_names):
+        a, b = math.degrees(results["no lead"][j]), math.degrees(results["--lead auto"][j])
+        print(f"{name:<14}{a:>10.3f}{b:>11.3f}{(a / b if b > 0 else float('inf')):>7.1f}x")
+    total_a = math.degrees(float(np.sqrt(np.mean(results["no lead"] ** 2))))
+    total_b = math.degrees(float(np.sqrt(np.mean(results["--lead auto"] ** 2))))
+    print(f"{'all joints':<14}{total_a:>10.3f}{total_b:>11.3f}{total_a / total_b:>7.1f}x   (target >= 3x)")
+
+
+def _full(motion, robot, t):
+    from player.motion import RobotFrame
+
+    return RobotFrame(motion, robot, hold=robot.home)(t)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--skip-rt", action="store_true", help="do not try SCHED_FIFO")
+    args = parser.parse_args()
+    warnings.simplefilter("ignore")
+    timing(args.seconds, args.skip_rt)
+    fast_mode()
+    lead()
+
+
+if __name__ == "__main__":
+    main()
