@@ -1,0 +1,168 @@
+"""`player play`, `check` and `demo` end to end on the simulated arm (fast mode), through main()."""
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from player.cli import main
+from player.robot import configs_dir, load_robot
+
+ROBOT = load_robot()
+ANIMATIONS = configs_dir() / "animations"
+
+
+def _write(tmp_path: Path, text: str, name: str = "anim.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def _read_log(path: Path) -> tuple[list[str], np.ndarray]:
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+AWAY_FROM_HOME = """
+version: 1
+tracks:
+  base: {keys: [[0, -40], [1.5, -40], [3, 30], [4, 30]]}
+  elbow: {keys: [[0, 20], [2, 60], [4, 20]]}
+"""
+
+
+def test_play_fast_writes_the_documented_log_and_ramps_from_the_present_pose(tmp_path, capsys):
+    log = tmp_path / "run.csv"
+    assert main(["play", str(_write(tmp_path, AWAY_FROM_HOME)), "--fast", "--log", str(log)]) == 0
+    header, data = _read_log(log)
+    expected = ["t", "lateness_s"]
+    for name in ROBOT.joint_names:
+        expected += [f"{name}.command", f"{name}.measured"]
+    assert header == expected
+    t = data[:, 0]
+    assert t[0] < 0, "the soft start ramp runs at negative t"
+    i0 = int(np.flatnonzero(np.isclose(t, 0.0))[0])
+    assert np.all(t[:i0] < 0) and np.all(np.diff(t) > 0)
+    base_cmd = data[:, 2]
+    assert base_cmd[0] == pytest.approx(ROBOT.joint("base").home, abs=math.radians(0.5))
+    assert base_cmd[i0] == pytest.approx(math.radians(-40), abs=1e-9)
+    # every step within the velocity limit, every command within the position limits
+    for j, spec in enumerate(ROBOT.joints):
+        cmd = data[:, 2 + 2 * j]
+        assert np.all(cmd >= spec.lower - 1e-12) and np.all(cmd <= spec.upper + 1e-12)
+        assert np.max(np.abs(np.diff(cmd))) <= spec.velocity_limit * 0.01 + 1e-12
+    out = capsys.readouterr().out
+    assert "finished:" in out and "lag ms" in out
+
+
+VIOLATING = """
+version: 1
+tracks:
+  elbow: {keys: [[0, 75], [1, 150], [2, 75]]}
+"""
+
+
+def test_play_refuses_a_violating_animation_before_anything_moves(tmp_path, capsys):
+    log = tmp_path / "run.csv"
+    code = main(["play", str(_write(tmp_path, VIOLATING)), "--fast", "--log", str(log)])
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert (
+        len(err) == 1 and "refusing to play" in err[0] and "elbow: position" in err[0] and "--clamp" in err[0]
+    )
+    assert not log.exists(), "nothing was played, so nothing was logged"
+
+
+def test_play_with_clamp_keeps_every_command_within_the_limits(tmp_path, capsys):
+    log = tmp_path / "run.csv"
+    assert main(["play", str(_write(tmp_path, VIOLATING)), "--fast", "--clamp", "--log", str(log)]) == 0
+    header, data = _read_log(log)
+    j = ROBOT.joint_names.index("elbow")
+    cmd = data[:, 2 + 2 * j]
+    assert cmd.max() == pytest.approx(ROBOT.joint("elbow").upper, abs=1e-9)
+    assert "elbow" in capsys.readouterr().err  # the clamp was reported with the joint's name
+
+
+def test_check_lists_violations_and_exits_1_then_0_when_clean(tmp_path, capsys):
+    assert main(["check", str(_write(tmp_path, VIOLATING))]) == 1
+    out = capsys.readouterr().out
+    assert "elbow: position" in out and "exceeds the limit 135.00 deg" in out
+    assert main(["check", str(ANIMATIONS / "demo.yaml")]) == 0
+    assert "clean" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [
+        (
+            "version: 1\ntracks:\n  knee: {keys: [[0, 0], [1, 10]]}\n",
+            "tracks.knee: unknown joint 'knee'; expected one of: base",
+        ),
+        ("version: 1\ntracks:\n  base: {keys: [[0, 0], [1, 10]]}\n", None),
+    ],
+)
+def test_unknown_joint_is_a_one_line_error_listing_the_robot_joints(tmp_path, capsys, text, fragment):
+    code = main(["check", str(_write(tmp_path, text))])
+    err = capsys.readouterr().err
+    if fragment is None:
+        assert code == 0
+    else:
+        assert code == 2 and fragment in err and len(err.strip().splitlines()) == 1
+
+
+def test_bad_robot_file_is_a_one_line_error_naming_the_field(tmp_path, capsys):
+    robot = (
+        (configs_dir() / "robots" / "sim_arm.yaml").read_text().replace("velocity: 200", "velocity: -5", 1)
+    )
+    bad = _write(tmp_path, robot, "robot.yaml")
+    (tmp_path / "robot.yaml").write_text(
+        robot.replace("../../sim/scene.xml", str(configs_dir().parent / "sim/scene.xml"))
+    )
+    code = main(["play", str(ANIMATIONS / "wave.yaml"), "--robot", str(bad), "--fast"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1
+    assert "robot.yaml: joints.base.limits.velocity: expected a positive number, found -5" in err[0]
+
+
+def test_bad_options_are_one_line_errors(tmp_path, capsys):
+    for args in (
+        ["--rate", "0"],
+        ["--speed", "-1"],
+        ["--lead", "soon"],
+        ["--backend", "dynamixel", "--fast"],
+    ):
+        code = main(["play", str(ANIMATIONS / "wave.yaml"), *args])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == 2 and len(err) == 1, args
+
+
+@pytest.mark.parametrize("name", ["demo.yaml", "wave.yaml", "nod.yaml"])
+def test_shipped_animations_track_their_commands_on_the_sim_arm(tmp_path, name):
+    """Tolerance from measurement: the P-only XM430 servo trails its setpoint by ~45 ms (+ half a tick) and sags
+    under gravity, so raw error is speed x lag; once delayed by the lag what remains is mostly gravity sag (shoulder up to 1.9 deg): < 2.5 deg."""
+    log = tmp_path / "run.csv"
+    assert main(["play", str(ANIMATIONS / name), "--fast", "--quiet", "--log", str(log)]) == 0
+    _, data = _read_log(log)
+    keep = data[:, 0] >= 0
+    for j, spec in enumerate(ROBOT.joints):
+        cmd, meas = data[keep, 2 + 2 * j], data[keep, 3 + 2 * j]
+        if np.ptp(cmd) < 1e-3:
+            continue
+        assert np.sqrt(np.mean((meas - cmd) ** 2)) < math.radians(2.5), spec.name
+        assert np.max(np.abs(meas - cmd)) < math.radians(5.0), spec.name
+        shift = round(0.05 / 0.01)  # 50 ms: lag_s + half a tick, in ticks
+        aligned = meas[shift:] - cmd[:-shift]
+        assert np.max(np.abs(aligned)) < math.radians(2.5), spec.name
+
+
+def test_demo_runs_fast_and_quiet(capsys):
+    assert main(["demo", "--fast", "--quiet"]) == 0
+
+
+def test_lead_auto_lines_measured_motion_up_with_the_animation(tmp_path, capsys):
+    assert main(["play", str(ANIMATIONS / "demo.yaml"), "--fast", "--lead", "auto"]) == 0
+    out = capsys.readouterr().out
+    assert "rms vs anim deg" in out
