@@ -9,7 +9,8 @@ Why this is fast: for sorted times (the normal case when pre-sampling a trajecto
 found with one ``searchsorted`` of the few break points into the times, and each row's block of samples is a
 single BLAS product ``[1, u, u^2, u^3] @ C_r`` written straight into the output. That avoids the per-sample
 gather of coefficients that makes plain numpy 3-7x slower than scipy's compiled PPoly
-(``reference/interpolation.md`` §2.3). Unsorted times fall back to a per-sample gather and Horner.
+(``reference/interpolation.md`` §2.3). Unsorted times are first grouped by row with a stable radix sort of the
+(small) row numbers, evaluated the same way and scattered back.
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ from numpy.typing import ArrayLike, NDArray
 from player.errors import InputError
 
 __all__ = ["PiecewiseCubic"]
+
+_MAX_LOOKUP_CELLS = 1 << 16
 
 
 def _derivative_coefficients(coefficients: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -54,6 +57,25 @@ class PiecewiseCubic:
         self._levels = (coefs, d1, _derivative_coefficients(d1))
         for array in (self.breaks, self.origins, *self._levels):
             array.setflags(write=False)
+        self._lows = np.concatenate([[-np.inf], self.breaks])
+        self._highs = np.concatenate([self.breaks, [np.inf]])
+        self._lookup = self._row_lookup_table()
+
+    def _row_lookup_table(self) -> tuple[NDArray[np.intp], float] | None:
+        """A uniform grid over the breaks giving each cell's row, for unsorted times (searchsorted is slow there).
+
+        Cells are at most half the smallest gap wide, so a cell holds at most one break and the row read from it
+        (even off by one cell from rounding) is within one of the right row; two comparisons then fix it.
+        Returns ``None`` (use searchsorted) when that would need too many cells.
+        """
+        if self.breaks.shape[0] < 2:
+            return None
+        span = float(self.breaks[-1] - self.breaks[0])
+        cells = int(np.ceil(2.0 * span / float(np.min(np.diff(self.breaks))))) + 1
+        if cells > _MAX_LOOKUP_CELLS:
+            return None
+        starts = self.breaks[0] + np.arange(cells) * (span / cells)
+        return np.searchsorted(self.breaks, starts, side="right"), cells / span
 
     @property
     def columns(self) -> int:
@@ -130,22 +152,28 @@ class PiecewiseCubic:
         out = np.empty((m, coefs.shape[2]))
         if m == 0:
             return out.reshape((*t_in.shape, coefs.shape[2]))
-        if np.isfinite(t[0]) and np.isfinite(t[-1]) and (m == 1 or bool(np.all(t[1:] >= t[:-1]))):
-            self._sorted(t, coefs, out)
+        if m == 1 or bool(np.all(t[1:] >= t[:-1])):  # False with any NaN
+            bounds = [0, *np.searchsorted(t, self.breaks, side="left").tolist(), m]
+            self._blocks(t, bounds, coefs, out)
         else:
-            self._gathered(t, coefs, out)
+            self._unsorted(t, coefs, out)
         return out.reshape((*t_in.shape, coefs.shape[2]))
 
-    def _sorted(self, t: NDArray[np.float64], coefs: NDArray[np.float64], out: NDArray[np.float64]) -> None:
-        m = t.shape[0]
+    def _blocks(
+        self, t: NDArray[np.float64], bounds: list[int], coefs: NDArray[np.float64], out: NDArray[np.float64]
+    ) -> None:
+        """Sorted times; samples bounds[r]:bounds[r+1] lie in row r."""
         k = coefs.shape[1]
-        bounds = [0, *np.searchsorted(t, self.breaks, side="left").tolist(), m]
-        basis = np.empty((k, m))  # row j holds u**j; written in place, one block per row
+        last = len(bounds) - 2
+        basis = np.empty((k, t.shape[0]))  # row j holds u**j; written in place, one block per row
         basis[0] = 1.0
         origins = self.origins.tolist()
-        for r in range(len(bounds) - 1):
+        for r in range(last + 1):
             a, b = bounds[r], bounds[r + 1]
             if a == b:
+                continue
+            if r == 0 or r == last:  # holds: constant (also for t = +-inf)
+                out[a:b] = coefs[r, 0]
                 continue
             if k > 1:
                 u = basis[1, a:b]
@@ -154,12 +182,30 @@ class PiecewiseCubic:
                     np.multiply(basis[j - 1, a:b], u, out=basis[j, a:b])
             np.matmul(basis[:, a:b].T, coefs[r], out=out[a:b])
 
-    def _gathered(self, t: NDArray[np.float64], coefs: NDArray[np.float64], out: NDArray[np.float64]) -> None:
-        row = np.searchsorted(self.breaks, t, side="right")
-        u = t - self.origins[row]
-        u[np.isinf(u)] = 0.0  # +-inf lies in a hold row, where only c0 counts
-        c = coefs[row]
-        out[:] = c[:, -1]
-        for j in range(coefs.shape[1] - 2, -1, -1):
-            out *= u[:, None]
-            out += c[:, j]
+    def _unsorted(self, t: NDArray[np.float64], coefs: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+        """Any order: group the samples by row (a stable radix sort of small row numbers), evaluate, scatter."""
+        rows = self.origins.shape[0]
+        row = self._rows_of(t).astype(np.int16 if rows < 2**15 else np.intp)
+        order = np.argsort(row, kind="stable")
+        bounds = [0, *np.cumsum(np.bincount(row, minlength=rows)).tolist()]
+        grouped = np.empty_like(out)
+        self._blocks(t[order], bounds, coefs, grouped)
+        position = np.empty_like(order)  # where each sample went: gathering rows back beats scattering them
+        position[order] = np.arange(order.shape[0])
+        np.take(grouped, position, axis=0, out=out)
+        nan = np.isnan(t)
+        if nan.any():
+            out[nan] = np.nan
+
+    def _rows_of(self, t: NDArray[np.float64]) -> NDArray[np.intp]:
+        """Row of each time, any order (NaN gets some valid row; the caller overwrites it)."""
+        if self._lookup is None:
+            return np.searchsorted(self.breaks, t, side="right")
+        table, scale = self._lookup
+        x = (t - self.breaks[0]) * scale
+        np.fmax(x, 0.0, out=x)  # fmax/fmin also map NaN into range
+        np.fmin(x, table.shape[0] - 1, out=x)
+        row = table[x.astype(np.intp)]
+        row -= t < self._lows[row]
+        row += t >= self._highs[row]
+        return row
