@@ -44,9 +44,11 @@ class UnreachableInterval:
 
 @dataclass(frozen=True)
 class BranchFlip:
-    """A jump between consecutive IK solutions faster than the joint's velocity limit allows.
+    """Jumps between consecutive IK solutions larger than the joint's velocity limit allows in one period.
 
-    Consecutive over-limit steps of one joint are merged into one flip; the figures are those of the worst step.
+    Either the solver switched branch (a wrist or elbow flip near a singularity) or the pose path asks for more
+    speed than the joint has; both would make the servo fall behind or jerk. Over-limit steps of one joint that
+    are close together (see :data:`player.pose_compiler.FLIP_MERGE_S`) are merged into one entry.
 
     Attributes:
         site: The pose track's site.
@@ -54,7 +56,9 @@ class BranchFlip:
         time: Time of the sample the worst jump lands on (s); it started one control period earlier.
         jump: Size of the worst jump (rad).
         limit: The largest change the velocity limit allows in one control period (rad).
-        steps: How many consecutive steps were over the limit.
+        start: Time the first over-limit step of the entry lands on (s).
+        end: Time the last one lands on (s).
+        steps: How many steps were over the limit.
     """
 
     site: str
@@ -62,14 +66,20 @@ class BranchFlip:
     time: float
     jump: float
     limit: float
+    start: float
+    end: float
     steps: int = 1
 
     def format(self) -> str:
-        """One line describing the flip."""
-        run = f" ({self.steps} consecutive steps over the limit)" if self.steps > 1 else ""
+        """One line describing the jump."""
+        where = (
+            f"at t={self.time:.3f} s"
+            if self.steps == 1
+            else f"at t={self.time:.3f} s ({self.steps} steps over the limit from t={self.start:.3f} to {self.end:.3f} s)"
+        )
         return (
             f"branch flip: pose track {self.site!r} joint {self.joint!r} jumps {math.degrees(self.jump):.2f} deg "
-            f"in one step at t={self.time:.3f} s (velocity limit allows {math.degrees(self.limit):.2f} deg){run}"
+            f"in one step {where}; its velocity limit allows {math.degrees(self.limit):.2f} deg per step"
         )
 
 

@@ -190,7 +190,7 @@ class IKSolver:
             else self._qpos_index
         )
 
-    def forward(self, q: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+    def forward(self, q: Sequence[float] | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Forward kinematics: the site's (position (m), quat_wxyz) in the world frame for chain positions ``q``."""
         self.data.qpos[self._qpos_index] = q
         mujoco.mj_kinematics(self.model, self.data)
@@ -202,7 +202,7 @@ class IKSolver:
         self,
         position: Sequence[float],
         quat_wxyz: Sequence[float],
-        initial: Sequence[float] | None = None,
+        initial: Sequence[float] | np.ndarray | None = None,
         *,
         max_iterations: int | None = None,
         min_iterations: int = 0,

@@ -30,6 +30,8 @@ from player.robot import Robot
 #: Iteration cap of the first (cold) solve of a track, and the number of extra seeds tried when it fails.
 COLD_ITERATIONS = 200
 COLD_SEEDS = 24
+#: Over-limit steps of one joint less than this far apart (s) are reported as one branch flip.
+FLIP_MERGE_S = 0.1
 
 
 @dataclass(frozen=True)
@@ -230,7 +232,7 @@ def _cost(result: IKResult, solver: IKSolver) -> float:
 def _unreachable_intervals(
     site: str, ok: np.ndarray, p_err: np.ndarray, o_err: np.ndarray, rate: float
 ) -> list[UnreachableInterval]:
-    intervals = []
+    intervals: list[UnreachableInterval] = []
     bad = np.flatnonzero(~ok)
     if bad.size == 0:
         return intervals
@@ -253,13 +255,14 @@ def _unreachable_intervals(
 def _branch_flips(
     site: str, joints: tuple[str, ...], q: np.ndarray, limits: list[float], rate: float
 ) -> list[BranchFlip]:
-    flips = []
+    flips: list[BranchFlip] = []
     jumps = np.abs(np.diff(q, axis=0))
+    gap = max(1, round(FLIP_MERGE_S * rate))
     for column, (joint, limit) in enumerate(zip(joints, limits, strict=True)):
         over = np.flatnonzero(jumps[:, column] > limit * (1.0 + 1e-9))
         if over.size == 0:
             continue
-        breaks = np.flatnonzero(np.diff(over) > 1)
+        breaks = np.flatnonzero(np.diff(over) > gap)
         for first, last in zip(np.r_[0, breaks + 1], np.r_[breaks, over.size - 1], strict=True):
             run = over[first : last + 1]
             worst = int(run[np.argmax(jumps[run, column])])
@@ -270,11 +273,13 @@ def _branch_flips(
                     time=(worst + 1) / rate,
                     jump=float(jumps[worst, column]),
                     limit=limit,
+                    start=(int(run[0]) + 1) / rate,
+                    end=(int(run[-1]) + 1) / rate,
                     steps=int(run.size),
                 )
             )
-    flips.sort(key=lambda f: f.time)
+    flips.sort(key=lambda f: (f.start, joints.index(f.joint)))
     return flips
 
 
-__all__ = ["CompiledPoses", "compile_pose_tracks"]
+__all__ = ["FLIP_MERGE_S", "CompiledPoses", "compile_pose_tracks"]
