@@ -117,7 +117,9 @@ def _joint_row(row: Any, track: JointTrack, times: np.ndarray, units: str) -> No
     position_ax.plot(times, curve(times), color="tab:blue", lw=1.5)
     position_ax.plot(curve.times, curve.values, "o", color="tab:red", ms=4, label="keys")
     position_ax.set_ylabel(f"{track.name} ({units})")
-    position_ax.text(0.01, 0.95, mode, transform=position_ax.transAxes, va="top", fontsize=8, color="0.35")
+    _label(position_ax, mode)
+    if curve.interpolation == "step":
+        _label(velocity_ax, "step: the position jumps at each key (unbounded speed there)")
     velocity_ax.plot(times, curve(times, 1), color="tab:green", lw=1.5)
     # At a key the curve reports the leaving slope (0 at the last key: the hold); mark the arriving one there.
     key_velocity = [*curve.tangents_out.tolist()[:-1], float(curve.tangents_in[-1])]
@@ -156,15 +158,20 @@ def _pose_rows(position_row: Any, orientation_row: Any, pose: PoseTrack, times: 
     angle_ax.plot(times, np.degrees(angle), color="tab:purple", lw=1.5)
     angle_ax.plot(pose.times, np.degrees(key_angle), "o", color="tab:red", ms=4)
     angle_ax.set_ylabel(f"{pose.site} angle from key 0 (deg)")
-    angle_ax.text(
-        0.01, 0.95, pose.orientation_method, transform=angle_ax.transAxes, va="top", fontsize=8, color="0.35"
-    )
+    _label(angle_ax, pose.orientation_method)
     speed = np.linalg.norm(pose.orientation.angular_velocity(times), axis=1)
     speed_ax.plot(times, np.degrees(speed), color="tab:purple", lw=1.5)
     speed_ax.set_ylabel("angular speed (deg/s)")
     for ax in (*position_row, *orientation_row):
         _mark_keys(ax, pose.times)
         ax.grid(alpha=0.3)
+
+
+def _label(ax: Any, text: str) -> None:
+    ax.text(
+        0.01, 0.96, text, transform=ax.transAxes, va="top", fontsize=8, color="0.3",
+        bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none", "pad": 1.5},
+    )  # fmt: skip
 
 
 def _save(figure: Figure, path: str | os.PathLike[str]) -> None:

@@ -349,3 +349,41 @@ def test_shipped_animations_are_valid_and_round_trip(path, tmp_path):
     copy_path = tmp_path / path.name
     save_animation(animation, copy_path)
     assert animation_document(load_animation(copy_path)) == animation_document(animation)
+
+
+@pytest.mark.parametrize("name", ["demo", "wave", "nod", "showcase", "showcase_tangents"])
+def test_joint_examples_fit_the_sim_arm(name):
+    from player.robot import load_robot
+
+    robot = load_robot()
+    animation = load_animation(ANIMATIONS / f"{name}.yaml")
+    assert set(animation.tracks) <= set(robot.joint_names)
+    t = sample_times(animation.duration, 200.0)
+    for joint, track in animation.tracks.items():
+        spec = robot.joint(joint)
+        values = track.curve(t) * track.scale
+        margin = math.radians(15)
+        assert spec.lower + margin <= values.min() and values.max() <= spec.upper - margin, joint
+        assert track.curve.peak_velocity * track.scale <= math.radians(60) + 1e-9, joint
+        assert track.position_rad(0.0) == pytest.approx(spec.home, abs=1e-12), joint  # starts at home
+        assert track.position_rad(animation.duration) == pytest.approx(spec.home, abs=1e-12), joint
+
+
+@pytest.mark.parametrize("name", ["demo", "wave", "nod"])
+def test_performance_examples_start_and_end_at_rest(name):
+    animation = load_animation(ANIMATIONS / f"{name}.yaml")
+    for joint, track in animation.tracks.items():
+        assert track.curve.velocity(0.0) == 0.0, joint
+        assert float(track.curve(animation.duration - 1e-9, 1)) == pytest.approx(0.0, abs=1e-6), joint
+    assert 6.0 <= animation.duration <= 12.5
+
+
+def test_showcases_cover_every_mode_and_tangent_rule():
+    from player.curves import INTERPOLATIONS, TANGENT_RULES
+
+    seen = set()
+    for name in ("showcase", "showcase_tangents"):
+        for track in load_animation(ANIMATIONS / f"{name}.yaml").tracks.values():
+            curve = track.curve
+            seen.add(curve.tangents if curve.interpolation == "hermite" else curve.interpolation)
+    assert seen >= set(INTERPOLATIONS) - {"hermite"} | set(TANGENT_RULES)
