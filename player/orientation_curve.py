@@ -7,16 +7,26 @@ The constructor validates the keys, normalises and unflips them, and precomputes
   1 us for slerp, no numpy, see ``../shared/reference/interpolation.md`` section 2.4);
 * :meth:`OrientationCurve.__call__` and :meth:`OrientationCurve.angular_velocity` - arrays of times, numpy.
 
-Squad is the C1 variant for non-uniform key times (the construction of numpy-quaternion's ``squad``): segment k
-from q_k to q_{k+1} has its own control points
+Squad is Shoemake's spherical cubic, squad(u) = slerp(slerp(q_k, q_{k+1}, u), slerp(a_k, b_k, u), 2u(1 - u)),
+with control points chosen per segment so that it is C1 at the keys for any key times. Differentiating at
+u = 0 and u = 1 (the outer weight 2u(1 - u) is 0 there, with derivative +-2) gives the body angular velocity
 
-    a_k = q_k exp(-(log(q_k^-1 q_{k+1}) + (h_k / h_{k-1}) log(q_k^-1 q_{k-1})) / 4)
-    b_k = q_{k+1} exp(-((h_k / h_{k+1}) log(q_{k+1}^-1 q_{k+2}) + log(q_{k+1}^-1 q_k)) / 4)
+    w(q_k, leaving)    = (r_k + 2 rot(q_k^-1 a_k)) / h_k
+    w(q_{k+1}, arriving) = (r_k - 2 rot(q_{k+1}^-1 b_k)) / h_k
 
-and squad(u) = slerp(slerp(q_k, q_{k+1}, u), slerp(a_k, b_k, u), 2u(1 - u)). Differentiating at u = 0 and u = 1
-gives the same body angular velocity on both sides of key k, (w_{k-1} + w_k) / 2, the mean of the two adjacent
-slerp segment rates; Shoemake's squad (no h ratios) matches only when h_{k-1} = h_k. End keys use a_0 = q_0 and
-b_{n-2} = q_{n-1}, so the curve leaves the first key and reaches the last at the end segments' slerp rates.
+where r_k = rot(q_k^-1 q_{k+1}) is the segment's rotation vector and h_k its duration. So for any chosen key rate
+w_k (body frame), a_k = q_k exp_rot((w_k h_k - r_k) / 2) and b_k = q_{k+1} exp_rot((r_k - w_{k+1} h_k) / 2) make
+the curve arrive at and leave every key with the same angular velocity. We take the chord (non-uniform
+Catmull-Rom) rate w_k = (r_{k-1} + r_k) / (h_{k-1} + h_k), the joint curves' ``catmull-rom`` rule, and at the end
+keys the end segments' slerp rates (a_0 = q_0, b_{n-2} = q_{n-1}).
+
+On uniform times this is exactly Shoemake's squad, s_k = q_k exp(-(log(q_k^-1 q_{k+1}) + log(q_k^-1 q_{k-1}))/4).
+On non-uniform times Shoemake's squad is not C1 (about 7x relative rate jump, reference section 1.6).
+numpy-quaternion's ``squad`` instead takes the mean of the adjacent segment rates; that is C1 too while its control
+rotations stay below 180 degrees, but they grow with the interval ratio and wrap (losing C1: a relative rate jump
+of ~2 measured) for a short fast segment next to a long one. With the chord rate the control rotation is
+rot(q_k^-1 a_k) = (h_k r_{k-1} - h_{k-1} r_k) / (2 (h_{k-1} + h_k)), at most max(|r|) / 2 <= pi / 2 (likewise for
+b_k), so it never wraps and the argument above holds for all key times.
 """
 
 from __future__ import annotations
@@ -234,22 +244,19 @@ class OrientationCurve:
 
     @staticmethod
     def _squad_points(q: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Per-segment squad control points a_k, b_k (module docstring), in rotation-vector form.
+        """Per-segment squad control points a_k, b_k for chord key rates (module docstring).
 
-        log(q) is half the rotation vector and exp(v) = quat_from_rotvec(2 v), so
-        a_k = q_k * quat_from_rotvec(-(r_f + (h_k / h_{k-1}) r_b) / 4) with r_f, r_b the rotation vectors of
-        q_k^-1 q_{k+1} and q_k^-1 q_{k-1}.
+        Everything is in body-frame rotation vectors: r_k = rot(q_k^-1 q_{k+1}) is the same vector seen from
+        q_k or q_{k+1} (a rotation leaves its own axis fixed), so rates of adjacent segments add directly.
         """
-        n = len(q)
-        rel_fwd = rotvec_from_quat(quat_multiply(quat_conjugate(q[:-1]), q[1:]))  # r(q_k^-1 q_{k+1}), k < n-1
-        a = q[:-1].copy()
-        b = q[1:].copy()
-        if n > 2:
-            ratio_a = (h[1:] / h[:-1])[:, None]  # h_k / h_{k-1} for k = 1..n-2
-            # r(q_k^-1 q_{k-1}) = -r(q_{k-1}^-1 q_k): the inverse rotation has the opposite rotation vector.
-            a[1:] = quat_multiply(q[1:-1], quat_from_rotvec(-(rel_fwd[1:] - ratio_a * rel_fwd[:-1]) / 4.0))
-            ratio_b = (h[:-1] / h[1:])[:, None]  # h_k / h_{k+1} for k = 0..n-3
-            b[:-1] = quat_multiply(q[1:-1], quat_from_rotvec(-(ratio_b * rel_fwd[1:] - rel_fwd[:-1]) / 4.0))
+        r = rotvec_from_quat(quat_multiply(quat_conjugate(q[:-1]), q[1:]))  # (n-1, 3)
+        rate = np.empty((len(q), 3))
+        rate[0] = r[0] / h[0]
+        rate[-1] = r[-1] / h[-1]
+        rate[1:-1] = (r[:-1] + r[1:]) / (h[:-1] + h[1:])[:, None]
+        hh = h[:, None]
+        a = quat_multiply(q[:-1], quat_from_rotvec((rate[:-1] * hh - r) / 2.0))
+        b = quat_multiply(q[1:], quat_from_rotvec((r - rate[1:] * hh) / 2.0))
         return a, b
 
     # -- scalar per-tick path -------------------------------------------------------------------------------

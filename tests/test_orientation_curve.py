@@ -41,29 +41,24 @@ def finite_difference_omega(curve: OrientationCurve, t: np.ndarray, h: float = 1
     return 2.0 * quat_multiply(dq, quat_conjugate(curve(t)))[..., 1:]
 
 
-def knot_jumps(curve: OrientationCurve, times: np.ndarray) -> np.ndarray:
-    """Relative angular-velocity jump across each interior knot, by finite differences just left and right."""
+def knot_jumps(curve: OrientationCurve, times: np.ndarray, offset: float = 2e-7) -> np.ndarray:
+    """Relative angular-velocity jump across each interior knot, by finite differences just left and right.
+
+    For a C1 curve the measured jump is ~ 2 * offset * |angular acceleration| / |omega| (it shrinks with offset).
+    """
     out = []
     for tk in times[1:-1]:
-        left = finite_difference_omega(curve, np.array([tk - 2e-6]))[0]
-        right = finite_difference_omega(curve, np.array([tk + 2e-6]))[0]
+        left = finite_difference_omega(curve, np.array([tk - offset]), offset / 2)[0]
+        right = finite_difference_omega(curve, np.array([tk + offset]), offset / 2)[0]
         out.append(np.linalg.norm(left - right) / max(np.linalg.norm(left), np.linalg.norm(right)))
     return np.array(out)
 
 
-class ShoemakeSquad:
-    """Plain Shoemake (1987) squad, the oracle that is C1 only on uniform times (test-only)."""
+class SegmentSquad:
+    """squad(u) = slerp(slerp(q_k, q_{k+1}, u), slerp(a_k, b_k, u), 2u(1-u)) with given control points (test-only)."""
 
-    def __init__(self, t: np.ndarray, q: np.ndarray) -> None:
-        self.t, self.q = t, q
-        s = q.copy()
-        for i in range(1, len(q) - 1):
-            inv = quat_conjugate(q[i])
-            r = rotvec_from_quat(quat_multiply(inv, q[i + 1])) + rotvec_from_quat(
-                quat_multiply(inv, q[i - 1])
-            )
-            s[i] = quat_multiply(q[i], quat_from_rotvec(-r / 4))
-        self.s = s
+    def __init__(self, t: np.ndarray, q: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
+        self.t, self.q, self.a, self.b = t, q, a, b
 
     def __call__(self, times: np.ndarray) -> np.ndarray:
         out = []
@@ -71,9 +66,40 @@ class ShoemakeSquad:
             k = int(np.clip(np.searchsorted(self.t, x, side="right") - 1, 0, len(self.t) - 2))
             u = (x - self.t[k]) / (self.t[k + 1] - self.t[k])
             p = slerp(self.q[k], self.q[k + 1], u)
-            s = slerp(self.s[k], self.s[k + 1], u)
+            s = slerp(self.a[k], self.b[k], u)
             out.append(slerp(p, s, 2 * u * (1 - u)))
         return np.array(out)
+
+
+def shoemake_squad(t: np.ndarray, q: np.ndarray) -> SegmentSquad:
+    """Plain Shoemake (1987) squad: shared s_k = q_k exp(-(log(q_k^-1 q_{k+1}) + log(q_k^-1 q_{k-1})) / 4)."""
+    s = q.copy()
+    for i in range(1, len(q) - 1):
+        inv = quat_conjugate(q[i])
+        r = rotvec_from_quat(quat_multiply(inv, q[i + 1])) + rotvec_from_quat(quat_multiply(inv, q[i - 1]))
+        s[i] = quat_multiply(q[i], quat_from_rotvec(-r / 4))
+    return SegmentSquad(t, q, s[:-1], s[1:])
+
+
+def mean_rate_squad(t: np.ndarray, q: np.ndarray) -> SegmentSquad:
+    """numpy-quaternion's squad weights: the log terms scaled by the interval ratios (mean of adjacent rates)."""
+    h = np.diff(t)
+    a, b = q[:-1].copy(), q[1:].copy()
+
+    def rot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return rotvec_from_quat(quat_multiply(quat_conjugate(x), y))
+
+    for k in range(len(q) - 1):
+        if k > 0:
+            a[k] = quat_multiply(
+                q[k], quat_from_rotvec(-(rot(q[k], q[k + 1]) + h[k] / h[k - 1] * rot(q[k], q[k - 1])) / 4)
+            )
+        if k < len(q) - 2:
+            b[k] = quat_multiply(
+                q[k + 1],
+                quat_from_rotvec(-(h[k] / h[k + 1] * rot(q[k + 1], q[k + 2]) + rot(q[k + 1], q[k])) / 4),
+            )
+    return SegmentSquad(t, q, a, b)
 
 
 # -- oracles ----------------------------------------------------------------------------------------------
@@ -91,7 +117,7 @@ def test_slerp_curve_matches_scipy_slerp_as_rotations() -> None:
 def test_squad_equals_shoemake_on_uniform_times() -> None:
     t, q = random_keys(8, 2, uniform=True)
     curve = OrientationCurve(t, q, "squad")
-    oracle = ShoemakeSquad(t, curve.quats_wxyz)
+    oracle = shoemake_squad(t, curve.quats_wxyz)
     ts = np.linspace(t[0], t[-1], 301)
     assert np.max(quat_angle(curve(ts), oracle(ts))) < 1e-7
 
@@ -202,13 +228,9 @@ def test_squad_is_c1_on_non_uniform_times_where_shoemake_is_not() -> None:
     curve = OrientationCurve(t, q, "squad")
     assert np.max(knot_jumps(curve, t)) < 1e-3
     # The same finite-difference measure sees the kinks of plain Shoemake squad and of slerp.
-    oracle = ShoemakeSquad(t, curve.quats_wxyz)
-
-    class Wrapped:
-        def __call__(self, x: np.ndarray) -> np.ndarray:
-            return oracle(x)
-
-    assert np.max(knot_jumps(Wrapped(), t)) > 0.05  # type: ignore[arg-type]
+    assert np.max(knot_jumps(shoemake_squad(t, curve.quats_wxyz), t)) > 0.05  # type: ignore[arg-type]
+    # numpy-quaternion's ratio-weighted construction is C1 here too (moderate ratios).
+    assert np.max(knot_jumps(mean_rate_squad(t, curve.quats_wxyz), t)) < 1e-3  # type: ignore[arg-type]
     assert np.max(knot_jumps(OrientationCurve(t, q, "slerp"), t)) > 0.05
 
 
@@ -221,10 +243,30 @@ def test_squad_angular_velocity_matches_finite_differences_and_is_continuous() -
     left = curve.angular_velocity(t[1:-1] - 1e-10)
     right = curve.angular_velocity(t[1:-1])
     assert np.max(np.linalg.norm(left - right, axis=1) / np.linalg.norm(right, axis=1)) < 1e-6
-    # At a key the rate is the mean of the two adjacent slerp segment rates (in the key's body frame).
+    # At a key the rate is the chord rate: the time-weighted mean of the two adjacent (constant) slerp rates.
     slerp_rates = OrientationCurve(t, q, "slerp").angular_velocity(t[:-1])
-    rate_in = slerp_rates[:-1]  # segment k-1 in the world frame at its end == at key k (constant axis)
-    assert np.allclose(right, (rate_in + slerp_rates[1:]) / 2, atol=1e-8)
+    h = np.diff(t)[:, None]
+    chord = (h[:-1] * slerp_rates[:-1] + h[1:] * slerp_rates[1:]) / (h[:-1] + h[1:])
+    assert np.allclose(right, chord, atol=1e-8)
+    # End keys: the end segments' slerp rates.
+    assert np.allclose(curve.angular_velocity([t[0], t[-1]]), slerp_rates[[0, -1]], atol=1e-8)
+
+
+def test_squad_stays_c1_for_extreme_interval_ratios() -> None:
+    # A short fast segment beside a long slow one (ratios up to 56): mean-of-rates control points
+    # (numpy-quaternion's) would wrap past 180 degrees here and lose C1; chord rates cannot.
+    t = np.array([0.0, 0.1, 2.0, 2.2, 5.0, 5.05, 5.3])
+    _, q = random_keys(7, 12)
+    curve = OrientationCurve(t, q, "squad")
+    coarse, fine = knot_jumps(curve, t, 2e-7), knot_jumps(curve, t, 2e-8)
+    assert np.max(fine) < 1e-3
+    assert np.all(fine < coarse / 5)  # shrinks with the offset: no jump, only acceleration
+    assert np.max(knot_jumps(mean_rate_squad(t, curve.quats_wxyz), t, 2e-8)) > 0.5  # type: ignore[arg-type]
+    ts = np.linspace(t[0], t[-1], 5001)
+    assert np.max(np.abs(np.linalg.norm(curve(ts), axis=1) - 1)) < 1e-15
+    # Control rotations stay within 90 degrees of their keys (the bound that rules out wrapping).
+    assert np.max(np.degrees(quat_angle(curve._a, curve.quats_wxyz[:-1]))) <= 90.0
+    assert np.max(np.degrees(quat_angle(curve._b, curve.quats_wxyz[1:]))) <= 90.0
 
 
 def test_squad_with_two_keys_is_slerp() -> None:
