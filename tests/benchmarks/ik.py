@@ -7,7 +7,8 @@ sampled at 500 Hz), start from the same configuration, warm-start every solve fr
 iterate until the site is within 0.5 mm and 0.1 deg of the target (or 50 iterations). mink: ``FrameTask`` on the
 ``tool`` site with the same orientation weight, ``ConfigurationLimit``, QP solver ``daqp``, LM damping 1e-12
 (its default), one ``solve_ik`` + ``integrate_inplace`` per iteration. The errors of both are measured the same
-way, from MuJoCo's site pose. Timings are wall-clock on a shared machine: read the ratio, measured in one run.
+way, from MuJoCo's site pose. Timings are wall-clock on a shared machine, best of 3 interleaved runs: read the
+ratio, measured in one run.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from player.kinematics import IKSolver, load_model
 from player.robot import load_robot
 
 RATE = 500.0
+REPEATS = 3
 
 
 #: Centre and amplitude (deg) of the benchmark's joint motion: a large workspace sweep that keeps the elbow bent
@@ -32,10 +34,10 @@ CENTRE_DEG = (0.0, 10.0, 70.0, 60.0, 0.0, 0.0)
 AMPLITUDE_DEG = (60.0, 25.0, 30.0, 30.0, 50.0, 50.0)
 
 
-def smooth_trajectory(count: int, seed: int = 1) -> np.ndarray:
-    """A smooth joint trajectory (rad) at 500 Hz: per joint, a sum of three slow sines (0.1-0.5 Hz)."""
+def smooth_trajectory(count: int, seed: int = 1, rate: float = RATE) -> np.ndarray:
+    """A smooth joint trajectory (rad) sampled at ``rate``: per joint, a sum of three slow sines (0.1-0.5 Hz)."""
     rng = np.random.default_rng(seed)
-    t = np.arange(count) / RATE
+    t = np.arange(count) / rate
     q = np.empty((count, len(CENTRE_DEG)))
     for j, (centre, amplitude) in enumerate(zip(CENTRE_DEG, AMPLITUDE_DEG, strict=True)):
         freqs = rng.uniform(0.1, 0.5, 3)
@@ -115,6 +117,35 @@ def compile_demo(robot, model: mujoco.MjModel) -> tuple[float, int, bool]:
     return time.perf_counter() - start, len(compiled.table), compiled.report.is_clean
 
 
+def compare(solver: IKSolver, count: int, rate: float) -> float:
+    """Run both solvers on ``count`` poses of the smooth path sampled at ``rate``; print a table; return the ratio."""
+    q_path = smooth_trajectory(count, rate=rate)
+    targets = [tuple(a.copy() for a in solver.forward(q)) for q in q_path]
+    q0 = q_path[0]
+    mink_args = (solver.orientation_weight, solver.position_tolerance, solver.orientation_tolerance)
+    # Best of REPEATS interleaved runs of each (the machine is shared; the first run also warms caches).
+    ours_s = mink_s = math.inf
+    for _ in range(REPEATS):
+        seconds, ours_err, ours_it = run_ours(solver, targets, q0)
+        ours_s = min(ours_s, seconds)
+        seconds, mink_err, mink_it = run_mink(solver.model, solver.site, targets, q0, *mink_args)
+        mink_s = min(mink_s, seconds)
+    print(f"\n{count} warm-started poses, path sampled at {rate:g} Hz, tolerance 0.5 mm / 0.1 deg")
+    print(
+        f"{'':6} {'solves/s':>9} {'us/solve':>9} {'iter/solve':>10} {'max mm':>7} {'max deg':>7} {'failed':>6}"
+    )
+    for name, seconds, err, its in (("ours", ours_s, ours_err, ours_it), ("mink", mink_s, mink_err, mink_it)):
+        tol_p, tol_o = solver.position_tolerance, solver.orientation_tolerance
+        failed = int(np.sum((err[:, 0] > tol_p) | (err[:, 1] > tol_o)))
+        print(
+            f"{name:6} {count / seconds:9.0f} {seconds / count * 1e6:9.1f} {its / count:10.2f} "
+            f"{err[:, 0].max() * 1000:7.3f} {math.degrees(err[:, 1].max()):7.3f} {failed:6d}"
+        )
+    ratio = mink_s / ours_s
+    print(f"ratio ours/mink: {ratio:.1f}x  (target >= 2x)")
+    return ratio
+
+
 def main() -> None:
     """Run the benchmark and print the figures."""
     parser = argparse.ArgumentParser(
@@ -126,41 +157,16 @@ def main() -> None:
     robot = load_robot()
     model = load_model(robot)
     solver = IKSolver(robot, "tool", model=model)
-    q_path = smooth_trajectory(args.poses)
-    targets = [tuple(a.copy() for a in solver.forward(q)) for q in q_path]
-    q0 = q_path[0]
-
-    ours_s, ours_err, ours_it = run_ours(solver, targets, q0)
-    mink_s, mink_err, mink_it = run_mink(
-        model,
-        "tool",
-        targets,
-        q0,
-        solver.orientation_weight,
-        solver.position_tolerance,
-        solver.orientation_tolerance,
-    )
-    n = len(targets)
     print(
-        f"IK benchmark: {n} warm-started poses on {robot.name} site 'tool' (500 Hz path), tolerance 0.5 mm / 0.1 deg"
+        f"IK benchmark on {robot.name} (site 'tool', {len(solver.joint_names)} joints), mujoco {mujoco.__version__}"
     )
-    print(
-        f"{'':8} {'solves/s':>10} {'us/solve':>9} {'iter/solve':>10} {'max mm':>8} {'max deg':>8} {'failed':>6}"
-    )
-    for name, seconds, err, its in (("ours", ours_s, ours_err, ours_it), ("mink", mink_s, mink_err, mink_it)):
-        failed = int(
-            np.sum((err[:, 0] > solver.position_tolerance) | (err[:, 1] > solver.orientation_tolerance))
-        )
-        print(
-            f"{name:8} {n / seconds:10.0f} {seconds / n * 1e6:9.1f} {its / n:10.2f} "
-            f"{err[:, 0].max() * 1000:8.3f} {math.degrees(err[:, 1].max()):8.3f} {failed:6d}"
-        )
-    print(f"ratio ours/mink: {mink_s / ours_s:.1f}x  (target >= 2x)")
+    compare(solver, args.poses, RATE)
+    compare(solver, args.poses, 50.0)
 
     seconds, samples, clean = compile_demo(robot, model)
     print(
-        f"compile_pose_tracks: configs/animations/pose_demo.yaml (10 s) at 500 Hz, {samples} samples in {seconds:.3f} s "
-        f"({samples / seconds:.0f} samples/s, report clean: {clean})  (target < 1 s)"
+        f"\ncompile_pose_tracks: configs/animations/pose_demo.yaml (10 s) at 500 Hz: {samples} samples in "
+        f"{seconds:.3f} s ({samples / seconds:.0f} samples/s, report clean: {clean})  (target < 1 s)"
     )
 
 
