@@ -160,7 +160,6 @@ class IKSolver:
 
         self.data = mujoco.MjData(m)
         n = len(ids)
-        self._n = n
         # Working memory, allocated once. The chain's dofs are usually the model's first n: then the Jacobian
         # is used in place, otherwise its chain columns are gathered into _jc.
         self._jac = np.zeros((6, m.nv))
