@@ -48,6 +48,8 @@ MODES = ("keyframes", "continuous")
 DEFAULT_TOLERANCE_DEG = 0.3
 #: A sample is late (flagged dropped) when it follows the previous one by more than this many periods.
 LATE_PERIODS = 1.5
+#: A continuous run of failed reads this long ends the take ("bus lost": a pulled cable, a dead adapter).
+BUS_LOST_S = 1.0
 #: Key times and values in keyframe files are rounded to this many decimals (0.1 ms, 1e-4 degree).
 DECIMALS = 4
 
@@ -201,6 +203,7 @@ class TeachSession:
         self._sync_interval_s = sync_interval_s
         self._columns = [backend.joint_names.index(name) for name in self.joints]
         self._stop_reason: str | None = None
+        self._failed_ticks = 0.0
 
     def request_stop(self) -> None:
         """Ask the session to finish at the next tick (safe from a signal handler or another thread)."""
@@ -266,7 +269,9 @@ class TeachSession:
         keys: list[float] = []  # key times (keyframe mode)
         samples = dropped = 0
         last_t = -math.inf
+        last_good = 0.0
         present = (math.nan,) * len(self.joints)
+        self._failed_ticks = self.backend.stats().get("failed_ticks", 0.0)
         t0 = self._clock()
         k = 0
         while True:
@@ -280,7 +285,7 @@ class TeachSession:
                     return self._stop_reason
                 before = self._clock()
                 try:
-                    positions: tuple[float, ...] | None = self._read()
+                    positions = self._read()
                 except BackendError:
                     positions = None
                 after = self._clock()
@@ -289,8 +294,11 @@ class TeachSession:
             t = 0.5 * (before + after) - t0
             if positions is not None:
                 present = positions
+                last_good = t
                 if self.advance_simulation:
                     self.backend.send(hold)
+            elif t - last_good >= BUS_LOST_S:
+                return "bus lost"
             if continuous:
                 late = t - last_t > LATE_PERIODS * dt
                 flag = positions is None or (samples > 0 and late)
@@ -341,8 +349,17 @@ class TeachSession:
             if deadline - self._clock() <= 0:
                 return None
 
-    def _read(self) -> tuple[float, ...]:
+    def _read(self) -> tuple[float, ...] | None:
+        """The taught joints' positions, or None when the read failed.
+
+        A backend may answer a failed tick with its last good state (the Dynamixel backend does, counting it in
+        ``stats()["failed_ticks"]``); such a stale answer counts as a failed read here.
+        """
         state = self.backend.read().positions
+        failed = self.backend.stats().get("failed_ticks", 0.0)
+        if failed > self._failed_ticks:
+            self._failed_ticks = failed
+            return None
         return tuple(float(state[i]) for i in self._columns)
 
 

@@ -34,7 +34,10 @@ class FakeClock:
 class HandBackend(Backend):
     """Joint i follows ``motion(t)[i]`` (rad) while its torque is off; reads take ``read_s`` of fake time."""
 
-    def __init__(self, clock, motion, read_s=0.001, fail_at=(), slow_at=()):
+    def __init__(self, clock, motion, read_s=0.001, fail_at=(), slow_at=(), stale_at=()):
+        self.stale_at = set(stale_at)
+        self.failed_ticks = 0
+        self.last: JointState | None = None
         self.joint_names = ROBOT.joint_names
         self.clock = clock
         self.motion = motion
@@ -71,11 +74,18 @@ class HandBackend(Backend):
         self.clock.sleep(half)
         if index in self.fail_at:
             raise BackendError("no reply")
+        if index in self.stale_at and self.last is not None:  # like the Dynamixel backend: last good state
+            self.failed_ticks += 1
+            return self.last
         target = self.motion(t)
         positions = tuple(
             target[i] if name in self.limp else ROBOT.home[i] for i, name in enumerate(self.joint_names)
         )
-        return JointState(positions, (0.0,) * len(positions))
+        self.last = JointState(positions, (0.0,) * len(positions))
+        return self.last
+
+    def stats(self) -> dict[str, float]:
+        return {"failed_ticks": float(self.failed_ticks)}
 
 
 def _motion(t: float) -> list[float]:
@@ -128,6 +138,17 @@ def test_continuous_take_measured_times_reduced_within_tolerance(tmp_path):
     replay = np.array([track.position_rad(t) for t in raw["t_s"][ok]])
     assert np.abs(np.degrees(replay) - truth).max() <= 0.3 + 1e-9
     assert len(track.curve.keys) < 0.2 * ok.sum()
+
+
+def test_stale_answers_count_as_dropped_and_a_lost_bus_ends_the_take(tmp_path):
+    clock = FakeClock()
+    backend = HandBackend(clock, _motion, stale_at={31, 32}, fail_at=set(range(101, 100_000)))
+    result = _session(backend, clock, tmp_path, duration_s=10.0).run()
+    assert result.stop_reason == "bus lost"
+    raw = np.genfromtxt(result.files.raw_path, delimiter=",", names=True)
+    assert np.flatnonzero(np.isnan(raw["base_deg"]))[:2].tolist() == [30, 31]
+    assert raw["t_s"][-1] == pytest.approx(0.99 + 1.0, abs=0.02)  # one second of failed reads, then stop
+    assert load_animation(tmp_path / "take.yaml").duration == pytest.approx(0.99, abs=0.011)
 
 
 def test_absolute_deadlines_do_not_drift(tmp_path):
@@ -270,3 +291,245 @@ def test_sim_backend_is_stepped_while_teaching(tmp_path):
     backend = HandBackend(clock, _motion)
     _session(backend, clock, tmp_path, duration_s=0.5, advance_simulation=True).run()
     assert backend.sent == backend.reads - 1  # every tick after the first read of the hold pose
+
+
+# --- the command line ---------------------------------------------------------------------------------------
+
+
+def test_cli_continuous_on_the_sim_arm(tmp_path, capsys):
+    from player.cli import main
+
+    out = tmp_path / "take.yaml"
+    code = main(
+        [
+            "teach",
+            "--backend",
+            "sim",
+            "--continuous",
+            "--duration",
+            "0.6",
+            "--joints",
+            "elbow",
+            "--out",
+            str(out),
+        ]
+    )
+    printed = capsys.readouterr().out
+    assert code == 0, printed
+    assert "keys kept:" in printed and "worst deviation:" in printed
+    assert "torque stays OFF on elbow" in printed
+    animation = load_animation(out)
+    assert set(animation.tracks) == {"elbow"}
+    raw = np.genfromtxt(raw_path_for(out), delimiter=",", names=True)
+    # The limp elbow falls under gravity while the others hold: the take shows it moving.
+    assert np.ptp(raw["elbow_deg"]) > 1.0
+
+
+def test_cli_needs_a_terminal_or_a_duration(tmp_path, capsys, monkeypatch):
+    import io
+
+    from player.cli import main
+
+    monkeypatch.setattr("sys.stdin", io.StringIO(""))
+    assert main(["teach", "--backend", "sim", "--out", str(tmp_path / "t.yaml")]) == 2
+    assert "--duration" in capsys.readouterr().err
+
+
+def test_cli_unknown_joint_lists_the_robots_joints(tmp_path, capsys):
+    from player.cli import main
+
+    code = main(
+        [
+            "teach",
+            "--backend",
+            "sim",
+            "--duration",
+            "1",
+            "--joints",
+            "knee",
+            "--out",
+            str(tmp_path / "t.yaml"),
+        ]
+    )
+    err = capsys.readouterr().err
+    assert code == 2 and "unknown joint 'knee'" in err and "wrist_pitch" in err
+
+
+def test_cli_recover(tmp_path, capsys):
+    from player.cli import main
+    from player.take_journal import TakeJournal
+
+    journal_path = tmp_path / "take.yaml.journal"
+    with TakeJournal(journal_path, robot="sim_arm", joints=("base",), rate_hz=100.0) as journal:
+        for i in range(200):
+            journal.append(i / 100, [math.sin(i / 50)])
+    with journal_path.open("a") as handle:
+        handle.write("[2.0, 0.9")  # torn
+    assert main(["teach", "--recover", str(journal_path), "--out", str(tmp_path / "take.yaml")]) == 0
+    printed = capsys.readouterr().out
+    assert "200 samples" in printed and "keys kept" in printed
+    assert not journal_path.exists()
+    assert load_animation(tmp_path / "take.yaml").duration == pytest.approx(1.99)
+
+
+# --- durability: SIGKILL in the middle of a take ------------------------------------------------------------
+
+
+def test_sigkill_during_a_continuous_take_loses_at_most_half_a_second(tmp_path):
+    import json
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "take.yaml"
+    journal = journal_path_for(out)
+    command = [sys.executable, "-m", "player", "teach", "--backend", "sim", "--continuous", "--rate", "100"]
+    command += ["--duration", "30", "--out", str(out)]
+    process = subprocess.Popen(
+        command, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:  # wait until ~1.5 s of samples are on disk
+            if journal.exists() and journal.read_bytes().count(b"\n") > 150:
+                break
+            assert process.poll() is None, process.communicate()
+            time.sleep(0.05)
+        time.sleep(0.37)  # land the kill at some arbitrary point between two syncs
+        killed_at_unix = time.time()
+        process.send_signal(signal.SIGKILL)
+        process.wait(timeout=10)
+    finally:
+        if process.poll() is None:
+            process.kill()
+        process.communicate()
+    assert process.returncode == -signal.SIGKILL
+    assert journal.exists() and not out.exists()
+    header = json.loads(journal.read_text().splitlines()[0])
+    # The journal's start time is taken just before the take's t0, so this over-estimates the take's length.
+    recorded_s = killed_at_unix - header["start_unix_s"]
+    files = recover(journal, out)
+    lost_s = recorded_s - files.duration_s
+    print(f"lost {lost_s:.3f} s of {recorded_s:.3f} s")
+    assert 0.0 <= lost_s <= 0.5, lost_s
+    animation = load_animation(out)
+    assert set(animation.tracks) == set(ROBOT.joint_names)
+    assert animation.duration == pytest.approx(files.duration_s, abs=1e-3)
+    assert not journal.exists() and raw_path_for(out).exists()
+
+
+# --- end to end: scripted hand on the emulated bus, teach through the real SDK, replay on the sim arm -------
+
+HAND = """\
+version: 1
+units: deg
+tracks:
+  shoulder:
+    keys: [[0, 15], [0.8, 45], [1.8, 0], [2.6, 20], [3.5, 20]]
+  elbow:
+    keys: [[0, 75], [1.0, 40], [2.2, 95], [3.5, 95]]
+  wrist_pitch:
+    keys: [[0, 90], [0.6, 90], [1.5, 55], [2.5, 80], [3.5, 80]]
+"""
+TAUGHT = ("shoulder", "elbow", "wrist_pitch")
+
+
+def _read_log(path):
+    import csv
+
+    with open(path, newline="") as handle:
+        rows = list(csv.reader(handle))
+    data = np.array(rows[1:], dtype=float)
+    return {name: data[:, i] for i, name in enumerate(rows[0])}
+
+
+def _teach_through_emulator(tmp_path, *options):
+    from player.cli import main
+    from sim.bus.testing import start_emulator
+
+    hand_path = tmp_path / "hand.yaml"
+    hand_path.write_text(HAND)
+    out = tmp_path / "take.yaml"
+    with start_emulator(hand=hand_path) as emulator:
+        argv = ["teach", "--backend", "dynamixel", "--port", emulator.port, "--joints", ",".join(TAUGHT)]
+        code = main([*argv, *options, "--out", str(out)])
+        assert code == 0
+        # Torque stays off on the taught joints after teach has closed the bus; the others still hold.
+        torque = {j.name: emulator.register(j.servo.id, "torque_enable") for j in ROBOT.joints}
+    assert torque == {name: 0 if name in TAUGHT else 1 for name in ROBOT.joint_names}
+    return load_animation(hand_path), out
+
+
+def _replay(out, tmp_path, *options):
+    from player.cli import main
+
+    log = tmp_path / "run.csv"
+    assert main(["play", str(out), "--backend", "sim", "--fast", "--quiet", "--log", str(log), *options]) == 0
+    return _read_log(log)
+
+
+def _lag_bounds(name, taught_t, taught_deg):
+    """Replay error bounds: the servo follows its setpoint ``lag_s`` late, so the error is about speed x lag.
+
+    lag_s (robot file) is measured on a slow 0.5 Hz sine; a second-order servo lags more through the sharper
+    accelerations of a hand motion, so allow twice that, plus 1 degree for gravity sag at the loaded joints, the
+    0.3 degree reduction tolerance and the 0.088 degree encoder step.
+    """
+    lag = ROBOT.joint(name).lag_s
+    speed = np.abs(np.gradient(taught_deg, taught_t))
+    return 2.0 * lag * speed.max() + 1.0, 2.0 * lag * np.sqrt(np.mean(speed**2)) + 0.5
+
+
+def test_continuous_teach_through_the_emulator_then_replay(tmp_path, capsys):
+    hand, out = _teach_through_emulator(tmp_path, "--continuous", "--duration", "3")
+    printed = capsys.readouterr().out
+    assert "keys kept:" in printed and "torque stays OFF" in printed
+    take = load_animation(out)
+    raw = np.genfromtxt(raw_path_for(out), delimiter=",", names=True)
+    t = raw["t_s"]
+    assert raw["dropped"].sum() <= 3 and t[-1] >= 3.0
+    for name in TAUGHT:
+        # 1. The take is the hand's motion: within the encoder step (0.088 deg) plus a few ms of clock offset.
+        hand_deg = np.degrees([hand.tracks[name].position_rad(x) for x in t])
+        assert np.nanmax(np.abs(raw[f"{name}_deg"] - hand_deg)) < 0.5, name  # NaN: a failed read
+        # 2. The reduced curve stays within the tolerance of the raw take, with far fewer keys.
+        curve_deg = np.degrees([take.tracks[name].position_rad(x) for x in t])
+        assert np.nanmax(np.abs(curve_deg - raw[f"{name}_deg"])) <= 0.3 + 1e-9
+        assert len(take.tracks[name].curve.keys) < 0.25 * t.size
+    # 3. Replay on the sim arm (soft start, limits, telemetry): the measured path follows the taught one.
+    plain = _replay(out, tmp_path)
+    lead = _replay(out, tmp_path, "--lead", "auto")
+    for name in TAUGHT:
+        errors = {}
+        for label, log in (("plain", plain), ("lead", lead)):
+            window = (log["t"] >= 0) & (log["t"] <= t[-1])
+            ok = np.isfinite(raw[f"{name}_deg"])
+            taught = np.interp(log["t"][window], t[ok], raw[f"{name}_deg"][ok])
+            errors[label] = np.degrees(log[f"{name}.measured"][window]) - taught
+        ok = np.isfinite(raw[f"{name}_deg"])
+        max_bound, rms_bound = _lag_bounds(name, t[ok], raw[f"{name}_deg"][ok])
+        rms = {k: float(np.sqrt(np.mean(e**2))) for k, e in errors.items()}
+        assert np.abs(errors["plain"]).max() <= max_bound, (name, np.abs(errors["plain"]).max(), max_bound)
+        assert rms["plain"] <= rms_bound, (name, rms, rms_bound)
+        assert rms["lead"] < rms["plain"], (name, rms)  # the error is the servo's lag: leading cancels it
+
+
+def test_keyframe_spacing_teach_through_the_emulator_then_replay(tmp_path):
+    hand, out = _teach_through_emulator(tmp_path, "--spacing", "0.5", "--duration", "3")
+    take = load_animation(out)
+    assert not raw_path_for(out).exists()
+    for name in TAUGHT:
+        keys = take.tracks[name].curve.keys
+        assert [k.t for k in keys] == [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
+        for key in keys:  # captured within a tick (10 ms) of i*S: <= 90 deg/s x 12 ms + the encoder step
+            assert key.value == pytest.approx(math.degrees(hand.tracks[name].position_rad(key.t)), abs=1.2)
+    log = _replay(out, tmp_path)
+    window = (log["t"] >= 0) & (log["t"] <= 3.0)
+    for name in TAUGHT:
+        track = take.tracks[name]
+        taught_t = log["t"][window]
+        taught = np.degrees([track.position_rad(x) for x in taught_t])
+        error = np.degrees(log[f"{name}.measured"][window]) - taught
+        max_bound, rms_bound = _lag_bounds(name, taught_t, taught)
+        assert np.abs(error).max() <= max_bound and np.sqrt(np.mean(error**2)) <= rms_bound, name
