@@ -74,13 +74,17 @@ def _slerp_rows(
     a: np.ndarray, b: np.ndarray, omega: np.ndarray, inv_sin: np.ndarray, u: np.ndarray
 ) -> np.ndarray:
     # Slerp without sign flip, with the segment's precomputed angle; inv_sin == 0 marks the lerp fallback.
-    uu = u[:, None]
-    tiny = (inv_sin == 0.0)[:, None]
-    om = omega[:, None]
-    c0 = np.where(tiny, 1.0 - uu, np.sin((1.0 - uu) * om) * inv_sin[:, None])
-    c1 = np.where(tiny, uu, np.sin(uu * om) * inv_sin[:, None])
-    out = c0 * a + c1 * b
-    return np.where(tiny, out / np.linalg.norm(out, axis=-1, keepdims=True), out)
+    # Same operations in the same order as _scalar_slerp, so both paths agree to the last bit or two.
+    c0 = np.sin((1.0 - u) * omega) * inv_sin
+    c1 = np.sin(u * omega) * inv_sin
+    tiny = inv_sin == 0.0
+    if not tiny.any():
+        return c0[:, None] * a + c1[:, None] * b
+    c0[tiny] = 1.0 - u[tiny]
+    c1[tiny] = u[tiny]
+    out = c0[:, None] * a + c1[:, None] * b
+    out[tiny] /= np.linalg.norm(out[tiny], axis=-1, keepdims=True)
+    return out
 
 
 def _segment_tables(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -359,8 +363,9 @@ class OrientationCurve:
         t, k, u = self._segments_of(t)
         out = self._eval_rows(k, u)
         flat = t.reshape(-1)
-        out = np.where((u == 0.0)[:, None], self.quats_wxyz[k], out)
-        out = np.where((flat >= self.end)[:, None], self.quats_wxyz[-1], out)
+        at_key = u == 0.0
+        out[at_key] = self.quats_wxyz[k[at_key]]
+        out[flat >= self.end] = self.quats_wxyz[-1]
         return out.reshape(*t.shape, 4)
 
     def angular_velocity(self, times: ArrayLike) -> np.ndarray:
