@@ -9,8 +9,8 @@ Why this is fast: for sorted times (the normal case when pre-sampling a trajecto
 found with one ``searchsorted`` of the few break points into the times, and each row's block of samples is a
 single BLAS product ``[1, u, u^2, u^3] @ C_r`` written straight into the output. That avoids the per-sample
 gather of coefficients that makes plain numpy 3-7x slower than scipy's compiled PPoly
-(``reference/interpolation.md`` §2.3). Unsorted times are first grouped by row with a stable radix sort of the
-(small) row numbers, evaluated the same way and scattered back.
+(``reference/interpolation.md`` §2.3). Unsorted times are grouped by row, chunk by chunk, with a stable radix
+sort of the (small) row numbers, evaluated the same way and gathered back into place.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from player.errors import InputError
 __all__ = ["PiecewiseCubic"]
 
 _MAX_LOOKUP_CELLS = 1 << 16
+_UNSORTED_CHUNK = 16384
 
 
 def _derivative_coefficients(coefficients: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -154,19 +155,23 @@ class PiecewiseCubic:
             return out.reshape((*t_in.shape, coefs.shape[2]))
         if m == 1 or bool(np.all(t[1:] >= t[:-1])):  # False with any NaN
             bounds = [0, *np.searchsorted(t, self.breaks, side="left").tolist(), m]
-            self._blocks(t, bounds, coefs, out)
+            self._blocks(t, bounds, coefs, out, np.empty((coefs.shape[1], m)))
         else:
             self._unsorted(t, coefs, out)
         return out.reshape((*t_in.shape, coefs.shape[2]))
 
     def _blocks(
-        self, t: NDArray[np.float64], bounds: list[int], coefs: NDArray[np.float64], out: NDArray[np.float64]
+        self,
+        t: NDArray[np.float64],
+        bounds: list[int],
+        coefs: NDArray[np.float64],
+        out: NDArray[np.float64],
+        basis: NDArray[np.float64],
     ) -> None:
-        """Sorted times; samples bounds[r]:bounds[r+1] lie in row r."""
+        """Sorted times; samples bounds[r]:bounds[r+1] lie in row r. ``basis`` is scratch, (degree + 1, len(t))."""
         k = coefs.shape[1]
         last = len(bounds) - 2
-        basis = np.empty((k, t.shape[0]))  # row j holds u**j; written in place, one block per row
-        basis[0] = 1.0
+        basis[0] = 1.0  # row j holds u**j, written in place one block at a time
         origins = self.origins.tolist()
         for r in range(last + 1):
             a, b = bounds[r], bounds[r + 1]
@@ -183,16 +188,29 @@ class PiecewiseCubic:
             np.matmul(basis[:, a:b].T, coefs[r], out=out[a:b])
 
     def _unsorted(self, t: NDArray[np.float64], coefs: NDArray[np.float64], out: NDArray[np.float64]) -> None:
-        """Any order: group the samples by row (a stable radix sort of small row numbers), evaluate, scatter."""
+        """Any order: chunk by chunk, group by row, evaluate like sorted times, gather back into place.
+
+        The grouping is a stable radix sort of the (small) row numbers.
+
+        Chunks keep the scratch buffers small and reused: whole-array temporaries cost more in page faults
+        than the arithmetic (measured on the project's 2-core VMs).
+        """
         rows = self.origins.shape[0]
-        row = self._rows_of(t).astype(np.int16 if rows < 2**15 else np.intp)
-        order = np.argsort(row, kind="stable")
-        bounds = [0, *np.cumsum(np.bincount(row, minlength=rows)).tolist()]
-        grouped = np.empty_like(out)
-        self._blocks(t[order], bounds, coefs, grouped)
-        position = np.empty_like(order)  # where each sample went: gathering rows back beats scattering them
-        position[order] = np.arange(order.shape[0])
-        np.take(grouped, position, axis=0, out=out)
+        row_type = np.int16 if rows < 2**15 else np.intp
+        size = min(_UNSORTED_CHUNK, t.shape[0])
+        grouped = np.empty((size, coefs.shape[2]))
+        basis = np.empty((coefs.shape[1], size))
+        position = np.empty(size, dtype=np.intp)
+        counting = np.arange(size)
+        for start in range(0, t.shape[0], size):
+            chunk = t[start : start + size]
+            n = chunk.shape[0]
+            row = self._rows_of(chunk).astype(row_type)
+            order = np.argsort(row, kind="stable")
+            bounds = [0, *np.cumsum(np.bincount(row, minlength=rows)).tolist()]
+            self._blocks(chunk[order], bounds, coefs, grouped[:n], basis[:, :n])
+            position[order] = counting[:n]  # where each sample went; gathering back beats scattering
+            np.take(grouped[:n], position[:n], axis=0, out=out[start : start + n])
         nan = np.isnan(t)
         if nan.any():
             out[nan] = np.nan

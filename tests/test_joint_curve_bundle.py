@@ -82,3 +82,12 @@ def test_unsorted_times_without_the_lookup_grid_and_nan():
 def test_table_checks_its_shapes():
     with pytest.raises(InputError, match="coefficients"):
         PiecewiseCubic([0.0, 1.0], [0.0, 0.0], np.zeros((2, 4)))
+
+
+def test_unsorted_times_spanning_several_chunks_equal_the_sorted_path():
+    rng = np.random.default_rng(4)
+    bundle = JointCurveBundle([random_curve(rng, n=12), random_curve(rng, n=7, tangents="catmull-rom")])
+    tq = rng.uniform(-2, 8, 40_001)  # more than two 16384-sample chunks, with a ragged last one
+    order = np.argsort(tq)
+    for d in range(3):
+        np.testing.assert_allclose(bundle(tq, d)[order], bundle(tq[order], d), rtol=0, atol=1e-12)
