@@ -84,6 +84,7 @@ class EmulatedArm:
             plant.set_limp(index, True)
         self._last = now
         self._push_state(0.0)
+        self.step(now)  # zero-length: lets a scripted hand place its joints before the first packet
         for servo in self.servos:
             servo.boot(now)  # goal = present now that the servo knows where it is
 

@@ -9,6 +9,7 @@ reply but Ping. Emulator choices where the e-manual is silent:
 - A Fast Sync/Bulk Read stops at the first listed servo that is absent (or has Status Return Level 0): the blocks
   before it are sent under a Length that counts every block, so the host times out, as it would on a real bus
   where the chain breaks. A normal Sync/Bulk Read simply lacks that servo's status packet.
+- Status Return Level is checked after the instruction executed (a write that lowers it gets no reply).
 - A Fast read reply pays the Return Delay Time of the first servo only.
 - Control Table Backup (0x20) is not emulated (Instruction Error), like the Python SDK which lacks it.
 """

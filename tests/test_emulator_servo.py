@@ -1,0 +1,331 @@
+"""The emulated servo's register rules and the bus dispatch (no pty, no MuJoCo: a kinematic fake plant)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import pytest
+
+from player.errors import InputError
+from player.robot import load_robot
+from sim.bus import packet as pk
+from sim.bus.arm import EmulatedArm
+from sim.bus.bus import Bus
+from sim.bus.faults import FaultInjector, parse_fault_spec
+from sim.bus.registers import HW_OVERHEATING, HW_OVERLOAD, MODELS
+from sim.bus.servo import Servo
+
+TORQUE_ENABLE = 64
+GOAL_POSITION = 116
+PRESENT_POSITION = 132
+
+
+def _le(value: int, size: int = 4) -> bytes:
+    return (value % (1 << (8 * size))).to_bytes(size, "little")
+
+
+class FakePlant:
+    """Joints jump to their targets unless limp (a kinematic stand-in for ArmSimulation)."""
+
+    def __init__(self, positions: Sequence[float]) -> None:
+        self.q = list(positions)
+        self.targets = list(positions)
+        self.limp = [False] * len(self.q)
+
+    def set_targets(self, positions: Sequence[float]) -> None:
+        self.targets = list(positions)
+
+    def set_limp(self, index: int, limp: bool) -> None:
+        self.limp[index] = limp
+
+    def set_positions(self, positions: Sequence[float], indices: Sequence[int] | None = None) -> None:
+        for i, p in zip(indices if indices is not None else range(len(self.q)), positions, strict=True):
+            self.q[i] = p
+
+    def step(self, duration: float) -> None:
+        self.q = [q if limp else t for q, t, limp in zip(self.q, self.targets, self.limp, strict=True)]
+
+    def positions(self) -> tuple[float, ...]:
+        return tuple(self.q)
+
+    def velocities(self) -> tuple[float, ...]:
+        return (0.0,) * len(self.q)
+
+    def efforts(self) -> tuple[float, ...]:
+        return (0.0,) * len(self.q)
+
+
+@pytest.fixture
+def servo() -> Servo:
+    return Servo(1, "XM430-W350", now=0.0)
+
+
+@pytest.mark.parametrize("model", sorted(MODELS))
+def test_model_defaults(model: str) -> None:
+    servo = Servo(7, model)
+    spec = MODELS[model]
+    assert servo.value("model_number") == spec.number
+    assert servo.value("id") == 7
+    assert servo.value("return_delay_time") == 250  # 500 us factory default
+    assert servo.return_delay_s == pytest.approx(500e-6)
+    assert servo.value("shutdown") == (53 if model == "XL330-M288" else 52)
+    assert servo.value("velocity_limit") == spec.velocity_limit
+    assert servo.value("operating_mode") == 3
+    assert servo.value("firmware_version") >= 45
+
+
+def test_read_write_round_trip_and_access_rules(servo: Servo) -> None:
+    assert servo.write(GOAL_POSITION, _le(1000), 0.0) == 0
+    assert servo.read(GOAL_POSITION, 4, 0.0) == (0, _le(1000))
+    assert servo.write(GOAL_POSITION, _le(1000, 2), 0.0) == pk.DATA_LENGTH_ERROR  # 2 of 4 bytes
+    assert servo.write(GOAL_POSITION + 1, _le(3, 1), 0.0) == pk.DATA_LENGTH_ERROR  # middle of the item
+    assert servo.write(PRESENT_POSITION, _le(5), 0.0) == pk.ACCESS_ERROR  # read-only
+    assert servo.write(14, b"\x00", 0.0) == pk.ACCESS_ERROR  # undefined address
+    assert servo.read(660, 10, 0.0) == (pk.ACCESS_ERROR, b"")  # past the table
+    assert servo.write(TORQUE_ENABLE, b"\x02", 0.0) == pk.DATA_RANGE_ERROR
+    assert servo.write(9, bytes([255]), 0.0) == pk.DATA_RANGE_ERROR  # RDT max 254
+    assert servo.write(11, bytes([2]), 0.0) == pk.DATA_RANGE_ERROR  # no operating mode 2
+    assert servo.value("goal_position") == 1000  # refused writes change nothing
+
+
+def test_position_limits_give_data_limit_error(servo: Servo) -> None:
+    assert servo.write(48, _le(3000), 0.0) == 0  # Max Position Limit
+    assert servo.write(GOAL_POSITION, _le(3001), 0.0) == pk.DATA_LIMIT_ERROR
+    assert servo.write(GOAL_POSITION, _le(3000), 0.0) == 0
+    assert servo.write(11, bytes([4]), 0.0) == 0  # extended position: limits do not apply
+    assert servo.write(GOAL_POSITION, _le(-5000), 0.0) == 0
+    assert servo.write(GOAL_POSITION, _le(2_000_000), 0.0) == pk.DATA_RANGE_ERROR
+
+
+def test_eeprom_locked_while_torque_on(servo: Servo) -> None:
+    assert servo.write(9, b"\x00", 0.0) == 0
+    assert servo.write(TORQUE_ENABLE, b"\x01", 0.0) == 0
+    assert servo.write(9, b"\x05", 0.0) == pk.ACCESS_ERROR
+    assert servo.write(11, b"\x05", 0.0) == pk.ACCESS_ERROR
+    assert servo.value("return_delay_time") == 0
+    assert servo.write(TORQUE_ENABLE, b"\x00", 0.0) == 0
+    assert servo.write(9, b"\x05", 0.0) == 0
+
+
+def test_multi_item_write_is_all_or_nothing(servo: Servo) -> None:
+    # Profile Acceleration, Profile Velocity, Goal Position in one 12-byte write.
+    assert servo.write(108, _le(10) + _le(20) + _le(2100), 0.0) == 0
+    assert (servo.value("profile_acceleration"), servo.value("profile_velocity")) == (10, 20)
+    assert servo.write(108, _le(11) + _le(40000) + _le(2200), 0.0) == pk.DATA_RANGE_ERROR
+    assert servo.value("profile_acceleration") == 10 and servo.value("goal_position") == 2100
+
+
+def test_torque_on_holds_present_position(servo: Servo) -> None:
+    servo.update(0.5, 0.0, 0.0, 0.0)
+    servo.write(TORQUE_ENABLE, b"\x01", 0.0)
+    assert servo.value("goal_position") == round(2048 + 0.5 * 4096 / (2 * math.pi))
+    assert servo.target_shaft_rad() == pytest.approx(0.5, abs=2 * math.pi / 4096)
+
+
+def test_watchdog_trip_and_recovery(servo: Servo) -> None:
+    servo.write(TORQUE_ENABLE, b"\x01", 0.0)
+    assert servo.write(98, bytes([5]), 0.0) == 0  # 100 ms
+    servo.note_packet(0.09)
+    servo.tick(0.18)
+    assert not servo.watchdog_tripped  # fed at 0.09
+    servo.update(0.3, 0.0, 0.0, 0.0)
+    servo.tick(0.20)
+    assert servo.watchdog_tripped and servo.value("bus_watchdog") == 0xFF
+    assert servo.value("goal_position") == servo.value("present_position")  # stopped where it was
+    assert servo.write(GOAL_POSITION, _le(2048), 0.3) == pk.DATA_RANGE_ERROR
+    assert servo.write(104, _le(0), 0.3) == pk.DATA_RANGE_ERROR  # goal velocity too
+    assert servo.write(98, bytes([5]), 0.3) == pk.DATA_RANGE_ERROR  # only 0 clears
+    assert servo.write(98, b"\x00", 0.3) == 0
+    assert not servo.watchdog_tripped and servo.value("bus_watchdog") == 0
+    assert servo.write(GOAL_POSITION, _le(2048), 0.3) == 0
+
+
+def test_watchdog_inactive_with_torque_off(servo: Servo) -> None:
+    servo.write(98, bytes([1]), 0.0)
+    servo.tick(10.0)
+    assert not servo.watchdog_tripped
+
+
+def test_shutdown_error_forces_torque_off_until_reboot(servo: Servo) -> None:
+    servo.write(TORQUE_ENABLE, b"\x01", 0.0)
+    servo.raise_hardware_error(HW_OVERLOAD)
+    assert not servo.torque_enabled and servo.target_shaft_rad() is None
+    assert servo.value("hardware_error_status") == HW_OVERLOAD
+    assert servo.status_error(0) == pk.ALERT
+    assert servo.write(TORQUE_ENABLE, b"\x01", 0.0) == 0 and not servo.torque_enabled
+    servo.boot(1.0)
+    assert servo.hardware_error == 0 and servo.status_error(0) == 0
+    assert servo.write(TORQUE_ENABLE, b"\x01", 1.0) == 0 and servo.torque_enabled
+
+
+def test_error_outside_shutdown_mask_keeps_torque(servo: Servo) -> None:
+    servo.write(TORQUE_ENABLE, b"\x01", 0.0)
+    servo.raise_hardware_error(0x08)  # motor encoder: not in the default mask 0x34
+    assert servo.torque_enabled and servo.status_error(0) == pk.ALERT
+
+
+def test_overheating_from_thermal_model() -> None:
+    servo = Servo(1, "XM430-W350")
+    servo.write(31, bytes([26]), 0.0)  # Temperature Limit 26 C
+    for _ in range(100):
+        servo.update(0.0, 0.0, 4.1, 10.0)  # stall torque for 1000 s
+    assert servo.hardware_error & HW_OVERHEATING
+    assert servo.value("present_temperature") > 60
+
+
+def test_reboot_resets_ram_keeps_eeprom(servo: Servo) -> None:
+    servo.write(9, b"\x00", 0.0)
+    servo.write(68, b"\x01", 0.0)
+    servo.write(TORQUE_ENABLE, b"\x01", 0.0)
+    servo.boot(1.0)
+    assert servo.value("return_delay_time") == 0
+    assert servo.value("status_return_level") == 2
+    assert servo.value("torque_enable") == 0
+
+
+def test_drive_mode_reverse_and_homing_offset(servo: Servo) -> None:
+    servo.update(0.25, 0.1, 0.0, 0.0)
+    plain = servo.value("present_position")
+    servo.write(10, b"\x01", 0.0)  # reverse
+    assert servo.value("present_position") - 2048 == -(plain - 2048)
+    servo.write(10, b"\x00", 0.0)
+    servo.write(20, _le(100), 0.0)  # Homing Offset: Present = actual + offset
+    assert servo.value("present_position") == plain + 100
+    assert servo.value("present_velocity") == round(0.1 / (0.229 * 2 * math.pi / 60))
+
+
+def test_profile_velocity_limits_trajectory(servo: Servo) -> None:
+    servo.write(TORQUE_ENABLE, b"\x01", 0.0)
+    servo.write(112, _le(100), 0.0)  # 22.9 rpm = 156 pulses/s... times 4096/60
+    servo.write(GOAL_POSITION, _le(3048), 0.0)
+    servo.update(0.0, 0.0, 0.0, 0.1)
+    expected_step = 100 * 0.229 / 60 * 4096 * 0.1
+    assert servo.value("position_trajectory") == pytest.approx(2048 + expected_step, abs=1)
+    assert servo.value("moving") == 1
+    for _ in range(30):
+        servo.update(0.0, 0.0, 0.0, 0.1)
+    assert servo.value("position_trajectory") == 3048
+
+
+def _bus(*ids: int) -> Bus:
+    return Bus(Servo(i, "XM430-W350") for i in ids)
+
+
+def test_broadcast_ping_replies_in_id_order() -> None:
+    bus = _bus(5, 2, 9)
+    replies = bus.handle(pk.Instruction(pk.BROADCAST_ID, pk.PING, b"", 10), 0.0)
+    assert [r.servo_id for r in replies] == [2, 5, 9]
+    assert replies[0].data == pk.build_status(2, 0, bytes((0xFC, 0x03, 48)))
+
+
+def test_status_return_level() -> None:
+    bus = _bus(1)
+    write_srl1 = pk.Instruction(1, pk.WRITE, bytes((68, 0, 1)), 13)
+    assert bus.handle(write_srl1, 0.0) == []  # the level is checked after the write took effect
+    assert (
+        bus.handle(pk.Instruction(1, pk.WRITE, bytes((65, 0, 1)), 13), 0.0) == []
+    )  # level 1: no write reply
+    assert len(bus.handle(pk.Instruction(1, pk.READ, bytes((65, 0, 1, 0)), 14), 0.0)) == 1
+    bus.handle(pk.Instruction(1, pk.WRITE, bytes((68, 0, 0)), 13), 0.0)
+    assert bus.handle(pk.Instruction(1, pk.READ, bytes((65, 0, 1, 0)), 14), 0.0) == []
+    assert len(bus.handle(pk.Instruction(1, pk.PING, b"", 10), 0.0)) == 1  # ping always answers
+
+
+def test_broadcast_write_and_unknown_instruction() -> None:
+    bus = _bus(1, 2)
+    assert bus.handle(pk.Instruction(pk.BROADCAST_ID, pk.WRITE, bytes((65, 0, 1)), 13), 0.0) == []
+    assert all(s.value("led") == 1 for s in bus.servos)
+    (reply,) = bus.handle(pk.Instruction(1, 0x7F, b"", 10), 0.0)
+    assert reply.data[8] == pk.INSTRUCTION_ERROR
+    assert bus.handle(pk.Instruction(pk.BROADCAST_ID, 0x7F, b"", 10), 0.0) == []
+
+
+def test_reg_write_and_action() -> None:
+    bus = _bus(1)
+    (reply,) = bus.handle(pk.Instruction(1, pk.ACTION, b"", 10), 0.0)
+    assert reply.data[8] == pk.INSTRUCTION_ERROR
+    bus.handle(pk.Instruction(1, pk.REG_WRITE, bytes((65, 0, 1)), 13), 0.0)
+    servo = bus.servos[0]
+    assert servo.value("registered_instruction") == 1 and servo.value("led") == 0
+    assert bus.handle(pk.Instruction(pk.BROADCAST_ID, pk.ACTION, b"", 10), 0.0) == []
+    assert servo.value("registered_instruction") == 0 and servo.value("led") == 1
+
+
+def test_sync_read_order_and_fast_sync_read_with_missing_servo() -> None:
+    bus = _bus(1, 2, 3)
+    request = bytes((132, 0, 4, 0, 3, 1, 2))
+    replies = bus.handle(pk.Instruction(pk.BROADCAST_ID, pk.SYNC_READ, request, 17), 0.0)
+    assert [r.servo_id for r in replies] == [3, 1, 2]
+    (fast,) = bus.handle(pk.Instruction(pk.BROADCAST_ID, pk.FAST_SYNC_READ, request, 17), 0.0)
+    assert len(fast.data) == 8 + 3 * 8 and fast.data[9] == 3
+    bus.detached = {1}
+    (cut,) = bus.handle(pk.Instruction(pk.BROADCAST_ID, pk.FAST_SYNC_READ, request, 17), 0.0)
+    assert cut.data[5] == 25 and len(cut.data) == 8 + 8  # announces 3 blocks, carries the first only
+    assert [r.servo_id for r in bus.handle(pk.Instruction(254, pk.SYNC_READ, request, 17), 0.0)] == [3, 2]
+
+
+def test_bulk_read_and_bulk_write() -> None:
+    bus = _bus(1, 2)
+    writes = bytes((1, 65, 0, 1, 0, 1, 2, 116, 0, 4, 0)) + _le(2100)
+    assert bus.handle(pk.Instruction(pk.BROADCAST_ID, pk.BULK_WRITE, writes, 10 + len(writes)), 0.0) == []
+    assert bus.servos[0].value("led") == 1 and bus.servos[1].value("goal_position") == 2100
+    reads = bytes((2, 116, 0, 4, 0, 1, 65, 0, 1, 0))
+    replies = bus.handle(pk.Instruction(pk.BROADCAST_ID, pk.BULK_READ, reads, 20), 0.0)
+    assert [r.data for r in replies] == [pk.build_status(2, 0, _le(2100)), pk.build_status(1, 0, b"\x01")]
+    (fast,) = bus.handle(pk.Instruction(pk.BROADCAST_ID, pk.FAST_BULK_READ, reads, 20), 0.0)
+    assert fast.data[5] == 1 + (4 + 4) + (1 + 4)
+    twice = bytes((1, 65, 0, 1, 0, 1, 64, 0, 1, 0))
+    assert bus.handle(pk.Instruction(pk.BROADCAST_ID, pk.BULK_READ, twice, 20), 0.0) == []
+
+
+def test_corrupt_packet_gets_crc_error() -> None:
+    bus = _bus(1)
+    (reply,) = bus.handle(pk.CorruptPacket(1, pk.READ, 14), 0.0)
+    assert reply.data[8] == pk.CRC_ERROR
+
+
+def test_arm_mapping_is_inverse_of_the_reading_formula() -> None:
+    robot = load_robot()
+    plant = FakePlant([0.3, -0.2, 0.4, 0.1, 0.0, -0.5])
+    arm = EmulatedArm(robot, plant, now=0.0)
+    for joint, servo, q in zip(robot.joints, arm.servos, plant.q, strict=True):
+        pulses = servo.value("present_position")
+        spec = joint.servo
+        assert spec.direction * (pulses - 2048) * 2 * math.pi / 4096 + spec.offset_rad == pytest.approx(
+            q, abs=1e-3
+        )
+    servo = arm.servos[2]
+    servo.write(TORQUE_ENABLE, b"\x01", 0.0)
+    servo.write(GOAL_POSITION, _le(2048 + 1024), 0.0)
+    arm.step(0.01)
+    assert plant.q[2] == pytest.approx(math.pi / 2)
+    assert plant.limp[0] and not plant.limp[2]
+
+
+def test_fault_spec_grammar() -> None:
+    spec = parse_fault_spec(
+        "drop=0.05,corrupt=0.01,latency_ms=2,remove=3+4,hw_error=2:overload+overheating,seed=1"
+    )
+    assert (spec.drop, spec.corrupt, spec.latency_ms, spec.remove, spec.seed) == (0.05, 0.01, 2.0, (3, 4), 1)
+    assert spec.hw_errors == ((2, 0x24),)
+    assert parse_fault_spec("").drop is None
+    for bad in ("drop=2", "nope=1", "hw_error=2", "hw_error=2:melted", "remove=300", "latency_ms=-1", "drop"):
+        with pytest.raises(InputError):
+            parse_fault_spec(bad)
+
+
+def test_fault_injector_drop_corrupt_remove() -> None:
+    bus = _bus(1, 2)
+    faults = FaultInjector(bus, parse_fault_spec("drop_next=1,corrupt_next=1,remove=2,hw_error=1:overload"))
+    ping = pk.Instruction(pk.BROADCAST_ID, pk.PING, b"", 10)
+    assert faults.filter(bus.handle(ping, 0.0)) == []  # ID 2 removed; ID 1's reply dropped
+    (corrupt,) = faults.filter(bus.handle(ping, 0.0))
+    assert pk.crc16(corrupt.data[:-2]) != corrupt.data[-2] | (corrupt.data[-1] << 8)
+    (clean,) = faults.filter(bus.handle(ping, 0.0))
+    assert clean.data[8] == pk.ALERT  # hardware error latched on ID 1
+    faults.apply(parse_fault_spec("restore=2"))
+    assert len(faults.filter(bus.handle(ping, 0.0))) == 2
+    seeded = FaultInjector(_bus(1), parse_fault_spec("drop=0.5,seed=3"))
+    kept = [len(seeded.filter(seeded.bus.handle(ping, 0.0))) for _ in range(200)]
+    assert 60 < sum(kept) < 140
