@@ -320,3 +320,11 @@ def test_non_unit_keys_are_normalised_and_arrays_read_only() -> None:
         curve.quats_wxyz[0, 0] = 5.0
     with pytest.raises(ValueError):
         curve.times[0] = 5.0
+
+
+def test_nan_time_is_rejected() -> None:
+    curve = OrientationCurve([0, 1, 2], [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]])
+    with pytest.raises(InputError):
+        curve.quat(float("nan"))
+    with pytest.raises(InputError):
+        curve([0.5, float("nan")])

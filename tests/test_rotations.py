@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation, Slerp
 
 from player.errors import InputError
@@ -292,3 +294,39 @@ def test_nlerp_stays_on_the_slerp_arc_but_not_at_constant_speed() -> None:
     # The worst deviation from slerp for a 90-degree step is 0.92 degrees (reference table).
     dev = np.degrees(quat_angle(path, slerp(q0, q1, u)).max())
     assert dev == pytest.approx(0.92, abs=0.01)
+
+
+# -- properties (hypothesis) --------------------------------------------------------------------------------
+
+_component = st.floats(-1.0, 1.0, allow_nan=False)
+_quat = st.tuples(_component, _component, _component, _component).filter(
+    lambda c: sum(x * x for x in c) > 1e-6
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(_quat, _quat, st.floats(0.0, 1.0), st.sampled_from([1.0, -1.0]), st.sampled_from([0.0, 1e-9, 1e-4]))
+def test_slerp_is_the_unit_speed_geodesic(c0, c1, u, sign, near) -> None:
+    q0 = quat_normalize(np.array(c0))
+    # Mix in near-identical / near-opposite pairs, where sin(angle) ~ 0.
+    q1 = quat_normalize(sign * (q0 + near * np.array(c1)) if near else np.array(c1))
+    out = slerp(q0, q1, u)
+    assert np.all(np.isfinite(out))
+    assert abs(np.linalg.norm(out) - 1.0) < 1e-15
+    total = float(quat_angle(q0, q1))
+    assert total <= math.pi + 1e-15  # shortest path
+    assert abs(float(quat_angle(q0, out)) - u * total) < 1e-9
+    assert abs(float(quat_angle(out, q1)) - (1 - u) * total) < 1e-9
+
+
+@settings(max_examples=200, deadline=None)
+@given(_quat, st.sampled_from(SEQUENCES))
+def test_conversions_round_trip(c, seq) -> None:
+    q = quat_normalize(np.array(c))
+    assert quat_angle(quat_from_matrix(matrix_from_quat(q)), q) < 1e-12
+    assert quat_angle(quat_from_rotvec(rotvec_from_quat(q)), q) < 1e-12
+    axis, angle = axis_angle_from_quat(q)
+    assert quat_angle(quat_from_axis_angle(axis, angle), q) < 1e-12
+    assert (
+        quat_angle(quat_from_euler(euler_from_quat(q, seq), seq), q) < 1e-6
+    )  # gimbal lock: eps 1e-7 in angle
