@@ -304,7 +304,7 @@ def _check_shape_allowed(r: FieldReader, name: str, rule: str | None, field: str
 
 
 def _shape_number(r: FieldReader, value: Any, field: str) -> float:
-    number = r.number(value, field)
+    number = _number(r, value, field)
     if not -1.0 <= number <= 1.0:
         raise r.fail(field, f"expected a number in [-1, 1], found {value!r}")
     return number
@@ -321,7 +321,7 @@ def _parse_key(r: FieldReader, item: Any, field: str, rule: str | None, interpol
     if isinstance(item, list):
         if len(item) != 2:
             raise r.fail(field, f"expected [time_s, value] (2 numbers), found a list of {len(item)} items")
-        return Key(t=_time(r, item[0], f"{field}.t"), value=r.number(item[1], f"{field}.value"))
+        return Key(t=_time(r, item[0], f"{field}.t"), value=_number(r, item[1], f"{field}.value"))
     if not isinstance(item, Mapping):
         raise r.fail(
             field, f"expected [time_s, value] or a mapping {{t: ..., value: ...}}, found {_kind(item)}"
@@ -329,8 +329,8 @@ def _parse_key(r: FieldReader, item: Any, field: str, rule: str | None, interpol
     doc = r.mapping(item, field)
     r.unknown_keys(doc, _KEY_FIELDS, field)
     t = _time(r, r.required(doc, "t", field), f"{field}.t")
-    value = r.number(r.required(doc, "value", field), f"{field}.value")
-    tangent_in, tangent_out = _tangents(r, doc, field, interpolation, lambda v, f: r.number(v, f))
+    value = _number(r, r.required(doc, "value", field), f"{field}.value")
+    tangent_in, tangent_out = _tangents(r, doc, field, interpolation, lambda v, f: _number(r, v, f))
     shape = _key_shape(r, doc, field, rule)
     return Key(t=t, value=value, tangent_in=tangent_in, tangent_out=tangent_out, **shape)
 
@@ -368,6 +368,7 @@ def _key_shape(r: FieldReader, doc: Mapping[str, Any], field: str, rule: str | N
 
 
 def _time(r: FieldReader, value: Any, field: str) -> float:
+    _check_numeric_text(r, value, field)
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise r.fail(field, f"expected a time in seconds, found {_kind(value)}")
     t = float(value)
@@ -376,6 +377,25 @@ def _time(r: FieldReader, value: Any, field: str) -> float:
     if t < 0.0:
         raise r.fail(field, f"expected a time >= 0 s (animations start at t = 0), found {value!r}")
     return t
+
+
+def _number(r: FieldReader, value: Any, field: str) -> float:
+    """A finite number; a string that looks like one gets a hint (YAML 1.1 reads ``1e-3`` and ``1.0e3`` as text)."""
+    _check_numeric_text(r, value, field)
+    return r.number(value, field)
+
+
+def _check_numeric_text(r: FieldReader, value: Any, field: str) -> None:
+    if isinstance(value, str):
+        try:
+            float(value)
+        except ValueError:
+            return
+        raise r.fail(
+            field,
+            f"expected a number, found a string ({value!r}); YAML needs a decimal point and a signed exponent "
+            "to read a number in exponent form: write 1.0e-3 or 2.5e+2",
+        )
 
 
 def _check_time_order(r: FieldReader, t: float, previous: float | None, field: str, index: int) -> None:
@@ -476,7 +496,7 @@ def _vector(r: FieldReader, value: Any, field: str, size: int, shape: str) -> tu
     if not isinstance(value, list) or len(value) != size:
         found = f"a list of {len(value)} items" if isinstance(value, list) else _kind(value)
         raise r.fail(field, f"expected {size} numbers {shape}, found {found}")
-    return tuple(r.number(v, f"{field}[{i}]") for i, v in enumerate(value))
+    return tuple(_number(r, v, f"{field}[{i}]") for i, v in enumerate(value))
 
 
 def _quaternion(r: FieldReader, value: Any, field: str) -> tuple[float, float, float, float]:

@@ -20,6 +20,8 @@ __all__ = ["plot_rotation_comparison", "plot_tracks"]
 
 #: Samples per second used to draw curves.
 PLOT_RATE_HZ = 500.0
+#: At most this many samples per curve (long animations are drawn more coarsely).
+_MAX_SAMPLES = 50_000
 #: Line style per comparison method: colour, label.
 _METHOD_STYLE = {
     "slerp": ("tab:blue", "slerp (default)"),
@@ -102,7 +104,7 @@ def _figure(rows: int, columns: int, title: str, row_height: float = 1.9) -> Fig
 
 def _times(duration: float) -> np.ndarray:
     end = max(duration, 1e-3) * 1.02
-    return np.linspace(0.0, end, max(2, int(math.ceil(end * PLOT_RATE_HZ)) + 1))
+    return np.linspace(0.0, end, max(2, int(math.ceil(min(end * PLOT_RATE_HZ, _MAX_SAMPLES))) + 1))
 
 
 def _mark_keys(ax: Any, key_times: np.ndarray) -> None:

@@ -179,3 +179,20 @@ def test_normalised_quaternion_warning_goes_to_stderr_and_sampling_succeeds(caps
     assert code == 0
     assert err.startswith(f"warning: {path}: poses.tool.keys[0].quat: quaternion [0, 0, 2, 0] has norm 2")
     assert table(out)[1] == [["0.0", "0.2", "0.0", "0.1", "0.0", "0.0", "1.0", "0.0"]]
+
+
+def test_long_outputs_are_written_in_chunks_without_seams(capsys, mixed):
+    _, out, _ = run_sample(capsys, str(mixed), "--rate", "60000")  # 82201 rows: more than one chunk
+    header, rows = table(out)
+    assert len(rows) == round(1.37 * 60000) + 1
+    t = np.array([float(r[0]) for r in rows])
+    np.testing.assert_array_equal(t, np.arange(len(rows)) / 60000.0)
+    elbow = np.array([float(r[header.index("elbow")]) for r in rows])
+    np.testing.assert_allclose(elbow, load_animation(mixed).tracks["elbow"].curve(t), rtol=0, atol=0)
+
+
+def test_absurd_row_counts_are_refused_before_writing(capsys, tmp_path):
+    path = tmp_path / "long.yaml"
+    path.write_text("version: 1\ntracks: {a: {keys: [[0, 0], [1.0e+9, 5]]}}\n")
+    code, out, err = run_sample(capsys, str(path))
+    assert code == 2 and out == "" and err.count("\n") == 1 and "would be more than" in err

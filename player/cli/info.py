@@ -21,6 +21,8 @@ examples:
 
 #: Sampling step for ranges and pose-track peaks (s).
 _STEP_S = 0.001
+#: At most this many samples per track (a very long animation is sampled more coarsely).
+_MAX_SAMPLES = 200_000
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -82,7 +84,8 @@ def _row(*cells: str) -> str:
 
 
 def _dense_times(start: float, end: float) -> np.ndarray:
-    return np.linspace(start, end, max(2, int(np.ceil((end - start) / _STEP_S)) + 1))
+    count = min(_MAX_SAMPLES, max(2, int(np.ceil(min((end - start) / _STEP_S, _MAX_SAMPLES))) + 1))
+    return np.linspace(start, end, count)
 
 
 def _joint_row(track: JointTrack) -> str:

@@ -11,9 +11,15 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import TextIO
 
-from player.animation import Animation, load_animation, sample_times
+import numpy as np
+
+from player.animation import Animation, load_animation
 from player.cli import common_options
 from player.errors import InputError
+
+#: Most rows `player sample` writes (about 11 days at 100 Hz): more is a typo in a key time or in --rate.
+MAX_ROWS = 100_000_000
+_CHUNK = 65_536
 
 EPILOG = """\
 columns:
@@ -50,6 +56,7 @@ def run(args: argparse.Namespace) -> int:
     """Sample the animation and write the CSV."""
     rate = check_rate(args.rate)
     animation = load_animation(args.animation)
+    row_count(animation, rate)  # fail before writing anything
     if args.out is None:
         write_csv(animation, rate, sys.stdout)
         return 0
@@ -81,16 +88,36 @@ def header(animation: Animation) -> list[str]:
     return columns
 
 
+def row_count(animation: Animation, rate: float) -> int:
+    """Number of CSV rows, ``round(duration * rate) + 1``.
+
+    Raises:
+        InputError: When that is more than :data:`MAX_ROWS` (a typo in a key time or in ``--rate``).
+    """
+    product = animation.duration * rate
+    if not product < MAX_ROWS:
+        raise InputError(
+            f"{animation.duration:g} s at {rate:g} Hz would be more than {MAX_ROWS:.0e} rows; lower the rate",
+            field="--rate",
+        )
+    return round(product) + 1
+
+
 def rows(animation: Animation, rate: float) -> Iterator[list[float]]:
-    """The CSV rows as floats (joint tracks in the file's units), sampled through the batch curve path."""
-    times = sample_times(animation.duration, rate)
-    columns = [times.tolist()]
-    for track in animation.tracks.values():
-        columns.append(track.curve(times).tolist())
-    for pose in animation.poses.values():
-        columns += [axis(times).tolist() for axis in pose.position]
-        columns += pose.orientation(times).T.tolist()
-    return (list(row) for row in zip(*columns, strict=True))
+    """The CSV rows as floats (joint tracks in the file's units), sampled through the batch curve path.
+
+    Rows are computed in chunks, so memory stays bounded for long animations.
+    """
+    count = row_count(animation, rate)
+    for first in range(0, count, _CHUNK):
+        times = np.arange(first, min(first + _CHUNK, count), dtype=float) / rate  # k / rate, as sample_times
+        columns = [times.tolist()]
+        for track in animation.tracks.values():
+            columns.append(track.curve(times).tolist())
+        for pose in animation.poses.values():
+            columns += [axis(times).tolist() for axis in pose.position]
+            columns += pose.orientation(times).T.tolist()
+        yield from (list(row) for row in zip(*columns, strict=True))
 
 
 def write_csv(animation: Animation, rate: float, out: TextIO) -> None:
