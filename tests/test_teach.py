@@ -533,3 +533,90 @@ def test_keyframe_spacing_teach_through_the_emulator_then_replay(tmp_path):
         error = np.degrees(log[f"{name}.measured"][window]) - taught
         max_bound, rms_bound = _lag_bounds(name, taught_t, taught)
         assert np.abs(error).max() <= max_bound and np.sqrt(np.mean(error**2)) <= rms_bound, name
+
+
+# --- the keyboard on a real terminal (a pty) ------------------------------------------------------------------
+
+
+def test_keys_on_a_terminal_and_the_terminal_is_restored(tmp_path):
+    import os
+    import pty
+    import select
+    import subprocess
+    import sys
+    import termios
+    import time
+
+    master, slave = pty.openpty()
+    before = termios.tcgetattr(slave)
+    out = tmp_path / "take.yaml"
+    command = [sys.executable, "-m", "player", "teach", "--backend", "sim", "--joints", "wrist_roll"]
+    process = subprocess.Popen(
+        [*command, "--spacing", "0.25", "--out", str(out)], stdin=slave, stdout=slave, stderr=slave
+    )
+    output = b""
+
+    def read_until(marker: bytes, timeout: float = 60.0) -> None:
+        nonlocal output
+        deadline = time.monotonic() + timeout
+        while marker not in output:
+            assert time.monotonic() < deadline and process.poll() is None, output
+            if select.select([master], [], [], 0.1)[0]:
+                output += os.read(master, 4096)
+
+    try:
+        read_until(b"Enter: capture")
+        for key in (b"\n", b"\r", b"u", b"\n", b"\n"):
+            os.write(master, key)
+            time.sleep(0.15)
+        os.write(master, b"q")
+        read_until(b"torque stays OFF")
+        assert process.wait(timeout=30) == 0
+        assert termios.tcgetattr(slave) == before  # cbreak mode was undone on the way out
+    finally:
+        if process.poll() is None:
+            process.kill()
+        os.close(slave)
+        os.close(master)
+    keys = load_animation(out).tracks["wrist_roll"].curve.keys
+    assert [k.t for k in keys] == [0.0, 0.25, 0.5]  # 4 captures, 1 undo; --spacing: key i at i*S
+    assert b"deg" in output  # the live status line
+
+
+def test_pulled_cable_through_the_emulator_keeps_the_take(tmp_path, capsys):
+    import threading
+
+    from player.cli import main
+    from sim.bus.testing import start_emulator
+
+    hand_path = tmp_path / "hand.yaml"
+    hand_path.write_text(HAND)
+    out = tmp_path / "take.yaml"
+    with start_emulator(hand=hand_path) as emulator:
+        ids = [j.servo.id for j in ROBOT.joints]
+        timer = threading.Timer(1.5, emulator.remove_servo, ids)  # every servo goes silent: the cable is out
+        argv = [
+            "teach",
+            "--backend",
+            "dynamixel",
+            "--port",
+            emulator.port,
+            "--continuous",
+            "--duration",
+            "20",
+        ]
+        timer.start()
+        try:
+            code = main([*argv, "--joints", ",".join(TAUGHT), "--out", str(out)])
+        finally:
+            timer.cancel()
+    captured = capsys.readouterr()
+    assert code == 1 and "stopped answering" in captured.err
+    assert "stopped: bus lost" in captured.out
+    take = load_animation(out)
+    assert (
+        1.0 <= take.duration <= 1.6
+    )  # everything up to the pull (the timer starts before the bus is opened)
+    raw = np.genfromtxt(raw_path_for(out), delimiter=",", names=True)
+    assert raw["t_s"][-1] - take.duration == pytest.approx(1.0, abs=0.05)  # one second of failed reads
+    assert not journal_path_for(out).exists()

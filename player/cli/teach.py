@@ -121,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
 def _teach(args: argparse.Namespace) -> int:
     from player.backends.registry import create_backend
     from player.robot import load_robot
-    from player.teach import TeachSession, TeachStatus
+    from player.teach import BUS_LOST_S, TeachSession, TeachStatus
 
     if args.continuous and args.spacing is not None:
         raise InputError("--spacing is for keyframe capture; drop it or --continuous", field="--spacing")
@@ -179,6 +179,12 @@ def _teach(args: argparse.Namespace) -> int:
     print(
         f"torque stays OFF on {', '.join(session.joints)}: support the arm; `player play {args.out}` replays it"
     )
+    if result.stop_reason == "bus lost":
+        print(
+            f"player teach: error: the bus stopped answering for {BUS_LOST_S:g} s; the take up to then is saved",
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 
