@@ -210,19 +210,22 @@ def _solve_track(
 
 
 def _cold_solve(solver: IKSolver, position: Any, quat: Any, initial: list[float]) -> IKResult:
-    """The first solve: from ``initial``, then from deterministic seeds until one converges."""
+    """The first solve: from ``initial``, then from deterministic seeds until one converges.
+
+    A converged answer is polished with a few more steps: the warm-started samples after it land far inside the
+    tolerance, and a first sample left at the edge of it would show as a jump (an acceleration spike) at t = 0.
+    """
     best = solver.solve(position, quat, initial, max_iterations=COLD_ITERATIONS)
-    if best.converged:
-        return best
-    rng = np.random.default_rng(0)
-    for _ in range(COLD_SEEDS):
-        seed = rng.uniform(solver.lower, solver.upper)
-        result = solver.solve(position, quat, seed, max_iterations=COLD_ITERATIONS)
-        if result.converged:
-            return result
-        if _cost(result, solver) < _cost(best, solver):
-            best = result
-    return best
+    if not best.converged:
+        rng = np.random.default_rng(0)
+        for _ in range(COLD_SEEDS):
+            seed = rng.uniform(solver.lower, solver.upper)
+            result = solver.solve(position, quat, seed, max_iterations=COLD_ITERATIONS)
+            if _cost(result, solver) < _cost(best, solver):
+                best = result
+            if result.converged:
+                break
+    return solver.solve(position, quat, best.q, min_iterations=3) if best.converged else best
 
 
 def _cost(result: IKResult, solver: IKSolver) -> float:

@@ -357,9 +357,9 @@ def test_sim_tool_orientation_follows_the_slerp_path(robot, model):
     The measured angle is not zero for two physical reasons, both measured here rather than assumed:
     gravity droop of the position servos (a static offset, measured by holding the first pose: 2.8 deg on the
     shipped arm, from ~1.8 deg of shoulder and ~1.1 deg of elbow sag) and the servo lag behind a moving setpoint
-    (at most peak angular speed of the path x the largest lag_s: 31 deg/s x 45 ms = 1.4 deg). The test allows
-    their sum plus 0.3 deg; measured: 3.8 deg worst case, 3.0 deg on average. An IK that ignored orientation or
-    solved the wrong branch would be tens of degrees off.
+    (at most peak angular speed of the path x the largest lag_s: 42 deg/s x 45 ms = 1.9 deg). The test allows
+    their sum plus 0.3 deg (5.0 deg); measured: 4.0 deg worst case, 2.9 deg on average. An IK that ignored
+    orientation or solved the wrong branch would be tens of degrees off.
     """
     from sim.backend import SimBackend
 
