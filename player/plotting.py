@@ -20,6 +20,8 @@ __all__ = ["plot_rotation_comparison", "plot_tracks"]
 
 #: Samples per second used to draw curves.
 PLOT_RATE_HZ = 500.0
+#: Keys beyond this count are marked by ticks instead of vertical lines.
+_MAX_KEY_LINES = 30
 #: At most this many samples per curve (long animations are drawn more coarsely).
 _MAX_SAMPLES = 50_000
 #: Line style per comparison method: colour, label.
@@ -67,8 +69,11 @@ def plot_rotation_comparison(animation: Animation, path: str | os.PathLike[str])
         with np.errstate(divide="ignore", invalid="ignore"):  # 180-degree keys hit masked divisions
             traces = compare_methods(pose.orientation.times, pose.orientation.quats_wxyz, times)
         angle_ax, speed_ax, error_ax = row
-        for name, trace in traces.items():
+        # The failing methods first, slerp last and thickest so that it stays visible on top.
+        for name in sorted(traces, key=lambda n: -list(_METHOD_STYLE).index(n) if n in _METHOD_STYLE else 0):
+            trace = traces[name]
             color, label = _METHOD_STYLE.get(name, ("black", name))
+            width = 2.4 if name == "slerp" else 1.4
             if name == "matrix":
                 error_ax.plot(times, _field(trace, "orthogonality_error"), color=color, lw=1.4, label=label)
                 continue
@@ -107,9 +112,19 @@ def _times(duration: float) -> np.ndarray:
     return np.linspace(0.0, end, max(2, int(math.ceil(min(end * PLOT_RATE_HZ, _MAX_SAMPLES))) + 1))
 
 
+def _dot(key_times: np.ndarray) -> float:
+    return 4.0 if len(key_times) <= _MAX_KEY_LINES else 2.0
+
+
 def _mark_keys(ax: Any, key_times: np.ndarray) -> None:
-    for t in key_times:
-        ax.axvline(float(t), color="0.8", lw=0.6, zorder=0)
+    """A faint line per key; with many keys only ticks along the bottom edge, which stay readable."""
+    if len(key_times) <= _MAX_KEY_LINES:
+        for t in key_times:
+            ax.axvline(float(t), color="0.8", lw=0.6, zorder=0)
+    else:
+        ax.plot(
+            key_times, np.zeros(len(key_times)), "|", color="0.45", ms=6, transform=ax.get_xaxis_transform()
+        )
 
 
 def _joint_row(row: Any, track: JointTrack, times: np.ndarray, units: str) -> None:
@@ -117,7 +132,7 @@ def _joint_row(row: Any, track: JointTrack, times: np.ndarray, units: str) -> No
     curve = track.curve
     mode = curve.interpolation if curve.interpolation != "hermite" else f"hermite, {curve.tangents}"
     position_ax.plot(times, curve(times), color="tab:blue", lw=1.5)
-    position_ax.plot(curve.times, curve.values, "o", color="tab:red", ms=4, label="keys")
+    position_ax.plot(curve.times, curve.values, "o", color="tab:red", ms=_dot(curve.times), label="keys")
     position_ax.set_ylabel(f"{track.name} ({units})")
     _label(position_ax, mode)
     if curve.interpolation == "step":
@@ -142,7 +157,7 @@ def _pose_rows(position_row: Any, orientation_row: Any, pose: PoseTrack, times: 
     position_ax, velocity_ax = position_row
     for axis, color, name in zip(pose.position, ("tab:red", "tab:green", "tab:blue"), "xyz", strict=True):
         position_ax.plot(times, axis(times), color=color, lw=1.5, label=name)
-        position_ax.plot(axis.times, axis.values, "o", color=color, ms=4)
+        position_ax.plot(axis.times, axis.values, "o", color=color, ms=_dot(axis.times))
         velocity_ax.plot(times, axis(times, 1), color=color, lw=1.5, label=name)
     position_ax.set_ylabel(f"{pose.site} position (m)")
     velocity_ax.set_ylabel("m/s")
@@ -158,7 +173,7 @@ def _pose_rows(position_row: Any, orientation_row: Any, pose: PoseTrack, times: 
         np.linalg.norm(key_quats - first, axis=1), np.linalg.norm(key_quats + first, axis=1)
     )
     angle_ax.plot(times, np.degrees(angle), color="tab:purple", lw=1.5)
-    angle_ax.plot(pose.times, np.degrees(key_angle), "o", color="tab:red", ms=4)
+    angle_ax.plot(pose.times, np.degrees(key_angle), "o", color="tab:red", ms=_dot(pose.times))
     angle_ax.set_ylabel(f"{pose.site} angle from key 0 (deg)")
     _label(angle_ax, pose.orientation_method)
     speed = np.linalg.norm(pose.orientation.angular_velocity(times), axis=1)
