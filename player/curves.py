@@ -115,6 +115,10 @@ def _read_only(values: Sequence[float]) -> NDArray[np.float64]:
 class JointCurve:
     """A scalar keyframe track: ``step``, ``linear``, ``polynomial`` or ``hermite`` with a tangent rule.
 
+    Everything is computed in the constructor; afterwards the only state that changes is the scalar path's
+    segment cursor, which affects speed, never results (share a curve between threads only if each tolerates
+    the other moving the cursor - it is always a valid segment index).
+
     Args:
         keys: The keys, strictly increasing in time; at least one.
         interpolation: One of :data:`INTERPOLATIONS`.
