@@ -69,18 +69,16 @@ def plot_rotation_comparison(animation: Animation, path: str | os.PathLike[str])
         with np.errstate(divide="ignore", invalid="ignore"):  # 180-degree keys hit masked divisions
             traces = compare_methods(pose.orientation.times, pose.orientation.quats_wxyz, times)
         angle_ax, speed_ax, error_ax = row
-        # The failing methods first, slerp last and thickest so that it stays visible on top.
-        for name in sorted(traces, key=lambda n: -list(_METHOD_STYLE).index(n) if n in _METHOD_STYLE else 0):
-            trace = traces[name]
+        for name, trace in traces.items():
             color, label = _METHOD_STYLE.get(name, ("black", name))
-            width = 2.4 if name == "slerp" else 1.4
             if name == "matrix":
                 error_ax.plot(times, _field(trace, "orthogonality_error"), color=color, lw=1.4, label=label)
                 continue
-            angle_ax.plot(
-                times, np.degrees(_field(trace, "angle_travelled")), color=color, label=label, lw=1.4
-            )
-            speed_ax.plot(times, np.degrees(_field(trace, "angular_speed")), color=color, label=label, lw=1.4)
+            # slerp thickest and on top, so that it stays visible where squad and nlerp follow it closely
+            style = {"color": color, "label": label, "lw": 2.4 if name == "slerp" else 1.4}
+            style["zorder"] = 3 if name == "slerp" else 2
+            angle_ax.plot(times, np.degrees(_field(trace, "angle_travelled")), **style)
+            speed_ax.plot(times, np.degrees(_field(trace, "angular_speed")), **style)
         for ax in row:
             _mark_keys(ax, pose.times)
             ax.grid(alpha=0.3)
