@@ -9,8 +9,9 @@ changes only the port:
 - ``latency_ms`` per port replaces the module constant (patching ``dynamixel_sdk.port_handler.LATENCY_TIMER``
   would change every port in the process). Default: the adapter's own FTDI latency timer when Linux exposes it
   (``/sys/bus/usb-serial/devices/<tty>/latency_timer``) -- a reply can be held that long in the adapter -- else
-  :data:`DEFAULT_LATENCY_MS` (a pseudo-terminal has no such buffer). With the recommended 1 ms setting a lost
-  reply costs ``wire time + 4 ms``, so a retry still fits in a 10 ms tick.
+  :data:`DEFAULT_LATENCY_MS` (a pseudo-terminal has no adapter buffer, but the emulator behind it is a process
+  the OS may schedule late). With the recommended 1 ms adapter setting a lost reply costs ``wire time + 4 ms``,
+  so a retry still fits in a 10 ms tick.
 - ``readPort`` waits in ``select()`` until bytes arrive or the packet deadline passes, instead of spinning.
 - ``getCurrentTime`` is ``time.monotonic()`` in milliseconds.
 """
@@ -24,7 +25,7 @@ from pathlib import Path
 
 from dynamixel_sdk import PortHandler
 
-DEFAULT_LATENCY_MS = 1.0
+DEFAULT_LATENCY_MS = 2.0
 #: Slack on top of wire time and twice the latency (the SDK's own figure).
 TIMEOUT_SLACK_MS = 2.0
 SYSFS_USB_SERIAL = Path("/sys/bus/usb-serial/devices")

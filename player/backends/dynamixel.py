@@ -274,15 +274,21 @@ class DynamixelBackend(Backend):
             bus.write(servo_id, register, value)
 
     def _read_once_at_open(self) -> JointState:
+        """The first tick read (three tries); falls back to plain Sync Read if Fast Sync Read never answers."""
         reader = self._reader
         assert reader is not None
-        try:
-            return self._decode(reader.read())
-        except SyncReadFailure:
-            if not self._fast:
-                raise
-        # Fast Sync Read failed although the firmware should support it: fall back to plain Sync Read.
-        warnings.warn("dynamixel: Fast Sync Read failed; using plain Sync Read", PlayerWarning, stacklevel=3)
+        failure: SyncReadFailure | None = None
+        for _ in range(3):
+            try:
+                return self._decode(reader.read())
+            except SyncReadFailure as exc:
+                failure = exc
+        if not self._fast:
+            assert failure is not None
+            raise failure
+        warnings.warn(
+            "dynamixel: Fast Sync Read did not answer; using plain Sync Read", PlayerWarning, stacklevel=3
+        )
         self._fast = False
         bus = self._require_bus()
         rdt_us = self._return_delay * RETURN_DELAY_UNIT_US
@@ -290,7 +296,7 @@ class DynamixelBackend(Backend):
             PRESENT_VELOCITY_POSITION, self._ids, fast=False, return_delay_us=rdt_us
         )
         self._polls = {r: bus.sync_reader(r, self._ids, fast=False) for r in self._polls}
-        return self._decode(self._reader.read())
+        return self._read_once_at_open()
 
     # -- per tick -----------------------------------------------------------------------------------------
 
@@ -511,10 +517,16 @@ class DynamixelBackend(Backend):
             i = self.joint_names.index(name)
             servo_id = self._ids[i]
             if enabled:
+                # A watchdog that tripped while this servo held (torque on, host quiet) makes goals read-only:
+                # clear it, set goal = present position, torque on, re-arm.
+                bus.write(servo_id, BUS_WATCHDOG, 0)
                 low, high = self._limits[i]
                 present = bus.read(servo_id, PRESENT_POSITION)
                 bus.write(servo_id, GOAL_POSITION, min(max(present, low), high))
-            bus.write(servo_id, TORQUE_ENABLE, 1 if enabled else 0)
+                bus.write(servo_id, TORQUE_ENABLE, 1)
+                bus.write(servo_id, BUS_WATCHDOG, self._watchdog)
+            else:
+                bus.write(servo_id, TORQUE_ENABLE, 0)
             self._torque[i] = enabled
 
     @property

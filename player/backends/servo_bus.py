@@ -32,6 +32,7 @@ from dynamixel_sdk import (
     COMM_SUCCESS,
     COMM_TX_FAIL,
     INST_PING,
+    PKT_ERROR,
     PKT_ID,
     PKT_INSTRUCTION,
     PKT_LENGTH_L,
@@ -333,51 +334,77 @@ class SyncReader:
         return self._receive_fast() if self.fast else self._receive()
 
     def _receive(self) -> list[list[int]]:
+        """Collect one status packet per servo, in any order, skipping packets of the wrong shape.
+
+        A late reply to an earlier request (the host or the bus stalled past a timeout) can arrive after the
+        SDK's ``clearPort``; the SDK would take it for the answer. Here a packet counts only if its ID is one
+        we wait for and it carries exactly ``size`` data bytes (Length = size + 4, reference §1.3).
+        """
         bus, size = self.bus, self.register.size
-        out: list[list[int]] = []
-        missing: list[int] = []
+        expected = size + 11
+        found: dict[int, list[int]] = {}
+        wanted = set(self.ids)
         reason = ""
-        for servo_id in self.ids:
-            # Keep collecting after a failure: later replies may already be buffered, and knowing which
-            # servos did answer names the culprit.
-            reply = bus._sdk(bus.packet_handler.readRx, bus.port, servo_id, size)
+        while len(found) < len(wanted):
+            reply = bus._sdk(bus.packet_handler.rxPacket, bus.port, False)
             if reply is None:
-                missing.append(servo_id)
-                reason = reason or "short reply"
+                reason = "short reply"
                 continue
-            data, result, error = reply
-            if result != COMM_SUCCESS or len(data) < size or error & 0x7F:
-                missing.append(servo_id)
-                if not reason:
-                    reason = describe_result(result) if result != COMM_SUCCESS else "short or error reply"
+            packet, result = reply
+            if result != COMM_SUCCESS:
+                reason = describe_result(result)
+                break
+            servo_id, error = packet[PKT_ID], packet[PKT_ERROR]
+            if servo_id not in wanted:
                 continue
             if error & STATUS_ALERT_BIT:
                 bus.alerts.add(servo_id)
-            out.append(data)
-        if missing:
-            raise SyncReadFailure(tuple(missing), reason, bus.describe)
-        return out
+            if error & 0x7F or len(packet) != expected:
+                reason = reason or f"{bus.describe(servo_id)}: {describe_status_error(error)} or wrong length"
+                continue
+            found[servo_id] = packet[PKT_PARAMETER0 + 1 : PKT_PARAMETER0 + 1 + size]
+        if len(found) < len(wanted):
+            missing = tuple(i for i in self.ids if i not in found)
+            raise SyncReadFailure(missing, reason or "no reply (timeout)", bus.describe)
+        return [found[i] for i in self.ids]
 
     def _receive_fast(self) -> list[list[int]]:
+        """Receive the one chained Fast Sync Read packet: ID 0xFE, blocks ERR, ID, data[size], CRC_L, CRC_H.
+
+        The packet must hold exactly one block per servo in request order (8 + N*(size + 4) bytes, reference
+        §1.6); a packet of another shape (a late reply to an earlier request) is skipped. The SDK's packet CRC
+        is the last block's running CRC, so it covers every block.
+        """
         bus, size = self.bus, self.register.size
-        reply = bus._sdk(
-            bus.packet_handler.fastSyncReadRx, bus.port, BROADCAST_ID, (size + 4) * len(self.ids)
-        )
-        if reply is None:
-            raise SyncReadFailure(self.ids, "short reply", bus.describe)
-        raw, result, _ = reply
-        if result != COMM_SUCCESS:
-            raise SyncReadFailure(self.ids, describe_result(result), bus.describe)
-        # Blocks of ERR, ID, data[size], CRC_L, CRC_H (EM protocol2 Fast Sync Read); a short reply just ends.
-        found: dict[int, list[int]] = {}
         step = size + 4
-        for start in range(0, len(raw) - size - 1, step):
-            error, servo_id = raw[start], raw[start + 1]
-            if error & STATUS_ALERT_BIT:
-                bus.alerts.add(servo_id)
-            if not error & 0x7F:
-                found[servo_id] = raw[start + 2 : start + 2 + size]
-        missing = tuple(i for i in self.ids if i not in found)
-        if missing:
-            raise SyncReadFailure(missing, "missing from the fast reply", bus.describe)
-        return [found[i] for i in self.ids]
+        expected = 8 + len(self.ids) * step
+        reason = "no reply (timeout)"
+        partial: set[int] = set()
+        while True:
+            reply = bus._sdk(bus.packet_handler.rxPacket, bus.port, True)
+            if reply is None:
+                reason = "short reply"
+                continue
+            packet, result = reply
+            if result != COMM_SUCCESS:
+                reason = describe_result(result) if result != COMM_RX_TIMEOUT or not partial else reason
+                break
+            if packet[PKT_ID] != BROADCAST_ID:
+                continue
+            ids = packet[PKT_PARAMETER0 + 1 : len(packet) - 2 : step]
+            if len(packet) == expected and tuple(ids) == self.ids:
+                blocks = []
+                for k, servo_id in enumerate(self.ids):
+                    start = PKT_PARAMETER0 + k * step
+                    error = packet[start]
+                    if error & STATUS_ALERT_BIT:
+                        bus.alerts.add(servo_id)
+                    if error & 0x7F:
+                        raise SyncReadFailure((servo_id,), describe_status_error(error), bus.describe)
+                    blocks.append(packet[start + 2 : start + 2 + size])
+                return blocks
+            if (len(packet) - 8) % step == 0 and set(ids) <= set(self.ids):
+                partial = set(ids)  # a short chain: the servos after the last block did not answer
+                reason = "short fast reply"
+        missing = tuple(i for i in self.ids if i not in partial)
+        raise SyncReadFailure(missing, reason, bus.describe)

@@ -1,0 +1,276 @@
+"""The Dynamixel backend through the real dynamixel-sdk against the bus emulator (a subprocess on a pty)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import time
+import warnings
+from collections.abc import Iterator
+
+import pytest
+
+from player.backends.control_table import PositionMapping
+from player.backends.dynamixel import DynamixelBackend
+from player.errors import BackendError, CommunicationError, PlayerWarning, PortBusyError, ServoHardwareError
+from player.robot import Robot, load_robot
+from sim.bus.testing import EmulatorHandle, start_emulator
+
+#: Generous reply latency: the emulator is a process on a shared, loaded machine (CI: 2 cores, 9 agents).
+SLACK_MS = 5.0
+
+
+@pytest.fixture
+def emu() -> Iterator[EmulatorHandle]:
+    with start_emulator() as handle:
+        yield handle
+
+
+@pytest.fixture
+def robot() -> Robot:
+    return load_robot()
+
+
+def with_bus(robot: Robot, **changes: object) -> Robot:
+    return dataclasses.replace(robot, bus=dataclasses.replace(robot.bus, **changes))
+
+
+def backend(robot: Robot, emu: EmulatorHandle, **options: object) -> DynamixelBackend:
+    options.setdefault("latency_ms", SLACK_MS)
+    options.setdefault("dt", 0.05)
+    return DynamixelBackend(robot, port=emu.port, **options)  # type: ignore[arg-type]
+
+
+def expected_limits(robot: Robot, index: int) -> tuple[int, int]:
+    joint = robot.joints[index]
+    mapping = PositionMapping(joint.servo.offset_rad, joint.servo.direction)
+    return mapping.pulses(joint.lower), mapping.pulses(joint.upper)
+
+
+def test_open_configures_and_close_leaves_bus_safe(emu: EmulatorHandle, robot: Robot) -> None:
+    before = emu.registers(1)
+    assert before["return_delay_time"] == 250  # factory default: the backend must change it
+    b = backend(robot, emu)
+    with b:
+        for i, joint in enumerate(robot.joints):
+            regs = emu.registers(joint.servo.id)
+            assert regs["torque_enable"] == 1
+            assert regs["operating_mode"] == 3
+            assert regs["return_delay_time"] == 0
+            assert regs["drive_mode"] == 0
+            assert regs["profile_velocity"] == 0 and regs["profile_acceleration"] == 0
+            assert (regs["min_position_limit"], regs["max_position_limit"]) == expected_limits(robot, i)
+            assert regs["bus_watchdog"] == 5  # 100 ms in 20 ms units
+        assert b.fast_sync_read  # emulated firmware 48 >= 45
+    for joint in robot.joints:
+        state = emu.servo_state(joint.servo.id)
+        assert state["registers"]["bus_watchdog"] == 0  # disarmed
+        assert state["registers"]["torque_enable"] == 1  # on_fault hold, torque_off_on_close false: holds
+        assert not state["watchdog_tripped"]
+    b.close()  # idempotent
+
+
+def test_close_switches_torque_off_when_configured(emu: EmulatorHandle, robot: Robot) -> None:
+    with backend(with_bus(robot, torque_off_on_close=True), emu):
+        pass
+    assert all(emu.register(j.servo.id, "torque_enable") == 0 for j in robot.joints)
+    assert all(emu.register(j.servo.id, "bus_watchdog") == 0 for j in robot.joints)
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_round_trip_moves_the_simulated_joints(emu: EmulatorHandle, robot: Robot, fast: bool) -> None:
+    b = backend(with_bus(robot, fast_sync_read=fast), emu, dt=0.01)
+    with b:
+        assert b.fast_sync_read is fast
+        start = b.read()
+        # Oracle 1: the emulator's own simulated joints agree with what the backend decodes.
+        sim = emu.joint_positions()
+        for name, position in zip(robot.joint_names, start.positions, strict=True):
+            assert position == pytest.approx(sim[name], abs=0.01)
+        target = list(start.positions)
+        target[0] += 0.4  # base
+        target[2] -= 0.3  # elbow
+        peak_base_velocity = 0.0
+        t0 = time.perf_counter()
+        while time.perf_counter() - t0 < 1.0:
+            b.send(target)
+            state = b.read()
+            peak_base_velocity = max(peak_base_velocity, state.velocities[0])
+            time.sleep(0.005)
+        assert state.positions[0] == pytest.approx(target[0], abs=0.03)
+        assert state.positions[2] == pytest.approx(target[2], abs=0.03)
+        assert peak_base_velocity > 0.2  # moved in the positive sense, and velocities are sign-extended
+        goal = emu.register(robot.joints[2].servo.id, "goal_position")
+        assert goal == PositionMapping().pulses(target[2])
+        stats = b.stats()
+        assert stats["ticks"] >= 20 and stats["sends"] >= 20
+        assert stats["fast_sync_read"] == float(fast)
+
+
+def test_offset_and_direction_applied(emu: EmulatorHandle, robot: Robot) -> None:
+    # The emulator keeps offset 0 / direction +1 for wrist_pitch; telling only the backend that the servo is
+    # mirrored and offset by 0.2 rad must mirror and shift what it reads and what it writes.
+    index = 3
+    joint = robot.joints[index]
+    servo = dataclasses.replace(joint.servo, offset_rad=0.2, direction=-1)
+    joints = list(robot.joints)
+    joints[index] = dataclasses.replace(joint, servo=servo)
+    mirrored = dataclasses.replace(robot, joints=tuple(joints))
+    with backend(mirrored, emu) as b:
+        state = b.read()
+        sim = emu.joint_positions()[joint.name]
+        assert state.positions[index] == pytest.approx(-sim + 0.2, abs=0.01)
+        target = list(state.positions)
+        target[index] = 0.5
+        b.send(target)
+        b.read()
+        assert emu.register(joint.servo.id, "goal_position") == 2048 - round(
+            (0.5 - 0.2) / (2 * math.pi / 4096)
+        )
+
+
+def test_missing_ids_and_wrong_model_reported_in_one_error(emu: EmulatorHandle, robot: Robot) -> None:
+    emu.remove_servo(2, 5)
+    elbow = robot.joints[2]
+    wrong = dataclasses.replace(elbow, servo=dataclasses.replace(elbow.servo, model="XL430-W250"))
+    bad_robot = dataclasses.replace(robot, joints=(*robot.joints[:2], wrong, *robot.joints[3:]))
+    b = backend(bad_robot, emu)
+    with pytest.raises(CommunicationError) as info:
+        b.open()
+    message = str(info.value)
+    assert "servo 2 (shoulder) does not answer" in message
+    assert "servo 5 (wrist_roll) does not answer" in message
+    assert "servo 3 (elbow) is a XM430-W350, expected XL430-W250" in message
+    assert "servo 1" not in message
+    # Nothing was switched on, and the port and lock are free again.
+    assert emu.register(1, "torque_enable") == 0
+    emu.remove_servo()
+    with backend(robot, emu):
+        pass
+
+
+def test_transient_drops_are_retried_and_counted(emu: EmulatorHandle, robot: Robot) -> None:
+    with backend(robot, emu, latency_ms=1.0, dt=0.05) as b:
+        b.read()
+        emu.drop_next(1)
+        state = b.read()
+        assert len(state.positions) == 6
+        stats = b.stats()
+        assert stats["read_retries"] >= 1
+        assert stats["failed_ticks"] == 0
+        # Failed ticks below the limit return the last state and do not stop playback.
+        emu.set_faults("drop=1")
+        b2_ticks = [b.read() for _ in range(robot.bus.max_consecutive_failures - 1)]
+        emu.set_faults("drop=0")
+        assert all(s.positions == b2_ticks[0].positions for s in b2_ticks)
+        b.send(list(state.positions))
+        b.read()
+        assert b.stats()["failed_ticks"] == robot.bus.max_consecutive_failures - 1
+
+
+@pytest.mark.parametrize("policy", ["torque_off", "hold"])
+def test_persistent_failure_safe_stop_names_the_servo(emu: EmulatorHandle, robot: Robot, policy: str) -> None:
+    b = backend(with_bus(robot, on_fault=policy), emu, latency_ms=1.0, dt=0.01)
+    b.open()
+    b.read()
+    emu.remove_servo(4)
+    with pytest.raises(CommunicationError, match=r"not answering: servo 4 \(wrist_pitch\)") as info:
+        for _ in range(20):
+            b.send(list(robot.home))
+            b.read()
+    assert "servo 1" not in str(info.value).split("not answering")[1]
+    with pytest.raises(BackendError, match="stopped after a fault"):
+        b.send(list(robot.home))
+    torque = [emu.register(i, "torque_enable") for i in (1, 2, 3, 5, 6)]
+    assert torque == ([0] * 5 if policy == "torque_off" else [1] * 5)
+    with pytest.warns(PlayerWarning, match=r"servo 4 \(wrist_pitch\): no reply"):
+        b.close()  # the silent servo cannot be disarmed: said so, the rest is done
+    assert all(emu.register(i, "bus_watchdog") == 0 for i in (1, 2, 3, 5, 6))
+    assert b.stats()["failed_ticks"] == robot.bus.max_consecutive_failures
+
+
+def test_hardware_error_names_servo_joint_and_bits(emu: EmulatorHandle, robot: Robot) -> None:
+    b = backend(with_bus(robot, on_fault="torque_off"), emu, dt=0.01)
+    with b:
+        b.read()
+        emu.raise_hardware_error(3, "overload")
+        with pytest.raises(ServoHardwareError) as info:
+            for _ in range(5):  # the Alert bit of the very next status packet is enough
+                b.send(list(robot.home))
+                b.read()
+        assert (info.value.servo_id, info.value.joint, info.value.bits) == (3, "elbow", ("overload",))
+        assert "servo 3 (elbow)" in str(info.value) and "overload" in str(info.value)
+        assert all(emu.register(j.servo.id, "torque_enable") == 0 for j in robot.joints)
+    assert all(emu.register(j.servo.id, "bus_watchdog") == 0 for j in robot.joints)
+
+
+def test_hardware_error_at_open_is_refused(emu: EmulatorHandle, robot: Robot) -> None:
+    emu.raise_hardware_error(6, "overheating+input_voltage")
+    with pytest.raises(ServoHardwareError) as info:
+        backend(robot, emu).open()
+    assert info.value.bits == ("input voltage", "overheating")
+    assert info.value.joint == "wrist_yaw"
+    assert emu.register(1, "torque_enable") == 0
+
+
+def test_second_backend_on_the_same_port_is_refused(emu: EmulatorHandle, robot: Robot) -> None:
+    first = backend(robot, emu)
+    with first:
+        with pytest.raises(PortBusyError, match=f"pid {os.getpid()}"):
+            backend(robot, emu).open()
+    with backend(robot, emu):  # free again after close
+        pass
+
+
+def test_setpoints_beyond_limits_are_clamped_and_counted(emu: EmulatorHandle, robot: Robot) -> None:
+    with backend(robot, emu) as b:
+        state = b.read()
+        target = list(state.positions)
+        target[1] = robot.joints[1].upper + 1.0
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            b.send(target)
+            b.send(target)
+        assert (
+            sum(issubclass(w.category, PlayerWarning) and "shoulder" in str(w.message) for w in caught) == 1
+        )
+        b.read()
+        assert emu.register(2, "goal_position") == expected_limits(robot, 1)[1]
+        assert b.stats()["clamped_setpoints"] == 2
+        with pytest.raises(BackendError, match="non-finite setpoint nan for joint base"):
+            b.send([math.nan, *target[1:]])
+
+
+def test_torque_off_for_teaching_does_not_trip_the_watchdog(emu: EmulatorHandle, robot: Robot) -> None:
+    with backend(robot, emu) as b:
+        b.read()
+        b.set_torque(False, ["elbow"])
+        assert emu.register(3, "torque_enable") == 0
+        time.sleep(0.3)  # > 100 ms watchdog with no packets: only torque-on servos may trip
+        state = emu.servo_state(3)
+        assert not state["watchdog_tripped"]
+        b.set_torque(False)
+        b.set_torque(True)
+        for joint in robot.joints:
+            regs = emu.registers(joint.servo.id)
+            assert regs["torque_enable"] == 1
+            # re-enabled where it is (a limp joint may still be settling after its fall: 20 pulses = 1.8 deg)
+            assert abs(regs["goal_position"] - regs["present_position"]) <= 20
+
+
+def test_pause_before_first_send_rearms_watchdog_but_pause_while_playing_is_a_fault(
+    emu: EmulatorHandle, robot: Robot
+) -> None:
+    b = backend(robot, emu, check_every=4)
+    with b:
+        time.sleep(0.3)  # the engine took its time after open(): the watchdog tripped, nothing was moving
+        b.send(list(robot.home))
+        assert b.stats()["watchdog_rearms"] == 6
+        b.read()
+        time.sleep(0.3)  # the host stalls in the middle of playback
+        with pytest.raises(CommunicationError, match="bus watchdog expired"):
+            for _ in range(8):
+                b.send(list(robot.home))
+                b.read()
+    assert not emu.servo_state(1)["watchdog_tripped"]  # close() cleared it (write 0)
