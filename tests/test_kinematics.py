@@ -290,6 +290,7 @@ GRIPPER_ARM = """
             <joint name="wrist_pitch" axis="0 1 0" range="-2 2"/><geom type="sphere" size="0.015"/>
             <body name="l4" pos="0.03 0 0">
               <joint name="wrist_roll" axis="1 0 0" range="-3 3"/><geom type="box" size="0.015 0.015 0.015"/>
+              <site name="camera" pos="0 0 0.02"/>
               <body name="l5" pos="0.03 0 0">
                 <joint name="wrist_yaw" axis="0 0 1" range="-3 3"/><geom type="box" size="0.01 0.02 0.01"/>
                 <site name="tool" pos="0.04 0 0"/>
@@ -400,3 +401,12 @@ def test_shipped_pose_demo_is_clean_at_500_hz(robot, model):
     assert compiled.report.is_clean, compiled.report.format()
     assert len(compiled.table) == 5001
     assert "every pose reached" in compiled.report.format()
+
+
+def test_two_pose_tracks_sharing_joints_is_an_error(gripper_robot):
+    down = [0.0, 0.0, 1.0, 0.0]
+    key = {"t": 0.0, "position": [0.2, 0.0, 0.1], "quat": down}
+    doc = {"version": 1, "poses": {"tool": {"keys": [key]}, "camera": {"keys": [key]}}}
+    with pytest.raises(AnimationError) as info:
+        compile_pose_tracks(parse_animation(doc, "two.yaml"), gripper_robot, 100.0)
+    assert "'tool'" in str(info.value) and "'camera'" in str(info.value)
