@@ -2,7 +2,7 @@
 
 The solver moves only the joints on the kinematic chain of the site (found by walking from the site's body to the
 world); every other joint cannot move the site and is left alone. Each iteration is one Levenberg-Marquardt step
-on the weighted 6-D pose error ([1], eq. 13, with the damping of Sugihara [2])::
+on the weighted 6-D pose error (damped least squares [1] with the damping of Sugihara [2])::
 
     e   = [p* - p ; w * log(q* q^-1)]          (world frame; w in metres per radian)
     dq  = (J^T J + lambda I)^-1 J^T e,        J = [J_p ; w * J_r] restricted to the chain's dofs
