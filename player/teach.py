@@ -263,6 +263,13 @@ class TeachSession:
             self.backend.set_torque(False, list(self.joints))
 
     def _capture(self, journal: TakeJournal, poll_key: KeyPoll | None, hold: list[float]) -> str:
+        """Run the capture loop; return why it stopped. Ctrl-C anywhere in the loop finishes the take."""
+        try:
+            return self._loop(journal, poll_key, hold)
+        except KeyboardInterrupt:
+            return "Ctrl-C"
+
+    def _loop(self, journal: TakeJournal, poll_key: KeyPoll | None, hold: list[float]) -> str:
         dt = 1.0 / self.rate_hz
         continuous = self.mode == "continuous"
         auto_spacing = self.spacing_s is not None and poll_key is None
@@ -270,27 +277,24 @@ class TeachSession:
         samples = dropped = 0
         last_t = -math.inf
         last_good = 0.0
+        capture_pending = False  # Enter was pressed on a tick whose read failed: capture on the next good one
         present = (math.nan,) * len(self.joints)
         self._failed_ticks = self.backend.stats().get("failed_ticks", 0.0)
         t0 = self._clock()
         k = 0
         while True:
             event = ""
-            deadline = t0 + k * dt
+            command = self._wait(t0 + k * dt, poll_key)
+            if command == "q":
+                return "q"
+            if self._stop_reason is not None:
+                return self._stop_reason
+            before = self._clock()
             try:
-                command = self._wait(deadline, poll_key)
-                if command == "q":
-                    return "q"
-                if self._stop_reason is not None:
-                    return self._stop_reason
-                before = self._clock()
-                try:
-                    positions = self._read()
-                except BackendError:
-                    positions = None
-                after = self._clock()
-            except KeyboardInterrupt:
-                return "Ctrl-C"
+                positions = self._read()
+            except BackendError:
+                positions = None
+            after = self._clock()
             t = 0.5 * (before + after) - t0
             if positions is not None:
                 present = positions
@@ -306,18 +310,22 @@ class TeachSession:
                 samples += 1
                 dropped += flag
                 last_t = t
-            elif command == "u" and keys:
-                keys.pop()
-                journal.undo()
-                event = "undo"
-            elif positions is not None and (
-                command == "\n" or (auto_spacing and t >= len(keys) * (self.spacing_s or 0.0))
-            ):
-                key_t = self._key_time(len(keys), t, keys)
-                if key_t is not None:
-                    journal.append(key_t, positions)
-                    keys.append(key_t)
-                    event = "key"
+            elif command == "u":
+                capture_pending = False
+                if keys:
+                    keys.pop()
+                    journal.undo()
+                    event = "undo"
+            else:
+                capture_pending |= command == "\n"
+                capture_pending |= auto_spacing and t >= len(keys) * (self.spacing_s or 0.0)
+                if capture_pending and positions is not None:
+                    capture_pending = False
+                    key_t = self._key_time(len(keys), t, keys)
+                    if key_t is not None:
+                        journal.append(key_t, positions)
+                        keys.append(key_t)
+                        event = "key"
             if self._on_status is not None:
                 self._on_status(TeachStatus(t, self.joints, present, len(keys), samples, dropped, event))
             if self.duration_s is not None and t >= self.duration_s:

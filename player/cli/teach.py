@@ -242,7 +242,9 @@ def _keyboard(enabled: bool) -> Iterator[Any]:
     fd = sys.stdin.fileno()
     saved = termios.tcgetattr(fd)
     try:
-        tty.setcbreak(fd)  # no line buffering, no echo; Ctrl-C still raises KeyboardInterrupt
+        tty.setcbreak(
+            fd, termios.TCSANOW
+        )  # no line buffering, no echo, keep typed-ahead keys; Ctrl-C still works
 
         def poll(timeout_s: float) -> str | None:
             ready, _, _ = select.select([fd], [], [], max(timeout_s, 0.0))
