@@ -78,13 +78,13 @@ class Tick(NamedTuple):
     """One tick of a :class:`Ticker`.
 
     Attributes:
-        index: Tick number k since the ticker started (skipped ticks are not reused).
+        number: Tick number k since the ticker started (skipped ticks are not reused).
         deadline: Its scheduled time ``t0 + k*dt`` on the clock.
         lateness: How late the tick started (s, >= 0).
         missed: How many ticks were skipped just before this one.
     """
 
-    index: int
+    number: int
     deadline: float
     lateness: float
     missed: int

@@ -19,15 +19,17 @@ if TYPE_CHECKING:
 
 
 class Motion(Protocol):
-    """Joint positions over time.
+    """Joint positions over time."""
 
-    Attributes:
-        joint_names: The joints this motion drives (a subset of the robot's, any order).
-        duration: The last time with new information (s); before 0 and after it the motion holds.
-    """
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The joints this motion drives (a subset of the robot's, any order)."""
+        ...
 
-    joint_names: tuple[str, ...]
-    duration: float
+    @property
+    def duration(self) -> float:
+        """The last time with new information (s); before 0 and after it the motion holds."""
+        ...
 
     def positions(self, t: float) -> list[float]:
         """Return the positions (rad) of :attr:`joint_names` at animation time ``t`` (s)."""

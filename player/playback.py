@@ -192,7 +192,7 @@ class Playback:
         last_t = t_start
         while True:
             tick = ticker.wait()
-            k = tick.index
+            k = tick.number
             missed += tick.missed
             if self._stop_requested and tail_kind != "stop":
                 stopped = True

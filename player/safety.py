@@ -307,7 +307,7 @@ def _within_limits(
     margin: float,
 ) -> bool:
     """Check a planned ramp tick by tick, including the hand-over to the motion that follows."""
-    prev = list(start)
+    prev: Sequence[float] = list(start)
     prev_v = [0.0] * len(prev)
     for p in [*points, [q + v * dt for q, v in zip(points[-1], end_velocity, strict=True)]]:
         for j, spec in enumerate(joints):
@@ -334,17 +334,18 @@ def stop_ramp(
     Returns:
         The setpoints of each tick until every joint is at rest.
     """
-    decel = []
-    for v, spec in zip(velocities, joints, strict=True):
-        decel.append(min(spec.acceleration_limit, max(abs(v) / STOP_TIME_S, 1e-12)))
-    n = max((math.ceil(abs(v) / (a * dt) - 1e-9) for v, a in zip(velocities, decel, strict=True)), default=0)
+    decel = [
+        min(spec.acceleration_limit, max(abs(speed) / STOP_TIME_S, 1e-12))
+        for speed, spec in zip(velocities, joints, strict=True)
+    ]
+    n = max((math.ceil(abs(s) / (a * dt) - 1e-9) for s, a in zip(velocities, decel, strict=True)), default=0)
     q = list(positions)
-    v = list(velocities)
+    vel = list(velocities)
     points = []
     for _ in range(n):
         for j, spec in enumerate(joints):
             step = decel[j] * dt
-            v[j] = 0.0 if abs(v[j]) <= step else v[j] - math.copysign(step, v[j])
-            q[j] = min(max(q[j] + v[j] * dt, spec.lower), spec.upper)
+            vel[j] = 0.0 if abs(vel[j]) <= step else vel[j] - math.copysign(step, vel[j])
+            q[j] = min(max(q[j] + vel[j] * dt, spec.lower), spec.upper)
         points.append(list(q))
     return points
