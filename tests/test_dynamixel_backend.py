@@ -274,3 +274,25 @@ def test_pause_before_first_send_rearms_watchdog_but_pause_while_playing_is_a_fa
                 b.send(list(robot.home))
                 b.read()
     assert not emu.servo_state(1)["watchdog_tripped"]  # close() cleared it (write 0)
+
+
+@pytest.mark.parametrize("fast", [False, True])
+def test_sync_read_of_byte_stuffed_replies(emu: EmulatorHandle, fast: bool) -> None:
+    # Homing Offset -1 (FF FF FF FF) followed by Moving Threshold 253 (FD): the status packet carries FF FF FD
+    # and is byte-stuffed on the wire (Fast Sync Read replies are not). The SDK's removeStuffing leaves a
+    # trailing byte in the list; the reader must still accept it.
+    from player.backends.control_table import Register
+    from player.backends.servo_bus import ServoBus
+
+    bus = ServoBus(emu.port, 1_000_000, latency_ms=SLACK_MS)
+    bus.open()
+    try:
+        ids = (1, 2, 3)
+        for servo_id in ids:
+            bus.write(servo_id, Register(20, 4, "Homing Offset", signed=True), -1)
+            bus.write(servo_id, Register(24, 4, "Moving Threshold"), 253)
+        block = Register(20, 8, "Homing Offset + Moving Threshold")
+        data = bus.sync_reader(block, ids, fast=fast).read()
+        assert data == [[0xFF, 0xFF, 0xFF, 0xFF, 0xFD, 0, 0, 0]] * 3
+    finally:
+        bus.close()

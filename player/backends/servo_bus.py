@@ -338,10 +338,11 @@ class SyncReader:
 
         A late reply to an earlier request (the host or the bus stalled past a timeout) can arrive after the
         SDK's ``clearPort``; the SDK would take it for the answer. Here a packet counts only if its ID is one
-        we wait for and it carries exactly ``size`` data bytes (Length = size + 4, reference §1.3).
+        we wait for and it carries exactly ``size`` data bytes (Length = size + 4, reference §1.3). Replies
+        whose data contain FF FF FD arrive byte-stuffed; the SDK removes the stuffing.
         """
         bus, size = self.bus, self.register.size
-        expected = size + 11
+        expected = size + 4  # Length field of a status packet carrying `size` data bytes
         found: dict[int, list[int]] = {}
         wanted = set(self.ids)
         reason = ""
@@ -359,7 +360,9 @@ class SyncReader:
                 continue
             if error & STATUS_ALERT_BIT:
                 bus.alerts.add(servo_id)
-            if error & 0x7F or len(packet) != expected:
+            # The Length field, not len(packet): the SDK's removeStuffing shortens the packet in place but
+            # leaves the list's trailing bytes behind (a reply whose data held FF FF FD is one byte "longer").
+            if error & 0x7F or packet[PKT_LENGTH_L] | packet[PKT_LENGTH_L + 1] << 8 != expected:
                 reason = reason or f"{bus.describe(servo_id)}: {describe_status_error(error)} or wrong length"
                 continue
             found[servo_id] = packet[PKT_PARAMETER0 + 1 : PKT_PARAMETER0 + 1 + size]

@@ -1,0 +1,211 @@
+"""``player doctor``: check a Dynamixel bus for what limits the control rate, and measure the rate it achieves."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+from typing import TYPE_CHECKING
+
+from player.cli import common_options
+
+if TYPE_CHECKING:
+    from player.backends.servo_bus import ServoBus
+
+EPILOG = """\
+Checks, in order: the USB adapter's latency timer (Linux FTDI default 16 ms: every reply waits for it), that
+every servo of the robot answers at the baud rate with the right model, the servos' Return Delay Time (factory
+500 us, paid once per servo per sync read; the player sets it to bus.return_delay_us on connect), the baud rate,
+the firmware needed for Fast Sync Read (X430/X540 >= 45, X330 >= 46), and the measured round trip of one
+control cycle (Sync Write + Sync Read, and + Fast Sync Read where supported) beside the wire-time limit.
+The measurement writes each servo's own Profile Velocity back to it (same size as a goal): nothing moves.
+Exit status 1 when a check fails (warnings do not fail).
+
+examples:
+  player doctor --port /dev/ttyUSB0
+  player doctor --port /dev/ttyUSB0 --robot configs/robots/my_arm.yaml --rate 200
+"""
+
+OK, WARN, FAIL, INFO = "ok", "warn", "FAIL", "info"
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the ``doctor`` subcommand."""
+    parser = subparsers.add_parser(
+        "doctor",
+        parents=[common_options()],
+        help="check a Dynamixel bus (latency timer, return delay, baud, firmware) and measure its control rate",
+        description="Diagnose a Dynamixel bus for the configured robot and measure the control rate it achieves.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--port", required=True, help="serial device, e.g. /dev/ttyUSB0")
+    parser.add_argument(
+        "--robot", help="robot description (default: the shipped sim arm, configs/robots/sim_arm.yaml)"
+    )
+    parser.add_argument("--baud", type=int, help="baud rate in bit/s (default: the robot file's bus.baud)")
+    parser.add_argument(
+        "--rate",
+        type=float,
+        default=100.0,
+        help="control rate the player must sustain, Hz (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--cycles", type=int, default=200, help="cycles per round-trip measurement (default: %(default)s)"
+    )
+    parser.set_defaults(run=run)
+
+
+class Report:
+    """Collects check lines; prints them as they come."""
+
+    def __init__(self) -> None:
+        self.failed = False
+
+    def line(self, status: str, check: str, text: str) -> None:
+        """Print one check result."""
+        self.failed |= status == FAIL
+        print(f"[{status:>4}] {check:<14} {text}", flush=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run every check; exit 1 if any failed."""
+    from player.backends.bus_port import adapter_latency_ms, latency_timer_path
+    from player.backends.control_table import MODELS, RETURN_DELAY_TIME, RETURN_DELAY_UNIT_US, model_name
+    from player.backends.port_lock import PortLock
+    from player.backends.servo_bus import ServoBus
+    from player.robot import load_robot
+
+    robot = load_robot(args.robot)
+    baud = args.baud or robot.bus.baud
+    report = Report()
+    print(f"robot {robot.name} ({robot.source}), {len(robot.joints)} servos, port {args.port}, {baud} baud")
+
+    latency = adapter_latency_ms(args.port)
+    sysfs = latency_timer_path(args.port)
+    if latency is None:
+        kind = (
+            "a pseudo-terminal (emulator?)"
+            if "/pts/" in os.path.realpath(args.port)
+            else "not a USB-serial adapter"
+        )
+        report.line(INFO, "latency timer", f"none: {kind}, {sysfs} does not exist")
+    elif latency <= 1:
+        report.line(OK, "latency timer", f"{latency} ms ({sysfs})")
+    else:
+        report.line(
+            FAIL,
+            "latency timer",
+            f"{latency} ms: every reply waits up to {latency} ms in the adapter. Fix now: "
+            f"echo 1 | sudo tee {sysfs}; for good: the udev rule in README.md (U2D2 section)",
+        )
+
+    lock = PortLock(args.port)
+    lock.acquire()
+    bus = ServoBus(args.port, baud, names={j.servo.id: j.name for j in robot.joints})
+    try:
+        bus.open()
+        present: list[int] = []
+        wanted = robot.bus.return_delay_us
+        firmware_ok = True
+        for joint in robot.joints:
+            servo_id, model = joint.servo.id, MODELS[joint.servo.model]
+            ping = bus.ping(servo_id)
+            label = bus.describe(servo_id)
+            if ping is None:
+                report.line(
+                    FAIL, "servo", f"{label} does not answer at {baud} baud (try `player scan --all-bauds`)"
+                )
+                continue
+            if ping.model_number != model.model_number:
+                report.line(
+                    FAIL, "servo", f"{label} is a {model_name(ping.model_number)}, expected {model.name}"
+                )
+                continue
+            present.append(servo_id)
+            fast = model.supports_fast_sync_read(ping.firmware)
+            firmware_ok &= fast
+            rdt_us = bus.read(servo_id, RETURN_DELAY_TIME) * RETURN_DELAY_UNIT_US
+            notes = []
+            if not fast:
+                notes.append(
+                    f"Fast Sync Read needs firmware >= {model.fast_sync_read_firmware}: plain Sync Read"
+                )
+            if rdt_us != wanted:
+                notes.append(f"the player sets return delay {wanted} us on connect")
+            report.line(
+                WARN if notes else OK,
+                "servo",
+                f"{label} {model.name} firmware {ping.firmware}, return delay {rdt_us} us"
+                + (f" ({'; '.join(notes)})" if notes else ""),
+            )
+        if baud < 1_000_000:
+            report.line(
+                WARN, "baud", f"{baud} baud: wire time alone limits the loop; 1 Mbps or more is recommended"
+            )
+        else:
+            report.line(OK, "baud", f"{baud} baud")
+        if present:
+            _measure(bus, present, baud, firmware_ok and robot.bus.fast_sync_read, wanted, args, report)
+    finally:
+        bus.close()
+        lock.release()
+    print("result: " + ("FAILED" if report.failed else "all checks passed"))
+    return 1 if report.failed else 0
+
+
+def _measure(
+    bus: ServoBus,
+    ids: list[int],
+    baud: int,
+    fast_ok: bool,
+    wanted_rdt_us: int,
+    args: argparse.Namespace,
+    report: Report,
+) -> None:
+    from player.backends.control_table import PRESENT_VELOCITY_POSITION, PROFILE_VELOCITY, RETURN_DELAY_TIME
+    from player.backends.servo_bus import SyncReadFailure
+    from player.backends.wire_time import cycle_wire_time_s
+
+    # Write each servo's own Profile Velocity back (4 bytes like a goal, harmless): the real tick's byte count.
+    values = [bus.read(i, PROFILE_VELOCITY) for i in ids]
+    rdt_us = max(bus.read(i, RETURN_DELAY_TIME) for i in ids) * 2
+    writer = bus.sync_writer(PROFILE_VELOCITY, ids)
+    for fast in (False, True) if fast_ok else (False,):
+        reader = bus.sync_reader(PRESENT_VELOCITY_POSITION, ids, fast=fast, return_delay_us=rdt_us)
+        times: list[float] = []
+        failures = 0
+        for _ in range(args.cycles):
+            start = time.perf_counter()
+            writer.send(values)
+            try:
+                reader.read()
+            except SyncReadFailure:
+                failures += 1
+                continue
+            times.append(time.perf_counter() - start)
+        name = "SW + FSR" if fast else "SW + SR"
+        limit_s = cycle_wire_time_s(len(ids), baud, fast=fast, return_delay_us=rdt_us)
+        if not times:
+            report.line(FAIL, "round trip", f"{name}: every one of {args.cycles} cycles failed")
+            continue
+        mean = statistics.fmean(times)
+        p99 = sorted(times)[int(0.99 * (len(times) - 1))]
+        achievable = 1.0 / mean
+        failed_share = failures / args.cycles
+        status = FAIL if achievable < args.rate or failed_share > 0.05 else WARN if failures else OK
+        report.line(
+            status,
+            "round trip",
+            f"{name}: mean {mean * 1000:.2f} ms, p99 {p99 * 1000:.2f} ms, {failures} failed of {args.cycles} -> "
+            f"~{achievable:.0f} Hz achievable (wire-time limit {1 / limit_s:.0f} Hz = {achievable * limit_s:.0%}; "
+            f"needed {args.rate:g} Hz)",
+        )
+        if rdt_us != wanted_rdt_us:
+            projected = cycle_wire_time_s(len(ids), baud, fast=fast, return_delay_us=wanted_rdt_us)
+            report.line(
+                INFO,
+                "round trip",
+                f"{name}: with return delay {wanted_rdt_us} us (set on connect) the wire-time limit is {1 / projected:.0f} Hz",
+            )
