@@ -112,7 +112,7 @@ def test_bad_file_gives_one_line_naming_file_field_and_expectation(name):
 
 def test_curve_errors_are_re_raised_with_file_and_track(monkeypatch):
     """An error the curve finds (and the loader does not) still names the file and the track."""
-    import player.animation as animation_module
+    import player.animation_reader as animation_module
     from player.errors import InputError
 
     class Refusing(JointCurve):
@@ -325,6 +325,24 @@ def test_save_then_load_samples_identically(tmp_path):
         )
     np.testing.assert_array_equal(copy.poses["tool"].orientation(t), original.poses["tool"].orientation(t))
     assert copy.poses["tool"].orientation_method == "squad" and copy.poses["tool"].tangents == "catmull-rom"
+
+
+def test_round_trip_is_bit_identical_for_typed_non_unit_quaternions(tmp_path):
+    rng = np.random.default_rng(7)
+    quats = np.round(rng.normal(size=(200, 4)), 8)  # as a person or a script with 8 digits would type them
+    keys = ", ".join(
+        f"{{t: {i * 0.1:.1f}, position: [0.2, 0, 0.1], quat: [{', '.join(map(repr, q.tolist()))}]}}"
+        for i, q in enumerate(quats)
+    )
+    with pytest.warns(PlayerWarning):
+        original = parse(f"version: 1\nposes: {{tool: {{orientation: squad, keys: [{keys}]}}}}")
+    save_animation(original, tmp_path / "q.yaml")
+    copy = load_animation(tmp_path / "q.yaml")
+    np.testing.assert_array_equal(
+        copy.poses["tool"].orientation.quats_wxyz, original.poses["tool"].orientation.quats_wxyz
+    )
+    t = np.linspace(0, 20, 2001)
+    np.testing.assert_array_equal(copy.poses["tool"].orientation(t), original.poses["tool"].orientation(t))
 
 
 def test_save_is_atomic_and_replaces(tmp_path):
