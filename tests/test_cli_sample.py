@@ -196,3 +196,52 @@ def test_absurd_row_counts_are_refused_before_writing(capsys, tmp_path):
     path.write_text("version: 1\ntracks: {a: {keys: [[0, 0], [1.0e+9, 5]]}}\n")
     code, out, err = run_sample(capsys, str(path))
     assert code == 2 and out == "" and err.count("\n") == 1 and "would be more than" in err
+
+
+def test_joints_writes_radians_of_the_joint_tracks_in_robot_order(capsys):
+    path = ROOT / "configs" / "animations" / "nod.yaml"
+    code, out, err = run_sample(capsys, str(path), "--joints", "--rate", "20")
+    assert code == 0 and err == ""
+    header, rows = table(out)
+    assert header == ["t", "shoulder", "elbow", "wrist_pitch"]  # the robot's order, driven joints only
+    animation = load_animation(path)
+    assert len(rows) == round(animation.duration * 20) + 1
+    for row in rows:
+        t = float(row[0])
+        for name, cell in zip(header[1:], row[1:], strict=True):
+            assert float(cell) == animation.tracks[name].position_rad(t)
+
+
+def test_joints_solves_pose_tracks_and_forward_kinematics_meets_the_targets(capsys):
+    import mujoco
+
+    from player.robot import load_robot
+
+    path = ROOT / "configs" / "animations" / "pose_demo.yaml"
+    code, out, _ = run_sample(capsys, str(path), "--joints", "--rate", "50")
+    assert code == 0
+    header, rows = table(out)
+    robot = load_robot()
+    assert header[0] == "t" and set(header[1:]) <= set(robot.joint_names) and len(header) > 3
+    model = mujoco.MjModel.from_xml_path(str(robot.model_path))
+    data = mujoco.MjData(model)
+    home = dict(zip(robot.joint_names, robot.home, strict=True))
+    pose = load_animation(path).poses["tool"]
+    for row in rows[:: len(rows) // 10]:
+        values = dict(home, **{name: float(v) for name, v in zip(header[1:], row[1:], strict=True)})
+        for name, q in values.items():
+            data.qpos[model.joint(name).qposadr[0]] = q
+        mujoco.mj_kinematics(model, data)
+        target, _ = pose.sample(float(row[0]))
+        error_mm = 1000 * np.linalg.norm(data.site("tool").xpos - np.array(target))
+        assert error_mm < 1.0, (row[0], error_mm)  # the IK tolerance is 0.5 mm
+
+
+def test_robot_without_joints_and_unknown_joints_are_one_line_exit_2(capsys, tmp_path):
+    path = tmp_path / "jaw.yaml"
+    path.write_text("version: 1\ntracks: {jaw: {keys: [[0, 0], [1, 10]]}}\n")
+    code, _, err = run_sample(capsys, str(path), "--robot", "configs/robots/sim_arm.yaml")
+    assert code == 2 and err == "player sample: error: --robot: applies only with --joints\n"
+    code, _, err = run_sample(capsys, str(path), "--joints")
+    assert code == 2 and err.count("\n") == 1
+    assert "tracks.jaw: unknown joint 'jaw'; expected one of: base, shoulder" in err

@@ -7,7 +7,8 @@ import csv
 import io
 import math
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from functools import partial
 from pathlib import Path
 from typing import TextIO
 
@@ -28,9 +29,15 @@ columns:
   <site>.x .y .z         a pose track's position (m)
   <site>.qw .qx .qy .qz  a pose track's orientation (unit quaternion, w first)
 
+with --joints, instead:
+  t, <joint>...          the resolved joint setpoints (rad) of every joint the animation drives, in the
+                         robot's joint order; pose tracks solved by inverse kinematics for --robot (problems
+                         of the IK report are printed as warnings on stderr)
+
 examples:
   player sample configs/animations/wave.yaml                 CSV at 100 Hz on stdout
   player sample configs/animations/demo.yaml --rate 50 --out demo.csv
+  player sample configs/animations/pose_demo.yaml --joints   joint angles the pose track becomes (sim arm)
 """
 
 
@@ -49,24 +56,65 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         "--rate", type=float, default=100.0, metavar="HZ", help="samples per second (default: %(default)s Hz)"
     )
     parser.add_argument("--out", metavar="FILE.csv", help="write the CSV to this file (default: stdout)")
+    parser.add_argument(
+        "--joints",
+        action="store_true",
+        help="write the resolved joint setpoints (rad) instead of the targets; pose tracks go through IK",
+    )
+    parser.add_argument(
+        "--robot",
+        metavar="ROBOT.yaml",
+        help="robot description for --joints (default: the simulated arm, configs/robots/sim_arm.yaml)",
+    )
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Sample the animation and write the CSV."""
     rate = check_rate(args.rate)
+    if args.robot is not None and not args.joints:
+        raise InputError("applies only with --joints", field="--robot")
     animation = load_animation(args.animation)
     row_count(animation, rate)  # fail before writing anything
+    if args.joints:
+        write: Callable[[TextIO], None] = _joint_writer(animation, rate, args.robot)
+    else:
+        write = partial(write_csv, animation, rate)
     if args.out is None:
-        write_csv(animation, rate, sys.stdout)
+        write(sys.stdout)
         return 0
     buffer = io.StringIO()
-    write_csv(animation, rate, buffer)
+    write(buffer)
     try:
         Path(args.out).write_text(buffer.getvalue(), encoding="utf-8")
     except OSError as exc:
         raise InputError(f"cannot write: {exc}", source=args.out) from None
     return 0
+
+
+def _joint_writer(animation: Animation, rate: float, robot_path: str | None) -> Callable[[TextIO], None]:
+    """Resolve the animation for the robot (IK for pose tracks) and return a function writing the joint CSV."""
+    from player.motion import build_motion
+    from player.robot import load_robot
+
+    robot = load_robot(robot_path)
+    built = build_motion(animation, robot, rate)
+    if built.ik_report is not None:
+        for line in built.ik_report.lines():
+            print(f"warning: {line}", file=sys.stderr)
+    motion = built.motion
+    names = [name for name in robot.joint_names if name in motion.joint_names]
+    order = [motion.joint_names.index(name) for name in names]
+
+    def write(out: TextIO) -> None:
+        writer = csv.writer(out, lineterminator="\n")
+        writer.writerow(["t", *names])
+        for k in range(row_count(animation, rate)):
+            t = k / rate
+            positions = motion.positions(t)
+            writer.writerow([repr(t), *(repr(positions[i]) for i in order)])
+
+    return write
 
 
 def check_rate(rate: float) -> float:
