@@ -16,7 +16,8 @@ Keys are chosen **per joint** (each joint gets its own key times): a joint that 
 one needs many, so this keeps far fewer keys than shared key times would. The tolerance is measured against the
 raw samples, never against the filtered ones, so the promise "the replayed curve stays within ``tolerance`` of
 what you did" holds for the file as written. Key times and values are rounded to ``decimals`` (default 4) during
-the search, so the verified curve is exactly the one in the file. Values are in whatever unit the caller uses
+the search, so the verified curve is exactly the one in the file; deviations are measured at the samples' own
+(unrounded) times. Values are in whatever unit the caller uses
 (``player teach`` passes degrees, the file's units) and ``tolerance`` is in the same unit.
 
 Cost: each insertion or removal re-evaluates only the samples near the changed key (monotone tangents are local:
@@ -95,8 +96,9 @@ def reduce_take(
     if not tolerance > 0:
         raise ValueError(f"`tolerance` must be > 0, got {tolerance}")
     t_all = np.asarray(times, dtype=float)
+    t_keys = t_all
     if decimals is not None:
-        t_all = np.round(t_all, decimals)
+        t_keys = np.round(t_all, decimals)
         if tolerance <= 10.0**-decimals:
             raise ValueError(f"`tolerance` must exceed the rounding step 1e-{decimals}")
     joints: dict[str, JointReduction] = {}
@@ -105,7 +107,8 @@ def reduce_take(
         y_all = np.asarray(column, dtype=float)
         if y_all.shape != t_all.shape:
             raise ValueError(f"joint {name!r}: {y_all.shape[0]} samples for {t_all.shape[0]} times")
-        t, y = _clean(t_all, y_all)
+        keep = _usable(t_keys, y_all)
+        t, y = t_all[keep], y_all[keep]
         if t.size == 0:
             raise ValueError(f"joint {name!r} has no finite sample")
         joints[name] = reduce_joint(t, y, tolerance, window=window, decimals=decimals)
@@ -121,40 +124,44 @@ def reduce_take(
 def reduce_joint(
     t: FloatArray, raw: FloatArray, tolerance: float, *, window: int = SMOOTH_WINDOW, decimals: int | None = 4
 ) -> JointReduction:
-    """Reduce one joint's samples (finite, strictly increasing ``t``); see :func:`reduce_take`."""
+    """Reduce one joint's samples (finite ``raw``, ``t`` strictly increasing also once rounded); see :func:`reduce_take`.
+
+    Keys sit at sample times rounded to ``decimals``; deviations are measured at the samples' own times.
+    """
     n = t.size
 
     def rounded(v: FloatArray) -> FloatArray:
         return np.round(v, decimals) if decimals is not None else v
 
+    tk = rounded(t)  # key times
+    if n > 1 and not np.all(np.diff(tk) > 0):
+        raise ValueError("sample times must be strictly increasing (after rounding to `decimals`)")
     if n == 1:
         value = rounded(raw.copy())
-        return _frozen(t.copy(), value, float(abs(value[0] - raw[0])))
+        return _frozen(tk.copy(), value, float(abs(value[0] - raw[0])))
     candidate = rounded(smooth(raw, window))  # key values come from the filtered signal
     raw_key = rounded(raw)
     is_key = np.zeros(n, dtype=bool)
     is_key[[0, -1]] = True
     value = candidate.copy()  # value[i] is the key value used if sample i is a key
-    curve = _pchip_eval(t[is_key], value[is_key], t)
+    curve = _pchip_eval(tk[is_key], value[is_key], t)
     error = np.abs(curve - raw)
     while True:
         worst = int(np.argmax(error))
         if error[worst] <= tolerance:
             break
         if is_key[worst]:
-            if (
-                value[worst] == raw_key[worst]
-            ):  # cannot do better here (tolerance below rounding): give up on it
+            if value[worst] == raw_key[worst]:  # already the raw value: nothing better here, give up on it
                 error[worst] = -np.inf
                 continue
             value[worst] = raw_key[worst]
         is_key[worst] = True
-        _update(t, raw, is_key, value, error, worst)
-    error = np.abs(_pchip_eval(t[is_key], value[is_key], t) - raw)
-    _prune(t, raw, is_key, value, error, tolerance)
+        _update(t, tk, raw, is_key, value, error, worst)
+    error = np.abs(_pchip_eval(tk[is_key], value[is_key], t) - raw)
+    _prune(t, tk, raw, is_key, value, error, tolerance)
     keys = np.flatnonzero(is_key)
-    worst_deviation = float(np.max(np.abs(_pchip_eval(t[keys], value[keys], t) - raw)))
-    return _frozen(t[keys].copy(), value[keys].copy(), worst_deviation)
+    worst_deviation = float(np.max(np.abs(_pchip_eval(tk[keys], value[keys], t) - raw)))
+    return _frozen(tk[keys].copy(), value[keys].copy(), worst_deviation)
 
 
 def smooth(values: ArrayLike, window: int = SMOOTH_WINDOW, order: int = SMOOTH_ORDER) -> FloatArray:
@@ -237,7 +244,7 @@ def _pchip_eval(x: FloatArray, y: FloatArray, t: FloatArray, slopes: FloatArray 
     )
 
 
-def _window(t: FloatArray, is_key: NDArray[np.bool_], index: int) -> tuple[int, int, NDArray[np.intp]]:
+def _window(is_key: NDArray[np.bool_], index: int) -> tuple[int, int, NDArray[np.intp]]:
     """The sample range whose curve depends on the key at sample ``index`` (3 keys each side), and the keys."""
     keys = np.flatnonzero(is_key)
     position = int(np.searchsorted(keys, index))
@@ -248,6 +255,7 @@ def _window(t: FloatArray, is_key: NDArray[np.bool_], index: int) -> tuple[int, 
 
 def _update(
     t: FloatArray,
+    tk: FloatArray,
     raw: FloatArray,
     is_key: NDArray[np.bool_],
     value: FloatArray,
@@ -255,12 +263,13 @@ def _update(
     index: int,
 ) -> None:
     """Refresh ``error`` near the key at sample ``index`` after it was added or changed."""
-    lo, hi, keys = _window(t, is_key, index)
-    error[lo:hi] = np.abs(_pchip_eval(t[keys], value[keys], t[lo:hi]) - raw[lo:hi])
+    lo, hi, keys = _window(is_key, index)
+    error[lo:hi] = np.abs(_pchip_eval(tk[keys], value[keys], t[lo:hi]) - raw[lo:hi])
 
 
 def _prune(
     t: FloatArray,
+    tk: FloatArray,
     raw: FloatArray,
     is_key: NDArray[np.bool_],
     value: FloatArray,
@@ -271,22 +280,23 @@ def _prune(
     limit = max(tolerance, float(np.max(error)))  # never make the result worse than it already is
     for index in np.flatnonzero(is_key)[1:-1]:
         is_key[index] = False
-        lo, hi, keys = _window(t, is_key, index)
-        trial = np.abs(_pchip_eval(t[keys], value[keys], t[lo:hi]) - raw[lo:hi])
+        lo, hi, keys = _window(is_key, index)
+        trial = np.abs(_pchip_eval(tk[keys], value[keys], t[lo:hi]) - raw[lo:hi])
         if np.max(trial) <= limit:
             error[lo:hi] = trial
         else:
             is_key[index] = True
 
 
-def _clean(t: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Keep finite samples whose time strictly increases."""
-    finite = np.isfinite(t) & np.isfinite(y)
-    t, y = t[finite], y[finite]
-    if t.size:
-        keep = np.concatenate(([True], t[1:] > np.maximum.accumulate(t)[:-1]))
-        t, y = t[keep], y[keep]
-    return t, y
+def _usable(t: FloatArray, y: FloatArray) -> NDArray[np.bool_]:
+    """Mask of the finite samples whose (rounded) time strictly increases over every earlier kept sample."""
+    keep = np.isfinite(t) & np.isfinite(y)
+    index = np.flatnonzero(keep)
+    if index.size:
+        times = t[index]
+        later = np.concatenate(([True], times[1:] > np.maximum.accumulate(times)[:-1]))
+        keep[index[~later]] = False
+    return keep
 
 
 def _frozen(times: FloatArray, values: FloatArray, worst: float) -> JointReduction:

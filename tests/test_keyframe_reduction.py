@@ -76,12 +76,11 @@ def test_random_takes_stay_within_tolerance_of_raw_samples(seed):
     t, positions = _random_take(seed)
     tolerance = 0.3
     result = reduce_take(t, positions, tolerance)
-    t_used = np.round(t, 4)  # the reduction rounds sample times to 0.1 ms (as it documents)
     worst = 0.0
     for name, raw in positions.items():
         joint = result.joints[name]
         assert np.all(np.diff(joint.times) > 0)
-        deviation = np.abs(_player_curve(joint)(t_used) - raw)
+        deviation = np.abs(_player_curve(joint)(t) - raw)  # at the measured (unrounded) times
         assert deviation.max() <= tolerance + 1e-9, name
         assert joint.worst_deviation == pytest.approx(deviation.max(), abs=1e-9)
         worst = max(worst, deviation.max())
@@ -151,6 +150,16 @@ def test_results_are_read_only_and_inputs_checked():
         reduce_take([0.0, 1.0], {"a": [0.0]}, 0.3)
     with pytest.raises(ValueError, match="no finite"):
         reduce_take([0.0, 1.0], {"a": [np.nan, np.nan]}, 0.3)
+
+
+def test_key_times_are_rounded_but_deviation_is_measured_at_the_sample_times():
+    rng = np.random.default_rng(7)
+    t = np.arange(400) / 100.0 + rng.uniform(0, 1e-3, 400)  # timestamps with microseconds
+    raw = 60 * np.sin(3 * t)  # fast: 180 deg/s, so 50 us of rounding is 0.009 deg
+    joint = reduce_joint(t, raw, 0.3)
+    assert np.all(joint.times == np.round(joint.times, 4))
+    deviation = np.abs(_player_curve(joint)(t) - raw)
+    assert deviation.max() <= 0.3 and joint.worst_deviation == pytest.approx(deviation.max(), abs=1e-12)
 
 
 def test_duplicate_times_are_dropped():
