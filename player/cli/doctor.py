@@ -194,7 +194,13 @@ def _measure(
         p99 = sorted(times)[int(0.99 * (len(times) - 1))]
         achievable = 1.0 / mean
         failed_share = failures / args.cycles
-        status = FAIL if achievable < args.rate or failed_share > 0.05 else WARN if failures else OK
+        status = (
+            FAIL
+            if achievable < args.rate or (failed_share > 0.05 and failures > 2)
+            else WARN
+            if failures
+            else OK
+        )
         report.line(
             status,
             "round trip",
