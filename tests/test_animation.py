@@ -6,11 +6,14 @@ import dataclasses
 import json
 import math
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from scipy.interpolate import CubicHermiteSpline, PchipInterpolator
 
 from player.animation import (
@@ -407,3 +410,57 @@ def test_showcases_cover_every_mode_and_tangent_rule():
             curve = track.curve
             seen.add(curve.tangents if curve.interpolation == "hermite" else curve.interpolation)
     assert seen >= set(INTERPOLATIONS) - {"hermite"} | set(TANGENT_RULES)
+
+
+finite = st.floats(-1e3, 1e3, allow_nan=False, allow_infinity=False)
+
+
+@st.composite
+def track_documents(draw):
+    n = draw(st.integers(1, 6))
+    gaps = draw(st.lists(st.floats(0.01, 3.0), min_size=n, max_size=n))
+    times = np.cumsum(gaps) - gaps[0]
+    interpolation = draw(st.sampled_from(["step", "linear", "polynomial", "hermite"]))
+    doc: dict = {"interpolation": interpolation}
+    rule = None
+    if interpolation == "hermite":
+        rule = draw(
+            st.sampled_from(["monotone", "catmull-rom", "cardinal", "kochanek-bartels", "zero", "explicit"])
+        )
+        doc["tangents"] = rule
+        if rule in ("cardinal", "kochanek-bartels"):
+            doc["tension"] = draw(st.floats(-1, 1))
+    keys = []
+    for t in times.tolist():
+        value = draw(finite)
+        if rule == "explicit" or (rule is not None and draw(st.booleans())):
+            if draw(st.booleans()):
+                keys.append({"t": t, "value": value, "tangent": draw(finite)})
+            else:
+                keys.append({"t": t, "value": value, "tangent_in": draw(finite), "tangent_out": draw(finite)})
+        elif rule == "kochanek-bartels" and draw(st.booleans()):
+            keys.append(
+                {"t": t, "value": value, "continuity": draw(st.floats(-1, 1)), "bias": draw(st.floats(-1, 1))}
+            )
+        else:
+            keys.append([t, value])
+    doc["keys"] = keys
+    return doc
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(tracks=st.lists(track_documents(), min_size=1, max_size=3), units=st.sampled_from(["deg", "rad"]))
+def test_property_any_valid_document_round_trips_bit_identically(tmp_path, tracks, units):
+    doc = {"version": 1, "units": units, "tracks": {f"j{i}": track for i, track in enumerate(tracks)}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PlayerWarning)
+        original = parse_animation(doc, "generated.yaml")
+        save_animation(original, tmp_path / "g.yaml")
+        copy = load_animation(tmp_path / "g.yaml")
+    assert animation_document(copy) == animation_document(original)
+    assert copy.duration == original.duration
+    t = np.linspace(-0.5, original.duration + 0.5, 301)
+    for name, track in original.tracks.items():
+        np.testing.assert_array_equal(copy.tracks[name].curve(t), track.curve(t))
+        for k in track.curve.keys:  # passes through every key, in the file's units
+            assert track.curve.position(k.t) == pytest.approx(k.value, abs=1e-6 * (1 + abs(k.value)))
