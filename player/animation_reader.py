@@ -222,7 +222,7 @@ def _time(r: FieldReader, value: Any, field: str) -> float:
 
 
 def _number(r: FieldReader, value: Any, field: str) -> float:
-    """A finite number; a string that looks like one gets a hint (YAML 1.1 reads ``1e-3`` and ``1.0e3`` as text)."""
+    """A finite number; a quoted number gets a hint."""
     _check_numeric_text(r, value, field)
     return r.number(value, field)
 
@@ -235,8 +235,7 @@ def _check_numeric_text(r: FieldReader, value: Any, field: str) -> None:
             return
         raise r.fail(
             field,
-            f"expected a number, found a string ({value!r}); YAML needs a decimal point and a signed exponent "
-            "to read a number in exponent form: write 1.0e-3 or 2.5e+2",
+            f"expected a number, found a string ({value!r}); write numbers without quotes",
         )
 
 

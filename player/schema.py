@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -102,6 +103,21 @@ class FieldReader:
                 )
 
 
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader, reading numbers as YAML 1.2 does.
+
+    PyYAML follows YAML 1.1, where ``1e-3`` and ``1e3`` (no decimal point) are strings; people type them as
+    numbers, so they are read as floats here.
+    """
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
+
+
 def load_yaml(path: str | os.PathLike[str], error_type: type[InputError] = InputError) -> Any:
     """Load a YAML (or JSON) file safely: no object construction, syntax errors with line numbers.
 
@@ -123,7 +139,7 @@ def load_yaml(path: str | os.PathLike[str], error_type: type[InputError] = Input
 def parse_yaml(text: str, source: str, error_type: type[InputError] = InputError) -> Any:
     """Parse YAML text with :func:`yaml.safe_load`, turning syntax errors into one-line errors."""
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass: no object construction
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else None

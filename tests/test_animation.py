@@ -57,8 +57,8 @@ EXPECTED_ERRORS = {
     "repeated_time.yaml": "tracks.elbow.keys[2].t: expected a time greater than 1.0 (keys[1].t), found 1.0",
     "nan_time.yaml": "tracks.elbow.keys[1].t: expected a finite time in seconds, found nan",
     "negative_time.yaml": "tracks.elbow.keys[0].t: expected a time >= 0 s (animations start at t = 0), found -0.5",
-    "exponent_as_text.yaml": "tracks.elbow.keys[1].t: expected a number, found a string ('1e-3'); YAML needs a "
-    "decimal point and a signed exponent",
+    "quoted_number.yaml": "tracks.elbow.keys[1].t: expected a number, found a string ('1.5'); write numbers "
+    "without quotes",
     "time_not_number.yaml": "tracks.elbow.keys[1].t: expected a time in seconds, found a string ('1.5s')",
     "infinite_value.yaml": "tracks.elbow.keys[1].value: expected a finite number, found inf",
     "nan_value.yaml": "tracks.elbow.keys[1].value: expected a finite number, found nan",
