@@ -141,7 +141,8 @@ def prepare(args: argparse.Namespace, animation_path: str) -> Prepared:
         end_pose=getattr(args, "end_pose", "hold"),
     )
     options.validate()
-    built = build_motion(animation, robot, options.rate)
+    # Pose tracks are compiled at the rate the animation clock is sampled: one table row per tick.
+    built = build_motion(animation, robot, options.rate * options.speed)
     frame = RobotFrame(built.motion, robot, hold=robot.home, lead_s=options.lead_s)
     times = animation_times(options, built.motion.duration)
     violations = preflight(frame, robot.joints, times, options.dt)
