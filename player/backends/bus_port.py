@@ -12,7 +12,8 @@ changes only the port:
   :data:`DEFAULT_LATENCY_MS` (a pseudo-terminal has no adapter buffer, but the emulator behind it is a process
   the OS may schedule late). With the recommended 1 ms adapter setting a lost reply costs ``wire time + 4 ms``,
   so a retry still fits in a 10 ms tick.
-- ``readPort`` waits in ``select()`` until bytes arrive or the packet deadline passes, instead of spinning.
+- ``readPort`` sleeps until the reply can be complete (request + reply wire time), then waits in ``select()``
+  until bytes arrive or the packet deadline passes, instead of spinning.
 - ``getCurrentTime`` is ``time.monotonic()`` in milliseconds.
 """
 
@@ -28,6 +29,8 @@ from dynamixel_sdk import PortHandler
 DEFAULT_LATENCY_MS = 2.0
 #: Slack on top of wire time and twice the latency (the SDK's own figure).
 TIMEOUT_SLACK_MS = 2.0
+#: Wake this long before the earliest possible end of a reply (sleep overshoots by ~0.05-0.1 ms).
+WAKE_EARLY_MS = 0.15
 SYSFS_USB_SERIAL = Path("/sys/bus/usb-serial/devices")
 
 
@@ -61,27 +64,74 @@ class BusPort(PortHandler):  # type: ignore[misc]
         self.latency_ms = latency_ms
         #: Extra milliseconds added to the next timeout only (e.g. Return Delay Time x replies).
         self.extra_timeout_ms = 0.0
+        #: Reply bytes the next request expects when the SDK's count is wrong (Fast Sync Read); None = SDK's.
+        self.expected_reply_bytes: int | None = None
+        #: When (monotonic ms) the bytes written so far will have left the wire at the baud rate.
+        self._tx_done_ms = 0.0
+        #: When (monotonic ms) the expected reply can be complete at the earliest.
+        self._reply_due_ms = 0.0
 
     def getCurrentTime(self) -> float:  # noqa: N802 (SDK name)
         """Milliseconds on the monotonic clock."""
         return time.monotonic() * 1000.0
 
+    def writePort(self, packet: list[int]) -> int:  # noqa: N802 (SDK name)
+        """Write a packet, noting when it will have left the wire.
+
+        Straight to the descriptor: pyserial's write loop (select for writability, timeouts) costs ~25 us.
+        """
+        now = self.getCurrentTime()
+        self._tx_done_ms = max(now, self._tx_done_ms) + len(packet) * self.tx_time_per_byte
+        data = bytes(packet)
+        fd = self.ser.fileno()
+        written = 0
+        while written < len(data):
+            try:
+                written += os.write(fd, data[written:])
+            except BlockingIOError:
+                select.select([], [fd], [], 0.01)
+        return written
+
     def setPacketTimeout(self, packet_length: int) -> None:  # noqa: N802 (SDK name)
-        """Start a reply deadline for ``packet_length`` expected bytes."""
-        self.packet_start_time = self.getCurrentTime()
+        """Start a reply deadline for ``packet_length`` expected bytes.
+
+        Unlike the SDK's, the deadline also covers the request still in transit: ``writePort`` returns as soon
+        as the OS has the bytes, but no reply can start before they have crossed the wire (0.64 ms for a sync
+        write plus sync read of 6 servos at 1 Mbps).
+        """
+        now = self.getCurrentTime()
+        in_transit = max(0.0, self._tx_done_ms - now)
+        reply_bytes = packet_length if self.expected_reply_bytes is None else self.expected_reply_bytes
+        self._reply_due_ms = now + in_transit + reply_bytes * self.tx_time_per_byte + self.extra_timeout_ms
+        self.packet_start_time = now
         self.packet_timeout = (
-            self.tx_time_per_byte * packet_length
+            in_transit
+            + self.tx_time_per_byte * packet_length
             + 2.0 * self.latency_ms
             + TIMEOUT_SLACK_MS
             + self.extra_timeout_ms
         )
 
+    def setPacketTimeoutMillis(self, msec: float) -> None:  # noqa: N802 (SDK name)
+        """Start a plain deadline of ``msec`` ms (broadcast ping)."""
+        self._reply_due_ms = 0.0
+        super().setPacketTimeoutMillis(msec)
+
     def readPort(self, length: int) -> bytes:  # noqa: N802 (SDK name)
-        """Up to ``length`` bytes: whatever is buffered, else wait (sleeping) until some arrive or the deadline."""
+        """Up to ``length`` bytes: whatever is buffered, else wait (sleeping) until some arrive or the deadline.
+
+        Before the expected reply can possibly be complete (request and reply wire time), sleep instead of
+        waking for every status packet of a sync read: the replies are then read in one go.
+        """
         if length <= 0 or self.ser is None:
             return b""
         fd = self.ser.fileno()
-        wait_s = max(0.0, (self.packet_start_time + self.packet_timeout - self.getCurrentTime()) / 1000.0)
+        now = self.getCurrentTime()
+        early = self._reply_due_ms - WAKE_EARLY_MS - now
+        if early > 0.0:
+            time.sleep(early / 1000.0)
+            now = self.getCurrentTime()
+        wait_s = max(0.0, (self.packet_start_time + self.packet_timeout - now) / 1000.0)
         ready, _, _ = select.select([fd], [], [], wait_s)
         if not ready:
             return b""

@@ -314,6 +314,8 @@ class SyncReader:
             self._group.addParam(servo_id)
         replies = 1 if fast else len(self.ids)
         self._extra_ms = replies * return_delay_us / 1000.0
+        # The SDK sizes every sync read timeout as (11 + size) * N; the fast reply is 8 + N * (size + 4).
+        self._reply_bytes = 8 + len(self.ids) * (register.size + 4) if fast else None
 
     def read(self) -> list[list[int]]:
         """Data bytes per servo (in ``ids`` order).
@@ -323,11 +325,14 @@ class SyncReader:
         """
         bus = self.bus
         tx = self._group.fastSyncReadTxPacket if self.fast else self._group.txPacket
-        bus.port.extra_timeout_ms = self._extra_ms
+        port = bus.port
+        port.extra_timeout_ms = self._extra_ms
+        port.expected_reply_bytes = self._reply_bytes
         try:
             result = bus._sdk(tx)
         finally:
-            bus.port.extra_timeout_ms = 0.0
+            port.extra_timeout_ms = 0.0
+            port.expected_reply_bytes = None
         if result != COMM_SUCCESS:
             reason = describe_result(result if result is not None else COMM_TX_FAIL)
             raise SyncReadFailure(self.ids, reason, bus.describe)

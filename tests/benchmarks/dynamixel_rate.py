@@ -46,9 +46,9 @@ def measure(cycle: Callable[[], bool], cycles: int) -> Measured:
     return Measured(cycles / wall, cpu / cycles * 1000, failures)
 
 
-def ours(robot: Robot, port: str, fast: bool, cycles: int) -> Measured:
+def ours(robot: Robot, port: str, baud: int, fast: bool, cycles: int) -> Measured:
     robot = dataclasses.replace(robot, bus=dataclasses.replace(robot.bus, fast_sync_read=fast))
-    with DynamixelBackend(robot, port=port, dt=0.01) as backend:
+    with DynamixelBackend(robot, port=port, baud=baud, dt=0.01) as backend:
         assert backend.fast_sync_read is fast
         goal = list(backend.read().positions)
 
@@ -120,7 +120,7 @@ def main() -> None:
             for fast in (False, True):
                 limit_hz = 1.0 / cycle_wire_time_s(n, baud, fast=fast)
                 total = cycle_bytes(n, fast=fast).total
-                mine = ours(robot, emu.port, fast, args.cycles)
+                mine = ours(robot, emu.port, baud, fast, args.cycles)
                 stock = stock_sdk(robot, emu.port, baud, fast, args.cycles)
                 print(
                     f"{baud:>9} {'FSR' if fast else 'SR':>5} {total:>6} {limit_hz:>8.0f} Hz | "
