@@ -25,32 +25,22 @@ from collections.abc import Sequence
 from player.backends.base import Backend, JointState
 from player.backends.control_table import (
     BUS_WATCHDOG,
-    DRIVE_MODE,
-    DRIVE_MODE_DEFAULT,
     GOAL_POSITION,
     HARDWARE_ERROR_STATUS,
-    MAX_POSITION_LIMIT,
-    MIN_POSITION_LIMIT,
     MODELS,
-    OPERATING_MODE,
-    OPERATING_MODE_POSITION,
-    PRESENT_POSITION,
     PRESENT_VELOCITY_POSITION,
-    PROFILE_ACCELERATION,
-    PROFILE_VELOCITY,
-    RETURN_DELAY_TIME,
     RETURN_DELAY_UNIT_US,
     TORQUE_ENABLE,
     WATCHDOG_TRIPPED,
     PositionMapping,
     Register,
     decode_hardware_error,
-    model_name,
     return_delay_units,
     watchdog_units,
 )
 from player.backends.port_lock import PortLock
 from player.backends.servo_bus import ServoBus, SyncReader, SyncReadFailure, SyncWriter
+from player.backends.servo_setup import ServoPlan, configure_servo, find_servos, torque_on_where_it_stands
 from player.errors import (
     BackendError,
     CommunicationError,
@@ -98,6 +88,10 @@ class DynamixelBackend(Backend):
         self._limits = tuple(
             m.pulse_limits(j.lower, j.upper, j.name) for m, j in zip(self._maps, robot.joints, strict=True)
         )
+        self._plans = tuple(
+            ServoPlan(j.servo.id, j.name, model, low, high)
+            for j, model, (low, high) in zip(robot.joints, self._models, self._limits, strict=True)
+        )
         self._watchdog = watchdog_units(robot.bus.watchdog_s)
         self._return_delay = return_delay_units(robot.bus.return_delay_us)
         self._lock = PortLock(self.port_name)
@@ -138,7 +132,10 @@ class DynamixelBackend(Backend):
         try:
             self._bus = ServoBus(self.port_name, self.baud, names=names, latency_ms=self.latency_ms)
             self._bus.open()
-            self._find_servos()
+            self._firmware = find_servos(self._bus, self._plans)
+            self._fast = self.robot.bus.fast_sync_read and all(
+                p.model.supports_fast_sync_read(self._firmware[p.servo_id]) for p in self._plans
+            )
             self._check_hardware(self._ids)
             self._configure()
             self._last = self._read_once_at_open()
@@ -199,48 +196,11 @@ class DynamixelBackend(Backend):
 
     # -- open() steps --------------------------------------------------------------------------------------
 
-    def _find_servos(self) -> None:
-        bus = self._require_bus()
-        problems = []
-        for joint, servo_id, model in zip(self.robot.joints, self._ids, self._models, strict=True):
-            ping = bus.ping(servo_id)
-            if ping is None:
-                problems.append(f"servo {servo_id} ({joint.name}) does not answer")
-            elif ping.model_number != model.model_number:
-                problems.append(
-                    f"servo {servo_id} ({joint.name}) is a {model_name(ping.model_number)}, expected {model.name}"
-                )
-            else:
-                self._firmware[servo_id] = ping.firmware
-        if problems:
-            raise CommunicationError(
-                f"{self.port_name} at {self.baud} baud: " + "; ".join(problems) + " (try `player scan --port "
-                f"{self.port_name} --all-bauds`)"
-            )
-        self._fast = self.robot.bus.fast_sync_read and all(
-            m.supports_fast_sync_read(self._firmware[i]) for i, m in zip(self._ids, self._models, strict=True)
-        )
-
     def _configure(self) -> None:
-        """Acknowledged writes: a refused or lost configuration write must stop us before anything moves."""
         bus = self._require_bus()
-        for i, servo_id in enumerate(self._ids):
-            bus.write(servo_id, TORQUE_ENABLE, 0)  # EEPROM items below are writable only with torque off
-            self._torque[i] = False
-            bus.write(
-                servo_id, BUS_WATCHDOG, 0
-            )  # clears a tripped watchdog (goals are refused while tripped)
-            low, high = self._limits[i]
-            for register, value in (
-                (OPERATING_MODE, OPERATING_MODE_POSITION),
-                (DRIVE_MODE, DRIVE_MODE_DEFAULT),
-                (RETURN_DELAY_TIME, self._return_delay),
-                (MIN_POSITION_LIMIT, low),
-                (MAX_POSITION_LIMIT, high),
-            ):
-                self._ensure_eeprom(servo_id, register, value)
-            bus.write(servo_id, PROFILE_VELOCITY, 0)  # no servo-side profile: the player shapes the motion
-            bus.write(servo_id, PROFILE_ACCELERATION, 0)
+        for plan in self._plans:
+            configure_servo(bus, plan, self._return_delay)
+            self._torque[self._ids.index(plan.servo_id)] = False
         rdt_us = self._return_delay * RETURN_DELAY_UNIT_US
         self._reader = bus.sync_reader(
             PRESENT_VELOCITY_POSITION, self._ids, fast=self._fast, return_delay_us=rdt_us
@@ -249,29 +209,16 @@ class DynamixelBackend(Backend):
         self._polls = {
             r: bus.sync_reader(r, self._ids, fast=self._fast) for r in (HARDWARE_ERROR_STATUS, BUS_WATCHDOG)
         }
-        # Goal = present position (clamped) before torque on, so nothing jumps to a stale goal.
-        for i, servo_id in enumerate(self._ids):
-            present = bus.read(servo_id, PRESENT_POSITION)
-            low, high = self._limits[i]
-            goal = min(max(present, low), high)
+        for i, plan in enumerate(self._plans):
+            present, goal = torque_on_where_it_stands(bus, plan, self._watchdog)
+            self._torque[i] = True
             if goal != present:
-                joint = self.robot.joints[i]
                 warnings.warn(
-                    f"dynamixel: joint {joint.name} is at {self._maps[i].rad(present):.3f} rad, outside its limits; "
-                    f"torque on moves it to {self._maps[i].rad(goal):.3f} rad",
+                    f"dynamixel: joint {plan.joint} is at {self._maps[i].rad(present):.3f} rad, outside its limits; "
+                    f"torque on moved it to {self._maps[i].rad(goal):.3f} rad",
                     PlayerWarning,
                     stacklevel=3,
                 )
-            bus.write(servo_id, GOAL_POSITION, goal)
-            bus.write(servo_id, BUS_WATCHDOG, self._watchdog)  # active only while torque is on
-            bus.write(servo_id, TORQUE_ENABLE, 1)
-            self._torque[i] = True
-
-    def _ensure_eeprom(self, servo_id: int, register: Register, value: int) -> None:
-        """Write an EEPROM item only when it differs (flash wears; every open would rewrite it)."""
-        bus = self._require_bus()
-        if bus.read(servo_id, register) != value:
-            bus.write(servo_id, register, value)
 
     def _read_once_at_open(self) -> JointState:
         """The first tick read (three tries); falls back to plain Sync Read if Fast Sync Read never answers."""
@@ -517,14 +464,8 @@ class DynamixelBackend(Backend):
             i = self.joint_names.index(name)
             servo_id = self._ids[i]
             if enabled:
-                # A watchdog that tripped while this servo held (torque on, host quiet) makes goals read-only:
-                # clear it, set goal = present position, torque on, re-arm.
-                bus.write(servo_id, BUS_WATCHDOG, 0)
-                low, high = self._limits[i]
-                present = bus.read(servo_id, PRESENT_POSITION)
-                bus.write(servo_id, GOAL_POSITION, min(max(present, low), high))
-                bus.write(servo_id, TORQUE_ENABLE, 1)
-                bus.write(servo_id, BUS_WATCHDOG, self._watchdog)
+                # A watchdog that tripped while this servo held (torque on, host quiet) would refuse the goal.
+                torque_on_where_it_stands(bus, self._plans[i], self._watchdog)
             else:
                 bus.write(servo_id, TORQUE_ENABLE, 0)
             self._torque[i] = enabled

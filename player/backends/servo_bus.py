@@ -160,7 +160,7 @@ class ServoBus:
         """Call the SDK; a short reply (IndexError) becomes None, an OS error a CommunicationError."""
         try:
             return call(*args)
-        except (IndexError, TypeError, ValueError):
+        except IndexError:  # a short status packet (reference §2.6.3)
             return None
         except (serial.SerialException, OSError) as exc:
             raise CommunicationError(f"{self.port_name} failed: {exc}") from None

@@ -1,0 +1,114 @@
+"""Connecting to and configuring servos: finding them all, acknowledged configuration, switching torque on.
+
+Every write here is acknowledged (the servo answers with a status packet): a configuration write that is lost or
+refused must stop the player before anything moves, which an unacknowledged write could not tell.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from player.backends.control_table import (
+    BUS_WATCHDOG,
+    DRIVE_MODE,
+    DRIVE_MODE_DEFAULT,
+    GOAL_POSITION,
+    MAX_POSITION_LIMIT,
+    MIN_POSITION_LIMIT,
+    OPERATING_MODE,
+    OPERATING_MODE_POSITION,
+    PRESENT_POSITION,
+    PROFILE_ACCELERATION,
+    PROFILE_VELOCITY,
+    RETURN_DELAY_TIME,
+    TORQUE_ENABLE,
+    Register,
+    ServoModel,
+    model_name,
+)
+from player.backends.servo_bus import ServoBus
+from player.errors import CommunicationError
+
+
+@dataclass(frozen=True)
+class ServoPlan:
+    """What one servo must be: its ID, the joint it drives, its model and its position limits.
+
+    Attributes:
+        servo_id: Bus ID.
+        joint: Joint name (for messages).
+        model: Expected model.
+        min_pulses: Min Position Limit to configure.
+        max_pulses: Max Position Limit to configure.
+    """
+
+    servo_id: int
+    joint: str
+    model: ServoModel
+    min_pulses: int
+    max_pulses: int
+
+
+def find_servos(bus: ServoBus, plans: Sequence[ServoPlan]) -> dict[int, int]:
+    """Ping every planned servo; return firmware version per ID.
+
+    Raises:
+        CommunicationError: Listing every missing servo and every wrong model at once.
+    """
+    problems = []
+    firmware = {}
+    for plan in plans:
+        ping = bus.ping(plan.servo_id)
+        label = f"servo {plan.servo_id} ({plan.joint})"
+        if ping is None:
+            problems.append(f"{label} does not answer")
+        elif ping.model_number != plan.model.model_number:
+            problems.append(f"{label} is a {model_name(ping.model_number)}, expected {plan.model.name}")
+        else:
+            firmware[plan.servo_id] = ping.firmware
+    if problems:
+        raise CommunicationError(
+            f"{bus.port_name} at {bus.baud} baud: {'; '.join(problems)} "
+            f"(try `player scan --port {bus.port_name} --all-bauds`)"
+        )
+    return firmware
+
+
+def configure_servo(bus: ServoBus, plan: ServoPlan, return_delay_units: int) -> None:
+    """Torque off, watchdog cleared, position mode, Drive Mode 0, Return Delay, limits, no servo-side profile."""
+    servo_id = plan.servo_id
+    bus.write(servo_id, TORQUE_ENABLE, 0)  # EEPROM items below are writable only with torque off
+    bus.write(servo_id, BUS_WATCHDOG, 0)  # clears a tripped watchdog (goals are refused while tripped)
+    for register, value in (
+        (OPERATING_MODE, OPERATING_MODE_POSITION),
+        (DRIVE_MODE, DRIVE_MODE_DEFAULT),
+        (RETURN_DELAY_TIME, return_delay_units),
+        (MIN_POSITION_LIMIT, plan.min_pulses),
+        (MAX_POSITION_LIMIT, plan.max_pulses),
+    ):
+        ensure_eeprom(bus, servo_id, register, value)
+    bus.write(servo_id, PROFILE_VELOCITY, 0)  # no servo-side profile: the player shapes the motion
+    bus.write(servo_id, PROFILE_ACCELERATION, 0)
+
+
+def ensure_eeprom(bus: ServoBus, servo_id: int, register: Register, value: int) -> None:
+    """Write an EEPROM item only when it differs (flash wears, and every connect would rewrite it)."""
+    if bus.read(servo_id, register) != value:
+        bus.write(servo_id, register, value)
+
+
+def torque_on_where_it_stands(bus: ServoBus, plan: ServoPlan, watchdog_units: int) -> tuple[int, int]:
+    """Goal = present position (clamped to the limits), arm the watchdog, torque on; return (present, goal).
+
+    Setting the goal first means nothing jumps to a stale goal. The watchdog is cleared before (a tripped one
+    makes goals read-only) and armed after; it only runs while torque is on.
+    """
+    servo_id = plan.servo_id
+    bus.write(servo_id, BUS_WATCHDOG, 0)
+    present = bus.read(servo_id, PRESENT_POSITION)
+    goal = min(max(present, plan.min_pulses), plan.max_pulses)
+    bus.write(servo_id, GOAL_POSITION, goal)
+    bus.write(servo_id, TORQUE_ENABLE, 1)
+    bus.write(servo_id, BUS_WATCHDOG, watchdog_units)
+    return present, goal
