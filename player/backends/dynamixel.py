@@ -25,9 +25,14 @@ from collections.abc import Sequence
 from player.backends.base import Backend, JointState
 from player.backends.control_table import (
     BUS_WATCHDOG,
+    CURRENT_LIMIT,
+    GOAL_CURRENT,
     GOAL_POSITION,
     HARDWARE_ERROR_STATUS,
     MODELS,
+    OPERATING_MODE,
+    OPERATING_MODE_CURRENT_BASED_POSITION,
+    OPERATING_MODE_POSITION,
     PRESENT_VELOCITY_POSITION,
     RETURN_DELAY_UNIT_US,
     TORQUE_ENABLE,
@@ -40,10 +45,17 @@ from player.backends.control_table import (
 )
 from player.backends.port_lock import PortLock
 from player.backends.servo_bus import ServoBus, SyncReader, SyncReadFailure, SyncWriter
-from player.backends.servo_setup import ServoPlan, configure_servo, find_servos, torque_on_where_it_stands
+from player.backends.servo_setup import (
+    ServoPlan,
+    configure_servo,
+    ensure_eeprom,
+    find_servos,
+    torque_on_where_it_stands,
+)
 from player.errors import (
     BackendError,
     CommunicationError,
+    NotSupportedError,
     PlayerError,
     PlayerWarning,
     ServoHardwareError,
@@ -469,6 +481,46 @@ class DynamixelBackend(Backend):
             else:
                 bus.write(servo_id, TORQUE_ENABLE, 0)
             self._torque[i] = enabled
+
+    def set_compliant(
+        self, joints: Sequence[str] | None = None, *, enabled: bool = True, current_fraction: float = 0.2
+    ) -> None:
+        """Make joints yield to a hand while still holding their goal: current-based position mode (5).
+
+        Goal Current is set to ``current_fraction`` of the servo's Current Limit, so the servo pushes towards the
+        goal with at most that current. ``enabled=False`` returns to position mode (3). Acknowledged writes;
+        goal = present position before torque comes back. In mode 5 the servo ignores its Min/Max Position
+        Limit, so the software clamp in :meth:`send` is then the only limit guard.
+
+        Raises:
+            NotSupportedError: When a joint's model has no current control (XL430-W250); nothing is changed.
+            UnknownNameError: For a joint name the robot does not have.
+            CommunicationError: When a servo does not acknowledge.
+        """
+        names = self.joint_names if joints is None else tuple(joints)
+        for name in names:
+            if name not in self.joint_names:
+                raise UnknownNameError("joint", name, self.joint_names)
+        indices = [self.joint_names.index(n) for n in names]
+        unsupported = [i for i in indices if not self._models[i].supports_current_based_position]
+        if enabled and unsupported:
+            which = ", ".join(f"{self.joint_names[i]} ({self._models[i].name})" for i in unsupported)
+            raise NotSupportedError(f"no current-based position mode on {which}; nothing was changed")
+        if not 0.0 < current_fraction <= 1.0:
+            raise ValueError(f"current_fraction must be in (0, 1], got {current_fraction}")
+        self._check_usable()
+        bus = self._require_bus()
+        mode = OPERATING_MODE_CURRENT_BASED_POSITION if enabled else OPERATING_MODE_POSITION
+        for i in indices:
+            plan = self._plans[i]
+            bus.write(plan.servo_id, TORQUE_ENABLE, 0)  # Operating Mode is EEPROM
+            self._torque[i] = False
+            ensure_eeprom(bus, plan.servo_id, OPERATING_MODE, mode)
+            if enabled:
+                limit = bus.read(plan.servo_id, CURRENT_LIMIT)
+                bus.write(plan.servo_id, GOAL_CURRENT, max(1, round(limit * current_fraction)))
+            torque_on_where_it_stands(bus, plan, self._watchdog)
+            self._torque[i] = True
 
     @property
     def fast_sync_read(self) -> bool:
