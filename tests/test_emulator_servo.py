@@ -329,3 +329,27 @@ def test_fault_injector_drop_corrupt_remove() -> None:
     seeded = FaultInjector(_bus(1), parse_fault_spec("drop=0.5,seed=3"))
     kept = [len(seeded.filter(seeded.bus.handle(ping, 0.0))) for _ in range(200)]
     assert 60 < sum(kept) < 140
+
+
+def test_indirect_addressing_reads_and_writes_through(servo: Servo) -> None:
+    for k in range(4):  # Indirect Address 1-4 -> Present Position, 5 -> Hardware Error Status
+        assert servo.write(168 + 2 * k, _le(PRESENT_POSITION + k, 2), 0.0) == 0
+    assert servo.write(176, _le(70, 2), 0.0) == 0
+    for k in range(4):  # Indirect Address 6-9 -> Goal Position
+        assert servo.write(178 + 2 * k, _le(GOAL_POSITION + k, 2), 0.0) == 0
+    servo.update(0.25, 0.0, 0.0, 0.0)
+    servo.raise_hardware_error(0x08)
+    error, data = servo.read(224, 5, 0.0)
+    assert error == 0 and data == _le(servo.value("present_position")) + bytes((0x08,))
+    assert servo.write(229, _le(2500), 0.0) == 0 and servo.value("goal_position") == 2500
+    assert servo.write(229, _le(2500, 2), 0.0) == pk.DATA_LENGTH_ERROR  # half of Goal Position
+    assert servo.write(168, _le(9, 2), 0.0) == pk.DATA_RANGE_ERROR  # EEPROM is not a valid target
+    assert servo.write(634, b"\x07", 0.0) == 0 and servo.read(634, 1, 0.0) == (0, b"\x07")  # default: itself
+
+
+def test_xl330_indirect_block_differs() -> None:
+    servo = Servo(1, "XL330-M288")
+    assert servo.value("indirect_address_1") == 208
+    assert servo.write(168, _le(65, 2), 0.0) == 0  # -> LED
+    assert servo.write(208, b"\x01", 0.0) == 0 and servo.value("led") == 1
+    assert servo.write(634, b"\x01", 0.0) == pk.ACCESS_ERROR  # no second block on this model

@@ -6,8 +6,9 @@ reopens the port (``PortHandler.setBaudRate`` does exactly that).
 
 Timing (8N1 = 10 bit times per byte, reference section 1.1): an instruction of ``n`` bytes occupies the wire for
 ``10 n / baud`` seconds from when it is seen; each reply starts after the previous transmission plus the replying
-servo's Return Delay Time (plus any injected latency) and is written to the master in one piece at the moment its
-last byte would have arrived. Deadlines are absolute (``time.perf_counter``): the loop sleeps in ``select`` until
+servo's Return Delay Time (plus any injected latency). The replies to one instruction are written to the master
+together, at the moment the last byte of the last one would have arrived (a host cannot finish reading any earlier;
+pty writes are expensive system calls). Deadlines are absolute (``time.perf_counter``): the loop sleeps in ``select`` until
 shortly before a deadline, then spins. A pty has no baud rate, so a host opening the port at the wrong speed still
 talks to the emulator (a real bus would see garbage); that mismatch is not emulated.
 
@@ -40,6 +41,7 @@ class _Pending:
     deadline: float
     seq: int
     data: bytes = field(compare=False)
+    count: int = field(default=1, compare=False)
 
 
 @dataclass
@@ -175,8 +177,12 @@ class PtyServer:
                 start = end + reply.delay_s + extra
                 extra = 0.0
                 end = start + len(reply.data) * self.byte_time
+            if replies:
+                # One write per instruction, when its last reply would be complete: a pty write is a costly
+                # system call (~0.1 ms in a sandboxed VM), and the host cannot finish its read any earlier.
                 self._seq += 1
-                heapq.heappush(self._pending, _Pending(end, self._seq, reply.data))
+                data = b"".join(reply.data for reply in replies)
+                heapq.heappush(self._pending, _Pending(end, self._seq, data, len(replies)))
             self._bus_free = end
 
     def _send_due(self) -> None:
@@ -190,5 +196,5 @@ class PtyServer:
                 os.write(self._master, item.data)
             except (BlockingIOError, OSError):
                 continue
-            self.stats.replies += 1
+            self.stats.replies += item.count
             self.stats.bytes_out += len(item.data)

@@ -195,7 +195,24 @@ def items_for(model: ModelSpec) -> tuple[Item, ...]:
         items.append(Item("goal_current", 102, 2, True, -current, current, signed=True))
     if model.name == "XL330-M288":
         items.append(Item("pwm_slope", 62, 1, True, 1, 255))
+    number = 1
+    for address_base, data_base, count in indirect_blocks(model):
+        for k in range(count):
+            items.append(
+                Item(f"indirect_address_{number + k}", address_base + 2 * k, 2, True, 64, MEMORY_SIZE - 1)
+            )
+            items.append(Item(f"indirect_data_{number + k}", data_base + k, 1, True, 0, 255))
+        number += count
     return tuple(sorted(items, key=lambda item: item.address))
+
+
+def indirect_blocks(model: ModelSpec) -> tuple[tuple[int, int, int], ...]:
+    """``(first Indirect Address, first Indirect Data, count)`` blocks of ``model`` (reference section 3.1)."""
+    if model.name == "XL330-M288":
+        return (
+            (168, 208, 20),
+        )  # fw 52 table: Indirect Address 1-20 at 168-206, Indirect Data 1-20 at 208-227
+    return ((168, 224, 28), (578, 634, 28))
 
 
 def encode(item: Item, value: int) -> bytes:
@@ -247,4 +264,9 @@ def defaults_for(model: ModelSpec) -> dict[str, int]:
         values["current_limit"] = model.current_limit
     if model.name == "XL330-M288":
         values["pwm_slope"] = 140
+    number = 1
+    for _, data_base, count in indirect_blocks(model):
+        for k in range(count):
+            values[f"indirect_address_{number + k}"] = data_base + k  # each points at its own data byte
+        number += count
     return values

@@ -34,6 +34,7 @@ from sim.bus.registers import (
     decode,
     defaults_for,
     encode,
+    indirect_blocks,
     items_for,
 )
 
@@ -53,6 +54,12 @@ AMBIENT_C = 25.0
 IN_POSITION_PULSES = 20
 
 _GOAL_ITEMS = ("goal_pwm", "goal_current", "goal_velocity", "goal_position")
+#: Items computed from the physical state (addresses 122-147), refreshed lazily.
+_PRESENT_ITEMS = frozenset(
+    ("moving", "moving_status", "present_pwm", "present_current", "present_velocity", "present_position",
+     "velocity_trajectory", "position_trajectory", "present_temperature")
+)  # fmt: skip
+_PRESENT_START, _PRESENT_END = 122, 148
 
 
 class Servo:
@@ -73,7 +80,16 @@ class Servo:
         for item in self.items:
             for address in range(item.address, item.address + item.size):
                 self._owner[address] = item
+        # Indirect Data address -> the Indirect Address item that says where it points.
+        self._indirect: dict[int, Item] = {}
+        for address_base, data_base, count in indirect_blocks(self.spec):
+            for k in range(count):
+                self._indirect[data_base + k] = self._owner[address_base + 2 * k]  # type: ignore[assignment]
+        self._indirect_span = (min(self._indirect), max(self._indirect) + 1) if self._indirect else (0, 0)
         self._memory = bytearray(MEMORY_SIZE)
+        # Decoded values mirror the memory bytes (every change goes through _set): value() is a dict lookup.
+        self._values = {item.name: 0 for item in self.items}
+        self._stale = True  # the present_* items lag the physical state until something looks at them
         for name, value in defaults_for(self.spec).items():
             self._set(name, value)
         self._set("id", servo_id)
@@ -125,15 +141,18 @@ class Servo:
 
     def value(self, name: str) -> int:
         """Raw register value of item ``name`` as stored (no side effects, no access rules)."""
-        item = self._item_by_name[name]
-        return decode(item, bytes(self._memory[item.address : item.address + item.size]))
+        if self._stale and name in _PRESENT_ITEMS:
+            self._refresh_present()
+        return self._values[name]
 
     def _set(self, name: str, value: int) -> None:
         item = self._item_by_name[name]
         self._memory[item.address : item.address + item.size] = encode(item, value)
+        self._values[name] = value
 
     def registers(self) -> dict[str, int]:
         """Every item's value by name (what a test asserts on)."""
+        self._refresh_present()
         return {item.name: self.value(item.name) for item in self.items}
 
     def status_error(self, number: int = 0) -> int:
@@ -217,11 +236,11 @@ class Servo:
             alpha = 1.0 - math.exp(-dt / THERMAL_TAU_S)
             self.temperature_c += (AMBIENT_C + rise - self.temperature_c) * alpha
         self._advance_profile(dt)
-        self._refresh_present()
+        self._stale = True
         if self.temperature_c > self.value("temperature_limit"):
             self.raise_hardware_error(HW_OVERHEATING)
-        volts = self.value("present_input_voltage")
-        if not self.value("min_voltage_limit") <= volts <= self.value("max_voltage_limit"):
+        volts = self._values["present_input_voltage"]
+        if not self._values["min_voltage_limit"] <= volts <= self._values["max_voltage_limit"]:
             self.raise_hardware_error(HW_INPUT_VOLTAGE)
 
     def target_shaft_rad(self) -> float | None:
@@ -229,12 +248,6 @@ class Servo:
         if not self.torque_enabled:
             return None
         return self._shaft_from_register(self._trajectory)
-
-    def current_limit_a(self) -> float | None:
-        """The effort bound in current-based position mode (A), else None."""
-        if self.value("operating_mode") != 5 or self.spec.current_limit is None:
-            return None
-        return self.value("current_limit") * self.spec.current_unit_a
 
     def _sign(self) -> int:
         return -1 if self.value("drive_mode") & 0x01 else 1
@@ -273,6 +286,7 @@ class Servo:
             self._trajectory_velocity = direction * speed
 
     def _refresh_present(self) -> None:
+        self._stale = False
         spec = self.spec
         sign = self._sign()
         present = round(self._register_from_shaft(self.shaft_rad))
@@ -313,7 +327,16 @@ class Servo:
         if length <= 0 or address < 0 or address + length > MEMORY_SIZE:
             return pk.ACCESS_ERROR, b""
         self._set("realtime_tick", int((now - self._boot_time) * 1000.0) % 32768)
-        return 0, bytes(self._memory[address : address + length])
+        end = address + length
+        low, high = self._indirect_span
+        if address < high and end > low:  # through the Indirect Address table
+            if self._stale:
+                self._refresh_present()
+            memory = self._memory
+            return 0, bytes(memory[self._resolve(a)] for a in range(address, end))
+        if self._stale and address < _PRESENT_END and end > _PRESENT_START:
+            self._refresh_present()
+        return 0, bytes(self._memory[address:end])
 
     def check_write(self, address: int, data: bytes) -> int:
         """The error number writing ``data`` at ``address`` would give (0 if it would be accepted)."""
@@ -356,24 +379,33 @@ class Servo:
         self._hold()
         return 0
 
+    def _resolve(self, address: int) -> int:
+        """Where a byte really lives: Indirect Data bytes stand for the address their Indirect Address holds."""
+        pointer = self._indirect.get(address)
+        if pointer is None:
+            return address
+        target = self._values[pointer.name]
+        return address if target in self._indirect else target  # no chains: an indirect byte is then plain
+
     def _validate(self, address: int, data: bytes) -> tuple[int, list[tuple[Item, int]]]:
         end = address + len(data)
         if not data or address < 0 or end > MEMORY_SIZE:
             return pk.ACCESS_ERROR, []
-        covered: list[Item] = []
-        for a in range(address, end):
-            item = self._owner[a]
+        # Each item touched, with the bytes written to it (indirect bytes land on their targets).
+        touched: dict[str, tuple[Item, dict[int, int]]] = {}
+        for offset, byte in enumerate(data):
+            target = self._resolve(address + offset)
+            item = self._owner[target]
             if item is None or not item.writable:
                 return pk.ACCESS_ERROR, []
-            if item.eeprom and self.torque_enabled:
-                return pk.ACCESS_ERROR, []
-            if not covered or covered[-1] is not item:
-                covered.append(item)
-        if covered[0].address < address or covered[-1].address + covered[-1].size > end:
-            return pk.DATA_LENGTH_ERROR, []
+            if item.eeprom and (self.torque_enabled or target != address + offset):
+                return pk.ACCESS_ERROR, []  # locked by torque; EEPROM is never reachable indirectly
+            touched.setdefault(item.name, (item, {}))[1][target] = byte
         values = []
-        for item in covered:
-            value = decode(item, data[item.address - address : item.address - address + item.size])
+        for item, written in touched.values():
+            if len(written) != item.size:
+                return pk.DATA_LENGTH_ERROR, []
+            value = decode(item, bytes(written[a] for a in range(item.address, item.address + item.size)))
             error = self._check_value(item, value)
             if error:
                 return error, []
