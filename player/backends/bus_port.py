@@ -1,4 +1,4 @@
-"""The SDK's PortHandler with three fixes for a control loop: real timeouts, a monotonic clock, no busy wait.
+"""The SDK's PortHandler fixed for a control loop: honest timeouts, a monotonic clock, no busy wait.
 
 ``dynamixel_sdk.PortHandler`` (4.1.0) waits for a reply in a tight loop over a non-blocking pyserial port (one
 core at 100 % for the whole wait), times packets with ``time.time()`` (the wall clock jumps), and allows
@@ -12,8 +12,10 @@ changes only the port:
   :data:`DEFAULT_LATENCY_MS` (a pseudo-terminal has no adapter buffer, but the emulator behind it is a process
   the OS may schedule late). With the recommended 1 ms adapter setting a lost reply costs ``wire time + 4 ms``,
   so a retry still fits in a 10 ms tick.
-- ``readPort`` sleeps until the reply can be complete (request + reply wire time), then waits in ``select()``
-  until bytes arrive or the packet deadline passes, instead of spinning.
+- ``readPort`` sleeps until the reply can be complete (request + reply wire time), polls for at most
+  :data:`SPIN_MS`, then waits in ``select()`` until bytes arrive or the packet deadline passes, instead of
+  spinning for the whole wait (benchmark: about half the SDK's CPU per cycle at 4 Mbps, a sixth at 1 Mbps).
+- ``writePort`` notes when the request will have left the wire, so the reply deadline covers it.
 - ``getCurrentTime`` is ``time.monotonic()`` in milliseconds.
 """
 
@@ -31,6 +33,8 @@ DEFAULT_LATENCY_MS = 2.0
 TIMEOUT_SLACK_MS = 2.0
 #: Wake this long before the earliest possible end of a reply (sleep overshoots by ~0.05-0.1 ms).
 WAKE_EARLY_MS = 0.15
+#: Poll this long for bytes before sleeping in select (bounded CPU cost, saves a wake-up when a reply is due).
+SPIN_MS = 0.3
 SYSFS_USB_SERIAL = Path("/sys/bus/usb-serial/devices")
 
 
@@ -131,8 +135,20 @@ class BusPort(PortHandler):  # type: ignore[misc]
         if early > 0.0:
             time.sleep(early / 1000.0)
             now = self.getCurrentTime()
-        wait_s = max(0.0, (self.packet_start_time + self.packet_timeout - now) / 1000.0)
-        ready, _, _ = select.select([fd], [], [], wait_s)
+        deadline = self.packet_start_time + self.packet_timeout
+        # Poll briefly first: a reply due now would otherwise cost a sleep/wake-up cycle (~0.05-0.1 ms).
+        spin_until = min(deadline, now + SPIN_MS)
+        while True:
+            try:
+                data = os.read(fd, length)
+                if data:
+                    return data
+            except BlockingIOError:
+                pass
+            now = self.getCurrentTime()
+            if now >= spin_until:
+                break
+        ready, _, _ = select.select([fd], [], [], max(0.0, (deadline - now) / 1000.0))
         if not ready:
             return b""
         try:
