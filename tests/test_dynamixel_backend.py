@@ -308,14 +308,14 @@ def test_sync_read_of_byte_stuffed_replies(emu: EmulatorHandle, fast: bool) -> N
 def test_compliant_joints_use_current_based_position(emu: EmulatorHandle, robot: Robot) -> None:
     with backend(robot, emu) as b:
         b.read()
-        b.set_compliant(["elbow"], current_fraction=0.25)
+        b.set_compliant(True, ["elbow"], current_fraction=0.25)
         regs = emu.registers(3)
         assert regs["operating_mode"] == 5
         assert regs["goal_current"] == round(regs["current_limit"] * 0.25)
         assert regs["torque_enable"] == 1 and regs["bus_watchdog"] == 5
         assert emu.register(2, "operating_mode") == 3
         b.send(list(b.read().positions))
-        b.set_compliant(["elbow"], enabled=False)
+        b.set_compliant(False, ["elbow"])
         assert emu.register(3, "operating_mode") == 3
         assert emu.register(3, "torque_enable") == 1
 
@@ -326,4 +326,4 @@ def test_compliant_refused_on_models_without_current_control(robot: Robot) -> No
     xl430 = dataclasses.replace(joint, servo=dataclasses.replace(joint.servo, model="XL430-W250"))
     b = DynamixelBackend(dataclasses.replace(robot, joints=(xl430, *robot.joints[1:])), port="/dev/null")
     with pytest.raises(NotSupportedError, match=r"base \(XL430-W250\); nothing was changed"):
-        b.set_compliant(["base", "elbow"])
+        b.set_compliant(True, ["base", "elbow"])

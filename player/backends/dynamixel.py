@@ -483,12 +483,13 @@ class DynamixelBackend(Backend):
             self._torque[i] = enabled
 
     def set_compliant(
-        self, joints: Sequence[str] | None = None, *, enabled: bool = True, current_fraction: float = 0.2
+        self, enabled: bool, joints: Sequence[str] | None = None, *, current_fraction: float = 0.2
     ) -> None:
         """Make joints yield to a hand while still holding their goal: current-based position mode (5).
 
         Goal Current is set to ``current_fraction`` of the servo's Current Limit, so the servo pushes towards the
-        goal with at most that current. ``enabled=False`` returns to position mode (3). Acknowledged writes;
+        goal with at most that current (all joints when ``joints`` is None; the same calling convention as
+        :meth:`set_torque`). ``enabled=False`` returns to position mode (3). Acknowledged writes;
         goal = present position before torque comes back. In mode 5 the servo ignores its Min/Max Position
         Limit, so the software clamp in :meth:`send` is then the only limit guard.
 
