@@ -37,6 +37,7 @@ ERRBIT_ALERT = 0x80
 def emulator() -> Iterator[EmulatorHandle]:
     with start_emulator() as emu:
         yield emu
+        assert emu.stop() == 0  # SIGTERM: a clean exit
 
 
 @pytest.fixture

@@ -236,7 +236,7 @@ class Bus:
                 error, data = servo.read(address, length, now)
                 replies.append(self._status(servo, error, data))
             return replies
-        blocks = []
+        blocks: list[pk.FastBlock] = []
         first_delay = 0.0
         for servo_id, address, length in requests:
             servo = self.servo(servo_id)

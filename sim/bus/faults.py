@@ -23,7 +23,8 @@ from __future__ import annotations
 
 import random
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
+from typing import Any
 
 from player.errors import InputError
 from sim.bus.bus import Bus, Reply
@@ -75,7 +76,7 @@ def parse_fault_spec(text: str, source: str = "--faults") -> FaultSpec:
     Raises:
         InputError: Naming the item and what was expected.
     """
-    spec = FaultSpec()
+    values: dict[str, Any] = {"restore": (), "hw_errors": ()}
     for item in (part.strip() for part in text.split(",")):
         if not item:
             continue
@@ -86,22 +87,22 @@ def parse_fault_spec(text: str, source: str = "--faults") -> FaultSpec:
                 f"bad fault {item!r}; expected key=value with key one of: {', '.join(_KEYS)}", source=source
             )
         if key in ("drop", "corrupt"):
-            spec = replace(spec, **{key: _number(value, key, source, upper=1.0)})
+            values[key] = _number(value, key, source, upper=1.0)
         elif key == "latency_ms":
-            spec = replace(spec, latency_ms=_number(value, key, source))
+            values[key] = _number(value, key, source)
         elif key in ("drop_next", "corrupt_next", "seed"):
-            spec = replace(spec, **{key: _integer(value, key, source, 0, 2**32)})
+            values[key] = _integer(value, key, source, 0, 2**32)
         elif key == "remove":
-            spec = replace(spec, remove=() if value in ("", "none") else _ids(value, key, source))
+            values[key] = () if value in ("", "none") else _ids(value, key, source)
         elif key == "restore":
-            spec = replace(spec, restore=spec.restore + _ids(value, key, source))
+            values[key] += _ids(value, key, source)
         else:
             servo, colon, bits = value.partition(":")
             if not colon:
                 raise InputError(f"hw_error={value!r}: expected ID:BITS, e.g. 2:overload", source=source)
             (servo_id,) = _ids(servo, key, source)
-            spec = replace(spec, hw_errors=spec.hw_errors + ((servo_id, _bits(bits, source)),))
-    return spec
+            values["hw_errors"] += ((servo_id, _bits(bits, source)),)
+    return FaultSpec(**values)
 
 
 def _number(value: str, key: str, source: str, upper: float | None = None) -> float:
