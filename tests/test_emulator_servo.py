@@ -353,3 +353,10 @@ def test_xl330_indirect_block_differs() -> None:
     assert servo.write(168, _le(65, 2), 0.0) == 0  # -> LED
     assert servo.write(208, b"\x01", 0.0) == 0 and servo.value("led") == 1
     assert servo.write(634, b"\x01", 0.0) == pk.ACCESS_ERROR  # no second block on this model
+
+
+def test_id_change_is_answered_under_the_old_id() -> None:
+    bus = _bus(1, 2)
+    (reply,) = bus.handle(pk.Instruction(1, pk.WRITE, bytes((7, 0, 9)), 13), 0.0)
+    assert reply.data[4] == 1 and reply.data[8] == 0
+    assert bus.servo(9) is bus.servos[0] and bus.servo(1) is None

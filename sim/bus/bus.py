@@ -108,9 +108,12 @@ class Bus:
         return handler(received, now)
 
     # ----------------------------------------------------------------------------------------- helpers
-    def _status(self, servo: Servo, number: int = 0, params: bytes = b"") -> Reply:
+    def _status(
+        self, servo: Servo, number: int = 0, params: bytes = b"", servo_id: int | None = None
+    ) -> Reply:
+        sender = servo.id if servo_id is None else servo_id
         return Reply(
-            servo.id, pk.build_status(servo.id, servo.status_error(number), params), servo.return_delay_s
+            sender, pk.build_status(sender, servo.status_error(number), params), servo.return_delay_s
         )
 
     def _unicast_error(self, received: pk.Instruction, number: int) -> list[Reply]:
@@ -128,7 +131,8 @@ class Bus:
     ) -> list[Reply]:
         if received.servo_id == pk.BROADCAST_ID or not servo.replies_to(received.instruction):
             return []
-        return [self._status(servo, number, params)]
+        # The ID the packet was addressed to: a write that changes the ID is answered under the old one.
+        return [self._status(servo, number, params, received.servo_id)]
 
     def _targets(self, received: pk.Instruction) -> list[Servo]:
         if received.servo_id == pk.BROADCAST_ID:
