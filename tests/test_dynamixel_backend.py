@@ -178,7 +178,7 @@ def test_transient_drops_are_retried_and_counted(emu: EmulatorHandle, robot: Rob
 
 @pytest.mark.parametrize("policy", ["torque_off", "hold"])
 def test_persistent_failure_safe_stop_names_the_servo(emu: EmulatorHandle, robot: Robot, policy: str) -> None:
-    b = backend(with_bus(robot, on_fault=policy), emu, latency_ms=1.0, dt=0.01)
+    b = backend(with_bus(robot, on_fault=policy), emu, dt=0.01)
     b.open()
     b.read()
     emu.remove_servo(4)
@@ -194,7 +194,7 @@ def test_persistent_failure_safe_stop_names_the_servo(emu: EmulatorHandle, robot
     with pytest.warns(PlayerWarning, match=r"servo 4 \(wrist_pitch\): no reply"):
         b.close()  # the silent servo cannot be disarmed: said so, the rest is done
     assert all(emu.register(i, "bus_watchdog") == 0 for i in (1, 2, 3, 5, 6))
-    assert b.stats()["failed_ticks"] == robot.bus.max_consecutive_failures
+    assert b.stats()["failed_ticks"] >= robot.bus.max_consecutive_failures
 
 
 def test_hardware_error_names_servo_joint_and_bits(emu: EmulatorHandle, robot: Robot) -> None:

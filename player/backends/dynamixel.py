@@ -5,14 +5,16 @@ error), refuses servos with a hardware error, configures them with acknowledged 
 switches torque on; each tick ``send()`` is ONE unacknowledged Sync Write of the goal positions and ``read()`` ONE
 (Fast) Sync Read of present velocity + position; ``close()`` always leaves the bus safe.
 
-Faults. A failed read is retried while another attempt still fits in the tick (``dt`` from the start of
-``read()``); a tick whose read fails returns the last good state and is counted. After
-``robot.bus.max_consecutive_failures`` failed ticks in a row, or when a servo reports a hardware error (the
-Alert bit in any status packet, or Hardware Error Status polled every ``check_every`` ticks), the backend makes
-a safe stop per ``robot.bus.on_fault`` (``hold``: torque stays on at the last goal; ``torque_off``) and raises
-one error naming the servo and joint (:class:`~player.errors.ServoHardwareError`) or the servos that stopped
-answering (:class:`~player.errors.CommunicationError`). A tripped bus watchdog (the host was silent too long
-while playing) is a fault too: the servo has stopped and would ignore further goals.
+Faults. A failed read is retried while a successful one still fits in the tick (``dt`` from the start of
+``read()``); a tick whose read fails returns the last good state and is counted. The backend makes a safe stop
+per ``robot.bus.on_fault`` (``hold``: torque stays on at the last goal; ``torque_off``) and raises ONE error
+after ``robot.bus.max_consecutive_failures`` failed ticks in a row (:class:`~player.errors.CommunicationError`
+naming the servos that stopped answering, found by pinging each), or when a servo reports a hardware error
+(:class:`~player.errors.ServoHardwareError` with servo, joint and decoded bits). Hardware errors are seen
+through the Alert bit of any status packet, a poll of Hardware Error Status every ``check_every`` ticks and on
+the first good tick after a failed one, and a read of it from every servo still answering once failures
+persist. A tripped bus watchdog (the host was silent too long while playing) is a fault too: the servo has
+stopped and would ignore further goals.
 """
 
 from __future__ import annotations
@@ -117,6 +119,7 @@ class DynamixelBackend(Backend):
         self._last = JointState(robot.home, (0.0,) * len(self._ids))
         self._fault: PlayerError | None = None
         self._first_send = True
+        self._check_after_failure = False
         self._clamp_warned: set[str] = set()
         self._consecutive_failures = 0
         #: Running mean duration of a successful read (s), for the retry budget.
@@ -319,7 +322,8 @@ class DynamixelBackend(Backend):
         if bus.alerts:
             self._check_hardware(sorted(bus.alerts))
         tick = counts["ticks"]
-        if tick % self.check_every == 0:
+        if tick % self.check_every == 0 or self._check_after_failure:
+            self._check_after_failure = False
             self._poll(HARDWARE_ERROR_STATUS)
         elif tick % self.check_every == self.check_every // 2:
             self._poll(BUS_WATCHDOG)
@@ -336,6 +340,7 @@ class DynamixelBackend(Backend):
 
     def _failed_tick(self, failure: SyncReadFailure) -> JointState:
         self._counts["failed_ticks"] += 1
+        self._check_after_failure = True  # poll Hardware Error Status on the next tick that reads
         self._consecutive_failures += 1
         if self._consecutive_failures >= self.robot.bus.max_consecutive_failures:
             self._stop(self._diagnose(failure))
