@@ -327,3 +327,19 @@ def test_compliant_refused_on_models_without_current_control(robot: Robot) -> No
     b = DynamixelBackend(dataclasses.replace(robot, joints=(xl430, *robot.joints[1:])), port="/dev/null")
     with pytest.raises(NotSupportedError, match=r"base \(XL430-W250\); nothing was changed"):
         b.set_compliant(True, ["base", "elbow"])
+
+
+def test_servo_answering_reads_only_is_set_to_answer_writes(emu: EmulatorHandle, robot: Robot) -> None:
+    # Status Return Level 1 (ping and read only): acknowledged configuration writes would all time out.
+    from player.backends.control_table import STATUS_RETURN_LEVEL
+    from player.backends.servo_bus import ServoBus
+
+    bus = ServoBus(emu.port, 1_000_000, latency_ms=SLACK_MS)
+    bus.open()
+    bus.write_unacknowledged(2, STATUS_RETURN_LEVEL, 1)  # the servo no longer acknowledges this very write
+    bus.close()
+    time.sleep(0.05)  # nothing acknowledges it: give the emulator time to take the packet
+    assert emu.register(2, "status_return_level") == 1
+    with backend(robot, emu):
+        assert emu.register(2, "status_return_level") == 2
+        assert emu.register(2, "torque_enable") == 1

@@ -75,6 +75,9 @@ PRESENT_TEMPERATURE = Register(146, 1, "Present Temperature")
 #: Present Velocity (128, 4 bytes) followed by Present Position (132, 4 bytes): the block read every tick.
 PRESENT_VELOCITY_POSITION = Register(128, 8, "Present Velocity + Present Position")
 
+#: Status Return Level (68) = 2: status packets for every instruction (0: ping only, 1: ping and read).
+STATUS_RETURN_ALL = 2
+
 # Operating Mode (11) values (EM control_table_opmode_six_2).
 OPERATING_MODE_CURRENT = 0
 OPERATING_MODE_VELOCITY = 1

@@ -249,6 +249,19 @@ class ServoBus:
             f"could not write {register.name} = {value} to {self.describe(servo_id)}: {reason}"
         )
 
+    def write_unacknowledged(self, servo_id: int, register: Register, value: int) -> None:
+        """Write one register without waiting for a status packet (for items that decide whether one comes).
+
+        Raises:
+            CommunicationError: When the packet could not be written to the port.
+        """
+        data = encode_unsigned(value, register.size)
+        result = self._sdk(
+            self.packet_handler.writeTxOnly, self.port, servo_id, register.address, register.size, data
+        )
+        if result != COMM_SUCCESS:
+            raise CommunicationError(f"could not send {register.name} = {value} to {self.describe(servo_id)}")
+
     # -- sync transfers -----------------------------------------------------------------------------------
 
     def sync_writer(self, register: Register, ids: Sequence[int]) -> SyncWriter:

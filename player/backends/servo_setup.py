@@ -22,6 +22,8 @@ from player.backends.control_table import (
     PROFILE_ACCELERATION,
     PROFILE_VELOCITY,
     RETURN_DELAY_TIME,
+    STATUS_RETURN_ALL,
+    STATUS_RETURN_LEVEL,
     TORQUE_ENABLE,
     Register,
     ServoModel,
@@ -76,8 +78,15 @@ def find_servos(bus: ServoBus, plans: Sequence[ServoPlan]) -> dict[int, int]:
 
 
 def configure_servo(bus: ServoBus, plan: ServoPlan, return_delay_units: int) -> None:
-    """Torque off, watchdog cleared, position mode, Drive Mode 0, Return Delay, limits, no servo-side profile."""
+    """Prepare one servo for playback, torque left off.
+
+    Status packets on, torque off, watchdog cleared, position mode, Drive Mode 0, Return Delay Time, position
+    limits, and no servo-side profile.
+    """
     servo_id = plan.servo_id
+    # Acknowledged writes need status packets for writes: Status Return Level 2 (RAM; a servo set to 0 or 1
+    # would leave every write below unanswered).
+    bus.write_unacknowledged(servo_id, STATUS_RETURN_LEVEL, STATUS_RETURN_ALL)
     bus.write(servo_id, TORQUE_ENABLE, 0)  # EEPROM items below are writable only with torque off
     bus.write(servo_id, BUS_WATCHDOG, 0)  # clears a tripped watchdog (goals are refused while tripped)
     for register, value in (
