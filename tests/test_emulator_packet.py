@@ -162,3 +162,31 @@ def test_parser_optional_inter_byte_gap() -> None:
     assert parser.feed(ping[:5], now=0.0) == []
     assert parser.feed(ping[5:], now=0.01) == []  # too late: the partial packet was discarded
     assert parser.feed(ping, now=0.02) == [pk.Instruction(1, pk.PING, b"", len(ping))]
+
+
+@given(
+    st.lists(
+        st.tuples(
+            st.binary(max_size=12).map(
+                lambda b: bytes(x if x % 3 else (0xFF, 0xFD, 0x00)[x % 9 // 3] for x in b)
+            ),
+            st.integers(0, 252),
+            st.binary(max_size=20),
+        ),
+        min_size=1,
+        max_size=5,
+    )
+)
+def test_parser_recovers_every_packet_after_header_like_garbage(
+    chunks: list[tuple[bytes, int, bytes]],
+) -> None:
+    parser = pk.InstructionParser()
+    stream = b""
+    sent = []
+    for garbage, servo_id, params in chunks:
+        stream += garbage + pk.build_instruction(servo_id, pk.WRITE, params)
+        sent.append((servo_id, params))
+    # Padding lets a bogus header that claims a long Length fail its CRC, after which the hunt resumes.
+    received = parser.feed(stream + bytes(pk.MAX_LENGTH + 8))
+    good = [(p.servo_id, p.params) for p in received if isinstance(p, pk.Instruction)]
+    assert good == sent

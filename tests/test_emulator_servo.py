@@ -6,6 +6,8 @@ import math
 from collections.abc import Sequence
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from player.errors import InputError
 from player.robot import load_robot
@@ -360,3 +362,20 @@ def test_id_change_is_answered_under_the_old_id() -> None:
     (reply,) = bus.handle(pk.Instruction(1, pk.WRITE, bytes((7, 0, 9)), 13), 0.0)
     assert reply.data[4] == 1 and reply.data[8] == 0
     assert bus.servo(9) is bus.servos[0] and bus.servo(1) is None
+
+
+@given(st.integers(0, 670), st.binary(min_size=1, max_size=8), st.booleans())
+def test_refused_writes_change_nothing_and_accepted_plain_writes_read_back(
+    address: int, data: bytes, torque: bool
+) -> None:
+    servo = Servo(1, "XM430-W350")
+    servo.write(TORQUE_ENABLE, bytes((int(torque),)), 0.0)
+    before = servo.registers()
+    error = servo.write(address, data, 0.0)
+    if error:
+        assert error in (pk.ACCESS_ERROR, pk.DATA_RANGE_ERROR, pk.DATA_LENGTH_ERROR, pk.DATA_LIMIT_ERROR)
+        assert servo.registers() == before
+    elif (
+        address >= 64 and address + len(data) <= 168 and not (address <= TORQUE_ENABLE < address + len(data))
+    ):
+        assert servo.read(address, len(data), 0.0) == (0, data)
