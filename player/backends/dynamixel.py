@@ -35,6 +35,8 @@ from player.backends.control_table import (
     OPERATING_MODE,
     OPERATING_MODE_CURRENT_BASED_POSITION,
     OPERATING_MODE_POSITION,
+    PRESENT_POSITION,
+    PRESENT_VELOCITY,
     PRESENT_VELOCITY_POSITION,
     RETURN_DELAY_UNIT_US,
     TORQUE_ENABLE,
@@ -74,7 +76,8 @@ class DynamixelBackend(Backend):
         port: Serial device; default ``robot.bus.port``.
         baud: Baud rate; default ``robot.bus.baud``.
         dt: Control period (s): the budget for retrying a failed read within one tick.
-        latency_ms: Reply latency allowed in timeouts (None = the adapter's latency timer, or 1 ms for a pty).
+        latency_ms: Reply latency allowed in timeouts (None = the adapter's latency timer, or 2 ms where there is
+            none, e.g. a pty; see :mod:`player.backends.bus_port`).
         check_every: Ticks between polls of Hardware Error Status (and, offset by half, of the watchdog).
     """
 
@@ -334,8 +337,8 @@ class DynamixelBackend(Backend):
         velocities = []
         for mapping, data in zip(self._maps, blocks, strict=True):
             # Present Velocity (128, 4 B) then Present Position (132, 4 B), both two's complement.
-            velocities.append(mapping.rad_s(int.from_bytes(bytes(data[0:4]), "little", signed=True)))
-            positions.append(mapping.rad(int.from_bytes(bytes(data[4:8]), "little", signed=True)))
+            velocities.append(mapping.rad_s(PRESENT_VELOCITY.decode(data, 0)))
+            positions.append(mapping.rad(PRESENT_POSITION.decode(data, PRESENT_VELOCITY.size)))
         return JointState(tuple(positions), tuple(velocities))
 
     def _failed_tick(self, failure: SyncReadFailure) -> JointState:
@@ -383,11 +386,22 @@ class DynamixelBackend(Backend):
                 )
 
     def _check_hardware(self, ids: Sequence[int]) -> None:
-        """Read Hardware Error Status of ``ids`` one by one; raise (after a safe stop when open) on the first."""
+        """Read Hardware Error Status of ``ids`` one by one; raise (after a safe stop when open) on the first.
+
+        While playing, a servo whose status cannot be read now is checked again on the next tick.
+        """
         bus = self._require_bus()
         bus.alerts.difference_update(ids)
         for servo_id in ids:
-            status = bus.read(servo_id, HARDWARE_ERROR_STATUS)
+            if self._reader is None:
+                status = bus.read(servo_id, HARDWARE_ERROR_STATUS)
+            else:
+                try:
+                    status = bus.read(servo_id, HARDWARE_ERROR_STATUS, attempts=1)
+                except CommunicationError:
+                    self._counts["check_failures"] += 1
+                    bus.alerts.add(servo_id)
+                    continue
             if status:
                 error = self._hardware_error(servo_id, status)
                 if self._reader is None:
