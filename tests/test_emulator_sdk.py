@@ -13,6 +13,8 @@ from dynamixel_sdk import (
     COMM_RX_CORRUPT,
     COMM_RX_TIMEOUT,
     COMM_SUCCESS,
+    GroupBulkRead,
+    GroupBulkWrite,
     GroupSyncRead,
     GroupSyncWrite,
     PacketHandler,
@@ -125,6 +127,24 @@ def test_sync_write_moves_the_simulated_joint(bus) -> None:
     assert emu.joint_positions()["elbow"] == pytest.approx(target, abs=math.radians(2))
     present = _signed32(_ok(packets.read4ByteTxRx(port, 3, PRESENT_POSITION), packets))
     assert (present - 2048) * 2 * math.pi / 4096 == pytest.approx(target, abs=math.radians(2))
+
+
+def test_bulk_read_bulk_write_and_reg_write_action(bus) -> None:
+    port, packets, emu = bus
+    writer = GroupBulkWrite(port, packets)
+    assert writer.addParam(1, 65, 1, [1])  # LED on ID 1
+    assert writer.addParam(2, 98, 1, [7])  # Bus Watchdog on ID 2 (torque off: inactive)
+    assert writer.txPacket() == COMM_SUCCESS
+    reader = GroupBulkRead(port, packets)
+    assert reader.addParam(1, 65, 1) and reader.addParam(2, 98, 1)
+    assert reader.txRxPacket() == COMM_SUCCESS
+    assert (reader.getData(1, 65, 1), reader.getData(2, 98, 1)) == (1, 7)
+    assert reader.fastBulkRead() == COMM_SUCCESS  # IDs 1, 2 with lengths 1: clear of the SDK's lookup bug
+    assert (reader.getData(1, 65, 1), reader.getData(2, 98, 1)) == (1, 7)
+    assert packets.regWriteTxRx(port, 3, 65, 1, [1]) == (COMM_SUCCESS, 0)
+    assert emu.registers(3)["led"] == 0 and emu.registers(3)["registered_instruction"] == 1
+    assert packets.action(port, 3) == COMM_SUCCESS  # the SDK returns only the communication result here
+    assert emu.registers(3)["led"] == 1 and emu.registers(3)["registered_instruction"] == 0
 
 
 def test_watchdog_trip_and_recovery(bus) -> None:
