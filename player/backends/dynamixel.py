@@ -43,12 +43,12 @@ from player.backends.control_table import (
     WATCHDOG_TRIPPED,
     PositionMapping,
     Register,
-    decode_hardware_error,
     return_delay_units,
     watchdog_units,
 )
 from player.backends.port_lock import PortLock
 from player.backends.servo_bus import ServoBus, SyncReader, SyncReadFailure, SyncWriter
+from player.backends.servo_faults import diagnose_read_failure, hardware_error
 from player.backends.servo_setup import (
     ServoPlan,
     configure_servo,
@@ -346,7 +346,9 @@ class DynamixelBackend(Backend):
         self._check_after_failure = True  # poll Hardware Error Status on the next tick that reads
         self._consecutive_failures += 1
         if self._consecutive_failures >= self.robot.bus.max_consecutive_failures:
-            self._stop(self._diagnose(failure))
+            self._stop(
+                diagnose_read_failure(self._require_bus(), self._plans, failure, self._consecutive_failures)
+            )
         return self._last
 
     def _note_clamp(self, index: int) -> None:
@@ -409,32 +411,7 @@ class DynamixelBackend(Backend):
                 self._stop(error)
 
     def _hardware_error(self, servo_id: int, status: int) -> ServoHardwareError:
-        joint = self.robot.joints[self._ids.index(servo_id)].name
-        return ServoHardwareError(servo_id, joint, decode_hardware_error(status))
-
-    def _diagnose(self, failure: SyncReadFailure) -> PlayerError:
-        """After persistent read failures: ping everyone, prefer a hardware error, else name who is silent."""
-        bus = self._require_bus()
-        silent = [i for i in self._ids if bus.ping(i) is None]
-        answering = [i for i in self._ids if i not in silent]
-        for servo_id in answering:
-            try:
-                status = bus.read(servo_id, HARDWARE_ERROR_STATUS, attempts=1)
-            except CommunicationError:
-                continue
-            if status:
-                return self._hardware_error(servo_id, status)
-        limit = self.robot.bus.max_consecutive_failures
-        if silent:
-            who = ", ".join(bus.describe(i) for i in silent)
-            return CommunicationError(
-                f"{limit} consecutive failed reads ({failure.reason}); not answering: {who}"
-            )
-        who = ", ".join(bus.describe(i) for i in failure.missing)
-        return CommunicationError(
-            f"{limit} consecutive failed reads ({failure.reason}) for {who}; every servo still answers pings "
-            "(replies lost or corrupt: check cabling, power and termination)"
-        )
+        return hardware_error(self._plans[self._ids.index(servo_id)], status)
 
     def _stop(self, error: PlayerError) -> None:
         """Safe stop per ``robot.bus.on_fault``, remember the fault, raise it."""
