@@ -171,3 +171,11 @@ def test_cycle_bytes_for_the_tick_block() -> None:
     # Brief §4.1 with 8 data bytes: SW 14+5N, SR 14+N, SR replies N*(11+8), FSR reply 8+N*(8+4).
     assert cycle_bytes(6, fast=False) == (44, 20, 114, 6)
     assert cycle_bytes(6, fast=True) == (44, 20, 80, 1)
+
+
+@given(st.integers(-(2**31), 2**31 - 1), st.integers(-(2**31), 2**31 - 1))
+def test_velocity_position_block(velocity: int, position: int) -> None:
+    data = ct.encode_unsigned(velocity, 4) + ct.encode_unsigned(position, 4)
+    assert ct.decode_velocity_position(data) == (velocity, position)
+    assert ct.PRESENT_VELOCITY.decode(data, 0) == velocity
+    assert ct.PRESENT_POSITION.decode(data, 4) == position

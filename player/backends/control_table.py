@@ -12,6 +12,7 @@ Position convention: 4096 pulses per turn and 2048 pulses = servo angle 0 rad, s
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -275,6 +276,15 @@ def sign_extend(value: int, size: int) -> int:
 def decode_signed(data: Sequence[int], offset: int, size: int) -> int:
     """Little-endian two's-complement value of ``size`` bytes of ``data`` starting at ``offset``."""
     return int.from_bytes(bytes(data[offset : offset + size]), "little", signed=True)
+
+
+_VELOCITY_POSITION = struct.Struct("<ii")
+
+
+def decode_velocity_position(data: Sequence[int]) -> tuple[int, int]:
+    """Present Velocity and Present Position (signed) from the 8-byte block at address 128 (the per-tick read)."""
+    velocity, position = _VELOCITY_POSITION.unpack(bytes(data))
+    return velocity, position
 
 
 def encode_unsigned(value: int, size: int) -> list[int]:

@@ -35,14 +35,13 @@ from player.backends.control_table import (
     OPERATING_MODE,
     OPERATING_MODE_CURRENT_BASED_POSITION,
     OPERATING_MODE_POSITION,
-    PRESENT_POSITION,
-    PRESENT_VELOCITY,
     PRESENT_VELOCITY_POSITION,
     RETURN_DELAY_UNIT_US,
     TORQUE_ENABLE,
     WATCHDOG_TRIPPED,
     PositionMapping,
     Register,
+    decode_velocity_position,
     return_delay_units,
     watchdog_units,
 )
@@ -336,9 +335,9 @@ class DynamixelBackend(Backend):
         positions = []
         velocities = []
         for mapping, data in zip(self._maps, blocks, strict=True):
-            # Present Velocity (128, 4 B) then Present Position (132, 4 B), both two's complement.
-            velocities.append(mapping.rad_s(PRESENT_VELOCITY.decode(data, 0)))
-            positions.append(mapping.rad(PRESENT_POSITION.decode(data, PRESENT_VELOCITY.size)))
+            velocity, position = decode_velocity_position(data)
+            velocities.append(mapping.rad_s(velocity))
+            positions.append(mapping.rad(position))
         return JointState(tuple(positions), tuple(velocities))
 
     def _failed_tick(self, failure: SyncReadFailure) -> JointState:
