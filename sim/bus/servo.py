@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 
 from sim.bus import packet as pk
+from sim.bus.profile import TrapezoidProfile
 from sim.bus.registers import (
     HW_INPUT_VOLTAGE,
     HW_OVERHEATING,
@@ -105,8 +106,7 @@ class Servo:
         self._last_packet = now
         self._pending: tuple[int, bytes] | None = None
         self._turn_offset = 0
-        self._trajectory = 0.0
-        self._trajectory_velocity = 0.0
+        self._profile = TrapezoidProfile()
         self.boot(now)
 
     # ----------------------------------------------------------------------------------------- identity
@@ -247,7 +247,7 @@ class Servo:
         """The shaft angle the servo drives to, or None when it exerts no torque (limp)."""
         if not self.torque_enabled:
             return None
-        return self._shaft_from_register(self._trajectory)
+        return self._shaft_from_register(self._profile.position)
 
     def _sign(self) -> int:
         return -1 if self.value("drive_mode") & 0x01 else 1
@@ -261,29 +261,18 @@ class Servo:
         return raw * RAD_PER_PULSE
 
     def _advance_profile(self, dt: float) -> None:
-        goal = float(self.value("goal_position"))
-        velocity_max = self.value("profile_velocity") * RAD_S_PER_VELOCITY_UNIT / RAD_PER_PULSE
-        if velocity_max <= 0 or not self.torque_enabled or dt <= 0:
-            self._trajectory, self._trajectory_velocity = goal, 0.0
+        if not self.torque_enabled:
+            self._profile.reset(float(self._values["goal_position"]))
             return
-        accel = self.value("profile_acceleration") * PULSES_S2_PER_ACCEL_UNIT
-        remaining = goal - self._trajectory
-        direction = 1.0 if remaining > 0 else -1.0
-        speed = abs(self._trajectory_velocity)
-        if accel > 0:
-            stopping = speed * speed / (2.0 * accel)
-            speed = (
-                speed - accel * dt if stopping >= abs(remaining) else min(velocity_max, speed + accel * dt)
-            )
-            speed = max(speed, 0.0)
-        else:
-            speed = velocity_max
-        step = speed * dt
-        if step >= abs(remaining):
-            self._trajectory, self._trajectory_velocity = goal, 0.0
-        else:
-            self._trajectory += direction * step
-            self._trajectory_velocity = direction * speed
+        self._profile.advance(
+            float(self._values["goal_position"]),
+            # Profile Velocity is bounded by Velocity Limit (e-manual "Profile Velocity").
+            min(self._values["profile_velocity"], self._values["velocity_limit"])
+            * RAD_S_PER_VELOCITY_UNIT
+            / RAD_PER_PULSE,
+            self._values["profile_acceleration"] * PULSES_S2_PER_ACCEL_UNIT,
+            dt,
+        )
 
     def _refresh_present(self) -> None:
         self._stale = False
@@ -303,12 +292,12 @@ class Servo:
             self._set("present_current", max(-limit, min(limit, round(amps / spec.current_unit_a))))
         self._set("present_pwm", round(max(-885.0, min(885.0, effort / spec.stall_torque_nm * 885))))
         self._set("present_temperature", max(0, min(255, round(self.temperature_c))))
-        self._set("position_trajectory", round(self._trajectory))
+        self._set("position_trajectory", round(self._profile.position))
         self._set(
-            "velocity_trajectory", round(self._trajectory_velocity * RAD_PER_PULSE / RAD_S_PER_VELOCITY_UNIT)
+            "velocity_trajectory", round(self._profile.velocity * RAD_PER_PULSE / RAD_S_PER_VELOCITY_UNIT)
         )
         moving = abs(self.value("present_velocity")) > self.value("moving_threshold")
-        profiling = self.torque_enabled and self._trajectory != self.value("goal_position")
+        profiling = self.torque_enabled and self._profile.position != self._values["goal_position"]
         self._set("moving", int(moving or profiling))
         in_position = abs(self.value("goal_position") - present) <= IN_POSITION_PULSES
         self._set("moving_status", int(in_position) | (int(profiling) << 1))
@@ -316,7 +305,7 @@ class Servo:
     def _hold(self) -> None:
         present = self.value("present_position")
         self._set("goal_position", present)
-        self._trajectory, self._trajectory_velocity = float(present), 0.0
+        self._profile.reset(float(present))
 
     # ----------------------------------------------------------------------------------------- access
     def read(self, address: int, length: int, now: float) -> tuple[int, bytes]:
@@ -456,4 +445,4 @@ class Servo:
             return
         self._set(name, value)
         if name == "goal_position" and self.value("profile_velocity") == 0:
-            self._trajectory = float(value)
+            self._profile.reset(float(value))
