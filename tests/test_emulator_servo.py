@@ -379,3 +379,31 @@ def test_refused_writes_change_nothing_and_accepted_plain_writes_read_back(
         address >= 64 and address + len(data) <= 168 and not (address <= TORQUE_ENABLE < address + len(data))
     ):
         assert servo.read(address, len(data), 0.0) == (0, data)
+
+
+def test_factory_reset_options() -> None:
+    bus = _bus(5)
+    servo = bus.servos[0]
+    servo.write(9, b"\x00", 0.0)
+    servo.write(8, b"\x03", 0.0)
+    bus.handle(pk.Instruction(5, pk.FACTORY_RESET, b"\x02", 11), 0.0)  # all but ID and baud
+    assert (servo.id, servo.value("baud_rate"), servo.value("return_delay_time")) == (5, 3, 250)
+    bus.handle(pk.Instruction(5, pk.FACTORY_RESET, b"\x01", 11), 0.0)  # all but ID
+    assert (servo.id, servo.value("baud_rate")) == (5, 1)
+    assert bus.handle(pk.Instruction(pk.BROADCAST_ID, pk.FACTORY_RESET, b"\xff", 11), 0.0) == []
+    assert servo.id == 5  # broadcast reset-everything is ignored
+    (reply,) = bus.handle(pk.Instruction(5, pk.FACTORY_RESET, b"\xff", 11), 0.0)
+    assert reply.data[4] == 5 and servo.id == 1
+
+
+def test_clear_multi_turn() -> None:
+    bus = _bus(1)
+    servo = bus.servos[0]
+    servo.update(2 * math.pi * 2.25, 0.0, 0.0, 0.0)  # two and a quarter turns
+    assert servo.value("present_position") == 2048 + 2 * 4096 + 1024
+    key = bytes((0x01, 0x44, 0x58, 0x4C, 0x22))
+    (reply,) = bus.handle(pk.Instruction(1, pk.CLEAR, key, 15), 0.0)
+    assert reply.data[8] == 0 and 0 <= servo.value("present_position") < 4096
+    assert servo.value("present_position") == (2048 + 1024) % 4096
+    (bad,) = bus.handle(pk.Instruction(1, pk.CLEAR, b"\x01", 11), 0.0)
+    assert bad.data[8] == pk.RESULT_FAIL
