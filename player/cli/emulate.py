@@ -80,6 +80,17 @@ def run(args: argparse.Namespace) -> int:
         from player.animation import load_animation
 
         hand = load_animation(args.hand)
+        unknown = sorted(set(hand.tracks) - set(robot.joint_names))
+        if unknown:
+            import warnings
+
+            from player.errors import PlayerWarning
+
+            warnings.warn(
+                f"--hand: tracks {', '.join(unknown)} match no joint of {robot.name} and are ignored",
+                PlayerWarning,
+                stacklevel=1,
+            )
     server = create_emulator(robot, baud=baud, faults=faults, hand=hand)
     control = ControlServer(args.control, server) if args.control else None
     previous = {sig: signal.signal(sig, lambda *_: server.stop()) for sig in (signal.SIGINT, signal.SIGTERM)}
