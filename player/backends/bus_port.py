@@ -33,8 +33,11 @@ DEFAULT_LATENCY_MS = 2.0
 TIMEOUT_SLACK_MS = 2.0
 #: Wake this long before the earliest possible end of a reply (sleep overshoots by ~0.05-0.1 ms).
 WAKE_EARLY_MS = 0.15
-#: Poll this long for bytes before sleeping in select (bounded CPU cost, saves a wake-up when a reply is due).
+#: Poll this long for bytes before sleeping in select (bounded CPU cost, saves a wake-up when a reply is due)...
 SPIN_MS = 0.3
+#: ...but only when the reply is due within this long of the request (measured: +5-8 % rate at 4 Mbps, none at
+#: 1 Mbps where it only costs CPU; tests/benchmarks/dynamixel_rate.py).
+SPIN_FOR_REPLIES_WITHIN_MS = 1.0
 SYSFS_USB_SERIAL = Path("/sys/bus/usb-serial/devices")
 
 
@@ -74,6 +77,8 @@ class BusPort(PortHandler):  # type: ignore[misc]
         self._tx_done_ms = 0.0
         #: When (monotonic ms) the expected reply can be complete at the earliest.
         self._reply_due_ms = 0.0
+        #: Whether the next wait may poll before sleeping (once per request).
+        self._spin = False
 
     def getCurrentTime(self) -> float:  # noqa: N802 (SDK name)
         """Milliseconds on the monotonic clock."""
@@ -107,6 +112,8 @@ class BusPort(PortHandler):  # type: ignore[misc]
         in_transit = max(0.0, self._tx_done_ms - now)
         reply_bytes = packet_length if self.expected_reply_bytes is None else self.expected_reply_bytes
         self._reply_due_ms = now + in_transit + reply_bytes * self.tx_time_per_byte + self.extra_timeout_ms
+        # Polling pays off only for short exchanges, where a wake-up is a large share of the cycle.
+        self._spin = self._reply_due_ms - now <= SPIN_FOR_REPLIES_WITHIN_MS
         self.packet_start_time = now
         self.packet_timeout = (
             in_transit
@@ -136,22 +143,26 @@ class BusPort(PortHandler):  # type: ignore[misc]
             time.sleep(early / 1000.0)
             now = self.getCurrentTime()
         deadline = self.packet_start_time + self.packet_timeout
-        # Poll briefly first: a reply due now would otherwise cost a sleep/wake-up cycle (~0.05-0.1 ms).
-        spin_until = min(deadline, now + SPIN_MS)
-        while True:
-            try:
-                data = os.read(fd, length)
+        data = _read_now(fd, length)
+        if data or now >= deadline:
+            return data
+        if self._spin:
+            # Poll briefly before sleeping: a reply due now would otherwise cost a wake-up (~0.05-0.1 ms). Once
+            # per request: a sync read's other status packets are buffered by now or follow at wire pace.
+            self._spin = False
+            spin_until = min(deadline, now + SPIN_MS)
+            while now < spin_until:
+                data = _read_now(fd, length)
                 if data:
                     return data
-            except BlockingIOError:
-                pass
-            now = self.getCurrentTime()
-            if now >= spin_until:
-                break
+                now = self.getCurrentTime()
         ready, _, _ = select.select([fd], [], [], max(0.0, (deadline - now) / 1000.0))
-        if not ready:
-            return b""
-        try:
-            return os.read(fd, length)
-        except BlockingIOError:
-            return b""
+        return _read_now(fd, length) if ready else b""
+
+
+def _read_now(fd: int, length: int) -> bytes:
+    """Whatever is buffered, up to ``length`` bytes, without blocking."""
+    try:
+        return os.read(fd, length)
+    except BlockingIOError:
+        return b""
