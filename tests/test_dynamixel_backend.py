@@ -8,6 +8,7 @@ import os
 import time
 import warnings
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
@@ -343,3 +344,52 @@ def test_servo_answering_reads_only_is_set_to_answer_writes(emu: EmulatorHandle,
     with backend(robot, emu):
         assert emu.register(2, "status_return_level") == 2
         assert emu.register(2, "torque_enable") == 1
+
+
+def test_port_lock_names_another_process_and_dies_with_it(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    from player.backends.port_lock import PortLock
+
+    device = tmp_path / "ttyFAKE"
+    device.touch()
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys, time; from pathlib import Path; from player.backends.port_lock import PortLock; "
+            f"lock = PortLock({str(device)!r}, Path({str(tmp_path)!r})); lock.acquire(); print('held', flush=True); "
+            "time.sleep(30)",
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout is not None and holder.stdout.readline().strip() == "held"
+        with pytest.raises(PortBusyError, match=f"pid {holder.pid}"):
+            PortLock(str(device), tmp_path).acquire()
+    finally:
+        holder.kill()
+        holder.wait()
+    lock = PortLock(str(device), tmp_path)  # the kernel dropped the dead holder's lock
+    lock.acquire()
+    assert lock.held
+    lock.release()
+    lock.release()  # idempotent
+
+
+def test_a_missing_servo_costs_milliseconds_not_the_sdk_35(emu: EmulatorHandle) -> None:
+    # The SDK's LATENCY_TIMER = 16 makes every lost reply cost ~35 ms; the port's own latency (1 ms here, the
+    # recommended adapter setting) makes it wire time + 4 ms, so a retry fits in a 10 ms tick.
+    from player.backends.servo_bus import ServoBus
+
+    bus = ServoBus(emu.port, 1_000_000, latency_ms=1.0)
+    bus.open()
+    try:
+        start = time.perf_counter()
+        assert bus.ping(42, attempts=1) is None
+        elapsed = time.perf_counter() - start
+    finally:
+        bus.close()
+    assert 0.004 <= elapsed < 0.025  # ~4.2 ms; generous upper bound for a loaded machine
