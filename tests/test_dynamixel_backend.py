@@ -393,3 +393,25 @@ def test_a_missing_servo_costs_milliseconds_not_the_sdk_35(emu: EmulatorHandle) 
     finally:
         bus.close()
     assert 0.004 <= elapsed < 0.025  # ~4.2 ms; generous upper bound for a loaded machine
+
+
+def test_failed_open_switches_torque_back_off(
+    emu: EmulatorHandle, robot: Robot, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Configuration succeeded and torque went on, then the tick read never worked: open() must undo it.
+    from player.backends import servo_bus
+
+    def never(self: servo_bus.SyncReader) -> list[list[int]]:
+        raise servo_bus.SyncReadFailure(self.ids, "no reply (timeout)", self.bus.describe)
+
+    monkeypatch.setattr(servo_bus.SyncReader, "read", never)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PlayerWarning)  # the fast-to-plain fallback warning
+        with pytest.raises(CommunicationError, match="sync read failed"):
+            backend(robot, emu).open()
+    for joint in robot.joints:
+        assert emu.register(joint.servo.id, "torque_enable") == 0
+        assert emu.register(joint.servo.id, "bus_watchdog") == 0
+    monkeypatch.undo()
+    with backend(robot, emu):  # the lock was released
+        pass
