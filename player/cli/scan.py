@@ -10,7 +10,7 @@ from player.errors import InputError
 EPILOG = """\
 The scan pings every ID in --ids one by one (a missing ID costs one reply timeout: about 4 ms with the
 adapter's latency timer at 1 ms, 34 ms at the 16 ms default). The SDK's broadcast ping is not used: it always
-waits ~0.8 s and cannot tell a collision of two servos sharing an ID from noise. X-series servos leave the
+waits its full window (~0.8 s at 1 Mbps, 1.4 s at 57600) and parses replies without un-stuffing them. X-series servos leave the
 factory at ID 1, 57600 baud. Nothing is written to the servos. 4.5 Mbps is skipped: dynamixel-sdk cannot open
 a port at that rate.
 
@@ -52,7 +52,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         "--latency-ms",
         type=float,
         default=None,
-        help="reply latency allowed per ping (default: the adapter's latency timer, or 1 ms for a pseudo-terminal)",
+        help="reply latency allowed per ping (default: the adapter's latency timer, or 2 ms where there is none, e.g. a pseudo-terminal)",
     )
     parser.set_defaults(run=run)
 
