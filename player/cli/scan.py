@@ -10,9 +10,9 @@ from player.errors import InputError
 EPILOG = """\
 The scan pings every ID in --ids one by one (a missing ID costs one reply timeout: about 4 ms with the
 adapter's latency timer at 1 ms, 34 ms at the 16 ms default). The SDK's broadcast ping is not used: it always
-waits its full window (~0.8 s at 1 Mbps, 1.4 s at 57600) and parses replies without un-stuffing them. X-series servos leave the
-factory at ID 1, 57600 baud. Nothing is written to the servos. 4.5 Mbps is skipped: dynamixel-sdk cannot open
-a port at that rate.
+waits its full window (~0.8 s at 1 Mbps, 1.4 s at 57600) and parses replies without un-stuffing them.
+X-series servos leave the factory at ID 1, 57600 baud. Nothing is written to the servos. 4.5 Mbps is
+skipped: dynamixel-sdk cannot open a port at that rate.
 
 examples:
   player scan --port /dev/ttyUSB0                     IDs 0-252 at 1 Mbps
