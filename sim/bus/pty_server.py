@@ -99,7 +99,7 @@ class PtyServer:
         self._seq = 0
         self._bus_free = 0.0
         self._extra_fds: dict[int, Callable[[], None]] = {}
-        self._running = False
+        self._stop_requested = False
         self._master, self._slave = os.openpty()
         tty.setraw(self._slave)
         os.set_blocking(self._master, False)
@@ -115,8 +115,8 @@ class PtyServer:
         self._extra_fds.pop(fd, None)
 
     def stop(self) -> None:
-        """Ask :meth:`serve` to return (safe from a signal handler)."""
-        self._running = False
+        """Ask :meth:`serve` to return, now or as soon as it starts (safe from a signal handler)."""
+        self._stop_requested = True
 
     def close(self) -> None:
         """Close the pty (both sides)."""
@@ -128,9 +128,8 @@ class PtyServer:
 
     def serve(self) -> None:
         """Serve until :meth:`stop` is called."""
-        self._running = True
         next_physics = self.clock() + self.physics_period
-        while self._running:
+        while not self._stop_requested:
             now = self.clock()
             wake = next_physics
             if self._pending:
