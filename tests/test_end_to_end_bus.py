@@ -1,0 +1,47 @@
+"""The demo over the emulated Dynamixel bus, through the real SDK, tracks like it does on the sim backend."""
+
+import csv
+import math
+
+import numpy as np
+
+from player.cli import main
+from player.robot import configs_dir, load_robot
+from sim.bus.testing import start_emulator
+
+DEMO = configs_dir() / "animations" / "demo.yaml"
+
+
+def _tracking(path):
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    header, data = rows[0], np.array(rows[1:], dtype=float)
+    keep = data[:, 0] >= 0
+    out = {}
+    for name in load_robot().joint_names:
+        cmd = data[keep, header.index(f"{name}.command")]
+        meas = data[keep, header.index(f"{name}.measured")]
+        out[name] = (float(np.sqrt(np.mean((meas - cmd) ** 2))), float(np.max(np.abs(meas - cmd))))
+    return out, data
+
+
+def test_demo_over_the_emulated_bus_tracks_like_the_sim_backend(tmp_path, capsys):
+    sim_log, bus_log = tmp_path / "sim.csv", tmp_path / "bus.csv"
+    assert main(["play", str(DEMO), "--fast", "--quiet", "--log", str(sim_log)]) == 0
+    with start_emulator() as emu:
+        code = main(["play", str(DEMO), "--backend", "dynamixel", "--port", emu.port, "--log", str(bus_log)])
+        torque = [emu.register(j.servo.id, "torque_enable") for j in load_robot().joints]
+        watchdog = [emu.register(j.servo.id, "bus_watchdog") for j in load_robot().joints]
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "failed_ticks 0" in out
+    assert torque == [1] * 6, "a normal exit leaves the servos holding (torque_off_on_close: false)"
+    assert watchdog == [0] * 6, "the watchdog is disarmed on close"
+    sim, _ = _tracking(sim_log)
+    bus, data = _tracking(bus_log)
+    # Tolerance from measurement: the emulated servos are the same MuJoCo arm stepped on the wall clock, read
+    # through 4096-count encoders; RMS agrees within 0.3 deg and the worst error within 1 deg of the sim run.
+    for name in sim:
+        assert abs(bus[name][0] - sim[name][0]) < math.radians(0.3), name
+        assert abs(bus[name][1] - sim[name][1]) < math.radians(1.0), name
+    assert np.all(np.isfinite(data))
