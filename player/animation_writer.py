@@ -6,12 +6,12 @@ Loading the saved file back samples identically (same keys, modes and parameters
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import yaml
 
+from player.atomic_file import write_text_atomic
 from player.errors import AnimationError
 
 if TYPE_CHECKING:
@@ -120,35 +120,7 @@ def save_animation(animation: Animation, path: str | os.PathLike[str]) -> None:
     text = "# servo-player animation (format version 1)\n" + yaml.safe_dump(
         animation_document(animation), sort_keys=False, default_flow_style=None, width=110
     )
-    folder = path.resolve().parent
-    temp_name: str | None = None
     try:
-        with tempfile.NamedTemporaryFile(
-            "w", encoding="utf-8", dir=folder, prefix=f".{path.name}.", suffix=".tmp", delete=False
-        ) as handle:
-            temp_name = handle.name
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(temp_name, path)
-        temp_name = None
-        _fsync_directory(folder)
+        write_text_atomic(path, text)
     except OSError as exc:
         raise AnimationError(f"cannot write: {exc}", source=str(path)) from None
-    finally:
-        if temp_name is not None:
-            Path(temp_name).unlink(missing_ok=True)
-
-
-def _fsync_directory(folder: Path) -> None:
-    """Make the rename itself durable (POSIX; a no-op where directories cannot be opened)."""
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)

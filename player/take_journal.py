@@ -29,13 +29,13 @@ import datetime
 import json
 import math
 import os
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import IO, NamedTuple
 
+from player.atomic_file import fsync_directory, write_text_atomic
 from player.errors import InputError
 
 JOURNAL_FORMAT = "servo-player take journal"
@@ -162,7 +162,7 @@ class TakeJournal:
         }
         self._file.write(json.dumps(header) + "\n")
         self.sync()
-        _fsync_dir(self.path.parent)
+        fsync_directory(self.path.parent)
 
     @property
     def closed(self) -> bool:
@@ -213,7 +213,7 @@ class TakeJournal:
         """Close and delete the journal; call only once the final take is safely written."""
         self.close()
         self.path.unlink(missing_ok=True)
-        _fsync_dir(self.path.parent)
+        fsync_directory(self.path.parent)
 
     def _sync_if_due(self) -> None:
         if self._clock() - self._last_sync >= self._sync_interval_s:
@@ -315,25 +315,6 @@ def _parse_header(raw: bytes, source: str) -> JournalHeader:
     )
 
 
-def write_atomic(path: str | os.PathLike[str], text: str) -> None:
-    """Write ``text`` to ``path`` atomically: a temporary file in the same folder, fsync, ``os.replace``.
-
-    A reader (or a crash) sees either the old file or the complete new one, never half of it.
-    """
-    target = Path(path)
-    fd, temp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(temp_name, target)
-    except BaseException:
-        Path(temp_name).unlink(missing_ok=True)
-        raise
-    _fsync_dir(target.parent)
-
-
 def raw_take_csv(header: JournalHeader, samples: Sequence[Sample]) -> str:
     """The raw take as CSV text: ``t_s,<joint>_deg...,dropped``, full float precision, empty cells for failed reads."""
     lines = [",".join(["t_s", *(f"{name}_deg" for name in header.joints), "dropped"])]
@@ -345,15 +326,5 @@ def raw_take_csv(header: JournalHeader, samples: Sequence[Sample]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _fsync_dir(folder: Path) -> None:
-    """Make a create/rename/unlink in ``folder`` durable (POSIX; a no-op where directories cannot be opened)."""
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
+#: The atomic writer, under the name teach sessions use.
+write_atomic = write_text_atomic

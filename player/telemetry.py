@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from player.atomic_file import atomic_write
+
 #: Largest lag (s) the lag estimate searches.
 MAX_LAG_S = 0.3
 
@@ -78,8 +80,7 @@ class Telemetry:
         header = ["t", "lateness_s"]
         for name in self.joint_names:
             header += [f"{name}.command", f"{name}.measured"]
-        tmp = self.path.with_name(f".{self.path.name}.tmp")
-        with open(tmp, "w", encoding="utf-8") as f:
+        with atomic_write(self.path) as f:
             f.write(",".join(header) + "\n")
             for t, late, cmd, meas in zip(
                 self.times, self.lateness, self.commands, self.measured, strict=True
@@ -88,9 +89,6 @@ class Telemetry:
                 for c, m in zip(cmd, meas, strict=True):
                     cells += [repr(c), repr(m)]
                 f.write(",".join(cells) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, self.path)
 
     def tracking(self, dt: float) -> list[JointTracking]:
         """Per-joint tracking error and lag over the animation part of the run (t >= 0)."""
