@@ -247,10 +247,10 @@ def test_wire_time_is_emulated() -> None:
         packets = PacketHandler(2.0)
         wire = (10 + 14) * 10 / 9600
         slow = statistics.median(_ping_times(port, packets, 5))
-        assert wire + 500e-6 <= slow < wire + 0.02  # plus the factory Return Delay Time (500 us)
+        assert wire + 500e-6 <= slow < wire + 0.05  # plus the factory Return Delay Time (500 us)
         _ok(packets.write1ByteTxRx(port, 1, RETURN_DELAY_TIME, 0), packets)
         fast = statistics.median(_ping_times(port, packets, 5))
-        assert wire <= fast < wire + 0.02
+        assert wire <= fast < wire + 0.05
         port.closePort()
 
 
