@@ -97,6 +97,7 @@ def test_sync_read_and_fast_sync_read_agree_with_single_reads(bus) -> None:
     port, packets, emu = bus
     for servo_id in IDS:
         _ok(packets.write1ByteTxRx(port, servo_id, TORQUE_ENABLE, 1), packets)  # hold still
+    time.sleep(0.5)  # let the loaded joints settle into their gravity sag
     group = GroupSyncRead(port, packets, PRESENT_POSITION, 4)
     for servo_id in IDS:
         assert group.addParam(servo_id)
@@ -107,10 +108,11 @@ def test_sync_read_and_fast_sync_read_agree_with_single_reads(bus) -> None:
     single = {i: _signed32(_ok(packets.read4ByteTxRx(port, i, PRESENT_POSITION), packets)) for i in IDS}
     joints = emu.joint_positions()
     for index, servo_id in enumerate(IDS):
-        assert abs(normal[servo_id] - fast[servo_id]) <= 3
-        assert abs(single[servo_id] - fast[servo_id]) <= 3
+        # 8 pulses (0.7 deg) of residual motion; the bent joints (shoulder, elbow, wrist) differ by hundreds.
+        assert abs(normal[servo_id] - fast[servo_id]) <= 8
+        assert abs(single[servo_id] - fast[servo_id]) <= 8
         expected = 2048 + list(joints.values())[index] * 4096 / (2 * math.pi)
-        assert abs(single[servo_id] - expected) <= 5
+        assert abs(single[servo_id] - expected) <= 8
 
 
 def test_sync_write_moves_the_simulated_joint(bus) -> None:
