@@ -1,0 +1,42 @@
+"""The scripted hand: which joints it moves, and when its clock starts."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from player.animation import parse_animation
+from sim.bus.hand import ScriptedHand
+
+DOC = {
+    "version": 1,
+    "units": "deg",
+    "tracks": {"elbow": {"keys": [[0, 60], [1, 80]]}, "nose": {"keys": [[0, 5]]}},
+}
+JOINTS = ("shoulder", "elbow")
+
+
+def test_clock_starts_at_the_first_torque_off_of_a_tracked_joint() -> None:
+    hand = ScriptedHand(parse_animation(DOC, "hand.yaml"), JOINTS)
+    assert hand.tracked == (1,)  # "nose" is no joint; "shoulder" has no track
+    assert hand.positions(10.0, [True, True]) == {1: pytest.approx(math.radians(60))}  # held at t = 0
+    assert hand.positions(11.0, [True, True]) == {
+        1: pytest.approx(math.radians(60))
+    }  # limp since boot: no start
+    assert hand.positions(12.0, [True, False]) == {}  # torque on: the servo holds it
+    assert hand.positions(12.0, [False, True]) == {
+        1: pytest.approx(math.radians(60))
+    }  # off again: clock starts
+    assert hand.start == 12.0
+    assert hand.positions(12.5, [True, True])[1] == pytest.approx(
+        parse_animation(DOC, "x").tracks["elbow"].position_rad(0.5)
+    )
+    assert hand.positions(20.0, [True, True])[1] == pytest.approx(math.radians(80))  # holds the end
+
+
+def test_untracked_joint_going_limp_does_not_start_the_clock() -> None:
+    hand = ScriptedHand(parse_animation(DOC, "hand.yaml"), JOINTS)
+    hand.positions(0.0, [False, False])
+    hand.positions(1.0, [True, False])
+    assert hand.start is None
