@@ -82,7 +82,9 @@ def row(name: str, late: np.ndarray, missed: int, cpu: float, rate: float) -> st
 
 def timing(seconds: float, skip_rt: bool) -> None:
     print(f"1. lateness over {seconds:g} s (us); late = more than 10% of a period; cpu = process CPU / wall")
-    print(f"{'loop':<34}{'p50':>9}{'p99':>10}{'p99.9':>11}{'max':>11}{'late':>7}{'missed':>8}{'ticks':>8}{'cpu':>8}")
+    print(
+        f"{'loop':<34}{'p50':>9}{'p99':>10}{'p99.9':>11}{'max':>11}{'late':>7}{'missed':>8}{'ticks':>8}{'cpu':>8}"
+    )
     modes = [("normal", None)]
     if not skip_rt:
         modes.append(("SCHED_FIFO 50", 50))
@@ -156,7 +158,9 @@ def _full(motion, robot, t):
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--skip-rt", action="store_true", help="do not try SCHED_FIFO")
     args = parser.parse_args()
