@@ -387,12 +387,17 @@ def test_a_missing_servo_costs_milliseconds_not_the_sdk_35(emu: EmulatorHandle) 
     bus = ServoBus(emu.port, 1_000_000, latency_ms=1.0)
     bus.open()
     try:
+        bus.port.setPacketTimeout(14)  # what a ping (14-byte reply) is given
+        timeout_ms = bus.port.packet_timeout
         start = time.perf_counter()
         assert bus.ping(42, attempts=1) is None
         elapsed = time.perf_counter() - start
     finally:
         bus.close()
-    assert 0.004 <= elapsed < 0.025  # ~4.2 ms; generous upper bound for a loaded machine
+    # The deadline itself, not a wall-clock bound (that would flake on a loaded machine): wire time + 2 x 1 ms
+    # latency + 2 ms slack, against the SDK's 2 x 16 + 2 ms; and the ping really waited for it.
+    assert 4.0 <= timeout_ms < 5.0
+    assert elapsed >= timeout_ms / 1000.0
 
 
 def test_failed_open_switches_torque_back_off(
