@@ -41,6 +41,8 @@ class PlaybackOptions:
         lead_s: Per-joint lead (s, robot order): each joint's setpoint is sampled that much ahead, to cancel the
             servo's lag. None for no lead.
         end_pose: ``hold`` (keep the last frame) or ``home`` (ramp to the robot's home pose).
+        gravity_feedforward: Offset the animated joints' setpoints by the servo's gravity sag (see
+            :mod:`player.gravity`).
     """
 
     rate: float = 100.0
@@ -50,6 +52,7 @@ class PlaybackOptions:
     end: float | None = None
     lead_s: tuple[float, ...] | None = None
     end_pose: str = "hold"
+    gravity_feedforward: bool = False
 
     @property
     def dt(self) -> float:
@@ -74,6 +77,23 @@ class PlaybackOptions:
             raise InputError(
                 f"expected one of {', '.join(END_POSES)}, found {self.end_pose!r}", field="--end-pose"
             )
+
+
+def command_sampler(
+    motion: Motion, robot: Robot, hold: Sequence[float], options: PlaybackOptions
+) -> Callable[[float], list[float]]:
+    """The full joint vector (rad) to command at each animation time: lead and gravity feedforward applied.
+
+    Joints the motion does not drive hold ``hold``. The pre-flight check and the playback loop use this same
+    sampler, so what is checked is what is sent.
+    """
+    frame: Callable[[float], list[float]] = RobotFrame(motion, robot, hold=hold, lead_s=options.lead_s)
+    if options.gravity_feedforward:
+        from player.gravity import GravityFeedforward, compensated
+
+        names = robot.joint_names
+        frame = compensated(frame, GravityFeedforward(robot), [names.index(n) for n in motion.joint_names])
+    return frame
 
 
 def animation_times(options: PlaybackOptions, duration: float) -> list[float]:
@@ -164,8 +184,9 @@ class Playback:
         joints = robot.joints
         dt = opts.dt
         present = list(backend.read().positions)
-        frame = RobotFrame(self.motion, robot, hold=present, lead_s=opts.lead_s)
-        target_frame = RobotFrame(self.motion, robot, hold=present) if opts.lead_s is not None else None
+        frame = command_sampler(self.motion, robot, present, opts)
+        compensating = opts.lead_s is not None or opts.gravity_feedforward
+        target_frame = RobotFrame(self.motion, robot, hold=present) if compensating else None
         times = animation_times(opts, self.motion.duration)
         first = frame(times[0])
         # Arrive at the first frame with the speed the animation starts with (one tick's difference), so the

@@ -17,8 +17,8 @@ from types import FrameType
 
 from player.errors import InputError, LimitViolationError, PlayerWarning
 from player.ik_report import IKReport
-from player.motion import Motion, RobotFrame, build_motion
-from player.playback import END_POSES, PlaybackOptions, PlaybackSummary, animation_times
+from player.motion import Motion, build_motion
+from player.playback import END_POSES, PlaybackOptions, PlaybackSummary, animation_times, command_sampler
 from player.robot import Robot, load_robot
 from player.safety import Violation, preflight
 
@@ -60,6 +60,12 @@ def add_timing_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="auto|SECONDS",
         help="send each setpoint this far ahead of its time to cancel servo lag; auto uses each joint's lag_s "
         "from the robot file (default: no lead)",
+    )
+    parser.add_argument(
+        "--gravity-feedforward",
+        action="store_true",
+        help="offset the animated joints by the sag a position servo shows under the arm's weight (g(q)/kp from "
+        "the robot's MJCF model); with --lead auto the measured motion lines up with the animation in time and place",
     )
 
 
@@ -139,11 +145,12 @@ def prepare(args: argparse.Namespace, animation_path: str) -> Prepared:
         end=args.end,
         lead_s=_lead(args.lead, robot),
         end_pose=getattr(args, "end_pose", "hold"),
+        gravity_feedforward=args.gravity_feedforward,
     )
     options.validate()
     # Pose tracks are compiled at the rate the animation clock is sampled: one table row per tick.
     built = build_motion(animation, robot, options.rate * options.speed)
-    frame = RobotFrame(built.motion, robot, hold=robot.home, lead_s=options.lead_s)
+    frame = command_sampler(built.motion, robot, robot.home, options)
     times = animation_times(options, built.motion.duration)
     violations = preflight(frame, robot.joints, times, options.dt)
     return Prepared(robot, animation_path, built.motion, options, violations, built.ik_report)
@@ -261,7 +268,7 @@ def print_summary(summary: PlaybackSummary, log: str | None, lead: bool) -> None
         f"worst lateness {summary.worst_lateness_s * 1e3:.3f} ms",
         file=out,
     )
-    header = f"{'joint':<14}{'rms err deg':>12}{'max err deg':>12}{'lag ms':>9}"
+    header = f"{'joint':<14}{'rms err deg':>12}{'max err deg':>12}{'lag ms':>9}"  # measured vs command
     if lead:
         header += f"{'rms vs anim deg':>17}"
     print(header, file=out)
@@ -319,5 +326,6 @@ def run_playback(args: argparse.Namespace, prepared: Prepared) -> int:
             finally:
                 status.close()
     if not args.quiet:
-        print_summary(summary, args.log, lead=prepared.options.lead_s is not None)
+        compensating = prepared.options.lead_s is not None or prepared.options.gravity_feedforward
+        print_summary(summary, args.log, lead=compensating)
     return 0

@@ -128,9 +128,14 @@ def lead() -> None:
     animation = load_animation(DEMO)
     rate = 100.0
     motion = build_motion(animation, robot, rate).motion
+    lag = tuple(j.lag_s for j in robot.joints)
+    variants = (
+        ("no lead", PlaybackOptions(rate=rate)),
+        ("lead auto", PlaybackOptions(rate=rate, lead_s=lag)),
+        ("+ gravity ff", PlaybackOptions(rate=rate, lead_s=lag, gravity_feedforward=True)),
+    )
     results = {}
-    for label, lead_s in (("no lead", None), ("--lead auto", tuple(j.lag_s for j in robot.joints))):
-        options = PlaybackOptions(rate=rate, lead_s=lead_s)
+    for label, options in variants:
         telemetry = Telemetry(robot.joint_names)
         backend = SimBackend(robot, dt=options.dt, initial_positions=robot.home)
         with backend:
@@ -139,16 +144,20 @@ def lead() -> None:
         meas = np.asarray(telemetry.measured)
         keep = (t >= 0) & (t <= motion.duration)
         target = np.asarray([_full(motion, robot, x) for x in t[keep]])
-        err = meas[keep] - target
-        results[label] = np.sqrt(np.mean(err**2, axis=0))
-    print("3. RMS error between the animation and the measured motion (deg), demo at 100 Hz")
-    print(f"{'joint':<14}{'no lead':>10}{'lead auto':>11}{'ratio':>8}")
+        results[label] = np.sqrt(np.mean((meas[keep] - target) ** 2, axis=0))
+    print("3. RMS error between the animation and the measured motion (deg), demo at 100 Hz on the sim arm")
+    print(f"{'joint':<14}" + "".join(f"{label:>14}" for label, _ in variants) + f"{'ratio':>9}{'ratio':>9}")
     for j, name in enumerate(robot.joint_names):
-        a, b = math.degrees(results["no lead"][j]), math.degrees(results["--lead auto"][j])
-        print(f"{name:<14}{a:>10.3f}{b:>11.3f}{(a / b if b > 0 else float('inf')):>7.1f}x")
-    total_a = math.degrees(float(np.sqrt(np.mean(results["no lead"] ** 2))))
-    total_b = math.degrees(float(np.sqrt(np.mean(results["--lead auto"] ** 2))))
-    print(f"{'all joints':<14}{total_a:>10.3f}{total_b:>11.3f}{total_a / total_b:>7.1f}x   (target >= 3x)")
+        a, b, c = (math.degrees(results[label][j]) for label, _ in variants)
+        print(f"{name:<14}{a:>14.3f}{b:>14.3f}{c:>14.3f}{a / b:>8.1f}x{a / c:>8.1f}x")
+    a, b, c = (math.degrees(float(np.sqrt(np.mean(results[label] ** 2)))) for label, _ in variants)
+    print(f"{'all joints':<14}{a:>14.3f}{b:>14.3f}{c:>14.3f}{a / b:>8.1f}x{a / c:>8.1f}x   (target >= 3x)")
+    print(
+        "   (ratios: no lead / lead auto, and no lead / lead auto with --gravity-feedforward; the shoulder and"
+    )
+    print(
+        "    elbow carry the arm's weight: their error without feedforward is mostly the servo's static sag)"
+    )
 
 
 def _full(motion, robot, t):
