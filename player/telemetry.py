@@ -114,7 +114,7 @@ class Telemetry:
 
 
 def estimate_lag(command: np.ndarray, measured: np.ndarray, dt: float) -> float:
-    """The delay (s) that minimises the RMS difference between measured and delayed command.
+    """The delay (s) that best aligns measured with delayed command (least variance of their difference).
 
     Searches whole ticks up to :data:`MAX_LAG_S` and refines with a parabola through the best three. Returns 0
     for a joint that barely moved (nothing to align).
@@ -126,7 +126,7 @@ def estimate_lag(command: np.ndarray, measured: np.ndarray, dt: float) -> float:
     costs = np.empty(max_shift + 1)
     for s in range(max_shift + 1):
         diff = measured[s:] - command[: n - s]
-        costs[s] = float(np.mean(diff * diff))
+        costs[s] = float(np.var(diff))  # a static offset (gravity sag) is not lag: remove the mean
     best = int(np.argmin(costs))
     shift = float(best)
     if 0 < best < max_shift:
