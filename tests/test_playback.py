@@ -139,6 +139,8 @@ def test_estimate_lag_recovers_a_known_delay():
     delay = 0.047
     meas = [math.sin(2 * math.pi * 0.7 * (k * dt - delay)) for k in range(3000)]
     assert estimate_lag(np.array(cmd), np.array(meas), dt) == pytest.approx(delay, abs=0.001)
+    sagged = np.array(meas) - 0.5  # a static offset (gravity sag) larger than the motion is not lag
+    assert estimate_lag(np.array(cmd), sagged, dt) == pytest.approx(delay, abs=0.001)
 
 
 def test_bad_options_are_input_errors(robot3):
