@@ -106,6 +106,45 @@ def preflight(
     return [v for per_joint in found for v in sorted(per_joint, key=lambda x: (x.kind, x.start))]
 
 
+class MovingEnd(NamedTuple):
+    """A joint still moving when the motion ends (its last key reached at speed).
+
+    Attributes:
+        joint: Joint name.
+        speed: Its speed at the last tick (rad/s).
+        overshoot: How far past the last frame the safety filter's stop at the acceleration limit carries it
+            before it returns (rad): about v^2 / 2a.
+    """
+
+    joint: str
+    speed: float
+    overshoot: float
+
+    def describe(self) -> str:
+        """One line for people, in degrees."""
+        return (
+            f"{self.joint} is still moving at {math.degrees(abs(self.speed)):.1f} deg/s when the animation ends: "
+            f"it is stopped at its acceleration limit and may pass the last key by up to "
+            f"{math.degrees(self.overshoot):.2f} deg (to end at rest, repeat the last key a little later)"
+        )
+
+
+def moving_at_end(
+    sample: Callable[[float], Sequence[float]], joints: Sequence[JointSpec], times: Sequence[float], dt: float
+) -> list[MovingEnd]:
+    """The joints whose commanded speed at the last tick cannot be shed within one tick at their limit."""
+    if len(times) < 2:
+        return []
+    last, before = list(sample(times[-1])), list(sample(times[-2]))
+    found = []
+    for j, spec in enumerate(joints):
+        speed = (last[j] - before[j]) / dt
+        # Faster than the speed limit is a violation that preflight() lists already.
+        if spec.acceleration_limit * dt * (1 + 1e-6) < abs(speed) <= spec.velocity_limit:
+            found.append(MovingEnd(spec.name, speed, speed * speed / (2 * spec.acceleration_limit)))
+    return found
+
+
 def _add(
     found: list[Violation], joint: str, kind: str, t: float, value: float, limit: float, dt: float
 ) -> None:

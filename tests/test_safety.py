@@ -139,3 +139,19 @@ def test_filter_lets_a_motion_within_limits_reach_a_limit_exactly():
         assert cmd[0] == target
     assert cmd[0] == upper
     assert f.clamp_counts == [0]
+
+
+def test_moving_at_end_names_joints_that_reach_their_last_key_at_speed():
+    from player.safety import moving_at_end
+
+    robot = make_robot(3, vel_deg=100, acc_deg=500)
+    times = [k * DT for k in range(101)]
+
+    def sample(t):  # j0 ends at 30 deg/s, j1 ends at rest, j2 ends with a jump faster than its speed limit
+        return [math.radians(30) * t, math.radians(10) * (1 - math.cos(math.pi * t)), 0.0 if t < 1.0 else 2.0]
+
+    found = moving_at_end(sample, robot.joints, times, DT)
+    assert [m.joint for m in found] == ["j0"]
+    assert found[0].speed == pytest.approx(math.radians(30))
+    assert found[0].overshoot == pytest.approx(math.radians(30) ** 2 / (2 * math.radians(500)))
+    assert "j0 is still moving at 30.0 deg/s" in found[0].describe()

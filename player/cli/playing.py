@@ -20,7 +20,7 @@ from player.ik_report import IKReport
 from player.motion import Motion, build_motion
 from player.playback import END_POSES, PlaybackOptions, PlaybackSummary, animation_times, command_sampler
 from player.robot import Robot, load_robot
-from player.safety import Violation, preflight
+from player.safety import Violation, moving_at_end, preflight
 
 
 def add_robot_argument(parser: argparse.ArgumentParser) -> None:
@@ -153,6 +153,8 @@ def prepare(args: argparse.Namespace, animation_path: str) -> Prepared:
     frame = command_sampler(built.motion, robot, robot.home, options)
     times = animation_times(options, built.motion.duration)
     violations = preflight(frame, robot.joints, times, options.dt)
+    for moving in moving_at_end(frame, robot.joints, times, options.dt):
+        warnings.warn(f"{animation_path}: {moving.describe()}", PlayerWarning, stacklevel=2)
     return Prepared(robot, animation_path, built.motion, options, violations, built.ik_report)
 
 
