@@ -43,12 +43,15 @@ def run(args: argparse.Namespace) -> int:
         lines += prepared.ik_report.lines()
     robot = prepared.robot
     print(f"{prepared.animation_path} on {robot.name} at {prepared.options.rate:g} Hz: ", end="")
+    notes = [f"  note: {m.describe()}" for m in prepared.moving_at_end]
     if not lines:
         print(f"clean ({len(robot.joints)} joints within position, velocity and acceleration limits)")
         if prepared.ik_report is not None:
             print(prepared.ik_report.format())
+        for note in notes:
+            print(note)
         return 0
     print(f"{len(lines)} problem(s)")
-    for line in lines:
-        print(f"  {line}")
+    for line in [*(f"  {line}" for line in lines), *notes]:
+        print(line)
     return 1

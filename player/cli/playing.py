@@ -20,7 +20,7 @@ from player.ik_report import IKReport
 from player.motion import Motion, build_motion
 from player.playback import END_POSES, PlaybackOptions, PlaybackSummary, animation_times, command_sampler
 from player.robot import Robot, load_robot
-from player.safety import Violation, moving_at_end, preflight
+from player.safety import MovingEnd, Violation, moving_at_end, preflight
 
 
 def add_robot_argument(parser: argparse.ArgumentParser) -> None:
@@ -129,6 +129,7 @@ class Prepared:
     options: PlaybackOptions
     violations: list[Violation]
     ik_report: IKReport | None
+    moving_at_end: list[MovingEnd]
 
 
 def prepare(args: argparse.Namespace, animation_path: str) -> Prepared:
@@ -153,9 +154,8 @@ def prepare(args: argparse.Namespace, animation_path: str) -> Prepared:
     frame = command_sampler(built.motion, robot, robot.home, options)
     times = animation_times(options, built.motion.duration)
     violations = preflight(frame, robot.joints, times, options.dt)
-    for moving in moving_at_end(frame, robot.joints, times, options.dt):
-        warnings.warn(f"{animation_path}: {moving.describe()}", PlayerWarning, stacklevel=2)
-    return Prepared(robot, animation_path, built.motion, options, violations, built.ik_report)
+    moving = moving_at_end(frame, robot.joints, times, options.dt)
+    return Prepared(robot, animation_path, built.motion, options, violations, built.ik_report, moving)
 
 
 def _lead(value: str | None, robot: Robot) -> tuple[float, ...] | None:
@@ -299,6 +299,8 @@ def run_playback(args: argparse.Namespace, prepared: Prepared) -> int:
     from player.telemetry import Telemetry
 
     refuse_if_unsafe(prepared, args.clamp)
+    for moving in prepared.moving_at_end:
+        warnings.warn(f"{prepared.animation_path}: {moving.describe()}", PlayerWarning, stacklevel=2)
     backend_name = getattr(args, "backend", "sim")
     if args.fast and backend_name != "sim":
         raise InputError(
