@@ -420,3 +420,48 @@ def test_failed_open_switches_torque_back_off(
     monkeypatch.undo()
     with backend(robot, emu):  # the lock was released
         pass
+
+
+def test_reconnecting_to_a_configured_bus_never_switches_torque_off(
+    emu: EmulatorHandle, robot: Robot, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """An arm with torque off sags under its own weight: a second connect must not let it drop."""
+    from player.backends.servo_bus import ServoBus
+
+    with backend(robot, emu):
+        pass  # first connect configures the EEPROM items; close holds (torque stays on)
+    writes: list[tuple[int, str, int]] = []
+    original = ServoBus.write
+
+    def recording(self: ServoBus, servo_id: int, register: object, value: int, attempts: int = 3) -> None:
+        writes.append((servo_id, register.name, value))  # type: ignore[attr-defined]
+        original(self, servo_id, register, value, attempts)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(ServoBus, "write", recording)
+    with backend(robot, emu):
+        assert all(emu.register(j.servo.id, "torque_enable") == 1 for j in robot.joints)
+    assert writes, "the recorder saw the second connect"
+    assert ("Torque Enable", 0) not in {(name, value) for _, name, value in writes}
+
+
+def test_a_joint_outside_its_limits_at_connect_comes_back_slowly(emu: EmulatorHandle, robot: Robot) -> None:
+    """The emulated arm starts limp (servos power up with torque off) and the shoulder sags past its limit."""
+    shoulder = robot.joint("shoulder")
+    deadline = time.monotonic() + 5.0
+    while emu.joint_positions()["shoulder"] <= shoulder.upper + math.radians(1.0):
+        assert time.monotonic() < deadline, "the limp shoulder should sag past its upper limit"
+        time.sleep(0.05)
+    distance = emu.joint_positions()["shoulder"] - shoulder.upper
+    start = time.monotonic()
+    with pytest.warns(PlayerWarning, match="shoulder is at .* outside its limits; bringing it back"):
+        b = backend(robot, emu)
+        b.open()
+    elapsed = time.monotonic() - start
+    try:
+        # on its limit, less the sag of a P-only servo holding the arm's weight (about 1.6 deg at the shoulder)
+        assert b.read().positions[robot.joint_names.index("shoulder")] <= shoulder.upper + math.radians(2.0)
+        # back at 20 % of its speed limit (the servo's own profile), not at full servo speed
+        assert elapsed >= 0.8 * distance / (0.2 * shoulder.velocity_limit)
+        assert emu.register(shoulder.servo.id, "profile_velocity") == 0  # the profile is cleared afterwards
+    finally:
+        b.close()

@@ -68,6 +68,7 @@ GOAL_CURRENT = Register(102, 2, "Goal Current", signed=True)
 PROFILE_ACCELERATION = Register(108, 4, "Profile Acceleration")
 PROFILE_VELOCITY = Register(112, 4, "Profile Velocity")
 GOAL_POSITION = Register(116, 4, "Goal Position", signed=True)
+MOVING = Register(122, 1, "Moving")  # 1 while |velocity| > Moving Threshold or a profile runs
 PRESENT_CURRENT = Register(126, 2, "Present Current", signed=True)  # XL430: Present Load (0.1 %)
 PRESENT_VELOCITY = Register(128, 4, "Present Velocity", signed=True)
 PRESENT_POSITION = Register(132, 4, "Present Position", signed=True)

@@ -32,9 +32,11 @@ from player.backends.control_table import (
     GOAL_POSITION,
     HARDWARE_ERROR_STATUS,
     MODELS,
+    MOVING,
     OPERATING_MODE,
     OPERATING_MODE_CURRENT_BASED_POSITION,
     OPERATING_MODE_POSITION,
+    PRESENT_POSITION,
     PRESENT_VELOCITY_POSITION,
     RETURN_DELAY_UNIT_US,
     TORQUE_ENABLE,
@@ -50,6 +52,7 @@ from player.backends.servo_bus import ServoBus, SyncReader, SyncReadFailure, Syn
 from player.backends.servo_faults import diagnose_read_failure, hardware_error
 from player.backends.servo_setup import (
     ServoPlan,
+    clear_profile,
     configure_servo,
     ensure_eeprom,
     find_servos,
@@ -65,6 +68,13 @@ from player.errors import (
     UnknownNameError,
 )
 from player.robot import Robot
+
+#: A joint found outside its limits at torque-on comes back at this fraction of its speed limit...
+RETURN_SPEED_FRACTION = 0.2
+#: ...and must be back within this long.
+RETURN_TIMEOUT_S = 10.0
+#: "Back" means within this many pulses of its goal (a few encoder counts of settling).
+RETURN_TOLERANCE_PULSES = 5
 
 
 class DynamixelBackend(Backend):
@@ -216,8 +226,8 @@ class DynamixelBackend(Backend):
     def _configure(self) -> None:
         bus = self._require_bus()
         for plan in self._plans:
-            configure_servo(bus, plan, self._return_delay)
-            self._torque[self._ids.index(plan.servo_id)] = False
+            if configure_servo(bus, plan, self._return_delay):
+                self._torque[self._ids.index(plan.servo_id)] = False
         rdt_us = self._return_delay * RETURN_DELAY_UNIT_US
         self._reader = bus.sync_reader(
             PRESENT_VELOCITY_POSITION, self._ids, fast=self._fast, return_delay_us=rdt_us
@@ -226,16 +236,48 @@ class DynamixelBackend(Backend):
         self._polls = {
             r: bus.sync_reader(r, self._ids, fast=self._fast) for r in (HARDWARE_ERROR_STATUS, BUS_WATCHDOG)
         }
-        for i, plan in enumerate(self._plans):
-            present, goal = torque_on_where_it_stands(bus, plan, self._watchdog)
+        self._torque_on(range(len(self._plans)))
+
+    def _torque_on(self, indices: Sequence[int]) -> None:
+        """Torque on where each servo stands; joints outside their limits come back in slowly first."""
+        bus = self._require_bus()
+        returning: dict[int, int] = {}
+        for i in indices:
+            plan = self._plans[i]
+            slow = self._maps[i].velocity_units(RETURN_SPEED_FRACTION * self.robot.joints[i].velocity_limit)
+            present, goal = torque_on_where_it_stands(bus, plan, self._watchdog, abs(slow))
             self._torque[i] = True
             if goal != present:
+                returning[plan.servo_id] = goal
                 warnings.warn(
                     f"dynamixel: joint {plan.joint} is at {self._maps[i].rad(present):.3f} rad, outside its limits; "
-                    f"torque on moved it to {self._maps[i].rad(goal):.3f} rad",
+                    f"bringing it back to {self._maps[i].rad(goal):.3f} rad slowly before playing",
                     PlayerWarning,
-                    stacklevel=3,
+                    stacklevel=4,
                 )
+        if returning:
+            self._wait_until_back(returning)
+
+    def _wait_until_back(self, goals: dict[int, int]) -> None:
+        """Wait (bounded) for joints returning into their limits on a slow servo profile, then clear it."""
+        bus = self._require_bus()
+        deadline = time.monotonic() + RETURN_TIMEOUT_S
+        pending = dict(goals)
+        while pending and time.monotonic() < deadline:
+            time.sleep(0.02)
+            for servo_id, goal in list(pending.items()):
+                # Done when on the goal, or when the profile has finished and the servo has settled (a joint
+                # holding against gravity rests a little short of its goal).
+                near = abs(bus.read(servo_id, PRESENT_POSITION) - goal) <= RETURN_TOLERANCE_PULSES
+                if near or bus.read(servo_id, MOVING) == 0:
+                    del pending[servo_id]
+        for servo_id in goals:
+            clear_profile(bus, servo_id)
+        if pending:
+            names = ", ".join(self._plans[self._ids.index(i)].joint for i in pending)
+            raise CommunicationError(
+                f"{names} did not come back within the limits in {RETURN_TIMEOUT_S:g} s (blocked, or too weak?)"
+            )
 
     def _read_once_at_open(self) -> JointState:
         """The first tick read (three tries); falls back to plain Sync Read if Fast Sync Read never answers."""
@@ -472,10 +514,10 @@ class DynamixelBackend(Backend):
             servo_id = self._ids[i]
             if enabled:
                 # A watchdog that tripped while this servo held (torque on, host quiet) would refuse the goal.
-                torque_on_where_it_stands(bus, self._plans[i], self._watchdog)
+                self._torque_on([i])
             else:
                 bus.write(servo_id, TORQUE_ENABLE, 0)
-            self._torque[i] = enabled
+                self._torque[i] = False
 
     def set_compliant(
         self, enabled: bool, joints: Sequence[str] | None = None, *, current_fraction: float = 0.2
@@ -515,8 +557,7 @@ class DynamixelBackend(Backend):
             if enabled:
                 limit = bus.read(plan.servo_id, CURRENT_LIMIT)
                 bus.write(plan.servo_id, GOAL_CURRENT, max(1, round(limit * current_fraction)))
-            torque_on_where_it_stands(bus, plan, self._watchdog)
-            self._torque[i] = True
+            self._torque_on([i])
 
     @property
     def fast_sync_read(self) -> bool:

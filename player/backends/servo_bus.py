@@ -20,6 +20,7 @@ the per-tick goal stream uses an unacknowledged Sync Write (one packet, no repli
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, NamedTuple
 
@@ -52,6 +53,12 @@ _RESULTS = {
     COMM_TX_FAIL: "could not send",
     COMM_PORT_BUSY: "port busy",
 }
+
+
+#: How long an unacknowledged write waits for a status packet it did not ask for: the longest Return Delay Time
+#: (508 us) plus the packet's wire time at the slowest baud (11 bytes at 9600 baud: 11.5 ms) would be safe;
+#: at the speeds the player runs (>= 57600 baud) 3 ms covers it.
+UNACKNOWLEDGED_SETTLE_MS = 3.0
 
 
 def describe_result(result: int) -> str:
@@ -261,6 +268,11 @@ class ServoBus:
         )
         if result != COMM_SUCCESS:
             raise CommunicationError(f"could not send {register.name} = {value} to {self.describe(servo_id)}")
+        # The servo may answer after all (Status Return Level 2), up to the longest Return Delay Time (508 us)
+        # plus wire and adapter latency later: let that reply arrive and drop it, or the next request would
+        # take it for its own answer (a read would then return another register's value).
+        time.sleep((UNACKNOWLEDGED_SETTLE_MS + 2.0 * self.port.latency_ms) / 1000.0)
+        self.port.clearPort()
 
     # -- sync transfers -----------------------------------------------------------------------------------
 

@@ -77,28 +77,38 @@ def find_servos(bus: ServoBus, plans: Sequence[ServoPlan]) -> dict[int, int]:
     return firmware
 
 
-def configure_servo(bus: ServoBus, plan: ServoPlan, return_delay_units: int) -> None:
-    """Prepare one servo for playback, torque left off.
+def configure_servo(bus: ServoBus, plan: ServoPlan, return_delay_units: int) -> bool:
+    """Prepare one servo for playback.
 
-    Status packets on, torque off, watchdog cleared, position mode, Drive Mode 0, Return Delay Time, position
-    limits, and no servo-side profile.
+    Status packets on, watchdog cleared, position mode, Drive Mode 0, Return Delay Time, position limits, and no
+    servo-side profile. EEPROM items are writable only with torque off, and an arm with torque off sags under
+    its own weight, so torque is switched off only when an EEPROM item actually differs: a servo configured
+    by an earlier run keeps holding its pose through the connect.
+
+    Returns:
+        Whether torque was switched off.
     """
     servo_id = plan.servo_id
     # Acknowledged writes need status packets for writes: Status Return Level 2 (RAM; a servo set to 0 or 1
     # would leave every write below unanswered).
     bus.write_unacknowledged(servo_id, STATUS_RETURN_LEVEL, STATUS_RETURN_ALL)
-    bus.write(servo_id, TORQUE_ENABLE, 0)  # EEPROM items below are writable only with torque off
     bus.write(servo_id, BUS_WATCHDOG, 0)  # clears a tripped watchdog (goals are refused while tripped)
-    for register, value in (
+    wanted = (
         (OPERATING_MODE, OPERATING_MODE_POSITION),
         (DRIVE_MODE, DRIVE_MODE_DEFAULT),
         (RETURN_DELAY_TIME, return_delay_units),
         (MIN_POSITION_LIMIT, plan.min_pulses),
         (MAX_POSITION_LIMIT, plan.max_pulses),
-    ):
-        ensure_eeprom(bus, servo_id, register, value)
+    )
+    changes = [(register, value) for register, value in wanted if bus.read(servo_id, register) != value]
+    torque_off = bool(changes) or bus.read(servo_id, TORQUE_ENABLE) == 0
+    if changes:
+        bus.write(servo_id, TORQUE_ENABLE, 0)
+        for register, value in changes:
+            bus.write(servo_id, register, value)
     bus.write(servo_id, PROFILE_VELOCITY, 0)  # no servo-side profile: the player shapes the motion
     bus.write(servo_id, PROFILE_ACCELERATION, 0)
+    return torque_off
 
 
 def ensure_eeprom(bus: ServoBus, servo_id: int, register: Register, value: int) -> None:
@@ -107,17 +117,32 @@ def ensure_eeprom(bus: ServoBus, servo_id: int, register: Register, value: int) 
         bus.write(servo_id, register, value)
 
 
-def torque_on_where_it_stands(bus: ServoBus, plan: ServoPlan, watchdog_units: int) -> tuple[int, int]:
+def torque_on_where_it_stands(
+    bus: ServoBus, plan: ServoPlan, watchdog_units: int, slow_profile_units: int
+) -> tuple[int, int]:
     """Goal = present position (clamped to the limits), arm the watchdog, torque on; return (present, goal).
 
-    Setting the goal first means nothing jumps to a stale goal. The watchdog is cleared before (a tripped one
-    makes goals read-only) and armed after; it only runs while torque is on.
+    Setting the goal first means nothing jumps to a stale goal. A joint found outside its limits (an arm that
+    sagged while unpowered) is brought back in at ``slow_profile_units`` (Profile Velocity, 0.229 rpm) instead
+    of at full speed; the caller waits for it and then clears the profile (:func:`clear_profile`). The watchdog
+    is cleared before (a tripped one makes goals read-only) and armed after; it only runs while torque is on.
     """
     servo_id = plan.servo_id
     bus.write(servo_id, BUS_WATCHDOG, 0)
     present = bus.read(servo_id, PRESENT_POSITION)
     goal = min(max(present, plan.min_pulses), plan.max_pulses)
+    if goal != present:
+        bus.write(servo_id, PROFILE_VELOCITY, max(1, slow_profile_units))
     bus.write(servo_id, GOAL_POSITION, goal)
     bus.write(servo_id, TORQUE_ENABLE, 1)
+    if goal != present:
+        # Some firmware (and our emulator) takes the present position as goal when torque comes on: say the
+        # goal again so that the joint really comes back inside its limits.
+        bus.write(servo_id, GOAL_POSITION, goal)
     bus.write(servo_id, BUS_WATCHDOG, watchdog_units)
     return present, goal
+
+
+def clear_profile(bus: ServoBus, servo_id: int) -> None:
+    """Back to no servo-side profile (after :func:`torque_on_where_it_stands` used a slow one)."""
+    bus.write(servo_id, PROFILE_VELOCITY, 0)
