@@ -166,3 +166,32 @@ def test_lead_auto_lines_measured_motion_up_with_the_animation(tmp_path, capsys)
     assert main(["play", str(ANIMATIONS / "demo.yaml"), "--fast", "--lead", "auto"]) == 0
     out = capsys.readouterr().out
     assert "rms vs anim deg" in out
+
+
+def test_sigterm_mid_play_decelerates_to_a_stop_and_exits_cleanly(tmp_path):
+    """The real process in real time: SIGTERM becomes a bounded smooth stop, the log is kept, exit 0."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    log = tmp_path / "run.csv"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "player", "play", str(ANIMATIONS / "demo.yaml"), "--log", str(log), "--quiet"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    time.sleep(4.0)  # mid-motion: the demo moves between 1 s and 11 s
+    process.send_signal(signal.SIGTERM)
+    out, err = process.communicate(timeout=30)
+    assert process.returncode == 0, err
+    _, data = _read_log(log)
+    t = data[:, 0]
+    assert 1.0 < t[-1] < 11.0, "stopped early, mid-motion"
+    dt = 0.01
+    for j, spec in enumerate(ROBOT.joints):
+        cmd = data[:, 2 + 2 * j]
+        v = np.diff(cmd) / dt
+        assert np.max(np.abs(v)) <= spec.velocity_limit + 1e-9
+        assert np.max(np.abs(np.diff(v))) <= spec.acceleration_limit * dt * (1 + 1e-6) + 1e-9
+        assert abs(v[-1]) < 1e-9, "at rest at the end"

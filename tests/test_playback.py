@@ -154,3 +154,44 @@ def test_bad_options_are_input_errors(robot3):
     ):
         with pytest.raises(InputError):
             Playback(SineMotion(robot3.joint_names), robot3, LagServo(robot3, 0.01), FakeClock(), opts)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_animations_including_violating_ones_never_send_beyond_the_limits(seed):
+    """Random keyframed tracks (real JointCurves, every interpolation), some far beyond the limits, played from
+    a random present pose: every command within position limits, every step within speed and acceleration."""
+    from player.curves import INTERPOLATIONS, JointCurve, Key
+    from player.motion import TrackMotion
+
+    rng = random.Random(seed)
+    robot = make_robot(3, vel_deg=rng.uniform(40, 250), acc_deg=rng.uniform(300, 2500))
+
+    class Track:
+        def __init__(self, name, curve):
+            self.name, self.curve, self.scale = name, curve, 1.0
+
+    tracks = []
+    for name in robot.joint_names:
+        t = 0.0
+        keys = []
+        for _ in range(rng.randint(2, 7)):
+            keys.append(Key(t, rng.uniform(-2.5, 2.5)))  # up to 143 deg: beyond the +-90 deg limits
+            t += rng.uniform(0.1, 1.0)
+        tracks.append(Track(name, JointCurve(keys, interpolation=rng.choice(INTERPOLATIONS))))
+    motion = TrackMotion(tracks, max(tr.curve.end for tr in tracks))
+    initial = [rng.uniform(j.lower, j.upper) for j in robot.joints]
+    opts = PlaybackOptions(rate=100, speed=rng.choice([0.5, 1.0, 2.0]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        summary, backend, _ = _play(
+            robot, motion, opts, initial, stop_at=rng.choice([None, 0.5 * motion.duration])
+        )
+    prev, prev_v = initial, [0.0] * 3
+    for cmd in backend.sent:
+        for j, spec in enumerate(robot.joints):
+            assert spec.lower - 1e-12 <= cmd[j] <= spec.upper + 1e-12
+            v = (cmd[j] - prev[j]) / opts.dt
+            assert abs(v) <= spec.velocity_limit * (1 + 1e-9) + 1e-12
+            assert abs(v - prev_v[j]) <= spec.acceleration_limit * opts.dt * (1 + 1e-6) + 1e-9
+            prev_v[j] = v
+        prev = cmd
