@@ -183,6 +183,7 @@ class SafetyFilter:
         self._vmax = [j.velocity_limit for j in joints]
         self._amax = [j.acceleration_limit for j in joints]
         self._dv = [a * dt for a in self._amax]
+        self._per_joint = (self._lower, self._upper, self._amax, self._vmax, self._dv)
         self.positions = [
             min(max(q, lo), hi) for q, lo, hi in zip(initial, self._lower, self._upper, strict=True)
         ]
@@ -202,9 +203,7 @@ class SafetyFilter:
         out = self.positions
         vel = self.velocities
         previous_goal = self._previous_goal
-        for j, target in enumerate(targets):
-            lo = self._lower[j]
-            hi = self._upper[j]
+        for j, (target, lo, hi, a, vmax, dv) in enumerate(zip(targets, *self._per_joint, strict=True)):
             goal = lo if target < lo else hi if target > hi else target
             q = out[j]
             # Track the goal's own speed plus a correction for the error left by earlier limiting; the
@@ -214,12 +213,10 @@ class SafetyFilter:
             v = (goal - previous_goal[j]) / dt
             previous_goal[j] = goal
             in_sync = -1e-12 < error < 1e-12
-            a = self._amax[j]
             if not in_sync:
                 catch_up = min(abs(error) / dt, math.sqrt(1.4 * a * abs(error)))
                 v += catch_up if error > 0 else -catch_up
             limited = v
-            vmax = self._vmax[j]
             if limited > vmax:
                 limited = vmax
             elif limited < -vmax:
@@ -230,7 +227,6 @@ class SafetyFilter:
             # most by which the whole-tick distance exceeds that formula), so the next tick is safe too.
             speed = limited if limited > 0 else -limited
             room = hi - q if limited > 0 else q - lo
-            dv = self._dv[j]
             m = int(speed / dv)
             if speed * dt + dt * (m * speed - dv * m * (m + 1) / 2) > room:
                 half = a * dt / 2
