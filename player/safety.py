@@ -204,8 +204,20 @@ class SafetyFilter:
         vel = self.velocities
         previous_goal = self._previous_goal
         for j, (target, lo, hi, a, vmax, dv) in enumerate(zip(targets, *self._per_joint, strict=True)):
-            goal = lo if target < lo else hi if target > hi else target
             q = out[j]
+            # Fast path, the common case: in range, in step with the previous goal, within the speed and
+            # acceleration limits, and far enough from the limit ahead to stop (a conservative bound on the
+            # whole-tick stopping distance below). Passed through exactly; the general path would agree.
+            if lo <= target <= hi and -1e-12 < previous_goal[j] - q < 1e-12:
+                v = (target - previous_goal[j]) / dt
+                if -vmax <= v <= vmax and -dv <= v - vel[j] <= dv:
+                    speed = v if v > 0 else -v
+                    if speed * speed / (2 * a) + speed * dt + a * dt * dt <= (hi - q if v > 0 else q - lo):
+                        previous_goal[j] = target
+                        vel[j] = (target - q) / dt
+                        out[j] = target
+                        continue
+            goal = lo if target < lo else hi if target > hi else target
             # Track the goal's own speed plus a correction for the error left by earlier limiting; the
             # correction is capped at the speed from which the error can be closed at 70% of a_max, so that a
             # joint catching up after a limit converges without overshooting.

@@ -109,7 +109,7 @@ def fast_mode() -> None:
     options = PlaybackOptions(rate=rate, loops=3)
     motion = build_motion(animation, robot, rate).motion
     factors = []
-    for _ in range(3):
+    for _ in range(7):
         backend = SimBackend(robot, dt=options.dt)
         with backend:
             playback = Playback(motion, robot, backend, FakeClock(), options)
