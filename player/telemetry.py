@@ -116,20 +116,26 @@ class Telemetry:
 def estimate_lag(command: np.ndarray, measured: np.ndarray, dt: float) -> float:
     """The delay (s) that best aligns measured with delayed command (least variance of their difference).
 
-    Searches whole ticks up to :data:`MAX_LAG_S` and refines with a parabola through the best three. Returns 0
-    for a joint that barely moved (nothing to align).
+    Searches shifts up to :data:`MAX_LAG_S`: first every few ticks (about every 5 ms, so a long run at a high
+    rate costs little), then every tick around the best, and refines with a parabola through the best three.
+    Returns 0 for a joint that barely moved (nothing to align).
     """
     n = len(command)
     if n < 4 or float(np.ptp(command)) < 1e-3:
         return 0.0
     max_shift = min(int(MAX_LAG_S / dt), n // 2)
-    costs = np.empty(max_shift + 1)
-    for s in range(max_shift + 1):
+
+    def cost(s: int) -> float:
         diff = measured[s:] - command[: n - s]
-        costs[s] = float(np.var(diff))  # a static offset (gravity sag) is not lag: remove the mean
-    best = int(np.argmin(costs))
+        return float(np.var(diff))  # a static offset (gravity sag) is not lag: remove the mean
+
+    stride = max(1, round(0.005 / dt))
+    coarse = min(range(0, max_shift + 1, stride), key=cost)
+    lo, hi = max(0, coarse - stride), min(max_shift, coarse + stride)
+    costs = {s: cost(s) for s in range(lo, hi + 1)}
+    best = min(costs, key=costs.__getitem__)
     shift = float(best)
-    if 0 < best < max_shift:
+    if lo < best < hi:
         c0, c1, c2 = costs[best - 1], costs[best], costs[best + 1]
         denom = c0 - 2 * c1 + c2
         if denom > 0:
