@@ -52,6 +52,22 @@ def sleep_loop(rate: float, seconds: float) -> tuple[np.ndarray, int, float]:
     return late, 0, (cpu_seconds() - c0) / (time.perf_counter() - t0)
 
 
+def sleep_until_loop(rate: float, seconds: float) -> tuple[np.ndarray, int, float]:
+    """Absolute deadlines but sleep only (no spin): shows what the last sub-millisecond of spinning buys."""
+    dt = 1.0 / rate
+    n = int(seconds * rate)
+    late = np.empty(n)
+    t0 = time.perf_counter()
+    c0 = cpu_seconds()
+    for k in range(n):
+        deadline = t0 + k * dt
+        remaining = deadline - time.perf_counter()
+        if remaining > 0:
+            time.sleep(remaining)
+        late[k] = max(0.0, time.perf_counter() - deadline)
+    return late, 0, (cpu_seconds() - c0) / (time.perf_counter() - t0)
+
+
 def player_loop(rate: float, seconds: float) -> tuple[np.ndarray, int, float]:
     robot = load_robot()
     animation = load_animation(DEMO)
@@ -82,6 +98,8 @@ def row(name: str, late: np.ndarray, missed: int, cpu: float, rate: float) -> st
 
 def timing(seconds: float, skip_rt: bool) -> None:
     print(f"1. lateness over {seconds:g} s (us); late = more than 10% of a period; cpu = process CPU / wall")
+    print("   time.sleep(dt): the plain loop, whose lateness against t0 + k*dt accumulates (drift);")
+    print("   sleep to deadline: absolute deadlines, sleep only; player: absolute deadlines, sleep then spin")
     print(
         f"{'loop':<34}{'p50':>9}{'p99':>10}{'p99.9':>11}{'max':>11}{'late':>7}{'missed':>8}{'ticks':>8}{'cpu':>8}"
     )
@@ -97,6 +115,7 @@ def timing(seconds: float, skip_rt: bool) -> None:
                 continue
         for rate in (500.0, 1000.0):
             print(row(f"time.sleep(dt) {rate:g} Hz [{label}]", *sleep_loop(rate, seconds), rate))
+            print(row(f"sleep to deadline {rate:g} Hz [{label}]", *sleep_until_loop(rate, seconds), rate))
             print(row(f"player on sim {rate:g} Hz [{label}]", *player_loop(rate, seconds), rate))
         if prio is not None:
             os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
