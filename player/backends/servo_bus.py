@@ -137,12 +137,16 @@ class ServoBus:
         try:
             self.port.setBaudRate(self.baud)
         except (serial.SerialException, OSError) as exc:
+            cause = exc.__context__ if isinstance(exc.__context__, OSError) else exc
+            reason = cause.strerror if isinstance(cause, OSError) and cause.strerror else str(exc)
             hint = ""
-            if "ermission" in str(exc):
+            if isinstance(cause, PermissionError) or "ermission" in str(exc):
                 hint = (
                     " (add yourself to the dialout group: sudo usermod -aG dialout $USER, then log in again)"
                 )
-            raise CommunicationError(f"cannot open {self.port_name}: {exc}{hint}") from None
+            elif isinstance(cause, FileNotFoundError) or "No such file" in str(exc):
+                hint = " (is the adapter plugged in? `ls /dev/ttyUSB* /dev/serial/by-id/` lists serial ports)"
+            raise CommunicationError(f"cannot open {self.port_name}: {reason}{hint}") from None
 
     def close(self) -> None:
         """Close the port (safe to call more than once)."""
