@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from player.atomic_file import atomic_write
+from player.errors import InputError
 
 #: Largest lag (s) the lag estimate searches.
 MAX_LAG_S = 0.3
@@ -77,10 +78,16 @@ class Telemetry:
         """Write the CSV log (if a path was given), atomically."""
         if self.path is None:
             return
+        try:
+            self._write(self.path)
+        except OSError as exc:
+            raise InputError(f"cannot write the log: {exc.strerror or exc}", source=str(self.path)) from None
+
+    def _write(self, path: Path) -> None:
         header = ["t", "lateness_s"]
         for name in self.joint_names:
             header += [f"{name}.command", f"{name}.measured"]
-        with atomic_write(self.path) as f:
+        with atomic_write(path) as f:
             f.write(",".join(header) + "\n")
             for t, late, cmd, meas in zip(
                 self.times, self.lateness, self.commands, self.measured, strict=True

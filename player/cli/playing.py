@@ -299,6 +299,8 @@ def run_playback(args: argparse.Namespace, prepared: Prepared) -> int:
     from player.telemetry import Telemetry
 
     refuse_if_unsafe(prepared, args.clamp)
+    if args.log is not None:
+        check_writable(args.log, "--log")
     for moving in prepared.moving_at_end:
         warnings.warn(f"{prepared.animation_path}: {moving.describe()}", PlayerWarning, stacklevel=2)
     backend_name = getattr(args, "backend", "sim")
@@ -333,3 +335,14 @@ def run_playback(args: argparse.Namespace, prepared: Prepared) -> int:
         compensating = prepared.options.lead_s is not None or prepared.options.gravity_feedforward
         print_summary(summary, args.log, lead=compensating)
     return 0
+
+
+def check_writable(path: str, option: str) -> None:
+    """Fail before anything moves when ``path`` could not be written at the end of the run."""
+    folder = Path(path).resolve().parent
+    if not folder.is_dir():
+        raise InputError(f"folder {folder} does not exist", source=path, field=option)
+    if not os.access(folder, os.W_OK):
+        raise InputError(f"folder {folder} is not writable", source=path, field=option)
+    if Path(path).is_dir():
+        raise InputError("is a folder; expected a file name", source=path, field=option)
