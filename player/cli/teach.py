@@ -120,6 +120,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _teach(args: argparse.Namespace) -> int:
     from player.backends.registry import create_backend
+    from player.cli.playing import check_writable
     from player.robot import load_robot
     from player.teach import BUS_LOST_S, TeachSession, TeachStatus
 
@@ -131,6 +132,7 @@ def _teach(args: argparse.Namespace) -> int:
             "teach reads keys from a terminal and stdin is not one; give --duration S to run headless",
             field="stdin",
         )
+    check_writable(args.out, "--out")  # before any torque goes off
     robot = load_robot(args.robot)
     joints = [name.strip() for name in args.joints.split(",") if name.strip()] if args.joints else None
     options: dict[str, Any] = {"dt": 1.0 / args.rate} if args.rate > 0 else {}
