@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 import warnings
 from collections.abc import Sequence
+from pathlib import Path
 
-from player.errors import PlayerError, PlayerWarning
+from player.errors import InputError, PlayerError, PlayerWarning
 
 #: Subcommand modules, in the order ``--help`` lists them.
 COMMANDS = ("demo", "play", "check", "sample", "plot", "info", "teach", "emulate", "scan", "doctor")
@@ -44,6 +46,17 @@ def common_options() -> argparse.ArgumentParser:
         "--debug", action="store_true", default=argparse.SUPPRESS, help="show the traceback behind an error"
     )
     return common
+
+
+def check_writable(path: str, option: str) -> None:
+    """Fail before anything moves when ``path`` could not be written at the end of the run."""
+    folder = Path(path).resolve().parent
+    if not folder.is_dir():
+        raise InputError(f"folder {folder} does not exist", source=path, field=option)
+    if not os.access(folder, os.W_OK):
+        raise InputError(f"folder {folder} is not writable", source=path, field=option)
+    if Path(path).is_dir():
+        raise InputError("is a folder; expected a file name", source=path, field=option)
 
 
 def build_parser() -> argparse.ArgumentParser:

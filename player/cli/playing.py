@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
 
+from player.cli import check_writable
 from player.errors import InputError, LimitViolationError, PlayerWarning
 from player.ik_report import IKReport
 from player.motion import Motion, build_motion
@@ -335,14 +336,3 @@ def run_playback(args: argparse.Namespace, prepared: Prepared) -> int:
         compensating = prepared.options.lead_s is not None or prepared.options.gravity_feedforward
         print_summary(summary, args.log, lead=compensating)
     return 0
-
-
-def check_writable(path: str, option: str) -> None:
-    """Fail before anything moves when ``path`` could not be written at the end of the run."""
-    folder = Path(path).resolve().parent
-    if not folder.is_dir():
-        raise InputError(f"folder {folder} does not exist", source=path, field=option)
-    if not os.access(folder, os.W_OK):
-        raise InputError(f"folder {folder} is not writable", source=path, field=option)
-    if Path(path).is_dir():
-        raise InputError("is a folder; expected a file name", source=path, field=option)

@@ -120,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _teach(args: argparse.Namespace) -> int:
     from player.backends.registry import create_backend
-    from player.cli.playing import check_writable
+    from player.cli import check_writable
     from player.robot import load_robot
     from player.teach import BUS_LOST_S, TeachSession, TeachStatus
 
