@@ -198,6 +198,8 @@ def test_sigterm_mid_play_decelerates_to_a_stop_and_exits_cleanly(tmp_path):
 
 
 def test_an_unwritable_log_is_refused_before_anything_moves(tmp_path, capsys):
-    code = main(["play", str(ANIMATIONS / "nod.yaml"), "--fast", "--log", str(tmp_path / "missing" / "run.csv")])
+    code = main(
+        ["play", str(ANIMATIONS / "nod.yaml"), "--fast", "--log", str(tmp_path / "missing" / "run.csv")]
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "--log: folder" in err[0] and "does not exist" in err[0]
