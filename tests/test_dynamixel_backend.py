@@ -465,3 +465,58 @@ def test_a_joint_outside_its_limits_at_connect_comes_back_slowly(emu: EmulatorHa
         assert emu.register(shoulder.servo.id, "profile_velocity") == 0  # the profile is cleared afterwards
     finally:
         b.close()
+
+
+def test_ctrl_c_right_after_a_torque_on_still_leaves_that_servo_safe(
+    emu: EmulatorHandle, robot: Robot, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Ctrl-C (or any error) can land after a servo's torque went on but before open() noted it.
+    from player.backends import dynamixel
+
+    original = dynamixel.torque_on_where_it_stands
+
+    def interrupted(bus: object, plan: object, *args: object) -> tuple[int, int]:
+        result = original(bus, plan, *args)  # type: ignore[arg-type]
+        if plan.servo_id == 3:  # type: ignore[attr-defined]
+            raise KeyboardInterrupt
+        return result
+
+    monkeypatch.setattr(dynamixel, "torque_on_where_it_stands", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        backend(robot, emu).open()
+    for joint in robot.joints:
+        assert emu.register(joint.servo.id, "torque_enable") == 0, joint.name
+        assert emu.register(joint.servo.id, "bus_watchdog") == 0, joint.name
+    monkeypatch.undo()
+    with backend(robot, emu):  # the lock was released
+        pass
+
+
+def test_close_switches_torque_off_even_when_the_watchdog_write_gets_no_reply(
+    emu: EmulatorHandle, robot: Robot
+) -> None:
+    b = backend(with_bus(robot, torque_off_on_close=True), emu)
+    b.open()
+    b.read()
+    emu.drop_next(2)  # both tries of servo 1's watchdog write lose their reply
+    with pytest.warns(PlayerWarning, match=r"servo 1 \(base\)"):
+        b.close()
+    assert [emu.register(j.servo.id, "torque_enable") for j in robot.joints] == [0] * 6
+
+
+def test_close_after_a_torque_off_fault_retries_a_servo_that_was_unreachable(
+    emu: EmulatorHandle, robot: Robot
+) -> None:
+    b = backend(with_bus(robot, on_fault="torque_off"), emu, dt=0.01)
+    b.open()
+    b.read()
+    emu.remove_servo(4)  # a loose cable: servo 4 misses the safe stop's torque off...
+    with pytest.raises(CommunicationError, match=r"servo 4 \(wrist_pitch\)"):
+        for _ in range(20):
+            b.send(list(robot.home))
+            b.read()
+    assert emu.register(4, "torque_enable") == 1
+    emu.restore_servo(4)  # ...and is back by the time the player closes
+    b.close()
+    assert [emu.register(j.servo.id, "torque_enable") for j in robot.joints] == [0] * 6
+    assert [emu.register(j.servo.id, "bus_watchdog") for j in robot.joints] == [0] * 6

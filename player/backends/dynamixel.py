@@ -181,15 +181,23 @@ class DynamixelBackend(Backend):
         problems: list[str] = []
         try:
             if bus.is_open:
-                torque_off = self.robot.bus.torque_off_on_close
+                # After a fault under on_fault=torque_off, a servo that could not be switched off then (a lost
+                # packet, a loose cable that came back) gets another try here.
+                torque_off = self.robot.bus.torque_off_on_close or (
+                    self._fault is not None and self.robot.bus.on_fault == "torque_off"
+                )
                 for i, servo_id in enumerate(self._ids):
+                    # Each step on its own: a watchdog that cannot be disarmed must not keep torque on.
                     try:
                         bus.write(servo_id, BUS_WATCHDOG, 0, attempts=2)
-                        if torque_off and self._torque[i]:
-                            bus.write(servo_id, TORQUE_ENABLE, 0, attempts=2)
-                            self._torque[i] = False
                     except PlayerError as exc:
                         problems.append(str(exc))
+                    if torque_off and self._torque[i]:
+                        try:
+                            bus.write(servo_id, TORQUE_ENABLE, 0, attempts=2)
+                            self._torque[i] = False
+                        except PlayerError as exc:
+                            problems.append(str(exc))
         finally:
             self._release()
         if problems:
@@ -202,16 +210,20 @@ class DynamixelBackend(Backend):
     def _abort_open(self) -> None:
         """A failed open leaves the bus as it found it, or safer: torque off and watchdog off where we set them."""
         bus = self._bus
-        if bus is not None and bus.is_open:
-            for i, servo_id in enumerate(self._ids):
-                if self._torque[i]:
-                    try:
-                        bus.write(servo_id, TORQUE_ENABLE, 0, attempts=2)
-                        bus.write(servo_id, BUS_WATCHDOG, 0, attempts=2)
-                        self._torque[i] = False
-                    except PlayerError:
-                        pass
-        self._release()
+        try:
+            if bus is not None and bus.is_open:
+                for i, servo_id in enumerate(self._ids):
+                    if not self._torque[i]:
+                        continue
+                    # Each write on its own: a lost reply to one must not leave the other undone.
+                    for register in (TORQUE_ENABLE, BUS_WATCHDOG):
+                        try:
+                            bus.write(servo_id, register, 0, attempts=2)
+                        except PlayerError:
+                            pass
+                    self._torque[i] = False
+        finally:
+            self._release()
 
     def _release(self) -> None:
         if self._bus is not None:
@@ -245,8 +257,10 @@ class DynamixelBackend(Backend):
         for i in indices:
             plan = self._plans[i]
             slow = self._maps[i].velocity_units(RETURN_SPEED_FRACTION * self.robot.joints[i].velocity_limit)
-            present, goal = torque_on_where_it_stands(bus, plan, self._watchdog, abs(slow))
+            # Marked before the writes: an error or Ctrl-C between "torque on" and the return must still let
+            # _abort_open switch it off and disarm its watchdog.
             self._torque[i] = True
+            present, goal = torque_on_where_it_stands(bus, plan, self._watchdog, abs(slow))
             if goal != present:
                 returning[plan.servo_id] = goal
                 warnings.warn(
