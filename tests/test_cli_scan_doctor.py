@@ -116,3 +116,40 @@ def test_doctor_reads_the_adapter_latency_timer(
     assert status in out
     if code:
         assert f"echo 1 | sudo tee {device / 'latency_timer'}" in out
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["scan", "--latency-ms", "nan", "--ids", "1"],  # used to wait forever
+        ["scan", "--latency-ms", "-5", "--ids", "1"],
+        ["doctor", "--cycles", "0"],
+        ["doctor", "--cycles", "-3"],
+        ["doctor", "--rate", "0"],
+        ["doctor", "--rate", "nan"],
+    ],
+)
+def test_bad_numbers_are_refused_before_the_bus_is_touched(
+    emu: EmulatorHandle, capsys: pytest.CaptureFixture[str], args: list[str]
+) -> None:
+    with pytest.raises(SystemExit) as info:
+        main([*args, "--port", emu.port])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument {args[1]}: expected" in err and "Traceback" not in err
+
+
+def test_scan_at_a_baud_the_sdk_cannot_open_is_bad_input(
+    emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["scan", "--port", emu.port, "--baud", "250000", "--ids", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "baud 250000 is not supported by dynamixel-sdk" in err
+
+
+def test_doctor_p99_is_never_below_the_typical_cycle() -> None:
+    from player.cli.doctor import percentile
+
+    assert percentile([1.0, 1.0, 1.0, 1.0, 9.0], 0.99) == 9.0  # 5 cycles: the worst one
+    assert percentile([float(i) for i in range(1, 201)], 0.99) == 198.0
+    assert percentile([3.0], 0.99) == 3.0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import statistics
 import time
@@ -47,14 +48,43 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     parser.add_argument("--baud", type=int, help="baud rate in bit/s (default: the robot file's bus.baud)")
     parser.add_argument(
         "--rate",
-        type=float,
+        type=_positive_number,
         default=100.0,
         help="control rate the player must sustain, Hz (default: %(default)s)",
     )
     parser.add_argument(
-        "--cycles", type=int, default=200, help="cycles per round-trip measurement (default: %(default)s)"
+        "--cycles",
+        type=_positive_integer,
+        default=200,
+        help="cycles per round-trip measurement (default: %(default)s)",
     )
     parser.set_defaults(run=run)
+
+
+def _positive_number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"expected a number > 0, found {text!r}")
+    return value
+
+
+def _positive_integer(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, found {text!r}")
+    return value
+
+
+def percentile(values: list[float], fraction: float) -> float:
+    """Nearest-rank percentile: the smallest value with at least ``fraction`` of ``values`` at or below it."""
+    ordered = sorted(values)
+    return ordered[max(0, math.ceil(fraction * len(ordered)) - 1)]
 
 
 class Report:
@@ -191,7 +221,7 @@ def _measure(
             report.line(FAIL, "round trip", f"{name}: every one of {args.cycles} cycles failed")
             continue
         mean = statistics.fmean(times)
-        p99 = sorted(times)[int(0.99 * (len(times) - 1))]
+        p99 = percentile(times, 0.99)
         achievable = 1.0 / mean
         failed_share = failures / args.cycles
         status = (

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 
 from player.cli import common_options
 from player.errors import InputError
@@ -50,7 +51,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     )
     parser.add_argument(
         "--latency-ms",
-        type=float,
+        type=parse_latency_ms,
         default=None,
         help="reply latency allowed per ping (default: the adapter's latency timer, or 2 ms where there is none, e.g. a pseudo-terminal)",
     )
@@ -70,6 +71,17 @@ def parse_ids(text: str) -> tuple[int, ...]:
     if not ids or min(ids) < 0 or max(ids) > 252:
         raise argparse.ArgumentTypeError(f"IDs must be within 0-252, found {text!r}")
     return tuple(dict.fromkeys(ids))
+
+
+def parse_latency_ms(text: str) -> float:
+    """Parse ``--latency-ms``: a finite number of milliseconds, at least 0 (NaN would make every wait endless)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value >= 0.0):
+        raise argparse.ArgumentTypeError(f"expected a number of milliseconds >= 0, found {text!r}")
+    return value
 
 
 def run(args: argparse.Namespace) -> int:
@@ -92,6 +104,8 @@ def run(args: argparse.Namespace) -> int:
                 elif not bus.set_baud(baud):
                     raise InputError(f"baud {baud} is not supported by dynamixel-sdk")
             except InputError:
+                if not args.all_bauds:
+                    raise  # the one rate asked for cannot be used: bad input, not "nothing found"
                 print(f"{baud:>8} baud: skipped (dynamixel-sdk cannot open a port at this rate)")
                 continue
             print(f"{baud:>8} baud: pinging {len(args.ids)} ID(s) ...", flush=True)
