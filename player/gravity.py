@@ -59,7 +59,8 @@ class GravityFeedforward:
         mujoco.mj_fwdPosition(self.model, d)
         mujoco.mj_rne(self.model, d, 0, self._force)
         force = self._force
-        return [force[dof] * inv for dof, inv in zip(self._dof, self._inv_kp, strict=True)]
+        # Plain floats: numpy scalars would leak into the commands and print as ``np.float64(...)`` in the log.
+        return [float(force[dof]) * inv for dof, inv in zip(self._dof, self._inv_kp, strict=True)]
 
 
 def compensated(

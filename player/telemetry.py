@@ -92,9 +92,10 @@ class Telemetry:
             for t, late, cmd, meas in zip(
                 self.times, self.lateness, self.commands, self.measured, strict=True
             ):
-                cells = [repr(t), repr(late)]
+                # float(): a numpy scalar's repr is ``np.float64(...)``, not a number a CSV reader takes.
+                cells = [repr(float(t)), repr(float(late))]
                 for c, m in zip(cmd, meas, strict=True):
-                    cells += [repr(c), repr(m)]
+                    cells += [repr(float(c)), repr(float(m))]
                 f.write(",".join(cells) + "\n")
 
     def tracking(self, dt: float) -> list[JointTracking]:

@@ -45,3 +45,14 @@ def test_lead_and_feedforward_line_the_measured_demo_up_with_the_animation(capsy
     }
     for name, row in rows.items():
         assert float(row[-1]) < 0.3, name  # RMS vs the animation, degrees (measured 0.04-0.11)
+
+
+def test_the_feedforward_log_holds_plain_numbers(tmp_path):
+    """Offsets are Python floats, so the commands they shift print as numbers in the CSV log."""
+    offsets = GravityFeedforward(ROBOT).offsets(list(ROBOT.home))
+    assert all(type(o) is float for o in offsets)
+    log = tmp_path / "run.csv"
+    nod = str(configs_dir() / "animations" / "nod.yaml")
+    assert main(["play", nod, "--fast", "--quiet", "--gravity-feedforward", "--log", str(log)]) == 0
+    rows = log.read_text().splitlines()[1:]
+    assert rows and all(float(cell) == float(cell) for row in rows for cell in row.split(","))

@@ -195,3 +195,13 @@ def test_random_animations_including_violating_ones_never_send_beyond_the_limits
             assert abs(v - prev_v[j]) <= spec.acceleration_limit * opts.dt * (1 + 1e-6) + 1e-9
             prev_v[j] = v
         prev = cmd
+
+
+def test_the_log_writes_numpy_scalars_as_plain_numbers(tmp_path):
+    import numpy as np
+
+    log = tmp_path / "run.csv"
+    telemetry = Telemetry(["a"], log)
+    telemetry.record(np.float64(0.5), np.float64(0.0), [np.float64(1.25)], [np.float32(0.5)])
+    telemetry.write()
+    assert log.read_text().splitlines()[1] == "0.5,0.0,1.25,0.5"
