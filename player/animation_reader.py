@@ -10,7 +10,6 @@ import math
 import os
 import warnings
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -20,7 +19,7 @@ from player.animation import FORMAT_VERSION, UNITS, Animation, JointTrack, PoseT
 from player.curves import INTERPOLATIONS, TANGENT_RULES, JointCurve, Key
 from player.errors import AnimationError, InputError, PlayerWarning, UnknownNameError
 from player.orientation_curve import ORIENTATION_METHODS, OrientationCurve
-from player.schema import FieldReader, load_yaml
+from player.schema import FieldReader, parse_yaml_node, read_text
 from player.schema import _kind as _kind  # the same wording as every other file reader
 
 __all__ = ["SHAPE_RULES", "load_animation", "parse_animation"]
@@ -50,8 +49,8 @@ def load_animation(path: str | os.PathLike[str]) -> Animation:
         AnimationError: Naming the file, the field (track, key index) and what was expected.
     """
     source = str(path)
-    data = load_yaml(path, AnimationError)
-    _check_duplicate_names(Path(path).read_text(encoding="utf-8"), source)
+    root, data = parse_yaml_node(read_text(path, AnimationError), source, AnimationError)
+    _check_duplicate_names(root, source)
     return parse_animation(data, source)
 
 
@@ -385,12 +384,8 @@ def _nudge_to_fixed(row: np.ndarray) -> np.ndarray:
     return row  # not found: the round trip is then exact to an ulp only
 
 
-def _check_duplicate_names(text: str, source: str) -> None:
+def _check_duplicate_names(root: yaml.Node | None, source: str) -> None:
     """Reject a mapping that repeats a name (YAML keeps the last silently: a whole track would vanish)."""
-    try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
-    except yaml.YAMLError:  # pragma: no cover - the text was parsed successfully just before
-        return
     stack: list[tuple[yaml.Node, str | None]] = [(root, None)] if root is not None else []
     while stack:
         node, path = stack.pop()

@@ -103,7 +103,11 @@ class FieldReader:
                 )
 
 
-class _Loader(yaml.SafeLoader):
+# libyaml's parser when PyYAML was built with it: the pure-Python one takes minutes on a file of 10^5 keys.
+_SafeLoader: type[yaml.SafeLoader] = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class _Loader(_SafeLoader):  # type: ignore[misc, valid-type]
     """PyYAML's safe loader, reading numbers as YAML 1.2 does.
 
     PyYAML follows YAML 1.1, where ``1e-3`` and ``1e3`` (no decimal point) are strings; people type them as
@@ -124,22 +128,43 @@ def load_yaml(path: str | os.PathLike[str], error_type: type[InputError] = Input
     Raises:
         InputError: (of ``error_type``) when the file cannot be read or parsed.
     """
+    return parse_yaml(read_text(path, error_type), str(path), error_type)
+
+
+def read_text(path: str | os.PathLike[str], error_type: type[InputError] = InputError) -> str:
+    """The UTF-8 text of a file.
+
+    Raises:
+        InputError: (of ``error_type``) when the file cannot be read.
+    """
     source = str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        return Path(path).read_text(encoding="utf-8")
     except FileNotFoundError:
         raise error_type("file not found", source=source) from None
     except IsADirectoryError:
         raise error_type("is a directory, expected a file", source=source) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise error_type(f"cannot read: {exc}", source=source) from None
-    return parse_yaml(text, source, error_type)
 
 
 def parse_yaml(text: str, source: str, error_type: type[InputError] = InputError) -> Any:
-    """Parse YAML text with :func:`yaml.safe_load`, turning syntax errors into one-line errors."""
+    """Parse YAML text safely (no object construction), turning syntax errors into one-line errors."""
+    return parse_yaml_node(text, source, error_type)[1]
+
+
+def parse_yaml_node(
+    text: str, source: str, error_type: type[InputError] = InputError
+) -> tuple[yaml.Node | None, Any]:
+    """Parse YAML text once into its node tree (with line numbers) and the data built from it.
+
+    Raises:
+        InputError: (of ``error_type``) on a syntax error, naming the line and column.
+    """
+    loader = _Loader(text)
     try:
-        return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass: no object construction
+        node = loader.get_single_node()
+        return node, (None if node is None else loader.construct_document(node))
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else None
@@ -147,6 +172,8 @@ def parse_yaml(text: str, source: str, error_type: type[InputError] = InputError
         raise error_type(f"YAML syntax error: {problem}", source=source, field=where) from None
     except yaml.YAMLError as exc:
         raise error_type(f"YAML error: {exc}".replace("\n", " "), source=source) from None
+    finally:
+        loader.dispose()
 
 
 def _join(field: str | None, key: str) -> str:

@@ -1,7 +1,9 @@
 import pytest
+import yaml
 
+from player import schema
 from player.errors import InputError, RobotConfigError
-from player.schema import FieldReader, parse_yaml
+from player.schema import FieldReader, parse_yaml, parse_yaml_node
 
 
 def test_numbers_in_exponent_form_are_floats_as_in_yaml_1_2():
@@ -26,3 +28,17 @@ def test_field_reader_names_source_field_and_expectation():
         r.choice("z", "m", ("p", "q"), "mode")
     with pytest.raises(InputError, match=r"expected a number, found a boolean"):
         r.number(True, "n")
+
+
+@pytest.mark.skipif(not yaml.__with_libyaml__, reason="PyYAML built without libyaml")
+def test_files_are_parsed_by_libyaml_when_available():
+    # The pure-Python parser took about two minutes on an animation of 200,000 keys (libyaml: seconds).
+    assert issubclass(schema._Loader, yaml.CSafeLoader)
+
+
+def test_parse_yaml_node_gives_the_data_and_the_node_tree_of_one_parse():
+    node, data = parse_yaml_node("a: [1e-3, 2]\nb: {c: x}\n", "f.yaml")
+    assert data == {"a": [0.001, 2], "b": {"c": "x"}}
+    assert isinstance(node, yaml.MappingNode)
+    assert [(k.value, k.start_mark.line) for k, _ in node.value] == [("a", 0), ("b", 1)]
+    assert parse_yaml_node("# nothing\n", "f.yaml") == (None, None)
