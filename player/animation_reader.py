@@ -341,7 +341,7 @@ def _vector(r: FieldReader, value: Any, field: str, size: int, shape: str) -> tu
 
 def _quaternion(r: FieldReader, value: Any, field: str) -> tuple[float, float, float, float]:
     w, x, y, z = _vector(r, value, field, 4, "[w, x, y, z]")
-    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    norm = math.hypot(w, x, y, z)  # no overflow for components near 1e200
     if norm < _QUAT_ZERO:
         raise r.fail(field, f"expected a non-zero quaternion [w, x, y, z], found {value!r}")
     if abs(norm - 1.0) > _QUAT_NORM_TOLERANCE:
@@ -362,6 +362,8 @@ def _unit_quaternions(quats: list[tuple[float, float, float, float]]) -> np.ndar
     few ulps where needed (a change of ~1e-16, far below any servo's resolution).
     """
     q = np.array(quats, dtype=float)
+    big = np.max(np.abs(q), axis=1, keepdims=True)
+    q = np.where(big > 1e150, q / big, q)  # |q| would overflow to inf (values this large only)
     for _ in range(3):
         q = q / np.linalg.norm(q, axis=1, keepdims=True)
     for row in np.flatnonzero(~_is_fixed(q)):

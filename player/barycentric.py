@@ -32,8 +32,10 @@ class BarycentricPolynomial:
         x = np.array(times, dtype=float)
         diff = x[:, None] - x[None, :]
         np.fill_diagonal(diff, 1.0)
-        w = 1.0 / np.prod(diff, axis=1)
-        w /= np.max(np.abs(w))  # only ratios matter; keeps products of many small gaps away from underflow
+        # Only ratios of the weights matter: summing logs keeps the products of many gaps (0.01**200, 400!)
+        # from underflowing or overflowing, which made every sample NaN.
+        log_w = -np.sum(np.log(np.abs(diff)), axis=1)
+        w = np.prod(np.sign(diff), axis=1) * np.exp(log_w - np.max(log_w))
         d = (w[None, :] / w[:, None]) / diff
         np.fill_diagonal(d, 0.0)
         np.fill_diagonal(d, -d.sum(axis=1))

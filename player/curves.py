@@ -106,6 +106,18 @@ def _checked_keys(keys: Sequence[Key]) -> tuple[Key, ...]:
     return checked
 
 
+def _check_finite_segments(coefficients: Sequence[tuple[float, ...]], keys: Sequence[Key]) -> None:
+    """Finite keys can still make a segment overflow (keys 1e-320 s apart, values near 1e308): say which."""
+    for row, c in enumerate(coefficients[1:-1]):
+        if not all(math.isfinite(x) for x in c):
+            a, b = keys[row], keys[row + 1]
+            raise InputError(
+                f"the curve from t={a.t} (value {a.value}) to t={b.t} (value {b.value}) overflows; "
+                "expected keys further apart in time or values of a sensible size",
+                field=f"keys[{row + 1}]",
+            )
+
+
 def _read_only(values: Sequence[float]) -> NDArray[np.float64]:
     array = np.array(values, dtype=float)
     array.setflags(write=False)
@@ -198,6 +210,7 @@ class JointCurve:
         for k in range(n - 1):
             coefficients.append(self._segment(k, times, values, slopes_out[k], slopes_in[k + 1]))
         coefficients.append((values[-1], 0.0, 0.0, 0.0))
+        _check_finite_segments(coefficients, self.keys)
         origins = [times[0], *times[:-1], times[-1]]
         lows = [_BEFORE_ALL, *times]
         highs = [*times, math.inf]
@@ -274,7 +287,10 @@ class JointCurve:
         if self.interpolation == "linear":
             return (y0, delta, 0.0, 0.0)
         # Cubic Hermite with end slopes m0, m1 (the glTF CUBICSPLINE basis expanded in powers of u).
-        return (y0, m0, (3.0 * delta - 2.0 * m0 - m1) / h, (m0 + m1 - 2.0 * delta) / (h * h))
+        c3 = m0 + m1 - 2.0 * delta
+        hh = h * h  # 0.0 for h below 1.5e-154: a non-zero c3 is then infinite (the finite check reports it)
+        c3 = c3 / hh if hh > 0.0 else (0.0 if c3 == 0.0 else math.inf)
+        return (y0, m0, (3.0 * delta - 2.0 * m0 - m1) / h, c3)
 
     # -- scalar per-tick path ------------------------------------------------------------------------------
 

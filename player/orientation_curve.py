@@ -171,6 +171,11 @@ class OrientationCurve:
                 raise InputError(
                     f"key times must be strictly increasing: {ti} follows {t[i - 1]}", field=f"keys[{i}].t"
                 )
+            if i and not math.isfinite(1.0 / float(ti - t[i - 1])):  # segment fractions u would be NaN
+                raise InputError(
+                    f"key time {ti} is too close to the previous one ({t[i - 1]}); expected keys further apart",
+                    field=f"keys[{i}].t",
+                )
         return t
 
     @staticmethod

@@ -72,9 +72,10 @@ class PiecewiseCubic:
         if self.breaks.shape[0] < 2:
             return None
         span = float(self.breaks[-1] - self.breaks[0])
-        cells = int(np.ceil(2.0 * span / float(np.min(np.diff(self.breaks))))) + 1
-        if cells > _MAX_LOOKUP_CELLS:
+        ratio = 2.0 * span / float(np.min(np.diff(self.breaks)))  # inf for gaps near 1e-320 s
+        if not ratio < _MAX_LOOKUP_CELLS:
             return None
+        cells = int(np.ceil(ratio)) + 1
         starts = self.breaks[0] + np.arange(cells) * (span / cells)
         return np.searchsorted(self.breaks, starts, side="right"), cells / span
 

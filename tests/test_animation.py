@@ -6,6 +6,7 @@ import dataclasses
 import json
 import math
 import os
+import re
 import warnings
 from pathlib import Path
 
@@ -227,6 +228,38 @@ def test_non_unit_quaternion_is_normalised_with_a_warning_naming_the_field():
     ):
         animation = parse(text, "q.yaml")
     assert animation.poses["tool"].sample(0.0)[1] == (1.0, 0.0, 0.0, 0.0)
+
+
+def test_huge_quaternion_components_are_normalised_not_rejected():
+    # |q| overflowed to inf, and the "non-unit" key was then rejected as a NaN quaternion.
+    text = "version: 1\nposes: {tool: {keys: [{t: 0, position: [0.2, 0, 0.1], quat: [1.0e+200, 1.0e+200, 0, 0]}]}}"
+    with pytest.warns(PlayerWarning, match=r"has norm 1\.41421e\+200; normalised"):
+        animation = parse(text, "q.yaml")
+    h = math.sqrt(0.5)
+    assert animation.poses["tool"].sample(0.0)[1] == pytest.approx((h, h, 0.0, 0.0), abs=1e-15)
+
+
+@pytest.mark.parametrize(
+    ("keys", "field"),
+    [
+        ("[[0, 1], [1.0e-320, 2]]", "tracks.a.keys[1]"),  # ZeroDivisionError traceback before
+        ("[[0, 1], [1, 1.0e+308], [2, -1.0e+308]]", "tracks.a.keys[1]"),  # every sample NaN before
+    ],
+)
+def test_finite_keys_whose_curve_overflows_are_an_error_naming_the_segment(keys, field):
+    with pytest.raises(AnimationError, match=rf"^o\.yaml: {re.escape(field)}: the curve from t=.* overflows"):
+        parse(f"version: 1\ntracks: {{a: {{keys: {keys}}}}}", "o.yaml")
+
+
+def test_pose_keys_too_close_for_the_orientation_are_an_error():
+    text = (
+        "version: 1\nposes: {tool: {keys: [{t: 0, position: [0, 0, 0], quat: [1, 0, 0, 0]},"
+        " {t: 1.0e-320, position: [0, 0, 0], quat: [0, 1, 0, 0]}]}}"
+    )
+    with pytest.raises(
+        AnimationError, match=r"^o\.yaml: poses\.tool\.keys\[1\]\.t: key time 1e-320 is too close"
+    ):
+        parse(text, "o.yaml")
 
 
 def test_polynomial_warning_names_file_and_track():

@@ -119,6 +119,32 @@ def test_polynomial_matches_scipy_barycentric_and_lagrange(seed):
     close(curve(tq), lagrange(t - t[0], y)(tq - t[0]), tol=1e-10)
 
 
+def test_polynomial_through_many_close_keys_stays_finite_and_accurate():
+    # 300 Chebyshev-spaced keys in 0.1 s: the weights 1 / prod(t_j - t_k) overflowed, and every sample was NaN.
+    n = 300
+    t = 0.05 * (1.0 - np.cos(np.pi * np.arange(n) / (n - 1)))
+    y = np.sin(40.0 * t)
+    with pytest.warns(PlayerWarning):
+        curve = JointCurve(keys_of(t, y), interpolation="polynomial")
+    tq = np.linspace(0.0, 0.1, 1001)
+    close(curve(tq), np.sin(40.0 * tq), tol=1e-12)
+    close([curve.position(x) for x in tq], np.sin(40.0 * tq), tol=1e-12)
+    inside = tq[1:-1]
+    close(curve(inside, 1), 40.0 * np.cos(40.0 * inside), tol=1e-6)
+
+
+@pytest.mark.parametrize("interpolation", ["hermite", "linear", "polynomial"])
+def test_keys_too_close_for_a_finite_curve_are_an_input_error(interpolation):
+    with pytest.raises(InputError) as info:
+        JointCurve([Key(0.0, 1.0), Key(1e-320, 2.0), Key(1.0, 0.0)], interpolation=interpolation)
+    assert info.value.field == "keys[1]"
+    assert "the curve from t=0.0 (value 1.0) to t=1e-320 (value 2.0) overflows" in info.value.problem
+    # A flat segment has nothing to overflow (the batch table's row lookup overflowed on it).
+    held = JointCurve([Key(0.0, 1.0), Key(1e-320, 1.0), Key(1.0, 3.0)], interpolation="linear")
+    assert held.position(0.5) == 2.0
+    assert held(np.array([0.5, 0.0, 1.0])).tolist() == [2.0, 1.0, 3.0]
+
+
 def test_catmull_rom_matches_chord_formula_through_scipy():
     rng = np.random.default_rng(7)
     t, y = random_keys(rng, n=9)

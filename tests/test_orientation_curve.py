@@ -328,3 +328,10 @@ def test_nan_time_is_rejected() -> None:
         curve.quat(float("nan"))
     with pytest.raises(InputError):
         curve([0.5, float("nan")])
+
+
+def test_keys_closer_than_a_finite_segment_rate_are_an_input_error() -> None:
+    with pytest.raises(InputError) as info:
+        OrientationCurve([0.0, 1e-320], [[1, 0, 0, 0], [0, 1, 0, 0]])
+    assert info.value.field == "keys[1].t"
+    assert "too close" in info.value.problem
