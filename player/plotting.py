@@ -15,8 +15,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from player.animation import Animation, JointTrack, PoseTrack
+from player.errors import InputError
 
-__all__ = ["plot_rotation_comparison", "plot_tracks"]
+__all__ = ["image_format", "plot_rotation_comparison", "plot_tracks"]
 
 #: Samples per second used to draw curves.
 PLOT_RATE_HZ = 500.0
@@ -189,5 +190,25 @@ def _label(ax: Any, text: str) -> None:
     )  # fmt: skip
 
 
+def image_format(path: str | os.PathLike[str]) -> str:
+    """The image format a file name asks for by its suffix (``png`` when it has none).
+
+    Raises:
+        InputError: The suffix names no format matplotlib can write.
+    """
+    suffix = os.path.splitext(os.fspath(path))[1].lower().lstrip(".")
+    if not suffix:
+        return "png"
+    supported = sorted(FigureCanvasAgg.get_supported_filetypes())
+    if suffix not in supported:
+        raise InputError(
+            f"unknown image format '.{suffix}'; expected .png (or one of: {', '.join(supported)})",
+            source=os.fspath(path),
+        )
+    return suffix
+
+
 def _save(figure: Figure, path: str | os.PathLike[str]) -> None:
-    figure.savefig(path, dpi=110)
+    # An explicit format: matplotlib would otherwise append ".png" to a name without a suffix, and write
+    # somewhere other than the path it was given.
+    figure.savefig(path, dpi=110, format=image_format(path))

@@ -99,6 +99,24 @@ def test_plot_into_a_missing_folder_is_one_line_exit_2(capsys, poses, tmp_path):
     assert code == 2 and err.count("\n") == 1 and "cannot write" in err
 
 
+def test_plot_writes_exactly_the_path_given(capsys, poses, tmp_path):
+    # Without a suffix matplotlib wrote "figure.png" while the command said it wrote "figure".
+    out = tmp_path / "figure"
+    code, printed, err = run(capsys, "plot", str(poses), "--out", str(out))
+    assert (code, printed, err) == (0, f"wrote {out}\n", "")
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["figure", "poses.yaml"]
+
+
+@pytest.mark.parametrize("out", ["x.xyz", "folder"])
+def test_plot_to_an_unknown_format_or_a_folder_is_one_line_exit_2(capsys, poses, tmp_path, out):
+    (tmp_path / "folder").mkdir()
+    code, printed, err = run(capsys, "plot", str(poses), "--out", str(tmp_path / out))  # a traceback before
+    assert code == 2 and printed == "" and err.count("\n") == 1
+    assert ("unknown image format '.xyz'; expected .png" if out == "x.xyz" else "cannot write") in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["folder", "poses.yaml"]
+
+
 def test_plot_and_info_reject_bad_files_with_one_line(capsys):
     bad = Path(__file__).parent / "bad_files" / "zero_quaternion.yaml"
     for command in (["info", str(bad)], ["plot", str(bad), "--out", "/tmp/never.png"]):

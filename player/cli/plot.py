@@ -50,6 +50,7 @@ def run(args: argparse.Namespace) -> int:
             "--compare-rotations needs a pose track (poses:), found joint tracks only",
             source=animation.source,
         )
+    plotting.image_format(args.out)  # an unknown suffix fails before the drawing
     try:
         if args.compare_rotations:
             plotting.plot_rotation_comparison(animation, args.out)
