@@ -252,7 +252,7 @@ def read_journal(path: str | os.PathLike[str]) -> JournalContents:
         try:  # a complete last line that only lacks its newline is kept; anything else is a torn write
             json.loads(tail.decode("utf-8"))
             lines.append(tail)
-        except (UnicodeDecodeError, json.JSONDecodeError):
+        except (UnicodeDecodeError, json.JSONDecodeError, RecursionError):
             torn = True
     if not lines:
         raise InputError("empty journal (no header line)", source=source)
@@ -262,7 +262,7 @@ def read_journal(path: str | os.PathLike[str]) -> JournalContents:
     for number, raw in enumerate(lines[1:], start=2):
         try:
             item = json.loads(raw.decode("utf-8"))
-        except (UnicodeDecodeError, json.JSONDecodeError):
+        except (UnicodeDecodeError, json.JSONDecodeError, RecursionError):
             if number == len(lines) and not torn:
                 torn = True  # a torn line followed by a newline written on recovery of the file system
                 continue
@@ -278,17 +278,29 @@ def read_journal(path: str | os.PathLike[str]) -> JournalContents:
                 field=f"line {number}",
             )
         t, *positions, dropped = item
-        if not isinstance(t, int | float) or not math.isfinite(t):
+        if not _is_number(t) or not math.isfinite(t):
             raise InputError(f"bad time {t!r}", source=source, field=f"line {number}")
-        values = tuple(math.nan if p is None else float(p) for p in positions)
+        for p in positions:
+            if p is not None and not _is_number(p):
+                raise InputError(
+                    f"bad position {p!r}; expected a number (rad) or null",
+                    source=source,
+                    field=f"line {number}",
+                )
+        # The writer puts null for a failed read; a non-finite number (NaN, Infinity) means the same.
+        values = tuple(math.nan if p is None or not math.isfinite(p) else float(p) for p in positions)
         samples.append(Sample(float(t), values, bool(dropped)))
     return JournalContents(header, tuple(samples), torn)
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
 
 
 def _parse_header(raw: bytes, source: str) -> JournalHeader:
     try:
         doc = json.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError):
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError):
         raise InputError("not a take journal (bad header line)", source=source, field="line 1") from None
     if not isinstance(doc, dict) or doc.get("format") != JOURNAL_FORMAT:
         raise InputError(
@@ -305,6 +317,11 @@ def _parse_header(raw: bytes, source: str) -> JournalHeader:
     joints = doc.get("joints")
     if not isinstance(joints, list) or not joints or not all(isinstance(j, str) for j in joints):
         raise InputError("header: expected a list of joint names", source=source, field="line 1")
+    for name in ("start_unix_s", "rate_hz"):
+        if name in doc and not _is_number(doc[name]):
+            raise InputError(
+                f"header: expected a number for {name!r}, found {doc[name]!r}", source=source, field="line 1"
+            )
     return JournalHeader(
         mode=str(doc["mode"]),
         robot=str(doc.get("robot", "")),

@@ -30,10 +30,12 @@ from typing import Any, NamedTuple
 
 import yaml
 
+from player.animation import parse_animation
 from player.backends.base import Backend
-from player.errors import BackendError, InputError, NotSupportedError, UnknownNameError
+from player.errors import AnimationError, BackendError, InputError, NotSupportedError, UnknownNameError
 from player.keyframe_reduction import Reduction, keys_as_pairs, reduce_take
 from player.robot import Robot
+from player.schema import parse_yaml
 from player.take_journal import (
     JournalHeader,
     Sample,
@@ -385,6 +387,23 @@ def animation_text(tracks: dict[str, list[list[float]]], comment: Sequence[str] 
     return "".join(f"# {line}\n" for line in comment) + body
 
 
+def _valid_animation(text: str, out: Path) -> str:
+    """``text`` if it loads as an animation; otherwise an error, before anything is written or deleted.
+
+    Journals edited by hand or damaged on disk (negative or repeated times) would otherwise give a take
+    that ``player play`` refuses.
+    """
+    try:
+        parse_animation(parse_yaml(text, str(out), AnimationError), str(out))
+    except AnimationError as exc:
+        where = f"{exc.field}: " if exc.field else ""
+        raise InputError(
+            f"the take would not be a valid animation ({where}{exc.problem}); nothing written",
+            source=str(out),
+        ) from None
+    return text
+
+
 def write_take(
     header: JournalHeader,
     samples: Sequence[Sample],
@@ -400,15 +419,25 @@ def write_take(
     dropped = sum(s.dropped for s in samples)
     duration = samples[-1].t if samples else 0.0
     if header.mode == "keyframes":
-        tracks = {
-            name: [[round(s.t, DECIMALS), round(math.degrees(s.positions[j]), DECIMALS)] for s in samples]
-            for j, name in enumerate(header.joints)
-        }
+        tracks = {}
+        for j, name in enumerate(header.joints):
+            # A key without a position for this joint (a failed read) is left out of its track: a NaN key
+            # would make the whole take unloadable.
+            tracks[name] = [
+                [round(s.t, DECIMALS), round(math.degrees(s.positions[j]), DECIMALS)]
+                for s in samples
+                if math.isfinite(s.positions[j])
+            ]
+            if not tracks[name]:
+                raise InputError(
+                    f"no key holds a position for joint {name!r}; nothing to write", source=str(out)
+                )
         comment = [
             f"Taught with `player teach` on {header.robot} ({header.start_wall_time}): {len(samples)} keys."
         ]
-        write_atomic(out, animation_text(tracks, comment))
-        return TakeFiles(out, None, len(samples) * len(header.joints), len(samples), 0, 0.0, duration)
+        write_atomic(out, _valid_animation(animation_text(tracks, comment), out))
+        kept = sum(len(keys) for keys in tracks.values())
+        return TakeFiles(out, None, kept, len(samples), 0, 0.0, duration)
     raw_path = raw_path_for(out)
     write_atomic(raw_path, raw_take_csv(header, samples))
     times = [s.t for s in samples]
@@ -425,7 +454,7 @@ def write_take(
         f"{len(samples)} samples ({dropped} dropped) reduced to {reduction.keys_kept} keys; worst deviation "
         f"{reduction.worst_deviation:.3f} deg from the raw take ({raw_path.name}), tolerance {tolerance_deg} deg.",
     ]
-    write_atomic(out, animation_text(tracks, comment))
+    write_atomic(out, _valid_animation(animation_text(tracks, comment), out))
     return TakeFiles(
         out, raw_path, reduction.keys_kept, len(samples), dropped, reduction.worst_deviation, duration
     )

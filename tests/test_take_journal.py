@@ -3,6 +3,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 
 import pytest
 
@@ -206,3 +207,48 @@ def test_raw_csv(tmp_path):
 
 def test_journal_path_for(tmp_path):
     assert journal_path_for(tmp_path / "take.yaml") == tmp_path / "take.yaml.journal"
+
+
+@pytest.mark.parametrize(
+    ("line", "replacement", "message"),
+    [
+        (7, '[0.06, "x", 0.1, 0.2, 0]', "line 7: bad position 'x'; expected a number"),  # ValueError before
+        (7, "[0.06, [1], 0.1, 0.2, 0]", "line 7: bad position [1]"),  # TypeError before
+        (7, "[true, 0.1, 0.1, 0.2, 0]", "line 7: bad time True"),
+        (7, "[" * 100_000 + "]" * 100_000, "line 7: damaged line (not JSON)"),  # RecursionError before
+        (21, "[" * 100_000, None),  # a torn last line, however deep
+    ],
+)
+def test_damaged_values_are_input_errors_naming_the_line(tmp_path, line, replacement, message):
+    path = tmp_path / "t.journal"
+    _write(path, 20)
+    lines = path.read_text().splitlines()
+    lines[line - 1] = replacement
+    path.write_text("\n".join(lines) + ("" if message is None else "\n"))
+    if message is None:
+        assert read_journal(path).torn
+        return
+    with pytest.raises(InputError, match=re.escape(message)):
+        read_journal(path)
+
+
+@pytest.mark.parametrize("name", ["rate_hz", "start_unix_s"])
+def test_a_header_number_that_is_not_a_number_is_an_input_error(tmp_path, name):
+    path = tmp_path / "t.journal"
+    _write(path, 5)
+    lines = path.read_text().splitlines(keepends=True)
+    header = json.loads(lines[0])
+    header[name] = "fast"
+    lines[0] = json.dumps(header) + "\n"
+    path.write_text("".join(lines))
+    with pytest.raises(InputError, match=rf"line 1: header: expected a number for '{name}', found 'fast'"):
+        read_journal(path)
+
+
+def test_non_finite_positions_read_as_failed_reads(tmp_path):
+    path = tmp_path / "t.journal"
+    _write(path, 5)
+    with path.open("a") as handle:
+        handle.write("[0.05, NaN, Infinity, -Infinity, 0]\n")
+    sample = read_journal(path).samples[-1]
+    assert sample.t == 0.05 and all(math.isnan(p) for p in sample.positions)

@@ -620,3 +620,38 @@ def test_pulled_cable_through_the_emulator_keeps_the_take(tmp_path, capsys):
     raw = np.genfromtxt(raw_path_for(out), delimiter=",", names=True)
     assert raw["t_s"][-1] - take.duration == pytest.approx(1.0, abs=0.05)  # one second of failed reads
     assert not journal_path_for(out).exists()
+
+
+def _journal_with(tmp_path, mode, rows):
+    from player.take_journal import TakeJournal
+
+    path = tmp_path / "take.yaml.journal"
+    with TakeJournal(path, robot="sim_arm", joints=("base", "elbow"), rate_hz=100.0, mode=mode) as journal:
+        for t, positions in rows:
+            journal.append(t, positions)
+    return path
+
+
+def test_recover_leaves_a_key_without_a_position_out_of_that_joint_only(tmp_path):
+    # A key journaled with a failed read of one joint was written as `.nan`: a take that never loads.
+    path = _journal_with(
+        tmp_path, "keyframes", [(0.5, [0.1, 0.2]), (1.0, [math.nan, 0.3]), (1.5, [0.3, 0.1])]
+    )
+    recover(path, tmp_path / "take.yaml")
+    animation = load_animation(tmp_path / "take.yaml")
+    assert animation.tracks["base"].curve.times.tolist() == [0.5, 1.5]
+    assert animation.tracks["elbow"].curve.times.tolist() == [0.5, 1.0, 1.5]
+
+
+@pytest.mark.parametrize(
+    ("mode", "rows", "message"),
+    [
+        ("keyframes", [(0.5, [0.1, 0.2]), (0.50001, [0.2, 0.3])], "expected a time greater than 0.5"),
+        ("continuous", [(-1.0 + i / 100, [0.1, 0.1 * i]) for i in range(20)], "expected a time >= 0 s"),
+    ],
+)
+def test_recover_refuses_a_journal_that_would_give_an_unloadable_take(tmp_path, mode, rows, message):
+    path = _journal_with(tmp_path, mode, rows)
+    with pytest.raises(InputError, match="the take would not be a valid animation .*" + message):
+        recover(path, tmp_path / "take.yaml")
+    assert path.exists() and not (tmp_path / "take.yaml").exists()
