@@ -53,3 +53,12 @@ def test_prints_port_first_and_exits_0_on_signal(sig: signal.Signals) -> None:
             process.wait()
         process.stdout.close()  # type: ignore[union-attr]
         process.stderr.close()  # type: ignore[union-attr]
+
+
+@pytest.mark.parametrize("where", ["missing/control.sock", "."])
+def test_bad_control_path_is_exit_2_with_one_line(
+    where: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["emulate", "--control", str(tmp_path / where)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("player emulate: error: --control: cannot listen on")

@@ -407,3 +407,21 @@ def test_clear_multi_turn() -> None:
     assert servo.value("present_position") == (2048 + 1024) % 4096
     (bad,) = bus.handle(pk.Instruction(1, pk.CLEAR, b"\x01", 11), 0.0)
     assert bad.data[8] == pk.RESULT_FAIL
+
+
+def test_fault_spec_refuses_an_endless_latency() -> None:
+    for bad in ("latency_ms=inf", "latency_ms=nan", "drop=inf"):
+        with pytest.raises(InputError):
+            parse_fault_spec(bad)  # inf would hold every reply forever
+
+
+def test_hardware_error_on_an_id_not_on_the_bus_is_refused() -> None:
+    bus = _bus(11, 13)
+    with pytest.raises(InputError, match=r"no servo with ID 1 on this bus; expected one of: 11, 13"):
+        FaultInjector(bus, parse_fault_spec("drop=0.5,hw_error=1:overload"))
+    faults = FaultInjector(bus)
+    with pytest.raises(InputError):
+        faults.apply(parse_fault_spec("drop=0.5,hw_error=12:overload"))
+    assert faults.drop == 0.0  # nothing changed
+    faults.apply(parse_fault_spec("hw_error=13:overload"))
+    assert bus.servo(13) is not None and bus.servo(13).hardware_error == HW_OVERLOAD  # type: ignore[union-attr]

@@ -92,7 +92,11 @@ def run(args: argparse.Namespace) -> int:
                 stacklevel=1,
             )
     server = create_emulator(robot, baud=baud, faults=faults, hand=hand)
-    control = ControlServer(args.control, server) if args.control else None
+    try:
+        control = ControlServer(args.control, server) if args.control else None
+    except BaseException:
+        server.close()
+        raise
     previous = {sig: signal.signal(sig, lambda *_: server.stop()) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         print(f"port: {server.port}", flush=True)

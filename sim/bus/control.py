@@ -33,16 +33,23 @@ class ControlServer:
     Args:
         path: Socket path to listen on (replaced if it exists).
         server: The bus server to control and inspect.
+
+    Raises:
+        InputError: When ``path`` cannot be listened on (a missing folder, a folder, no permission).
     """
 
     def __init__(self, path: str, server: PtyServer) -> None:
         self.path = path
         self.server = server
-        if os.path.exists(path):
-            os.unlink(path)
         self._listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-        self._listener.bind(path)
-        self._listener.listen(4)
+        try:
+            if os.path.lexists(path) and not os.path.isdir(path):
+                os.unlink(path)
+            self._listener.bind(path)
+            self._listener.listen(4)
+        except OSError as exc:
+            self._listener.close()
+            raise InputError(f"cannot listen on {path}: {exc.strerror or exc}", source="--control") from None
         self._listener.setblocking(False)
         self._clients: dict[int, tuple[socket.socket, bytearray]] = {}
         server.add_reader(self._listener.fileno(), self._accept)

@@ -21,6 +21,7 @@ times out). The servo still executed the instruction in both cases.
 
 from __future__ import annotations
 
+import math
 import random
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -110,7 +111,8 @@ def _number(value: str, key: str, source: str, upper: float | None = None) -> fl
         number = float(value)
     except ValueError:
         number = float("nan")
-    if not number >= 0.0 or (upper is not None and number > upper):
+    # Finite only: latency_ms=inf would hold every reply forever.
+    if not (math.isfinite(number) and number >= 0.0) or (upper is not None and number > upper):
         expected = f"a number in [0, {upper:g}]" if upper is not None else "a number >= 0"
         raise InputError(f"{key}={value!r}: expected {expected}", source=source)
     return number
@@ -170,7 +172,18 @@ class FaultInjector:
             self.apply(spec)
 
     def apply(self, spec: FaultSpec) -> None:
-        """Change the settings ``spec`` gives; raise its hardware errors now."""
+        """Change the settings ``spec`` gives; raise its hardware errors now.
+
+        Raises:
+            InputError: A hardware error for an ID no servo on this bus has (nothing is changed then).
+        """
+        ids = sorted(servo.id for servo in self.bus.servos)
+        for servo_id, _ in spec.hw_errors:
+            if servo_id not in ids:
+                raise InputError(
+                    f"hw_error={servo_id}:...: no servo with ID {servo_id} on this bus; "
+                    f"expected one of: {', '.join(map(str, ids))}"
+                )
         if spec.seed is not None:
             self._random.seed(spec.seed)
         if spec.drop is not None:
