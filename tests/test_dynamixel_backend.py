@@ -520,3 +520,22 @@ def test_close_after_a_torque_off_fault_retries_a_servo_that_was_unreachable(
     b.close()
     assert [emu.register(j.servo.id, "torque_enable") for j in robot.joints] == [0] * 6
     assert [emu.register(j.servo.id, "bus_watchdog") for j in robot.joints] == [0] * 6
+
+
+def test_the_bus_vanishing_mid_run_is_one_communication_error(robot: Robot) -> None:
+    # The adapter is unplugged (here: the emulator dies, its pty goes away): pyserial then raises
+    # termios.error, which is not an OSError; it must still come out as our CommunicationError.
+    with start_emulator() as emu:
+        b = backend(robot, emu)
+        b.open()
+        b.read()
+        emu.process.kill()
+        emu.process.wait()
+        with pytest.raises(CommunicationError, match="failed: Input/output error"):
+            for _ in range(5):
+                b.send(list(robot.home))
+                b.read()
+        with pytest.warns(PlayerWarning, match="may not be safe") as caught:
+            b.close()
+        assert str(caught[0].message).count("Input/output error") == 1  # said once, not once per servo
+        assert not b._lock.held

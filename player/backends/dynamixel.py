@@ -202,7 +202,7 @@ class DynamixelBackend(Backend):
             self._release()
         if problems:
             warnings.warn(
-                "dynamixel: the bus may not be safe after close: " + "; ".join(problems),
+                "dynamixel: the bus may not be safe after close: " + "; ".join(dict.fromkeys(problems)),
                 PlayerWarning,
                 stacklevel=2,
             )

@@ -20,6 +20,7 @@ the per-tick goal stream uses an unacknowledged Sync Write (one packet, no repli
 
 from __future__ import annotations
 
+import termios
 import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, NamedTuple
@@ -46,6 +47,10 @@ from dynamixel_sdk import (
 from player.backends.bus_port import BusPort
 from player.backends.control_table import STATUS_ALERT_BIT, Register, describe_status_error, encode_unsigned
 from player.errors import CommunicationError, InputError
+
+#: What the port itself can raise: pyserial's errors, OS errors, and termios.error (not an OSError) from
+#: pyserial's tcflush once the device is gone (an adapter unplugged mid-run, a pty whose other side closed).
+PORT_ERRORS = (serial.SerialException, OSError, termios.error)
 
 _RESULTS = {
     COMM_RX_TIMEOUT: "no reply (timeout)",
@@ -153,7 +158,7 @@ class ServoBus:
         if self.port.is_open:
             try:
                 self.port.closePort()
-            except (serial.SerialException, OSError):
+            except PORT_ERRORS:
                 self.port.is_open = False
         self.port.is_using = False
 
@@ -173,8 +178,10 @@ class ServoBus:
             return call(*args)
         except IndexError:  # a short status packet (reference §2.6.3)
             return None
-        except (serial.SerialException, OSError) as exc:
-            raise CommunicationError(f"{self.port_name} failed: {exc}") from None
+        except PORT_ERRORS as exc:
+            raise CommunicationError(
+                f"{self.port_name} failed: {_port_reason(exc)} (adapter unplugged or bus powered off?)"
+            ) from None
         finally:
             self.port.is_using = False
 
@@ -276,7 +283,7 @@ class ServoBus:
         # plus wire and adapter latency later: let that reply arrive and drop it, or the next request would
         # take it for its own answer (a read would then return another register's value).
         time.sleep((UNACKNOWLEDGED_SETTLE_MS + 2.0 * self.port.latency_ms) / 1000.0)
-        self.port.clearPort()
+        self._sdk(self.port.clearPort)
 
     # -- sync transfers -----------------------------------------------------------------------------------
 
@@ -289,6 +296,15 @@ class ServoBus:
     ) -> SyncReader:
         """A Sync Read (or Fast Sync Read) of ``register`` from ``ids``."""
         return SyncReader(self, register, ids, fast=fast, return_delay_us=return_delay_us)
+
+
+def _port_reason(exc: BaseException) -> str:
+    """``Input/output error`` from an OSError or a termios.error ``(errno, text)``, else the exception text."""
+    if isinstance(exc, OSError) and exc.strerror:
+        return exc.strerror
+    if isinstance(exc, termios.error) and len(exc.args) == 2:
+        return str(exc.args[1])
+    return str(exc)
 
 
 class SyncWriter:
