@@ -153,3 +153,30 @@ def test_doctor_p99_is_never_below_the_typical_cycle() -> None:
     assert percentile([1.0, 1.0, 1.0, 1.0, 9.0], 0.99) == 9.0  # 5 cycles: the worst one
     assert percentile([float(i) for i in range(1, 201)], 0.99) == 198.0
     assert percentile([3.0], 0.99) == 3.0
+
+
+def _set_status_return_level(emu: EmulatorHandle, servo_id: int, level: int) -> None:
+    from player.backends.control_table import STATUS_RETURN_LEVEL
+    from player.backends.servo_bus import ServoBus
+
+    bus = ServoBus(emu.port, 1_000_000, latency_ms=5.0)
+    bus.open()
+    try:
+        bus.write_unacknowledged(servo_id, STATUS_RETURN_LEVEL, level)
+    finally:
+        bus.close()
+
+
+def test_doctor_reports_a_servo_that_answers_ping_only_and_checks_the_rest(
+    emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]
+) -> None:
+    _set_status_return_level(emu, 3, 0)  # answers Ping only
+    try:
+        assert main(["doctor", "--port", emu.port, "--cycles", "10"]) == 0
+    finally:
+        _set_status_return_level(emu, 3, 2)
+    captured = capsys.readouterr()
+    assert "error" not in captured.err
+    assert "servo 3 (elbow) XM430-W350 firmware 48 answers Ping but not Read" in captured.out
+    assert captured.out.count("XM430-W350 firmware 48, return delay") == 5  # the others are still checked
+    assert "SW + SR:" in captured.out

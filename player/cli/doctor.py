@@ -105,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
     from player.backends.control_table import MODELS, RETURN_DELAY_TIME, RETURN_DELAY_UNIT_US, model_name
     from player.backends.port_lock import PortLock
     from player.backends.servo_bus import ServoBus
+    from player.errors import CommunicationError
     from player.robot import load_robot
 
     robot = load_robot(args.robot)
@@ -153,10 +154,20 @@ def run(args: argparse.Namespace) -> int:
                     FAIL, "servo", f"{label} is a {model_name(ping.model_number)}, expected {model.name}"
                 )
                 continue
+            try:
+                rdt_us = bus.read(servo_id, RETURN_DELAY_TIME) * RETURN_DELAY_UNIT_US
+            except CommunicationError as exc:
+                # Status Return Level 0 answers Ping only; the player sets it to 2 on connect (RAM).
+                report.line(
+                    WARN,
+                    "servo",
+                    f"{label} {model.name} firmware {ping.firmware} answers Ping but not Read ({exc}): "
+                    "Status Return Level 0? the player sets it to 2 on connect; left out of the measurement",
+                )
+                continue
             present.append(servo_id)
             fast = model.supports_fast_sync_read(ping.firmware)
             firmware_ok &= fast
-            rdt_us = bus.read(servo_id, RETURN_DELAY_TIME) * RETURN_DELAY_UNIT_US
             notes = []
             if not fast:
                 notes.append(
