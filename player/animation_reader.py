@@ -172,6 +172,13 @@ def _parse_key(r: FieldReader, item: Any, field: str, rule: str | None, interpol
     t = _time(r, r.required(doc, "t", field), f"{field}.t")
     value = _number(r, r.required(doc, "value", field), f"{field}.value")
     tangent_in, tangent_out = _tangents(r, doc, field, interpolation, lambda v, f: _number(r, v, f))
+    if interpolation != "hermite":
+        for name in _SHAPE_FIELDS:
+            if name in doc:  # said as for tangents (it read "found tangents: None")
+                raise r.fail(
+                    f"{field}.{name}",
+                    f"applies only to interpolation: hermite, found interpolation: {interpolation}",
+                )
     shape = _key_shape(r, doc, field, rule)
     return Key(t=t, value=value, tangent_in=tangent_in, tangent_out=tangent_out, **shape)
 

@@ -251,6 +251,17 @@ def test_finite_keys_whose_curve_overflows_are_an_error_naming_the_segment(keys,
         parse(f"version: 1\ntracks: {{a: {{keys: {keys}}}}}", "o.yaml")
 
 
+def test_key_shape_parameter_on_a_non_hermite_track_names_the_interpolation():
+    # The message read "applies only to tangents: cardinal or kochanek-bartels, found tangents: None".
+    text = "version: 1\ntracks: {a: {interpolation: step, keys: [[0, 1], {t: 1, value: 2, tension: 0.5}]}}"
+    with pytest.raises(
+        AnimationError,
+        match=r"^s\.yaml: tracks\.a\.keys\[1\]\.tension: applies only to interpolation: hermite, "
+        r"found interpolation: step$",
+    ):
+        parse(text, "s.yaml")
+
+
 def test_pose_keys_too_close_for_the_orientation_are_an_error():
     text = (
         "version: 1\nposes: {tool: {keys: [{t: 0, position: [0, 0, 0], quat: [1, 0, 0, 0]},"
