@@ -26,6 +26,12 @@ END_POSES = ("hold", "home")
 LATE_FRACTION = 0.1
 #: After the last setpoint, how long (s) the loop may keep sending it while the filter brings joints to rest.
 SETTLE_MAX_S = 2.0
+#: The lowest control rate (Hz): below it one tick's step is a jump that a servo makes at its own full speed,
+#: whatever the per-tick speed limit says.
+MIN_RATE_HZ = 10.0
+#: The most animation ticks one run may have (about 28 hours at 100 Hz); more is a typo in --rate, --speed or
+#: --loop, and would only be found out of memory or after hours of pre-flight.
+MAX_TICKS = 10_000_000
 
 
 @dataclass(frozen=True)
@@ -63,6 +69,10 @@ class PlaybackOptions:
         """Raise :class:`InputError` naming the option that is out of range."""
         if not (math.isfinite(self.rate) and self.rate > 0):
             raise InputError(f"expected a positive rate in Hz, found {self.rate}", field="--rate")
+        if self.rate < MIN_RATE_HZ:
+            raise InputError(
+                f"expected a control rate of at least {MIN_RATE_HZ:g} Hz, found {self.rate:g}", field="--rate"
+            )
         if not (math.isfinite(self.speed) and self.speed > 0):
             raise InputError(f"expected a positive time scale, found {self.speed}", field="--speed")
         if self.loops < 1:
@@ -100,13 +110,32 @@ def animation_times(options: PlaybackOptions, duration: float) -> list[float]:
     """The animation time sampled at each tick of the animation phase, over all loops.
 
     Ticks are ``dt`` apart in wall time, so ``dt * speed`` apart on the animation clock; each loop runs from
-    ``start`` to ``end`` inclusive (the last tick lands exactly on ``end``).
+    ``start`` to ``end`` inclusive (the last tick lands exactly on ``end``). When the span is not a whole number
+    of steps, the steps of a loop are evened out to span / round(span / step), so no tick is more than half a
+    step from its nominal time and the last key is still played.
+
+    Raises:
+        InputError: ``start`` is after the end of the animation, or the run would take more than
+            :data:`MAX_TICKS` ticks.
     """
+    if options.start > duration:
+        raise InputError(
+            f"expected a time within the animation (0 to {duration:g} s), found {options.start:g}",
+            field="--start",
+        )
     end = duration if options.end is None else min(options.end, duration)
     start = min(options.start, end)
-    step = options.dt * options.speed
-    n = max(0, round((end - start) / step))
-    one_loop = [min(start + k * step, end) for k in range(n + 1)]
+    span = end - start
+    steps = span / (options.dt * options.speed)
+    ticks = (steps + 1) * options.loops
+    if not ticks <= MAX_TICKS:
+        raise InputError(
+            f"{options.loops} loop(s) of {span:g} s at {options.rate:g} Hz and speed {options.speed:g} would take "
+            f"{ticks:.3g} ticks; expected at most {MAX_TICKS:,}",
+            field="--rate/--speed/--loop",
+        )
+    n = max(1, round(steps)) if span > 0 else 0
+    one_loop = [start + span * k / n for k in range(n)] + [end]
     return one_loop * options.loops
 
 

@@ -133,6 +133,12 @@ def test_bad_options_are_one_line_errors(tmp_path, capsys):
         ["--speed", "-1"],
         ["--lead", "soon"],
         ["--backend", "dynamixel", "--fast"],
+        ["--rate", "1e-300"],
+        ["--rate", "1e9"],
+        ["--speed", "1e-9"],
+        ["--speed", "1e-320"],
+        ["--loop", "1000000000"],
+        ["--start", "20"],
     ):
         code = main(["play", str(ANIMATIONS / "wave.yaml"), *args])
         err = capsys.readouterr().err.strip().splitlines()
@@ -203,3 +209,43 @@ def test_an_unwritable_log_is_refused_before_anything_moves(tmp_path, capsys):
     )
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "--log: folder" in err[0] and "does not exist" in err[0]
+
+
+STEP_AT_THE_END = """
+version: 1
+tracks:
+  elbow: {interpolation: step, keys: [[0, 75], [1, 74]]}
+"""
+
+
+def test_the_last_key_is_played_at_a_speed_that_does_not_divide_the_duration(tmp_path, capsys):
+    log = tmp_path / "run.csv"
+    anim = str(_write(tmp_path, STEP_AT_THE_END))
+    assert main(["play", anim, "--fast", "--quiet", "--clamp", "--speed", "3", "--log", str(log)]) == 0
+    _, data = _read_log(log)
+    j = ROBOT.joint_names.index("elbow")
+    assert data[-1, 2 + 2 * j] == pytest.approx(math.radians(74), abs=1e-12)
+
+
+POSE_TRACK = """
+version: 1
+poses:
+  tool:
+    keys:
+      - {t: 0.0, position: [0.17, 0.00, 0.09], quat: [0, 0, 1, 0]}
+      - {t: 2.0, position: [0.20, 0.05, 0.09], quat: [0, 0, 1, 0]}
+"""
+
+
+@pytest.mark.parametrize("speed", [0.25, 4.0])
+def test_pose_tracks_are_solved_once_per_tick_on_the_animation_clock(tmp_path, speed):
+    """Ticks are dt * speed apart in animation time: the IK table has one row per tick, not speed^2 of them."""
+    import argparse
+
+    from player.cli.playing import prepare
+
+    args = argparse.Namespace(
+        robot=None, rate=100.0, speed=speed, loop=1, start=0.0, end=None, lead=None, gravity_feedforward=False
+    )
+    prepared = prepare(args, str(_write(tmp_path, POSE_TRACK)))
+    assert prepared.motion.rate == pytest.approx(100.0 / speed)  # type: ignore[attr-defined]

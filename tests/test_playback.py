@@ -205,3 +205,46 @@ def test_the_log_writes_numpy_scalars_as_plain_numbers(tmp_path):
     telemetry.record(np.float64(0.5), np.float64(0.0), [np.float64(1.25)], [np.float32(0.5)])
     telemetry.write()
     assert log.read_text().splitlines()[1] == "0.5,0.0,1.25,0.5"
+
+
+@pytest.mark.parametrize(("speed", "end"), [(3.0, None), (4.0, 10.5), (1.3, 2.0), (1.0, 0.004)])
+def test_animation_times_land_on_the_end_when_the_span_is_not_a_whole_number_of_steps(speed, end):
+    """The last key is played (a step key at the end used to be skipped), every tick within half a step."""
+    opts = PlaybackOptions(rate=100, speed=speed, end=end)
+    times = animation_times(opts, 10.5)
+    step = opts.dt * speed
+    assert times[0] == 0.0 and times[-1] == (10.5 if end is None else end)
+    assert len(times) >= 2
+    for k, t in enumerate(times[:-1]):
+        assert abs(t - k * step) <= step / 2 + 1e-12
+    gaps = [b - a for a, b in zip(times, times[1:], strict=False)]
+    assert max(gaps) - min(gaps) < 1e-9, "evenly spaced: no short last tick"
+
+
+@pytest.mark.parametrize(
+    ("options", "duration", "field"),
+    [
+        (PlaybackOptions(start=20.0), 10.5, "--start"),
+        (PlaybackOptions(start=0.5), 0.0, "--start"),
+        (PlaybackOptions(rate=1e9), 10.5, "--rate/--speed/--loop"),
+        (PlaybackOptions(speed=1e-9), 10.5, "--rate/--speed/--loop"),
+        (PlaybackOptions(speed=1e-320), 10.5, "--rate/--speed/--loop"),
+        (PlaybackOptions(loops=10**9), 10.5, "--rate/--speed/--loop"),
+        (PlaybackOptions(loops=10**8), 0.0, "--rate/--speed/--loop"),
+    ],
+)
+def test_a_start_past_the_end_or_an_endless_run_is_an_input_error(options, duration, field):
+    from player.errors import InputError
+
+    with pytest.raises(InputError) as info:
+        animation_times(options, duration)
+    assert info.value.field == field
+
+
+def test_a_control_rate_too_low_to_limit_a_servo_is_an_input_error(robot3):
+    from player.errors import InputError
+    from player.playback import MIN_RATE_HZ
+
+    with pytest.raises(InputError, match="at least"):
+        PlaybackOptions(rate=MIN_RATE_HZ / 2).validate()
+    PlaybackOptions(rate=MIN_RATE_HZ).validate()

@@ -150,10 +150,11 @@ def prepare(args: argparse.Namespace, animation_path: str) -> Prepared:
         gravity_feedforward=args.gravity_feedforward,
     )
     options.validate()
-    # Pose tracks are compiled at the rate the animation clock is sampled: one table row per tick.
-    built = build_motion(animation, robot, options.rate * options.speed)
+    times = animation_times(options, animation.duration)  # bad --start or a run too long: before any IK
+    # Pose tracks are compiled at the rate the animation clock is sampled: one table row per tick, and ticks are
+    # dt * speed apart on that clock.
+    built = build_motion(animation, robot, options.rate / options.speed)
     frame = command_sampler(built.motion, robot, robot.home, options)
-    times = animation_times(options, built.motion.duration)
     violations = preflight(frame, robot.joints, times, options.dt)
     moving = moving_at_end(frame, robot.joints, times, options.dt)
     return Prepared(robot, animation_path, built.motion, options, violations, built.ik_report, moving)
