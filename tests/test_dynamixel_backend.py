@@ -539,3 +539,62 @@ def test_the_bus_vanishing_mid_run_is_one_communication_error(robot: Robot) -> N
             b.close()
         assert str(caught[0].message).count("Input/output error") == 1  # said once, not once per servo
         assert not b._lock.held
+
+
+_SIGTERM_DURING_OPEN = """
+import os, signal, sys
+from player.backends import dynamixel
+from player.robot import load_robot
+
+original = dynamixel.torque_on_where_it_stands
+
+def killed(bus, plan, *args):
+    result = original(bus, plan, *args)
+    if plan.servo_id == 3:
+        os.kill(os.getpid(), signal.SIGTERM)  # e.g. systemctl stop while the player connects
+    return result
+
+dynamixel.torque_on_where_it_stands = killed
+dynamixel.DynamixelBackend(load_robot(), port=sys.argv[1], latency_ms=5.0).open()
+"""
+
+
+def test_sigterm_during_open_still_leaves_the_bus_safe(emu: EmulatorHandle, robot: Robot) -> None:
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-c", _SIGTERM_DURING_OPEN, emu.port], capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode != 0 and "KeyboardInterrupt" in done.stderr  # not killed outright (-15)
+    for joint in robot.joints:
+        assert emu.register(joint.servo.id, "torque_enable") == 0, joint.name
+        assert emu.register(joint.servo.id, "bus_watchdog") == 0, joint.name
+
+
+def test_ctrl_c_during_close_waits_until_every_servo_is_safe(
+    emu: EmulatorHandle, robot: Robot, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import signal
+
+    from player.backends.servo_bus import ServoBus
+
+    b = backend(with_bus(robot, torque_off_on_close=True), emu)
+    b.open()
+    b.read()
+    original = ServoBus.write
+    calls = []
+
+    def hammered(self: ServoBus, servo_id: int, register: object, value: int, attempts: int = 3) -> None:
+        calls.append(servo_id)
+        if len(calls) == 1:
+            os.kill(os.getpid(), signal.SIGINT)  # the user presses Ctrl-C again while the player closes
+        original(self, servo_id, register, value, attempts)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(ServoBus, "write", hammered)
+    with pytest.raises(KeyboardInterrupt):
+        b.close()
+    monkeypatch.undo()
+    assert [emu.register(j.servo.id, "bus_watchdog") for j in robot.joints] == [0] * 6
+    assert [emu.register(j.servo.id, "torque_enable") for j in robot.joints] == [0] * 6
+    assert not b._lock.held

@@ -58,6 +58,7 @@ from player.backends.servo_setup import (
     find_servos,
     torque_on_where_it_stands,
 )
+from player.backends.signal_guard import signals_deferred, sigterm_raises
 from player.errors import (
     BackendError,
     CommunicationError,
@@ -154,21 +155,23 @@ class DynamixelBackend(Backend):
         """
         if self._bus is not None:
             return
-        self._lock.acquire()
-        names = {j.servo.id: j.name for j in self.robot.joints}
-        try:
-            self._bus = ServoBus(self.port_name, self.baud, names=names, latency_ms=self.latency_ms)
-            self._bus.open()
-            self._firmware = find_servos(self._bus, self._plans)
-            self._fast = self.robot.bus.fast_sync_read and all(
-                p.model.supports_fast_sync_read(self._firmware[p.servo_id]) for p in self._plans
-            )
-            self._check_hardware(self._ids)
-            self._configure()
-            self._last = self._read_once_at_open()
-        except BaseException:
-            self._abort_open()
-            raise
+        with sigterm_raises():  # a kill mid-connect must not leave torque on with the watchdog unarmed
+            self._lock.acquire()
+            names = {j.servo.id: j.name for j in self.robot.joints}
+            try:
+                self._bus = ServoBus(self.port_name, self.baud, names=names, latency_ms=self.latency_ms)
+                self._bus.open()
+                self._firmware = find_servos(self._bus, self._plans)
+                self._fast = self.robot.bus.fast_sync_read and all(
+                    p.model.supports_fast_sync_read(self._firmware[p.servo_id]) for p in self._plans
+                )
+                self._check_hardware(self._ids)
+                self._configure()
+                self._last = self._read_once_at_open()
+            except BaseException:
+                with signals_deferred():
+                    self._abort_open()
+                raise
 
     def close(self) -> None:
         """Disarm the watchdog, torque off if configured (else hold), close the port, release the lock.
@@ -178,6 +181,17 @@ class DynamixelBackend(Backend):
         bus = self._bus
         if bus is None:
             return
+        with signals_deferred():  # a Ctrl-C hammered during close waits until every servo is done
+            problems = self._make_safe(bus)
+            if problems:
+                warnings.warn(
+                    "dynamixel: the bus may not be safe after close: " + "; ".join(dict.fromkeys(problems)),
+                    PlayerWarning,
+                    stacklevel=2,
+                )
+
+    def _make_safe(self, bus: ServoBus) -> list[str]:
+        """Disarm every watchdog, torque off where configured, release the port; return what failed."""
         problems: list[str] = []
         try:
             if bus.is_open:
@@ -200,12 +214,7 @@ class DynamixelBackend(Backend):
                             problems.append(str(exc))
         finally:
             self._release()
-        if problems:
-            warnings.warn(
-                "dynamixel: the bus may not be safe after close: " + "; ".join(dict.fromkeys(problems)),
-                PlayerWarning,
-                stacklevel=2,
-            )
+        return problems
 
     def _abort_open(self) -> None:
         """A failed open leaves the bus as it found it, or safer: torque off and watchdog off where we set them."""

@@ -1,0 +1,69 @@
+"""Keep a signal from cutting a bus's connect or close in half.
+
+A servo bus is unsafe only in the middle of a sequence: torque on but the watchdog not yet armed, the watchdog
+disarmed on three servos of six. ``open()`` and ``close()`` of a backend are such sequences, and the command line
+installs its own handlers (smooth stop on SIGINT/SIGTERM) only *between* them. So:
+
+- :func:`sigterm_raises` (around a connect): SIGTERM with its default action would kill the process on the spot;
+  it raises KeyboardInterrupt instead, so the connect's cleanup runs (torque back off, watchdog disarmed).
+- :func:`signals_deferred` (around a close or a cleanup): SIGINT and SIGTERM wait until the bus is safe, then act
+  as they would have (KeyboardInterrupt, the handler that was installed, or the default action).
+
+Both do nothing outside the main thread (only it may set signal handlers).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import threading
+from collections.abc import Iterator
+from types import FrameType
+from typing import Any
+
+_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+def _raise_interrupt(signum: int, frame: FrameType | None) -> None:
+    raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def sigterm_raises() -> Iterator[None]:
+    """Within the block, a SIGTERM that would kill the process raises KeyboardInterrupt instead."""
+    if not _main_thread() or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        yield  # someone already handles SIGTERM (the CLI's smooth stop, a test harness)
+        return
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+@contextlib.contextmanager
+def signals_deferred() -> Iterator[None]:
+    """Within the block, SIGINT and SIGTERM are held; on leaving it they act as they would have."""
+    if not _main_thread():
+        yield
+        return
+    received: list[int] = []
+    previous: dict[int, Any] = {sig: signal.getsignal(sig) for sig in _SIGNALS}
+    for sig in _SIGNALS:
+        signal.signal(sig, lambda signum, frame: received.append(signum))
+    try:
+        yield
+    finally:
+        for number, old in previous.items():
+            signal.signal(number, old)
+        for signum in dict.fromkeys(received):
+            handler = previous[signum]
+            if callable(handler):
+                handler(signum, None)  # e.g. KeyboardInterrupt, or the CLI's stop request
+            elif handler is signal.SIG_DFL:
+                os.kill(os.getpid(), signum)  # the default action (SIGTERM: exit), now that the bus is safe
