@@ -180,3 +180,11 @@ def test_doctor_reports_a_servo_that_answers_ping_only_and_checks_the_rest(
     assert "servo 3 (elbow) XM430-W350 firmware 48 answers Ping but not Read" in captured.out
     assert captured.out.count("XM430-W350 firmware 48, return delay") == 5  # the others are still checked
     assert "SW + SR:" in captured.out
+
+
+def test_doctor_at_a_bad_baud_leaves_the_port_free(
+    emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["doctor", "--port", emu.port, "--baud", "123"]) == 2
+    assert "baud 123 is not supported" in capsys.readouterr().err
+    assert main(["scan", "--port", emu.port, "--ids", "1"]) == 0  # the lock was not left behind

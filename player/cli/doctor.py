@@ -132,9 +132,9 @@ def run(args: argparse.Namespace) -> int:
             f"echo 1 | sudo tee {sysfs}; for good: the udev rule in README.md (U2D2 section)",
         )
 
+    bus = ServoBus(args.port, baud, names={j.servo.id: j.name for j in robot.joints})  # checks the baud
     lock = PortLock(args.port)
     lock.acquire()
-    bus = ServoBus(args.port, baud, names={j.servo.id: j.name for j in robot.joints})
     try:
         bus.open()
         present: list[int] = []
