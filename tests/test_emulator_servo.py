@@ -425,3 +425,19 @@ def test_hardware_error_on_an_id_not_on_the_bus_is_refused() -> None:
     assert faults.drop == 0.0  # nothing changed
     faults.apply(parse_fault_spec("hw_error=13:overload"))
     assert bus.servo(13) is not None and bus.servo(13).hardware_error == HW_OVERLOAD  # type: ignore[union-attr]
+
+
+def test_an_xl330_cannot_be_emulated_at_4_5_mbps() -> None:
+    import dataclasses
+
+    robot = load_robot()
+    joints = list(robot.joints)
+    joints[4] = dataclasses.replace(joints[4], servo=dataclasses.replace(joints[4].servo, model="XL330-M288"))
+    robot = dataclasses.replace(robot, joints=tuple(joints))
+    plant = FakePlant([0.0] * 6)
+    with pytest.raises(
+        InputError, match=r"servo 5 \(wrist_roll\) is an XL330-M288, which cannot run at 4500000"
+    ):
+        EmulatedArm(robot, plant, now=0.0, baud=4_500_000)
+    arm = EmulatedArm(robot, plant, now=0.0, baud=4_000_000)
+    assert arm.servos[4].value("baud_rate") == 6

@@ -10,8 +10,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Protocol
 
+from player.errors import InputError
 from player.robot import Robot
-from sim.bus.registers import BAUD_RATES
+from sim.bus.registers import BAUD_RATES, MODELS
 from sim.bus.servo import Servo
 
 #: The longest physics step taken at once; a stalled emulator slows simulated time instead of jumping.
@@ -76,6 +77,13 @@ class EmulatedArm:
         self.plant = plant
         self.hand = hand
         code = baud_code(baud)
+        for joint in robot.joints:
+            spec = MODELS[joint.servo.model]
+            if code is not None and code > spec.baud_max:  # XL330: no 4.5 Mbps (Baud Rate 7)
+                raise InputError(
+                    f"servo {joint.servo.id} ({joint.name}) is an {spec.name}, which cannot run at {baud} bit/s",
+                    source="--baud",
+                )
         self._offsets = [j.servo.offset_rad for j in robot.joints]
         self._directions = [j.servo.direction for j in robot.joints]
         self.servos = tuple(Servo(j.servo.id, j.servo.model, now, code) for j in robot.joints)
