@@ -60,7 +60,11 @@ def load_model(robot: Robot) -> mujoco.MjModel:
     try:
         return mujoco.MjModel.from_xml_path(str(robot.model_path))
     except ValueError as exc:
-        raise RobotConfigError(f"cannot load the MJCF model: {exc}", source=str(robot.model_path)) from exc
+        # MuJoCo's message spans lines ("XML parse error 6:\nError=..."); the CLI promises one line.
+        problem = " ".join(str(exc).split())
+        raise RobotConfigError(
+            f"cannot load the MJCF model: {problem}", source=str(robot.model_path)
+        ) from exc
 
 
 def site_names(model: mujoco.MjModel) -> tuple[str, ...]:

@@ -126,6 +126,12 @@ def compile_pose_tracks(
     solvers: dict[str, IKSolver] = {}
     owner: dict[str, str] = {}
     for site in poses:
+        if not known_sites:
+            raise AnimationError(
+                f"unknown site {site!r}; the robot model {robot.model_path} has no named sites",
+                source=source,
+                field=f"poses.{site}",
+            )
         if site not in known_sites:
             raise UnknownNameError("site", site, known_sites, source=source, field=f"poses.{site}")
         solver = IKSolver(

@@ -12,6 +12,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
+import yaml
 from scipy.spatial.transform import Rotation
 
 from player.animation import load_animation, parse_animation
@@ -410,3 +411,37 @@ def test_two_pose_tracks_sharing_joints_is_an_error(gripper_robot):
     with pytest.raises(AnimationError) as info:
         compile_pose_tracks(parse_animation(doc, "two.yaml"), gripper_robot, 100.0)
     assert "'tool'" in str(info.value) and "'camera'" in str(info.value)
+
+
+def _robot_with_model(tmp_path, mjcf: str):
+    (tmp_path / "arm.xml").write_text(mjcf)
+    text = (configs_dir() / "robots" / "sim_arm.yaml").read_text()
+    (tmp_path / "robot.yaml").write_text(text.replace("model: ../../sim/scene.xml", "model: arm.xml"))
+    return load_robot(tmp_path / "robot.yaml")
+
+
+POSE_ONLY = "version: 1\nposes: {tool: {keys: [{t: 0, position: [0.17, 0, 0.09], quat: [0, 0, 1, 0]}]}}"
+
+
+def test_a_broken_mjcf_is_a_one_line_robot_error(tmp_path, capsys):
+    from player.cli import main
+
+    _robot_with_model(tmp_path, "<mujoco><worldbody><body")
+    (tmp_path / "a.yaml").write_text(POSE_ONLY)
+    code = main(["sample", str(tmp_path / "a.yaml"), "--joints", "--robot", str(tmp_path / "robot.yaml")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1, err  # MuJoCo's message spanned three lines
+    assert "arm.xml: cannot load the MJCF model: XML parse error" in err
+
+
+def test_a_model_without_sites_says_so(tmp_path):
+    robot = _robot_with_model(
+        tmp_path,
+        '<mujoco><worldbody><body><joint name="base"/><geom size="0.1"/></body></worldbody></mujoco>',
+    )
+    animation = parse_animation(yaml.safe_load(POSE_ONLY), "a.yaml")
+    with pytest.raises(
+        AnimationError,
+        match=r"^a\.yaml: poses\.tool: unknown site 'tool'; the robot model .*arm\.xml has no named sites$",
+    ):
+        compile_pose_tracks(animation, robot, 100.0)
