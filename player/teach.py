@@ -182,8 +182,12 @@ class TeachSession:
             raise InputError(f"expected a positive rate (Hz), found {rate_hz}", field="--rate")
         if duration_s is not None and not duration_s > 0:
             raise InputError(f"expected a positive duration (s), found {duration_s}", field="--duration")
-        if spacing_s is not None and not spacing_s > 0:
-            raise InputError(f"expected a positive spacing (s), found {spacing_s}", field="--spacing")
+        if spacing_s is not None and not (math.isfinite(spacing_s) and spacing_s >= 10.0**-DECIMALS):
+            # Key times are written to DECIMALS places: a finer spacing would repeat them (an unloadable take).
+            raise InputError(
+                f"expected a finite spacing of at least {10.0**-DECIMALS:g} s, found {spacing_s}",
+                field="--spacing",
+            )
         if not tolerance_deg > 10.0**-DECIMALS:
             raise InputError(
                 f"expected a tolerance > 0.0001 degree, found {tolerance_deg}", field="--tolerance"
@@ -398,7 +402,7 @@ def _valid_animation(text: str, out: Path) -> str:
     except AnimationError as exc:
         where = f"{exc.field}: " if exc.field else ""
         raise InputError(
-            f"the take would not be a valid animation ({where}{exc.problem}); nothing written",
+            f"the take would not be a valid animation ({where}{exc.problem}); the take is not written",
             source=str(out),
         ) from None
     return text

@@ -655,3 +655,13 @@ def test_recover_refuses_a_journal_that_would_give_an_unloadable_take(tmp_path, 
     with pytest.raises(InputError, match="the take would not be a valid animation .*" + message):
         recover(path, tmp_path / "take.yaml")
     assert path.exists() and not (tmp_path / "take.yaml").exists()
+
+
+@pytest.mark.parametrize("spacing", [math.inf, 1e-5, 0.0])
+def test_a_spacing_the_take_cannot_hold_is_refused_before_teaching(spacing):
+    # --spacing 1e-5 recorded a whole take whose key times repeat at 4 decimals (the take was refused at the
+    # end); --spacing inf captured nothing.
+    backend = HandBackend(FakeClock(), _motion)
+    with pytest.raises(InputError, match=r"expected a finite spacing of at least 0\.0001 s") as info:
+        TeachSession(backend, ROBOT, None, "x.yaml", mode="keyframes", spacing_s=spacing, duration_s=1.0)
+    assert info.value.field == "--spacing"
