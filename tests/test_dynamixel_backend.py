@@ -598,3 +598,20 @@ def test_ctrl_c_during_close_waits_until_every_servo_is_safe(
     assert [emu.register(j.servo.id, "bus_watchdog") for j in robot.joints] == [0] * 6
     assert [emu.register(j.servo.id, "torque_enable") for j in robot.joints] == [0] * 6
     assert not b._lock.held
+
+
+def test_persistent_crc_corruption_is_named_as_such_not_as_silent_servos(
+    emu: EmulatorHandle, robot: Robot
+) -> None:
+    b = backend(robot, emu, dt=0.01)
+    with b:
+        b.read()
+        emu.set_faults("corrupt=1")  # every reply arrives with a bad CRC: noise on the line
+        with pytest.raises(CommunicationError) as info:
+            for _ in range(20):
+                b.send(list(robot.home))
+                b.read()
+        emu.set_faults("corrupt=0")
+    message = str(info.value)
+    assert "replies corrupt (bad CRC" in message and "servo 6 (wrist_yaw)" in message
+    assert "not answering" not in message

@@ -59,6 +59,9 @@ _RESULTS = {
     COMM_PORT_BUSY: "port busy",
 }
 
+#: The text of a reply that arrived with a bad CRC (or cut short), as :func:`describe_result` gives it.
+REPLY_CORRUPT = _RESULTS[COMM_RX_CORRUPT]
+
 
 #: How long an unacknowledged write waits for a status packet it did not ask for: the longest Return Delay Time
 #: (508 us) plus the packet's wire time at the slowest baud (11 bytes at 9600 baud: 11.5 ms) would be safe;
@@ -117,6 +120,8 @@ class ServoBus:
         self.packet_handler: Any = PacketHandler(2.0)
         #: IDs whose status packets carried the Alert bit since the caller last cleared this set.
         self.alerts: set[int] = set()
+        #: Why the last :meth:`ping` that failed got no answer, e.g. ``no reply (timeout)`` or ``corrupt reply``.
+        self.last_ping_failure = ""
         if self.port.getCFlagBaud(baud) <= 0:
             raise InputError(
                 f"baud {baud} is not supported by dynamixel-sdk (it accepts 9600 ... 4000000; 4.5 Mbps is not)",
@@ -192,7 +197,8 @@ class ServoBus:
     # -- acknowledged single-servo access ----------------------------------------------------------------
 
     def ping(self, servo_id: int, attempts: int = 2) -> Ping | None:
-        """Ping one servo; None when no valid reply came back after ``attempts`` tries."""
+        """Ping one servo; None when no valid reply came back after ``attempts`` tries (why: ``last_ping_failure``)."""
+        self.last_ping_failure = "no reply"
         for _ in range(attempts):
             packet = [0] * 10
             packet[PKT_ID] = servo_id
@@ -200,8 +206,10 @@ class ServoBus:
             packet[PKT_INSTRUCTION] = INST_PING
             reply = self._sdk(self.packet_handler.txRxPacket, self.port, packet)
             if reply is None:
+                self.last_ping_failure = "short reply"
                 continue
             rx, result, error = reply
+            self.last_ping_failure = describe_result(result) if result != COMM_SUCCESS else "malformed reply"
             # Reply params after the error byte: model number L, H, firmware version (EM protocol2 Ping).
             if result == COMM_SUCCESS and len(rx) >= PKT_PARAMETER0 + 4 + 2 and rx[PKT_ID] == servo_id:
                 self._note_error(servo_id, error)

@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from player.backends.control_table import HARDWARE_ERROR_STATUS, decode_hardware_error
-from player.backends.servo_bus import ServoBus, SyncReadFailure
+from player.backends.servo_bus import REPLY_CORRUPT, ServoBus, SyncReadFailure
 from player.backends.servo_setup import ServoPlan
 from player.errors import CommunicationError, PlayerError, ServoHardwareError
 
@@ -30,9 +30,14 @@ def diagnose_read_failure(
         failure: The last failed sync read.
         ticks: How many ticks failed in a row (for the message).
     """
-    silent = [p for p in plans if bus.ping(p.servo_id) is None]
+    silent: list[ServoPlan] = []
+    # They answer, but every reply arrives corrupt (bad CRC): noise on the line, not a cut cable.
+    garbled: list[ServoPlan] = []
     for plan in plans:
-        if plan in silent:
+        if bus.ping(plan.servo_id) is None:
+            (garbled if bus.last_ping_failure == REPLY_CORRUPT else silent).append(plan)
+    for plan in plans:
+        if plan in silent or plan in garbled:
             continue
         try:
             status = bus.read(plan.servo_id, HARDWARE_ERROR_STATUS, attempts=1)
@@ -40,11 +45,16 @@ def diagnose_read_failure(
             continue
         if status:
             return hardware_error(plan, status)
-    if silent:
-        who = ", ".join(bus.describe(p.servo_id) for p in silent)
-        return CommunicationError(
-            f"{ticks} consecutive failed reads ({failure.reason}); not answering: {who}"
-        )
+    if silent or garbled:
+        parts = []
+        if silent:
+            parts.append("not answering: " + ", ".join(bus.describe(p.servo_id) for p in silent))
+        if garbled:
+            parts.append(
+                "replies corrupt (bad CRC: check cabling, power and termination): "
+                + ", ".join(bus.describe(p.servo_id) for p in garbled)
+            )
+        return CommunicationError(f"{ticks} consecutive failed reads ({failure.reason}); {'; '.join(parts)}")
     who = ", ".join(bus.describe(i) for i in failure.missing)
     return CommunicationError(
         f"{ticks} consecutive failed reads ({failure.reason}) for {who}; every servo still answers pings "
