@@ -17,7 +17,8 @@ JSON Lines (one JSON value per line, UTF-8):
   key before it.
 
 Durability: the journal is flushed and ``os.fsync``-ed whenever ``sync_interval_s`` (default 0.25 s, at most 0.5
-s) of clock time has passed since the last sync (checked on each append) and on close. A crash can tear the last
+s) of clock time has passed since the last sync (checked on each append and, through :meth:`TakeJournal.sync_if_due`,
+on each tick of the recorder) and on close. A crash can tear the last
 line; :func:`read_journal` drops a torn last line and reports it. Final files are written with
 :func:`write_atomic` (temporary file in the same folder, fsync, ``os.replace``), and a journal is deleted only
 after the final take is on disk.
@@ -138,6 +139,7 @@ class TakeJournal:
         self._sync_interval_s = sync_interval_s
         self.syncs = 0
         self.appended = 0
+        self._dirty = False
         try:
             self._file: IO[str] | None = open(self.path, "x", encoding="utf-8")  # noqa: SIM115 (lifecycle object)
         except FileExistsError:
@@ -180,15 +182,17 @@ class TakeJournal:
                 raise ValueError(f"expected {len(self.joints)} positions, got {len(positions)}")
             values = [float(p) if math.isfinite(p) else None for p in positions]
         self._file.write(json.dumps([float(t), *values, int(bool(dropped))]) + "\n")
+        self._dirty = True
         self.appended += 1
-        self._sync_if_due()
+        self.sync_if_due()
 
     def undo(self) -> None:
         """Record that the last key was taken back (keyframe mode)."""
         if self._file is None:
             raise ValueError("the journal is closed")
         self._file.write('{"undo": 1}\n')
-        self._sync_if_due()
+        self._dirty = True
+        self.sync_if_due()
 
     def sync(self) -> None:
         """Flush Python's buffer and ``os.fsync`` the file now."""
@@ -197,6 +201,7 @@ class TakeJournal:
         self._file.flush()
         os.fsync(self._file.fileno())
         self._last_sync = self._clock()
+        self._dirty = False
         self.syncs += 1
 
     def close(self) -> None:
@@ -215,8 +220,13 @@ class TakeJournal:
         self.path.unlink(missing_ok=True)
         fsync_directory(self.path.parent)
 
-    def _sync_if_due(self) -> None:
-        if self._clock() - self._last_sync >= self._sync_interval_s:
+    def sync_if_due(self) -> None:
+        """Sync when something is written but not yet synced and ``sync_interval_s`` has passed.
+
+        Appends call it; a recorder calls it on every tick as well, so that a line written just after a sync
+        (a key captured, then none for a while) reaches the disk within the interval and not at the next append.
+        """
+        if self._dirty and self._clock() - self._last_sync >= self._sync_interval_s:
             self.sync()
 
     def __enter__(self) -> TakeJournal:

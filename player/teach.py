@@ -332,6 +332,7 @@ class TeachSession:
                         journal.append(key_t, positions)
                         keys.append(key_t)
                         event = "key"
+            journal.sync_if_due()  # a key captured just after a sync must not wait for the next one
             if self._on_status is not None:
                 self._on_status(TeachStatus(t, self.joints, present, len(keys), samples, dropped, event))
             if self.duration_s is not None and t >= self.duration_s:

@@ -665,3 +665,33 @@ def test_a_spacing_the_take_cannot_hold_is_refused_before_teaching(spacing):
     with pytest.raises(InputError, match=r"expected a finite spacing of at least 0\.0001 s") as info:
         TeachSession(backend, ROBOT, None, "x.yaml", mode="keyframes", spacing_s=spacing, duration_s=1.0)
     assert info.value.field == "--spacing"
+
+
+def test_a_key_reaches_the_disk_within_half_a_second_even_when_no_other_key_follows(tmp_path):
+    # The journal synced only when something was appended: a key captured 0.05 s after a sync stayed in
+    # Python's buffer until the next key, however long that took, and a kill lost it.
+    clock = FakeClock()
+    backend = HandBackend(clock, _motion)
+    pending = [(0.30, "\n"), (0.35, "\n"), (3.0, "q")]
+
+    def poll(timeout_s: float) -> str | None:
+        elapsed = clock() - 100.0
+        if pending and pending[0][0] <= elapsed + timeout_s:
+            at, key = pending.pop(0)
+            clock.now = max(clock.now, 100.0 + at)
+            return key
+        clock.sleep(timeout_s)
+        return None
+
+    journal = journal_path_for(tmp_path / "take.yaml")
+    late = []
+
+    def on_status(status):
+        on_disk = journal.read_bytes().count(b"\n") - 1  # lines after the header, as a kill would leave them
+        if status.elapsed_s > 0.35 + 0.5 + 0.02 and on_disk < 2:
+            late.append((status.elapsed_s, on_disk))
+
+    result = _session(backend, clock, tmp_path, mode="keyframes", on_status=on_status).run(poll)
+    assert result.stop_reason == "q"
+    assert late == []
+    assert len(load_animation(tmp_path / "take.yaml").tracks["base"].curve.keys) == 2
