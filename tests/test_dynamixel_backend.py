@@ -615,3 +615,18 @@ def test_persistent_crc_corruption_is_named_as_such_not_as_silent_servos(
     message = str(info.value)
     assert "replies corrupt (bad CRC" in message and "servo 6 (wrist_yaw)" in message
     assert "not answering" not in message
+
+
+def test_reopening_after_a_fault_plays_again(emu: EmulatorHandle, robot: Robot) -> None:
+    b = backend(robot, emu, dt=0.01)
+    with b:
+        b.read()
+        emu.remove_servo(4)
+        with pytest.raises(CommunicationError):
+            for _ in range(20):
+                b.send(list(robot.home))
+                b.read()
+        emu.restore_servo(4)  # the cable is plugged back in
+    with b:  # the same backend, connected again
+        b.send(list(b.read().positions))
+        b.read()

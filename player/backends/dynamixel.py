@@ -157,6 +157,11 @@ class DynamixelBackend(Backend):
             return
         with sigterm_raises():  # a kill mid-connect must not leave torque on with the watchdog unarmed
             self._lock.acquire()
+            # A new connection starts clean: a fault of an earlier one must not refuse this one's goals.
+            self._fault = None
+            self._first_send = True
+            self._consecutive_failures = 0
+            self._check_after_failure = False
             names = {j.servo.id: j.name for j in self.robot.joints}
             try:
                 self._bus = ServoBus(self.port_name, self.baud, names=names, latency_ms=self.latency_ms)
