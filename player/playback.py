@@ -44,8 +44,8 @@ class PlaybackOptions:
         loops: How many times to play the [start, end] span.
         start: Animation time to start from (s).
         end: Animation time to end at (s); None means the animation's duration.
-        lead_s: Per-joint lead (s, robot order): each joint's setpoint is sampled that much ahead, to cancel the
-            servo's lag. None for no lead.
+        lead_s: Per-joint lead (s of wall-clock time, robot order): each joint's setpoint is sampled that much
+            ahead, to cancel the servo's lag; on the animation clock that is ``lead_s * speed``. None for no lead.
         end_pose: ``hold`` (keep the last frame) or ``home`` (ramp to the robot's home pose).
         gravity_feedforward: Offset the animated joints' setpoints by the servo's gravity sag (see
             :mod:`player.gravity`).
@@ -97,7 +97,9 @@ def command_sampler(
     Joints the motion does not drive hold ``hold``. The pre-flight check and the playback loop use this same
     sampler, so what is checked is what is sent.
     """
-    frame: Callable[[float], list[float]] = RobotFrame(motion, robot, hold=hold, lead_s=options.lead_s)
+    # The servo's lag is wall-clock time; the animation clock runs `speed` times as fast.
+    lead = None if options.lead_s is None else [lead * options.speed for lead in options.lead_s]
+    frame: Callable[[float], list[float]] = RobotFrame(motion, robot, hold=hold, lead_s=lead)
     if options.gravity_feedforward:
         from player.gravity import GravityFeedforward, compensated
 
@@ -244,8 +246,11 @@ class Playback:
             tick = ticker.wait()
             k = tick.number
             missed += tick.missed
-            if self._stop_requested and tail_kind != "stop":
-                stopped = True
+            # Out of time to settle on the final setpoint (a clamped jump the filter is still catching up on):
+            # stop where the filter is, at its acceleration limit, rather than end the run at speed.
+            out_of_time = tail is not None and k - tail_k0 >= len(tail) + settle_ticks
+            if (self._stop_requested or out_of_time) and tail_kind != "stop":
+                stopped = stopped or self._stop_requested
                 tail = stop_ramp(safety.positions, safety.velocities, joints, dt)
                 tail_kind, tail_t0, tail_k0 = "stop", last_t, k
                 final = tail[-1] if tail else list(safety.positions)
@@ -299,7 +304,7 @@ class Playback:
             worst_lateness_s=worst,
             stopped=stopped,
             clamps={j.name: c for j, c in zip(joints, safety.clamp_counts, strict=True) if c},
-            tracking=telemetry.tracking(dt),
+            tracking=telemetry.tracking(dt, start=t_start),
             backend_stats=backend.stats(),
         )
 

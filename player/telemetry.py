@@ -98,12 +98,18 @@ class Telemetry:
                     cells += [repr(float(c)), repr(float(m))]
                 f.write(",".join(cells) + "\n")
 
-    def tracking(self, dt: float) -> list[JointTracking]:
-        """Per-joint tracking error and lag over the animation part of the run (t >= 0)."""
+    def tracking(self, dt: float, start: float = 0.0) -> list[JointTracking]:
+        """Per-joint tracking error and lag over the animation part of the run (t >= ``start``).
+
+        Args:
+            dt: The control period (s).
+            start: The animation time the animation part starts at (``--start``); the soft-start ramp before
+                it is left out.
+        """
         if not self.times:
             return []
         t = np.asarray(self.times)
-        keep = t >= -1e-12
+        keep = t >= start - 1e-12
         cmd = np.asarray(self.commands, dtype=float)[keep]
         meas = np.asarray(self.measured, dtype=float)[keep]
         targets = [x for x, k in zip(self.targets, keep, strict=True) if k]

@@ -248,3 +248,60 @@ def test_a_control_rate_too_low_to_limit_a_servo_is_an_input_error(robot3):
     with pytest.raises(InputError, match="at least"):
         PlaybackOptions(rate=MIN_RATE_HZ / 2).validate()
     PlaybackOptions(rate=MIN_RATE_HZ).validate()
+
+
+@pytest.mark.parametrize("speed", [0.5, 2.0])
+def test_lead_is_servo_lag_in_wall_time_so_it_scales_with_speed(robot3, speed):
+    """At speed 2 the animation clock runs twice as fast, so a 30 ms servo lag is 60 ms of animation."""
+    motion = SineMotion(robot3.joint_names, duration=6.0, amp=0.3, freq=0.4)
+    base, _, _ = _play(robot3, motion, PlaybackOptions(speed=speed), motion.positions(0.0))
+    lag = base.tracking[0].lag_s
+    opts = PlaybackOptions(speed=speed, lead_s=(lag,) * 3)
+    led, _, tel = _play(robot3, motion, opts, motion.positions(lag * speed))
+    i = tel.times.index(next(t for t in tel.times if t >= 1.0))
+    assert tel.commands[i] == pytest.approx(motion.positions(tel.times[i] + lag * speed), abs=1e-9)
+    assert led.tracking[0].rms_error_vs_target < base.tracking[0].rms_error / 3
+
+
+class JumpAtTheEnd:
+    """Holds 0 until its last key, then a jump far beyond what a slow joint covers in the settle time."""
+
+    joint_names = ("j0", "j1", "j2")
+    duration = 1.0
+
+    def positions(self, t):
+        return [1.5 if t >= self.duration else 0.0, 0.0, 0.0]
+
+
+@pytest.mark.parametrize("end_pose", ["hold", "home"])
+def test_a_clamped_jump_still_being_caught_up_on_when_the_settle_time_runs_out_ends_at_rest(end_pose):
+    robot = make_robot(3, vel_deg=20, acc_deg=100)  # 86 deg at 20 deg/s: longer than the 2 s settle time
+    opts = PlaybackOptions(rate=100, end_pose=end_pose)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        summary, backend, _ = _play(robot, JumpAtTheEnd(), opts, [0.0, 0.0, 0.0])
+    cmds = [[0.0] * 3, [0.0] * 3, *backend.sent]
+    for k in range(2, len(cmds)):
+        for j, spec in enumerate(robot.joints):
+            v1 = (cmds[k - 1][j] - cmds[k - 2][j]) / opts.dt
+            v2 = (cmds[k][j] - cmds[k - 1][j]) / opts.dt
+            assert abs(v2) <= spec.velocity_limit * (1 + 1e-9)
+            assert abs(v2 - v1) <= spec.acceleration_limit * opts.dt * (1 + 1e-6) + 1e-9
+    assert (cmds[-1][0] - cmds[-2][0]) / opts.dt == pytest.approx(0.0, abs=1e-9), "at rest when the run ends"
+    assert not summary.stopped, "nobody asked for a stop"
+
+
+def test_tracking_with_a_start_time_leaves_the_soft_start_ramp_out(robot3):
+    import numpy as np
+
+    motion = SineMotion(robot3.joint_names, duration=4.0)
+    opts = PlaybackOptions(rate=100, start=2.5)
+    summary, _, tel = _play(robot3, motion, opts, [-1.0, 1.2, 0.0])
+    t = np.asarray(tel.times)
+    ramp = t < 2.5
+    assert ramp.sum() > 10 and np.all(t[ramp] > 0), "a ramp long enough to matter, all of it at t > 0"
+    cmd, meas = np.asarray(tel.commands), np.asarray(tel.measured)
+    for j, tr in enumerate(summary.tracking):
+        err = meas[~ramp, j] - cmd[~ramp, j]
+        assert tr.rms_error == pytest.approx(float(np.sqrt(np.mean(err**2))), rel=1e-12)
+        assert tr.max_error == pytest.approx(float(np.max(np.abs(err))), rel=1e-12)
