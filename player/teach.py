@@ -392,6 +392,21 @@ def animation_text(tracks: dict[str, list[list[float]]], comment: Sequence[str] 
     return "".join(f"# {line}\n" for line in comment) + body
 
 
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.resolve() == b.resolve() or (b.exists() and os.path.samefile(a, b))
+    except OSError:
+        return False
+
+
+def _write(path: Path, text: str) -> None:
+    """Write a take's file atomically; a folder that is missing or not writable is bad input, not a crash."""
+    try:
+        write_atomic(path, text)
+    except OSError as exc:
+        raise InputError(f"cannot write: {exc.strerror or exc}", source=str(path)) from None
+
+
 def _valid_animation(text: str, out: Path) -> str:
     """``text`` if it loads as an animation; otherwise an error, before anything is written or deleted.
 
@@ -421,6 +436,8 @@ def write_take(
         InputError: When no sample holds a position for some joint.
     """
     out = Path(out_path)
+    if out.is_dir():  # checked before the raw take is written beside it
+        raise InputError("is a folder; expected a file name for the take", source=str(out))
     dropped = sum(s.dropped for s in samples)
     duration = samples[-1].t if samples else 0.0
     if header.mode == "keyframes":
@@ -440,11 +457,11 @@ def write_take(
         comment = [
             f"Taught with `player teach` on {header.robot} ({header.start_wall_time}): {len(samples)} keys."
         ]
-        write_atomic(out, _valid_animation(animation_text(tracks, comment), out))
+        _write(out, _valid_animation(animation_text(tracks, comment), out))
         kept = sum(len(keys) for keys in tracks.values())
         return TakeFiles(out, None, kept, len(samples), 0, 0.0, duration)
     raw_path = raw_path_for(out)
-    write_atomic(raw_path, raw_take_csv(header, samples))
+    _write(raw_path, raw_take_csv(header, samples))
     times = [s.t for s in samples]
     columns = {name: [math.degrees(s.positions[j]) for s in samples] for j, name in enumerate(header.joints)}
     for name, column in columns.items():
@@ -459,7 +476,7 @@ def write_take(
         f"{len(samples)} samples ({dropped} dropped) reduced to {reduction.keys_kept} keys; worst deviation "
         f"{reduction.worst_deviation:.3f} deg from the raw take ({raw_path.name}), tolerance {tolerance_deg} deg.",
     ]
-    write_atomic(out, _valid_animation(animation_text(tracks, comment), out))
+    _write(out, _valid_animation(animation_text(tracks, comment), out))
     return TakeFiles(
         out, raw_path, reduction.keys_kept, len(samples), dropped, reduction.worst_deviation, duration
     )
@@ -479,6 +496,13 @@ def recover(
     Raises:
         InputError: When the journal is unreadable or holds no sample.
     """
+    out, journal = Path(out_path), Path(journal_path)
+    if journal.exists() and any(_same_file(journal, path) for path in (out, raw_path_for(out))):
+        # The take would be written over the journal, which is then deleted: both would be lost.
+        raise InputError(
+            f"--out {out} would overwrite the journal being recovered; choose another name",
+            source=str(journal),
+        )
     contents = read_journal(journal_path)
     if not contents.samples:
         raise InputError("the journal holds no sample; nothing to recover", source=str(journal_path))

@@ -695,3 +695,38 @@ def test_a_key_reaches_the_disk_within_half_a_second_even_when_no_other_key_foll
     assert result.stop_reason == "q"
     assert late == []
     assert len(load_animation(tmp_path / "take.yaml").tracks["base"].curve.keys) == 2
+
+
+def _continuous_journal(tmp_path, name="take.yaml.journal"):
+    from player.take_journal import TakeJournal
+
+    path = tmp_path / name
+    with TakeJournal(path, robot="sim_arm", joints=("base",), rate_hz=100.0) as journal:
+        for i in range(100):
+            journal.append(i / 100, [math.sin(i / 30)])
+    return path
+
+
+@pytest.mark.parametrize("out", ["take.yaml.journal", "./take.yaml.journal"])
+def test_recover_refuses_to_write_the_take_over_its_journal(tmp_path, out, monkeypatch):
+    # The take was written over the journal, which was then deleted: both lost.
+    monkeypatch.chdir(tmp_path)
+    journal = _continuous_journal(tmp_path)
+    before = journal.read_bytes()
+    with pytest.raises(InputError, match="would overwrite the journal being recovered"):
+        recover(journal, out)
+    assert journal.read_bytes() == before
+
+
+@pytest.mark.parametrize("out", ["missing/take.yaml", "folder"])
+def test_recover_into_a_missing_folder_or_onto_a_folder_is_one_line_exit_2(tmp_path, capsys, out):
+    from player.cli import main
+
+    (tmp_path / "folder").mkdir()
+    journal = _continuous_journal(tmp_path)
+    code = main(["teach", "--recover", str(journal), "--out", str(tmp_path / out)])  # tracebacks before
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1, err
+    assert ("cannot write" if out.startswith("missing") else "is a folder") in err
+    assert journal.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["folder", "take.yaml.journal"]
