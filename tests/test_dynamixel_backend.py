@@ -630,3 +630,33 @@ def test_reopening_after_a_fault_plays_again(emu: EmulatorHandle, robot: Robot) 
     with b:  # the same backend, connected again
         b.send(list(b.read().positions))
         b.read()
+
+
+def test_a_hardware_error_while_a_joint_comes_back_is_named_at_once(
+    emu: EmulatorHandle, robot: Robot, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from player.backends import dynamixel
+
+    # The shoulder starts at 15 deg (home), outside these limits: it comes back slowly at connect...
+    joints = list(robot.joints)
+    joints[1] = dataclasses.replace(joints[1], upper=math.radians(5.0))
+    narrow = dataclasses.replace(robot, joints=tuple(joints))
+    original = dynamixel.torque_on_where_it_stands
+
+    def overloaded(bus: object, plan: object, *args: object) -> tuple[int, int]:
+        result = original(bus, plan, *args)  # type: ignore[arg-type]
+        if plan.servo_id == 2:  # type: ignore[attr-defined]
+            emu.raise_hardware_error(2, "overload")  # ...and overloads on the way (blocked by something)
+        return result
+
+    monkeypatch.setattr(dynamixel, "torque_on_where_it_stands", overloaded)
+    start = time.monotonic()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PlayerWarning)
+        with pytest.raises(
+            ServoHardwareError, match=r"servo 2 \(shoulder\) reported a hardware error: overload"
+        ):
+            backend(narrow, emu).open()
+    assert time.monotonic() - start < dynamixel.RETURN_TIMEOUT_S / 2
+    assert all(emu.register(j.servo.id, "torque_enable") == 0 for j in robot.joints)
+    assert all(emu.register(j.servo.id, "bus_watchdog") == 0 for j in robot.joints)

@@ -173,6 +173,8 @@ class DynamixelBackend(Backend):
                 self._check_hardware(self._ids)
                 self._configure()
                 self._last = self._read_once_at_open()
+                if self._bus.alerts:  # a servo that failed while being configured is refused now
+                    self._check_hardware(sorted(self._bus.alerts))
             except BaseException:
                 with signals_deferred():
                     self._abort_open()
@@ -299,6 +301,8 @@ class DynamixelBackend(Backend):
                 near = abs(bus.read(servo_id, PRESENT_POSITION) - goal) <= RETURN_TOLERANCE_PULSES
                 if near or bus.read(servo_id, MOVING) == 0:
                     del pending[servo_id]
+            if bus.alerts:  # e.g. overload against an obstacle: say so now, not "did not come back" later
+                self._check_hardware(sorted(bus.alerts))
         for servo_id in goals:
             clear_profile(bus, servo_id)
         if pending:
