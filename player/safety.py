@@ -86,7 +86,7 @@ def preflight(
         v = [(q[j] - prev[j]) / dt for j in range(n)] if prev is not None else None
         a = [(v[j] - prev_v[j]) / dt for j in range(n)] if (v is not None and prev_v is not None) else None
         for j, spec in enumerate(joints):
-            if q[j] > spec.upper + _EPS:
+            if q[j] > spec.upper + _EPS or q[j] != q[j]:  # NaN is no position at all
                 _add(found[j], spec.name, "position", t, q[j], spec.upper, dt)
             elif q[j] < spec.lower - _EPS:
                 _add(found[j], spec.name, "position", t, q[j], spec.lower, dt)
@@ -217,6 +217,10 @@ class SafetyFilter:
                         vel[j] = (target - q) / dt
                         out[j] = target
                         continue
+            # NaN (a failed solve, a bad input) passes every comparison: keep to the last goal, never send it.
+            invalid = target != target
+            if invalid:
+                target = previous_goal[j]
             goal = lo if target < lo else hi if target > hi else target
             # Track the goal's own speed plus a correction for the error left by earlier limiting; the
             # correction is capped at the speed from which the error can be closed at 70% of a_max, so that a
@@ -256,14 +260,16 @@ class SafetyFilter:
                 limited = v_prev - dv
             if in_sync and limited == v and goal == target:
                 q_new = goal  # within limits: passed through exactly
+                if invalid:
+                    self._report(j, math.nan, q_new)
             else:
                 q_new = q + limited * dt
                 if q_new > hi:
                     q_new = hi
                 elif q_new < lo:
                     q_new = lo
-                if goal != target or abs(q_new - target) > 1e-9:
-                    self._report(j, target, q_new)
+                if invalid or goal != target or abs(q_new - target) > 1e-9:
+                    self._report(j, math.nan if invalid else target, q_new)
             vel[j] = (q_new - q) / dt
             out[j] = q_new
         return list(out)

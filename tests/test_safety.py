@@ -155,3 +155,32 @@ def test_moving_at_end_names_joints_that_reach_their_last_key_at_speed():
     assert found[0].speed == pytest.approx(math.radians(30))
     assert found[0].overshoot == pytest.approx(math.radians(30) ** 2 / (2 * math.radians(500)))
     assert "j0 is still moving at 30.0 deg/s" in found[0].describe()
+
+
+def test_a_nan_target_is_never_sent_and_is_reported():
+    """NaN compares false with both limits, so it used to slip through every clamp and out of the process."""
+    robot = make_robot(2, vel_deg=100, acc_deg=500)
+    f = SafetyFilter(robot.joints, DT, [0.0, 0.0])
+    prev, prev_v = [0.0, 0.0], [0.0, 0.0]
+    targets = [[0.5 * math.sin(k * DT), 0.2] for k in range(100)]
+    for k in (10, 11, 50):
+        targets[k][0] = math.nan
+    with pytest.warns(UserWarning, match="j0: setpoint limited"):
+        for target in targets:
+            cmd = f.apply(target)
+            for j, spec in enumerate(robot.joints):
+                assert spec.lower <= cmd[j] <= spec.upper
+                v = (cmd[j] - prev[j]) / DT
+                assert abs(v) <= spec.velocity_limit * (1 + 1e-9)
+                assert abs(v - prev_v[j]) <= spec.acceleration_limit * DT * (1 + 1e-6) + 1e-9
+                prev_v[j] = v
+            prev = cmd
+    assert f.clamp_counts[0] >= 3
+
+
+def test_preflight_lists_a_nan_setpoint_as_a_position_violation():
+    robot = make_robot(1)
+    found = preflight(
+        lambda t: [math.nan if 0.1 <= t < 0.15 else 0.0], robot.joints, [k * DT for k in range(30)], DT
+    )
+    assert [v.kind for v in found] == ["position"] and found[0].start == pytest.approx(0.1)
