@@ -327,6 +327,8 @@ def _parse_header(raw: bytes, source: str) -> JournalHeader:
     joints = doc.get("joints")
     if not isinstance(joints, list) or not joints or not all(isinstance(j, str) for j in joints):
         raise InputError("header: expected a list of joint names", source=source, field="line 1")
+    if len(set(joints)) != len(joints):  # the take would keep one of the columns and silently drop the other
+        raise InputError(f"header: a joint name repeats in {joints!r}", source=source, field="line 1")
     for name in ("start_unix_s", "rate_hz"):
         if name in doc and not _is_number(doc[name]):
             raise InputError(

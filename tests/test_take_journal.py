@@ -252,3 +252,15 @@ def test_non_finite_positions_read_as_failed_reads(tmp_path):
         handle.write("[0.05, NaN, Infinity, -Infinity, 0]\n")
     sample = read_journal(path).samples[-1]
     assert sample.t == 0.05 and all(math.isnan(p) for p in sample.positions)
+
+
+def test_a_header_repeating_a_joint_name_is_an_input_error(tmp_path):
+    path = tmp_path / "t.journal"
+    _write(path, 5)
+    lines = path.read_text().splitlines(keepends=True)
+    header = json.loads(lines[0])
+    header["joints"] = ["shoulder", "elbow", "shoulder"]
+    lines[0] = json.dumps(header) + "\n"
+    path.write_text("".join(lines))
+    with pytest.raises(InputError, match=r"line 1: header: a joint name repeats"):
+        read_journal(path)
