@@ -63,10 +63,12 @@ _RESULTS = {
 REPLY_CORRUPT = _RESULTS[COMM_RX_CORRUPT]
 
 
-#: How long an unacknowledged write waits for a status packet it did not ask for: the longest Return Delay Time
-#: (508 us) plus the packet's wire time at the slowest baud (11 bytes at 9600 baud: 11.5 ms) would be safe;
-#: at the speeds the player runs (>= 57600 baud) 3 ms covers it.
-UNACKNOWLEDGED_SETTLE_MS = 3.0
+#: How long an unacknowledged write waits for a status packet it did not ask for, beyond the wire time of the
+#: request and of the reply at the bus's baud rate: the longest Return Delay Time (508 us; the factory value is
+#: 500 us) plus a margin for the host waking up. At 57600 baud (the factory rate) the wire time alone is 4.2 ms.
+UNACKNOWLEDGED_SETTLE_MS = 1.5
+#: Bytes on the wire of a write (12 + its data) and of its status reply (11).
+_WRITE_AND_STATUS_BYTES = 12 + 11
 
 
 def describe_result(result: int) -> str:
@@ -290,7 +292,8 @@ class ServoBus:
         # The servo may answer after all (Status Return Level 2), up to the longest Return Delay Time (508 us)
         # plus wire and adapter latency later: let that reply arrive and drop it, or the next request would
         # take it for its own answer (a read would then return another register's value).
-        time.sleep((UNACKNOWLEDGED_SETTLE_MS + 2.0 * self.port.latency_ms) / 1000.0)
+        wire_ms = (_WRITE_AND_STATUS_BYTES + register.size) * self.port.tx_time_per_byte
+        time.sleep((wire_ms + UNACKNOWLEDGED_SETTLE_MS + 2.0 * self.port.latency_ms) / 1000.0)
         self._sdk(self.port.clearPort)
 
     # -- sync transfers -----------------------------------------------------------------------------------
