@@ -245,3 +245,14 @@ def test_robot_without_joints_and_unknown_joints_are_one_line_exit_2(capsys, tmp
     code, _, err = run_sample(capsys, str(path), "--joints")
     assert code == 2 and err.count("\n") == 1
     assert "tracks.jaw: unknown joint 'jaw'; expected one of: base, shoulder" in err
+
+
+@pytest.mark.parametrize("command", ["sample", "plot"])
+def test_out_naming_the_animation_itself_is_refused_and_the_file_kept(capsys, mixed, command, monkeypatch):
+    # `player sample take.yaml --out take.yaml` replaced the animation with its CSV (plot: with a PNG).
+    monkeypatch.chdir(mixed.parent)
+    before = mixed.read_bytes()
+    code = main([command, str(mixed), "--out", f"./{mixed.name}"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "--out: is the animation being read" in err, err
+    assert mixed.read_bytes() == before

@@ -42,6 +42,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
 
 def run(args: argparse.Namespace) -> int:
     """Load the animation and draw the figure."""
+    from player.cli.sample import refuse_overwriting_input
+
+    refuse_overwriting_input(args.out, args.animation)
     animation = load_animation(args.animation)
     from player import plotting  # matplotlib is heavy: import only when plotting
 

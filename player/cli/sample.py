@@ -74,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
     rate = check_rate(args.rate)
     if args.robot is not None and not args.joints:
         raise InputError("applies only with --joints", field="--robot")
+    refuse_overwriting_input(args.out, args.animation)
     animation = load_animation(args.animation)
     row_count(animation, rate)  # fail before writing anything
     if args.joints:
@@ -115,6 +116,22 @@ def _joint_writer(animation: Animation, rate: float, robot_path: str | None) -> 
             writer.writerow([repr(t), *(repr(positions[i]) for i in order)])
 
     return write
+
+
+def refuse_overwriting_input(out: str | None, animation: str) -> None:
+    """Fail when ``--out`` names the animation file itself (it would be replaced by the output).
+
+    Raises:
+        InputError: Naming ``--out``.
+    """
+    if out is None:
+        return
+    try:
+        same = Path(out).resolve() == Path(animation).resolve() or Path(out).samefile(animation)
+    except OSError:
+        same = False
+    if same:
+        raise InputError(f"is the animation being read ({animation}); choose another file", field="--out")
 
 
 def check_rate(rate: float) -> float:
