@@ -662,18 +662,18 @@ def test_a_hardware_error_while_a_joint_comes_back_is_named_at_once(
     assert all(emu.register(j.servo.id, "bus_watchdog") == 0 for j in robot.joints)
 
 
-def test_an_unacknowledged_write_waits_out_its_stray_reply_at_57600_baud() -> None:
-    # At the factory 57600 baud a 1-byte write and its reply take 4.2 ms on the wire plus the factory 500 us
-    # Return Delay Time: a stray reply arriving after the next request went out would be taken for its answer
-    # (here: a refused write would pass as acknowledged).
+def test_an_unacknowledged_write_waits_out_its_stray_reply_at_a_slow_baud() -> None:
+    # A 1-byte write and its reply take 24 bytes of wire time (4.2 ms at the factory 57600 baud, 25 ms at 9600)
+    # plus the factory 500 us Return Delay Time: a stray reply arriving after the next request went out would
+    # be taken for its answer (here: a refused write would pass as acknowledged).
     from player.backends.control_table import STATUS_RETURN_LEVEL, TORQUE_ENABLE
     from player.backends.servo_bus import ServoBus
 
-    with start_emulator(baud=57600) as emu:
-        bus = ServoBus(emu.port, 57600, latency_ms=0.5)
+    with start_emulator(baud=9600) as emu:
+        bus = ServoBus(emu.port, 9600)
         bus.open()
         try:
-            for _ in range(3):
+            for _ in range(5):
                 bus.write_unacknowledged(1, STATUS_RETURN_LEVEL, 2)  # the servo answers it after all
                 with pytest.raises(CommunicationError, match="refused Torque Enable = 2: Data Range Error"):
                     bus.write(1, TORQUE_ENABLE, 2)

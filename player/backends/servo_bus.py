@@ -66,7 +66,7 @@ REPLY_CORRUPT = _RESULTS[COMM_RX_CORRUPT]
 #: How long an unacknowledged write waits for a status packet it did not ask for, beyond the wire time of the
 #: request and of the reply at the bus's baud rate: the longest Return Delay Time (508 us; the factory value is
 #: 500 us) plus a margin for the host waking up. At 57600 baud (the factory rate) the wire time alone is 4.2 ms.
-UNACKNOWLEDGED_SETTLE_MS = 1.5
+UNACKNOWLEDGED_SETTLE_MS = 2.0
 #: Bytes on the wire of a write (12 + its data) and of its status reply (11).
 _WRITE_AND_STATUS_BYTES = 12 + 11
 
