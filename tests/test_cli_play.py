@@ -249,3 +249,20 @@ def test_pose_tracks_are_solved_once_per_tick_on_the_animation_clock(tmp_path, s
     )
     prepared = prepare(args, str(_write(tmp_path, POSE_TRACK)))
     assert prepared.motion.rate == pytest.approx(100.0 / speed)  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["play", str(ANIMATIONS / "wave.yaml"), "--rate", "abc"],
+        ["play", str(ANIMATIONS / "wave.yaml"), "--end-pose", "nowhere"],
+        ["check", str(ANIMATIONS / "wave.yaml"), "--loop", "1.5"],
+        ["play"],
+        ["bogus"],
+    ],
+)
+def test_options_argparse_rejects_are_one_line_errors_too(capsys, args):
+    with pytest.raises(SystemExit) as info:
+        main(args)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert info.value.code == 2 and len(err) == 1 and ": error: " in err[0], err

@@ -13,6 +13,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from player.errors import InputError, PlayerError, PlayerWarning
 
@@ -59,9 +60,20 @@ def check_writable(path: str, option: str) -> None:
         raise InputError("is a folder; expected a file name", source=path, field=option)
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line, like every other bad-input error (exit 2).
+
+    argparse prints the whole usage block before the message; ``--help`` still shows it.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``<prog>: error: <message>`` alone and exit 2."""
+        self.exit(2, f"{self.prog}: error: {message}; see `{self.prog} --help`\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser with every subcommand registered."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="player",
         description=DESCRIPTION,
         epilog=EPILOG,
