@@ -308,7 +308,13 @@ def ramp(
         already agree within :data:`POSE_TOLERANCE_RAD`.
     """
     distances = [abs(g - s) for s, g in zip(start, goal, strict=True)]
-    if max(distances, default=0.0) < POSE_TOLERANCE_RAD:
+    # Already there: no ramp, unless the motion that follows starts moving faster than one tick at the
+    # acceleration limit reaches from rest; then the ramp is a run-up (back a little, then forward) so that the
+    # motion is not started with a jump in speed.
+    run_up = end_velocity is not None and any(
+        abs(v) > 0.5 * spec.acceleration_limit * dt for v, spec in zip(end_velocity, joints, strict=True)
+    )
+    if max(distances, default=0.0) < POSE_TOLERANCE_RAD and not run_up:
         return []
     duration = 0.0
     for d, spec in zip(distances, joints, strict=True):
@@ -319,11 +325,14 @@ def ramp(
         )
     n = max(1, math.ceil(duration / dt - 1e-9))
     if end_velocity is not None and any(abs(v) > 1e-12 for v in end_velocity):
-        while n * dt <= 30.0:
-            points = _hermite_ramp(start, goal, end_velocity, n, dt)
+        m = n  # the quintic below keeps its own (shortest) duration if no cubic is found
+        while m * dt <= 30.0:
+            points = _hermite_ramp(start, goal, end_velocity, m, dt)
             if _within_limits(start, points, end_velocity, joints, dt, margin):
                 return points
-            n = max(n + 1, math.ceil(n * 1.15))
+            m = max(m + 1, math.ceil(m * 1.15))
+    if max(distances, default=0.0) < POSE_TOLERANCE_RAD:
+        return []  # a run-up that does not fit within the limits: start from rest (the filter limits the rest)
     points = []
     for k in range(1, n + 1):
         s = k / n

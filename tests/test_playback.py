@@ -305,3 +305,35 @@ def test_tracking_with_a_start_time_leaves_the_soft_start_ramp_out(robot3):
         err = meas[~ramp, j] - cmd[~ramp, j]
         assert tr.rms_error == pytest.approx(float(np.sqrt(np.mean(err**2))), rel=1e-12)
         assert tr.max_error == pytest.approx(float(np.max(np.abs(err))), rel=1e-12)
+
+
+class StartsMoving:
+    """Starts at 0.5 rad/s from the first frame and comes to rest at its end."""
+
+    joint_names = ("j0", "j1", "j2")
+    duration = 2.0
+
+    def positions(self, t):
+        t = min(max(t, 0.0), self.duration)
+        return [0.3 + 0.5 * t * (1 - t / self.duration) ** 2, -0.2, 0.0]
+
+
+def test_a_motion_that_starts_moving_from_the_present_pose_gets_a_run_up(robot3, recwarn):
+    """Standing on the first frame used to mean no ramp, and the first tick's jump in speed was limited: the
+    animation played was not the one checked."""
+    motion = StartsMoving()
+    summary, backend, tel = _play(robot3, motion, PlaybackOptions(rate=100), motion.positions(0.0))
+    assert tel.times[0] < 0, "a run-up before t = 0"
+    for t, cmd in zip(tel.times, tel.commands, strict=True):
+        if 0 <= t <= motion.duration:
+            assert cmd == pytest.approx(motion.positions(t), abs=1e-9)
+    assert summary.clamps == {}
+    assert not [w for w in recwarn if "safety filter" in str(w.message)]
+    prev, prev_v = motion.positions(0.0), [0.0] * 3
+    for cmd in backend.sent:
+        for j, spec in enumerate(robot3.joints):
+            v = (cmd[j] - prev[j]) / 0.01
+            assert spec.lower <= cmd[j] <= spec.upper
+            assert abs(v - prev_v[j]) <= spec.acceleration_limit * 0.01 * (1 + 1e-6)
+            prev_v[j] = v
+        prev = cmd

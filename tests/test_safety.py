@@ -184,3 +184,27 @@ def test_preflight_lists_a_nan_setpoint_as_a_position_violation():
         lambda t: [math.nan if 0.1 <= t < 0.15 else 0.0], robot.joints, [k * DT for k in range(30)], DT
     )
     assert [v.kind for v in found] == ["position"] and found[0].start == pytest.approx(0.1)
+
+
+def test_ramp_is_a_run_up_when_already_there_but_the_motion_starts_moving():
+    robot = make_robot(2, vel_deg=100, acc_deg=500)
+    points = ramp([0.1, 0.2], [0.1, 0.2], robot.joints, DT, end_velocity=[0.6, 0.0])
+    assert points and points[-1] == pytest.approx([0.1, 0.2])
+    assert min(p[0] for p in points) < 0.1, "backs up first"
+    # arrives at the motion's speed; slow enough a start (half a tick at the limit) needs no run-up
+    assert (points[-1][0] - points[-2][0]) / DT == pytest.approx(0.6, rel=0.1)  # a secant of the cubic
+    assert ramp([0.1, 0.2], [0.1, 0.2], robot.joints, DT, end_velocity=[0.01, 0.0]) == []
+
+
+def test_the_quintic_fallback_keeps_its_own_duration():
+    """When no cubic arriving at the motion's speed fits (here: the speed points out of the limit it sits on),
+    the quintic is as short as it would be without an end speed, not the 30 s the search gave up at."""
+    robot = make_robot(1, vel_deg=100, acc_deg=500)
+    upper = robot.joints[0].upper
+    start, goal = [upper - 0.3], [upper]
+    plain = ramp(start, goal, robot.joints, DT)
+    with_speed = ramp(start, goal, robot.joints, DT, end_velocity=[1.5])
+    assert len(with_speed) == len(plain) and [p[0] for p in with_speed] == pytest.approx(
+        [p[0] for p in plain]
+    )
+    assert ramp(goal, goal, robot.joints, DT, end_velocity=[1.5]) == [], "no run-up past the limit: none"
