@@ -462,7 +462,9 @@ def write_take(
         return TakeFiles(out, None, kept, len(samples), 0, 0.0, duration)
     raw_path = raw_path_for(out)
     _write(raw_path, raw_take_csv(header, samples))
-    times = [s.t for s in samples]
+    # Key times count from the first sample: a take starts at t = 0 where its first pose was read. (Measured
+    # stamps start a few ms after the session clock; a gap there would read as a hold, then a sudden start.)
+    times = [s.t - samples[0].t for s in samples]
     columns = {name: [math.degrees(s.positions[j]) for s in samples] for j, name in enumerate(header.joints)}
     for name, column in columns.items():
         if not any(math.isfinite(v) for v in column):

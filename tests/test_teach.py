@@ -493,8 +493,9 @@ def test_continuous_teach_through_the_emulator_then_replay(tmp_path, capsys):
         # 1. The take is the hand's motion: within the encoder step (0.088 deg) plus a few ms of clock offset.
         hand_deg = np.degrees([hand.tracks[name].position_rad(x) for x in t])
         assert np.nanmax(np.abs(raw[f"{name}_deg"] - hand_deg)) < 0.5, name  # NaN: a failed read
-        # 2. The reduced curve stays within the tolerance of the raw take, with far fewer keys.
-        curve_deg = np.degrees([take.tracks[name].position_rad(x) for x in t])
+        # 2. The reduced curve stays within the tolerance of the raw take, with far fewer keys (key times
+        #    count from the first sample).
+        curve_deg = np.degrees([take.tracks[name].position_rad(x - t[0]) for x in t])
         assert np.nanmax(np.abs(curve_deg - raw[f"{name}_deg"])) <= 0.3 + 1e-9
         assert len(take.tracks[name].curve.keys) < 0.25 * t.size
     # 3. Replay on the sim arm (soft start, limits, telemetry): the measured path follows the taught one.
@@ -505,7 +506,7 @@ def test_continuous_teach_through_the_emulator_then_replay(tmp_path, capsys):
         for label, log in (("plain", plain), ("lead", lead)):
             window = (log["t"] >= 0) & (log["t"] <= t[-1])
             ok = np.isfinite(raw[f"{name}_deg"])
-            taught = np.interp(log["t"][window], t[ok], raw[f"{name}_deg"][ok])
+            taught = np.interp(log["t"][window], t[ok] - t[0], raw[f"{name}_deg"][ok])
             errors[label] = np.degrees(log[f"{name}.measured"][window]) - taught
         ok = np.isfinite(raw[f"{name}_deg"])
         max_bound, rms_bound = _lag_bounds(name, t[ok], raw[f"{name}_deg"][ok])
@@ -647,7 +648,7 @@ def test_recover_leaves_a_key_without_a_position_out_of_that_joint_only(tmp_path
     ("mode", "rows", "message"),
     [
         ("keyframes", [(0.5, [0.1, 0.2]), (0.50001, [0.2, 0.3])], "expected a time greater than 0.5"),
-        ("continuous", [(-1.0 + i / 100, [0.1, 0.1 * i]) for i in range(20)], "expected a time >= 0 s"),
+        ("keyframes", [(-1.0, [0.1, 0.2]), (0.5, [0.2, 0.3])], "expected a time >= 0 s"),
     ],
 )
 def test_recover_refuses_a_journal_that_would_give_an_unloadable_take(tmp_path, mode, rows, message):
@@ -655,6 +656,15 @@ def test_recover_refuses_a_journal_that_would_give_an_unloadable_take(tmp_path, 
     with pytest.raises(InputError, match="the take would not be a valid animation .*" + message):
         recover(path, tmp_path / "take.yaml")
     assert path.exists() and not (tmp_path / "take.yaml").exists()
+
+
+def test_a_continuous_take_starts_at_its_first_sample(tmp_path):
+    # Key times count from the first sample, wherever the session clock stood when it was read.
+    path = _journal_with(tmp_path, "continuous", [(-1.0 + i / 100, [0.1, 0.1 * i]) for i in range(20)])
+    recover(path, tmp_path / "take.yaml")
+    curve = load_animation(tmp_path / "take.yaml").tracks["elbow"].curve
+    assert curve.times[0] == 0.0 and curve.times[-1] == pytest.approx(0.19)
+    assert curve.position(0.1) == pytest.approx(math.degrees(1.0), abs=0.3)
 
 
 @pytest.mark.parametrize("spacing", [math.inf, 1e-5, 0.0])
