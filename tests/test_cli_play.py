@@ -133,6 +133,7 @@ def test_bad_options_are_one_line_errors(tmp_path, capsys):
         ["--speed", "-1"],
         ["--lead", "soon"],
         ["--backend", "dynamixel", "--fast"],
+        ["--fast", "--rt-priority", "500"],
         ["--rate", "1e-300"],
         ["--rate", "1e9"],
         ["--speed", "1e-9"],

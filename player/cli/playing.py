@@ -301,6 +301,8 @@ def run_playback(args: argparse.Namespace, prepared: Prepared) -> int:
     from player.telemetry import Telemetry
 
     refuse_if_unsafe(prepared, args.clamp)
+    if args.rt_priority is not None and not 1 <= args.rt_priority <= 99:  # with --fast too: bad input is bad
+        raise InputError(f"expected a priority from 1 to 99, found {args.rt_priority}", field="--rt-priority")
     if args.log is not None:
         check_writable(args.log, "--log")
     for moving in prepared.moving_at_end:
