@@ -267,3 +267,18 @@ def test_options_argparse_rejects_are_one_line_errors_too(capsys, args):
         main(args)
     err = capsys.readouterr().err.strip().splitlines()
     assert info.value.code == 2 and len(err) == 1 and ": error: " in err[0], err
+
+
+@pytest.mark.parametrize("speed", [1.0, 3.2, 1e9])
+def test_the_pose_table_reaches_the_end_of_the_animation_at_any_speed(tmp_path, speed):
+    """At speed 3.2 the table used to stop at 1.984 s of a 2 s track, and at a huge speed at 0 s: the last pose
+    was never commanded."""
+    import argparse
+
+    from player.cli.playing import prepare
+
+    args = argparse.Namespace(
+        robot=None, rate=100.0, speed=speed, loop=1, start=0.0, end=None, lead=None, gravity_feedforward=False
+    )
+    prepared = prepare(args, str(_write(tmp_path, POSE_TRACK)))
+    assert prepared.motion.times[-1] == pytest.approx(2.0, abs=1e-12)  # type: ignore[attr-defined]

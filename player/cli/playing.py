@@ -152,8 +152,12 @@ def prepare(args: argparse.Namespace, animation_path: str) -> Prepared:
     options.validate()
     times = animation_times(options, animation.duration)  # bad --start or a run too long: before any IK
     # Pose tracks are compiled at the rate the animation clock is sampled: one table row per tick, and ticks are
-    # dt * speed apart on that clock.
-    built = build_motion(animation, robot, options.rate / options.speed)
+    # dt * speed apart on that clock, evened out to a whole number over the animation so that the last row lands
+    # on its end (a table stopping short of the end never reaches the last pose).
+    rate = options.rate / options.speed
+    if animation.duration > 0:
+        rate = max(1, round(animation.duration * rate)) / animation.duration
+    built = build_motion(animation, robot, rate)
     frame = command_sampler(built.motion, robot, robot.home, options)
     violations = preflight(frame, robot.joints, times, options.dt)
     moving = moving_at_end(frame, robot.joints, times, options.dt)
