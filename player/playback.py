@@ -112,7 +112,8 @@ def animation_times(options: PlaybackOptions, duration: float) -> list[float]:
     """The animation time sampled at each tick of the animation phase, over all loops.
 
     Ticks are ``dt`` apart in wall time, so ``dt * speed`` apart on the animation clock; each loop runs from
-    ``start`` to ``end`` inclusive (the last tick lands exactly on ``end``). When the span is not a whole number
+    ``start`` to ``end`` inclusive (the last tick lands exactly on ``end``; a further loop continues from the
+    tick after ``start``, so a cyclic animation runs through the seam at its own speed). When the span is not a whole number
     of steps, the steps of a loop are evened out to span / round(span / step), so no tick is more than half a
     step from its nominal time and the last key is still played.
 
@@ -138,7 +139,9 @@ def animation_times(options: PlaybackOptions, duration: float) -> list[float]:
         )
     n = max(1, round(steps)) if span > 0 else 0
     one_loop = [start + span * k / n for k in range(n)] + [end]
-    return one_loop * options.loops
+    # Each further loop starts one step after its start: the tick on ``end`` is also where a cyclic animation
+    # (last frame = first) begins again, and sending it twice would stall the motion for a tick at the seam.
+    return one_loop + one_loop[1:] * (options.loops - 1) if n else one_loop * options.loops
 
 
 @dataclass(frozen=True)

@@ -40,7 +40,10 @@ def _play(robot, motion, options, initial, stop_at=None, log=None):
 def test_animation_times_cover_start_to_end_inclusive_at_scaled_steps():
     opts = PlaybackOptions(rate=100, speed=2.0, loops=2, start=0.5)
     times = animation_times(opts, 1.5)
-    assert times[0] == 0.5 and times[50] == 1.5 and len(times) == 102
+    assert times[0] == 0.5 and times[50] == 1.5 and len(times) == 101
+    assert times[51] == pytest.approx(
+        0.52
+    )  # the second loop goes on from the tick after start: no repeated tick
     assert times[1] - times[0] == pytest.approx(0.02)
 
 
@@ -337,3 +340,19 @@ def test_a_motion_that_starts_moving_from_the_present_pose_gets_a_run_up(robot3,
             assert abs(v - prev_v[j]) <= spec.acceleration_limit * 0.01 * (1 + 1e-6)
             prev_v[j] = v
         prev = cmd
+
+
+def test_a_cyclic_animation_loops_through_its_seam_without_a_stall(robot3):
+    """Last frame = first frame, moving at the seam: looping must not repeat that frame (a one-tick stall)."""
+    from player.safety import preflight
+
+    class Cycle:
+        joint_names = robot3.joint_names
+        duration = 2.0
+
+        def positions(self, t):
+            return [0.5 * math.sin(math.pi * t) for _ in range(3)]  # period 2 s, 90 deg/s at the seam
+
+    opts = PlaybackOptions(rate=100, loops=3)
+    times = animation_times(opts, 2.0)
+    assert preflight(Cycle().positions, robot3.joints, times, opts.dt) == []
