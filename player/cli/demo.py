@@ -34,5 +34,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run `player demo`."""
     path = str(configs_dir() / "animations" / "demo.yaml")
-    print(f"playing {path} on the simulated arm (Ctrl-C stops smoothly)")
+    if not args.quiet:
+        print(f"playing {path} on the simulated arm (Ctrl-C stops smoothly)")
     return run_playback(args, prepare(args, path))
