@@ -36,11 +36,14 @@ class BarycentricPolynomial:
         # from underflowing or overflowing, which made every sample NaN.
         log_w = -np.sum(np.log(np.abs(diff)), axis=1)
         w = np.prod(np.sign(diff), axis=1) * np.exp(log_w - np.max(log_w))
-        d = (w[None, :] / w[:, None]) / diff
-        np.fill_diagonal(d, 0.0)
-        np.fill_diagonal(d, -d.sum(axis=1))
-        y = np.array(values, dtype=float)
-        dy = d @ y
+        # Keys too close for finite derivatives overflow here; the curve's own finiteness check then reports
+        # them as one error, so numpy's warnings would only repeat it.
+        with np.errstate(over="ignore", invalid="ignore"):
+            d = (w[None, :] / w[:, None]) / diff
+            np.fill_diagonal(d, 0.0)
+            np.fill_diagonal(d, -d.sum(axis=1))
+            y = np.array(values, dtype=float)
+            dy = d @ y
         self._x = x
         self._w = w
         self._y = (y, dy, d @ dy)
