@@ -7,7 +7,7 @@ inputs layered on a clip will be motions too.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 from player.errors import AnimationError, UnknownNameError
@@ -125,11 +125,14 @@ class BuiltMotion(NamedTuple):
     ik_report: IKReport | None
 
 
-def build_motion(animation: Animation, robot: Robot, rate: float) -> BuiltMotion:
+def build_motion(
+    animation: Animation, robot: Robot, rate: float, progress: Callable[[int], None] | None = None
+) -> BuiltMotion:
     """Turn an animation into a motion for ``robot``: joint tracks directly, pose tracks compiled by IK.
 
     Pose tracks are solved at the control rate before anything moves; the report lists unreachable targets and
-    branch flips (the caller decides whether to refuse).
+    branch flips (the caller decides whether to refuse). ``progress`` is told how many pose samples have been
+    solved, now and then (see :func:`player.kinematics.compile_pose_tracks`).
 
     Raises:
         UnknownNameError: A joint track names a joint the robot does not have (the message lists them).
@@ -146,7 +149,7 @@ def build_motion(animation: Animation, robot: Robot, rate: float) -> BuiltMotion
     if animation.poses:
         from player.kinematics import compile_pose_tracks
 
-        compiled = compile_pose_tracks(animation, robot, rate)
+        compiled = compile_pose_tracks(animation, robot, rate, progress=progress)
         parts.append(compiled)
         report = compiled.report
     if not parts:

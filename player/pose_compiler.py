@@ -8,7 +8,7 @@ the caller decides (the CLI refuses to play unless told to clamp).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,6 +27,8 @@ from player.ik_solver import (
 )
 from player.robot import Robot
 
+#: Samples between two progress reports.
+PROGRESS_EVERY = 1000
 #: Iteration cap of the first (cold) solve of a track, and the number of extra seeds tried when it fails.
 COLD_ITERATIONS = 200
 COLD_SEEDS = 24
@@ -93,6 +95,7 @@ def compile_pose_tracks(
     initial: Sequence[float] | None = None,
     position_tolerance: float = POSITION_TOLERANCE,
     orientation_tolerance: float = ORIENTATION_TOLERANCE,
+    progress: Callable[[int], None] | None = None,
 ) -> CompiledPoses:
     """Solve every pose track of ``animation`` at ``t = k / rate`` for ``k = 0 .. round(duration * rate)``.
 
@@ -107,6 +110,8 @@ def compile_pose_tracks(
         initial: Start configuration for the first solve, all robot joints in robot order (rad).
         position_tolerance: IK tolerance (m).
         orientation_tolerance: IK tolerance (rad).
+        progress: Called now and then with the number of samples solved since the last call (for a progress
+            bar; the total is ``len(animation.poses) * (round(duration * rate) + 1)``).
 
     Returns:
         The joint table over the chain joints and the report (which may list problems; this does not raise).
@@ -171,7 +176,7 @@ def compile_pose_tracks(
     for site, solver in solvers.items():
         columns = [joint_names.index(n) for n in solver.joint_names]
         q, p_err, o_err, ok = _solve_track(
-            poses[site], solver, rate, count, [start[n] for n in solver.joint_names]
+            poses[site], solver, rate, count, [start[n] for n in solver.joint_names], progress
         )
         table[:, columns] = q
         np.maximum(pos_err, p_err, out=pos_err)
@@ -195,7 +200,12 @@ def compile_pose_tracks(
 
 
 def _solve_track(
-    track: Any, solver: IKSolver, rate: float, count: int, initial: list[float]
+    track: Any,
+    solver: IKSolver,
+    rate: float,
+    count: int,
+    initial: list[float],
+    progress: Callable[[int], None] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Solve one pose track warm-started sample by sample; returns (q, position error, orientation error, ok)."""
     q = np.zeros((count, len(solver.joint_names)))
@@ -212,6 +222,10 @@ def _solve_track(
         p_err[k] = result.position_error
         o_err[k] = result.orientation_error
         ok[k] = result.converged
+        if progress is not None and k % PROGRESS_EVERY == PROGRESS_EVERY - 1:
+            progress(PROGRESS_EVERY)
+    if progress is not None and count % PROGRESS_EVERY:
+        progress(count % PROGRESS_EVERY)
     return q, p_err, o_err, ok
 
 

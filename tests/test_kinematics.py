@@ -445,3 +445,15 @@ def test_a_model_without_sites_says_so(tmp_path):
         match=r"^a\.yaml: poses\.tool: unknown site 'tool'; the robot model .*arm\.xml has no named sites$",
     ):
         compile_pose_tracks(animation, robot, 100.0)
+
+
+def test_compile_reports_progress_summing_to_every_sample():
+    from player.animation import load_animation
+    from player.kinematics import compile_pose_tracks
+    from player.robot import configs_dir, load_robot
+
+    animation = load_animation(configs_dir() / "animations" / "pose_demo.yaml")
+    counts: list[int] = []
+    compiled = compile_pose_tracks(animation, load_robot(), 250.0, progress=counts.append)
+    assert sum(counts) == len(animation.poses) * len(compiled.table)
+    assert len(counts) > 1  # reported along the way, not only at the end

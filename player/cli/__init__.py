@@ -11,7 +11,8 @@ import importlib
 import os
 import sys
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import NoReturn
 
@@ -69,6 +70,23 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         """Print ``<prog>: error: <message>`` alone and exit 2."""
         self.exit(2, f"{self.prog}: error: {message}; see `{self.prog} --help`\n")
+
+
+#: Pose samples from which solving them earns a progress bar (about half a second of IK).
+PROGRESS_MIN_SAMPLES = 20_000
+
+
+@contextmanager
+def ik_progress(poses: int, duration: float, rate: float) -> Iterator[Callable[[int], None] | None]:
+    """A tqdm progress bar on stderr for compiling pose tracks, when on a terminal and the work is long."""
+    total = poses * (round(duration * rate) + 1)
+    if total < PROGRESS_MIN_SAMPLES or not sys.stderr.isatty():
+        yield None
+        return
+    from tqdm import tqdm
+
+    with tqdm(total=total, unit="pose", desc="solving pose tracks (IK)", file=sys.stderr, leave=False) as bar:
+        yield bar.update
 
 
 def build_parser() -> argparse.ArgumentParser:

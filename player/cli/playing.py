@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
 
-from player.cli import check_writable
+from player.cli import check_writable, ik_progress
 from player.errors import InputError, LimitViolationError, PlayerWarning
 from player.ik_report import IKReport
 from player.motion import Motion, build_motion
@@ -157,7 +157,8 @@ def prepare(args: argparse.Namespace, animation_path: str) -> Prepared:
     rate = options.rate / options.speed
     if animation.duration > 0:
         rate = max(1, round(animation.duration * rate)) / animation.duration
-    built = build_motion(animation, robot, rate)
+    with ik_progress(len(animation.poses), animation.duration, rate) as progress:
+        built = build_motion(animation, robot, rate, progress)
     frame = command_sampler(built.motion, robot, robot.home, options)
     violations = preflight(frame, robot.joints, times, options.dt)
     moving = moving_at_end(frame, robot.joints, times, options.dt)

@@ -95,11 +95,13 @@ def run(args: argparse.Namespace) -> int:
 
 def _joint_writer(animation: Animation, rate: float, robot_path: str | None) -> Callable[[TextIO], None]:
     """Resolve the animation for the robot (IK for pose tracks) and return a function writing the joint CSV."""
+    from player.cli import ik_progress
     from player.motion import build_motion
     from player.robot import load_robot
 
     robot = load_robot(robot_path)
-    built = build_motion(animation, robot, rate)
+    with ik_progress(len(animation.poses), animation.duration, rate) as progress:
+        built = build_motion(animation, robot, rate, progress)
     if built.ik_report is not None:
         for line in built.ik_report.lines():
             print(f"warning: {line}", file=sys.stderr)
