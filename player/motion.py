@@ -54,6 +54,10 @@ class TrackMotion:
         """Return the track positions (rad) at ``t``."""
         return [position(t) * scale for position, scale in self._evaluators]
 
+    def positions_at(self, times: Sequence[float]) -> list[float]:
+        """Return each track's position (rad) at its own time (``times[k]`` for track ``k``)."""
+        return [position(t) * scale for (position, scale), t in zip(self._evaluators, times, strict=True)]
+
 
 class CombinedMotion:
     """Several motions over disjoint joints, sampled together.
@@ -76,6 +80,25 @@ class CombinedMotion:
         for part in self._parts:
             out.extend(part.positions(t))
         return out
+
+    def positions_at(self, times: Sequence[float]) -> list[float]:
+        """Return each joint's position (rad) at its own time, in :attr:`joint_names` order."""
+        out: list[float] = []
+        start = 0
+        for part in self._parts:
+            end = start + len(part.joint_names)
+            out.extend(sample_each(part, times[start:end]))
+            start = end
+        return out
+
+
+def sample_each(motion: Motion, times: Sequence[float]) -> list[float]:
+    """Joint ``k`` of ``motion`` at ``times[k]`` (per-joint leads): one pass where the motion can do it."""
+    at = getattr(motion, "positions_at", None)
+    if at is not None:
+        result: list[float] = at(times)
+        return result
+    return [motion.positions(t)[k] for k, t in enumerate(times)]
 
 
 class RobotFrame:
@@ -108,8 +131,9 @@ class RobotFrame:
             for i, q in zip(self._index, self.motion.positions(t + self._lead0), strict=True):
                 out[i] = q
         else:
-            for k, i in enumerate(self._index):
-                out[i] = self.motion.positions(t + self._leads[k])[k]
+            values = sample_each(self.motion, [t + lead for lead in self._leads])
+            for i, q in zip(self._index, values, strict=True):
+                out[i] = q
         return out
 
 

@@ -356,3 +356,23 @@ def test_a_cyclic_animation_loops_through_its_seam_without_a_stall(robot3):
     opts = PlaybackOptions(rate=100, loops=3)
     times = animation_times(opts, 2.0)
     assert preflight(Cycle().positions, robot3.joints, times, opts.dt) == []
+
+
+def test_per_joint_leads_sample_each_joint_at_its_own_time(robot3):
+    from player.curves import JointCurve, Key
+    from player.motion import CombinedMotion, RobotFrame, TrackMotion
+
+    class Track:
+        def __init__(self, name, keys):
+            self.name, self.curve, self.scale = name, JointCurve([Key(t, v) for t, v in keys]), 1.0
+
+    tracks = [Track("j0", [(0, 0), (1, 1), (2, 0)]), Track("j2", [(0, 0.5), (2, -0.5)])]
+    other = SineMotion(("j1",))
+    motion = CombinedMotion([TrackMotion(tracks, 2.0), other])
+    leads = (0.05, 0.1, 0.2)
+    frame = RobotFrame(motion, robot3, hold=[0.0] * 3, lead_s=leads)
+    for t in (0.0, 0.33, 1.0, 1.9):
+        q = frame(t)
+        assert q[0] == tracks[0].curve.position(t + 0.05)
+        assert q[2] == tracks[1].curve.position(t + 0.2)
+        assert q[1] == other.positions(t + 0.1)[0]
