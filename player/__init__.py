@@ -8,8 +8,6 @@ The public API, flat: load an animation and a robot, build a motion, play it on 
 from player.animation import Animation, JointTrack, PoseTrack, load_animation, save_animation
 from player.backends.base import Backend, JointState
 from player.backends.registry import create_backend
-from player.clock import FakeClock, MonotonicClock, Ticker
-from player.curves import INTERPOLATIONS, TANGENT_RULES, JointCurve, Key
 from player.errors import (
     AnimationError,
     BackendError,
@@ -25,12 +23,14 @@ from player.errors import (
     ServoHardwareError,
     UnknownNameError,
 )
-from player.motion import Motion, build_motion
-from player.orientation_curve import ORIENTATION_METHODS, OrientationCurve
-from player.playback import Playback, PlaybackOptions, PlaybackSummary
+from player.interpolation.joint_curve import INTERPOLATIONS, TANGENT_RULES, JointCurve, Key
+from player.interpolation.orientation_curve import ORIENTATION_METHODS, OrientationCurve
+from player.playback.clock import FakeClock, MonotonicClock, Ticker
+from player.playback.loop import Playback, PlaybackOptions, PlaybackSummary
+from player.playback.motion import Motion, build_motion
+from player.playback.safety import SafetyFilter, Violation, preflight
+from player.playback.telemetry import Telemetry
 from player.robot import Robot, load_robot
-from player.safety import SafetyFilter, Violation, preflight
-from player.telemetry import Telemetry
 
 __all__ = [
     "INTERPOLATIONS",

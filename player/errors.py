@@ -68,7 +68,7 @@ class LimitViolationError(InputError):
     """The pre-flight check found setpoints beyond the robot's limits, and clamping was not requested.
 
     Attributes:
-        violations: The violations found (see :class:`player.safety.Violation`).
+        violations: The violations found (see :class:`player.playback.safety.Violation`).
     """
 
     def __init__(self, message: str, violations: tuple[object, ...]) -> None:

@@ -58,7 +58,7 @@ def plot_tracks(animation: Animation, path: str | os.PathLike[str]) -> None:
 
 def plot_rotation_comparison(animation: Animation, path: str | os.PathLike[str]) -> None:
     """For each pose track: angle travelled, angular speed and matrix-lerp orthogonality error per method."""
-    from player.rotation_comparison import compare_methods
+    from player.interpolation.rotation_comparison import compare_methods
 
     poses = list(animation.poses.values())
     figure = _figure(

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from player.animation.schema import FieldReader, load_yaml
 from player.errors import RobotConfigError
-from player.schema import FieldReader, load_yaml
 
-#: Servo models the Dynamixel backend knows (see ``player.backends.control_table``).
+#: Servo models the Dynamixel backend knows (see ``player.backends.dynamixel.control_table``).
 SERVO_MODELS = ("XM430-W350", "XL430-W250", "XL330-M288", "XM540-W270", "XH430-W350")
 FAULT_POLICIES = ("hold", "torque_off")
 UNITS = {"deg": math.pi / 180.0, "rad": 1.0}

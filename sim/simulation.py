@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 
 from player.errors import RobotConfigError
+from player.kinematics import load_mjcf
 
 #: Name of the keyframe used when no initial positions are given.
 HOME_KEYFRAME = "home"
@@ -45,7 +46,7 @@ class ArmSimulation:
     ) -> None:
         self.model_path = Path(model_path)
         self.joint_names = tuple(joint_names)
-        self.model = _load_model(self.model_path)
+        self.model = load_mjcf(self.model_path)
         if timestep is not None:
             if not timestep > 0.0:
                 raise ValueError(f"`timestep` must be positive, found {timestep}")
@@ -172,14 +173,6 @@ class ArmSimulation:
         if array.shape != (len(self.joint_names),):
             raise ValueError(f"`{name}` must have {len(self.joint_names)} values, found shape {array.shape}")
         return array
-
-
-def _load_model(path: Path) -> mujoco.MjModel:
-    try:
-        return mujoco.MjModel.from_xml_path(str(path))
-    except ValueError as exc:  # MuJoCo's XML and compile errors
-        message = " ".join(str(exc).split())
-        raise RobotConfigError(f"MuJoCo cannot load the model: {message}", source=str(path)) from exc
 
 
 def _resolve(

@@ -12,7 +12,7 @@ from player.robot import Robot
 #: name -> "module:Class"
 BACKENDS = {
     "sim": "sim.backend:SimBackend",
-    "dynamixel": "player.backends.dynamixel:DynamixelBackend",
+    "dynamixel": "player.backends.dynamixel.backend:DynamixelBackend",
 }
 
 

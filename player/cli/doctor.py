@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 from player.cli import common_options
 
 if TYPE_CHECKING:
-    from player.backends.servo_bus import ServoBus
+    from player.backends.dynamixel.bus import ServoBus
 
 EPILOG = """\
 Checks, in order: the USB adapter's latency timer (Linux FTDI default 16 ms: every reply waits for it), that
@@ -101,10 +101,15 @@ class Report:
 
 def run(args: argparse.Namespace) -> int:
     """Run every check; exit 1 if any failed."""
-    from player.backends.bus_port import adapter_latency_ms, latency_timer_path
-    from player.backends.control_table import MODELS, RETURN_DELAY_TIME, RETURN_DELAY_UNIT_US, model_name
-    from player.backends.port_lock import PortLock
-    from player.backends.servo_bus import ServoBus
+    from player.backends.dynamixel.bus import ServoBus
+    from player.backends.dynamixel.control_table import (
+        MODELS,
+        RETURN_DELAY_TIME,
+        RETURN_DELAY_UNIT_US,
+        model_name,
+    )
+    from player.backends.dynamixel.lock import PortLock
+    from player.backends.dynamixel.port import adapter_latency_ms, latency_timer_path
     from player.errors import CommunicationError
     from player.robot import load_robot
 
@@ -205,9 +210,13 @@ def _measure(
     args: argparse.Namespace,
     report: Report,
 ) -> None:
-    from player.backends.control_table import PRESENT_VELOCITY_POSITION, PROFILE_VELOCITY, RETURN_DELAY_TIME
-    from player.backends.servo_bus import SyncReadFailure
-    from player.backends.wire_time import cycle_wire_time_s
+    from player.backends.dynamixel.bus import SyncReadFailure
+    from player.backends.dynamixel.control_table import (
+        PRESENT_VELOCITY_POSITION,
+        PROFILE_VELOCITY,
+        RETURN_DELAY_TIME,
+    )
+    from player.backends.dynamixel.wire_time import cycle_wire_time_s
 
     # Write each servo's own Profile Velocity back (4 bytes like a goal, harmless): the real tick's byte count.
     values = [bus.read(i, PROFILE_VELOCITY) for i in ids]

@@ -17,11 +17,11 @@ from types import FrameType
 
 from player.cli import check_writable, ik_progress
 from player.errors import InputError, LimitViolationError, PlayerWarning
-from player.ik_report import IKReport
-from player.motion import Motion, build_motion
-from player.playback import END_POSES, PlaybackOptions, PlaybackSummary, animation_times, command_sampler
+from player.kinematics.ik_report import IKReport
+from player.playback.loop import END_POSES, PlaybackOptions, PlaybackSummary, animation_times, command_sampler
+from player.playback.motion import Motion, build_motion
+from player.playback.safety import MovingEnd, Violation, moving_at_end, preflight
 from player.robot import Robot, load_robot
-from player.safety import MovingEnd, Violation, moving_at_end, preflight
 
 
 def add_robot_argument(parser: argparse.ArgumentParser) -> None:
@@ -301,9 +301,9 @@ def print_summary(summary: PlaybackSummary, log: str | None, lead: bool) -> None
 def run_playback(args: argparse.Namespace, prepared: Prepared) -> int:
     """Refuse unsafe motion, open the backend, play with signals turned into smooth stops, print the summary."""
     from player.backends.registry import create_backend
-    from player.clock import FakeClock, MonotonicClock
-    from player.playback import Playback
-    from player.telemetry import Telemetry
+    from player.playback.clock import FakeClock, MonotonicClock
+    from player.playback.loop import Playback
+    from player.playback.telemetry import Telemetry
 
     refuse_if_unsafe(prepared, args.clamp)
     if args.rt_priority is not None and not 1 <= args.rt_priority <= 99:  # with --fast too: bad input is bad

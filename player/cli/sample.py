@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
 def _joint_writer(animation: Animation, rate: float, robot_path: str | None) -> Callable[[TextIO], None]:
     """Resolve the animation for the robot (IK for pose tracks) and return a function writing the joint CSV."""
     from player.cli import ik_progress
-    from player.motion import build_motion
+    from player.playback.motion import build_motion
     from player.robot import load_robot
 
     robot = load_robot(robot_path)

@@ -86,9 +86,9 @@ def parse_latency_ms(text: str) -> float:
 
 def run(args: argparse.Namespace) -> int:
     """Scan and print; exit 1 when no servo answered."""
-    from player.backends.control_table import X_SERIES_BAUDS, model_name
-    from player.backends.port_lock import PortLock
-    from player.backends.servo_bus import ServoBus
+    from player.backends.dynamixel.bus import ServoBus
+    from player.backends.dynamixel.control_table import X_SERIES_BAUDS, model_name
+    from player.backends.dynamixel.lock import PortLock
 
     bauds = X_SERIES_BAUDS if args.all_bauds else (args.baud,)
     lock = PortLock(args.port)

@@ -107,7 +107,7 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``player teach``."""
-    from player.teach import recover
+    from player.teach.session import recover
 
     if args.recover:
         files = recover(args.recover, args.out, args.tolerance, keep_journal=args.keep_journal)
@@ -122,7 +122,7 @@ def _teach(args: argparse.Namespace) -> int:
     from player.backends.registry import create_backend
     from player.cli import check_writable
     from player.robot import load_robot
-    from player.teach import BUS_LOST_S, TeachSession, TeachStatus
+    from player.teach.session import BUS_LOST_S, TeachSession, TeachStatus
 
     if args.continuous and args.spacing is not None:
         raise InputError("--spacing is for keyframe capture; drop it or --continuous", field="--spacing")

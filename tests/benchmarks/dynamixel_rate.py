@@ -21,9 +21,9 @@ from collections.abc import Callable
 
 from dynamixel_sdk import COMM_SUCCESS, GroupSyncRead, GroupSyncWrite, PacketHandler, PortHandler
 
-from player.backends.control_table import GOAL_POSITION, PRESENT_VELOCITY_POSITION, encode_unsigned
-from player.backends.dynamixel import DynamixelBackend
-from player.backends.wire_time import cycle_bytes, cycle_wire_time_s
+from player.backends.dynamixel.backend import DynamixelBackend
+from player.backends.dynamixel.control_table import GOAL_POSITION, PRESENT_VELOCITY_POSITION, encode_unsigned
+from player.backends.dynamixel.wire_time import cycle_bytes, cycle_wire_time_s
 from player.robot import Robot, load_robot
 from sim.bus.testing import start_emulator
 

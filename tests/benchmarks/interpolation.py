@@ -28,10 +28,10 @@ import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 from scipy.spatial.transform import Rotation, Slerp
 
-from player.curves import JointCurve, Key
-from player.joint_curve_bundle import JointCurveBundle
-from player.orientation_curve import OrientationCurve
-from player.rotations import quat_xyzw_from_wxyz
+from player.interpolation.joint_curve import JointCurve, Key
+from player.interpolation.joint_curve_bundle import JointCurveBundle
+from player.interpolation.orientation_curve import OrientationCurve
+from player.interpolation.rotations import quat_xyzw_from_wxyz
 
 KEYS = 20
 JOINTS = 6

@@ -13,7 +13,7 @@ import time
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from player.keyframe_reduction import _pchip_eval, reduce_take, smooth
+from player.teach.reduction import _pchip_eval, reduce_take, smooth
 
 TOLERANCE_DEG = 0.3
 STEP_DEG = 360.0 / 4096

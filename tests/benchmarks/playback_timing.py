@@ -24,11 +24,11 @@ import warnings
 import numpy as np
 
 from player.animation import load_animation
-from player.clock import FakeClock, MonotonicClock
-from player.motion import build_motion
-from player.playback import Playback, PlaybackOptions
+from player.playback.clock import FakeClock, MonotonicClock
+from player.playback.loop import Playback, PlaybackOptions
+from player.playback.motion import build_motion
+from player.playback.telemetry import Telemetry
 from player.robot import configs_dir, load_robot
-from player.telemetry import Telemetry
 from sim.backend import SimBackend
 
 DEMO = configs_dir() / "animations" / "demo.yaml"
@@ -180,7 +180,7 @@ def lead() -> None:
 
 
 def _full(motion, robot, t):
-    from player.motion import RobotFrame
+    from player.playback.motion import RobotFrame
 
     return RobotFrame(motion, robot, hold=robot.home)(t)
 

@@ -1,0 +1,164 @@
+"""The animation values (format version 1): Animation, JointTrack and PoseTrack.
+
+A file holds joint tracks (``tracks:``, one curve per joint, in the file's ``units``) and end-effector pose tracks
+(``poses:``, positions in metres and ``quat_wxyz`` orientations). Loading validates everything once and builds the
+curves; every error names the file, the field path (``tracks.elbow.keys[2].t``) and what was expected. The joint
+curves keep the file's units so that sampling reproduces the typed key values exactly; :attr:`JointTrack.scale`
+converts to radians. The format is documented in README.md ("The animation file"); the rules are in
+:mod:`player.animation.reader`, the saved form in :mod:`player.animation.writer`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+
+import numpy as np
+
+from player.errors import AnimationError
+from player.interpolation.joint_curve import JointCurve
+from player.interpolation.orientation_curve import OrientationCurve
+
+__all__ = ["FORMAT_VERSION", "UNITS", "Animation", "JointTrack", "PoseTrack", "sample_times"]
+
+
+FORMAT_VERSION = 1
+#: Joint value units a file may use, and the factor that turns them into radians.
+UNITS = {"deg": math.pi / 180.0, "rad": 1.0}
+
+
+@dataclass(frozen=True)
+class JointTrack:
+    """One joint's curve.
+
+    Attributes:
+        name: The joint name (a joint of the robot the animation is played on).
+        curve: The curve in the file's units (degrees or radians; tangents in those units per second).
+        scale: Multiply curve values by this to get radians.
+    """
+
+    name: str
+    curve: JointCurve
+    scale: float
+
+    def position_rad(self, t: float) -> float:
+        """Position at animation time ``t`` (s), in radians (held before the first and after the last key)."""
+        return self.curve.position(t) * self.scale
+
+    def velocity_rad(self, t: float) -> float:
+        """Velocity at ``t`` (rad/s)."""
+        return self.curve.velocity(t) * self.scale
+
+    @property
+    def start(self) -> float:
+        """First key time (s)."""
+        return self.curve.start
+
+    @property
+    def end(self) -> float:
+        """Last key time (s)."""
+        return self.curve.end
+
+
+@dataclass(frozen=True)
+class PoseTrack:
+    """An end-effector pose track on one site of the robot model.
+
+    Attributes:
+        site: The MJCF site name (for example ``tool``).
+        position: x, y and z curves (metres), Hermite with the track's tangent rule.
+        orientation: The orientation curve (``quat_wxyz``).
+        tangents: The tangent rule of the position curves.
+        orientation_method: ``slerp``, ``squad`` or ``nlerp``.
+    """
+
+    site: str
+    position: tuple[JointCurve, JointCurve, JointCurve]
+    orientation: OrientationCurve
+    tangents: str
+    orientation_method: str
+
+    def sample(self, t: float) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
+        """Return ``(position_m, quat_wxyz)`` at animation time ``t`` (s)."""
+        x, y, z = self.position
+        return (x.position(t), y.position(t), z.position(t)), self.orientation.quat(t)
+
+    @property
+    def times(self) -> np.ndarray:
+        """Key times (s), read-only."""
+        return self.position[0].times
+
+    @property
+    def start(self) -> float:
+        """First key time (s)."""
+        return self.position[0].start
+
+    @property
+    def end(self) -> float:
+        """Last key time (s)."""
+        return self.position[0].end
+
+
+@dataclass(frozen=True)
+class Animation:
+    """A validated animation.
+
+    Attributes:
+        source: The file it came from (used in messages), or a description such as ``<teach take>``.
+        units: Units of the joint tracks: ``deg`` or ``rad``.
+        tracks: Joint tracks by joint name, in file order (read-only mapping).
+        poses: Pose tracks by site name, in file order (read-only mapping).
+        duration: The last key time over all tracks and poses (s).
+    """
+
+    source: str
+    units: str
+    tracks: Mapping[str, JointTrack]
+    poses: Mapping[str, PoseTrack]
+    duration: float
+
+    @property
+    def scale(self) -> float:
+        """Factor from the joint tracks' units to radians."""
+        return UNITS[self.units]
+
+    @classmethod
+    def create(
+        cls,
+        tracks: Iterable[JointTrack] = (),
+        poses: Iterable[PoseTrack] = (),
+        *,
+        units: str = "deg",
+        source: str = "<memory>",
+    ) -> Animation:
+        """Build an animation from tracks made in code (duration computed, mappings made read-only).
+
+        Raises:
+            AnimationError: When there is no track, a name repeats, or ``units`` is unknown.
+        """
+        if units not in UNITS:
+            raise AnimationError(f"unknown units {units!r}; expected one of: deg, rad", source=source)
+        joint_map: dict[str, JointTrack] = {}
+        for track in tracks:
+            if track.name in joint_map:
+                raise AnimationError("duplicate track", source=source, field=f"tracks.{track.name}")
+            joint_map[track.name] = track
+        pose_map: dict[str, PoseTrack] = {}
+        for pose in poses:
+            if pose.site in pose_map:
+                raise AnimationError("duplicate pose track", source=source, field=f"poses.{pose.site}")
+            pose_map[pose.site] = pose
+        if not joint_map and not pose_map:
+            raise AnimationError(
+                "expected at least one joint track (tracks:) or pose track (poses:)", source=source
+            )
+        ends = [t.end for t in joint_map.values()] + [p.end for p in pose_map.values()]
+        return cls(source, units, MappingProxyType(joint_map), MappingProxyType(pose_map), float(max(ends)))
+
+
+def sample_times(duration: float, rate: float) -> np.ndarray:
+    """The sample times ``k / rate`` for ``k = 0 .. round(duration * rate)`` (s), as used by ``player sample``."""
+    count = round(duration * rate) + 1
+    return np.arange(count, dtype=float) / rate

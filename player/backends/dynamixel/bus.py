@@ -1,0 +1,479 @@
+"""One Protocol 2.0 bus through dynamixel-sdk: open, ping, acknowledged register access, and sync transfers.
+
+The one place SDK calls happen, so that its result codes, status tuples and exceptions never reach callers
+(they get :class:`~player.errors.CommunicationError` with the servo named). SDK pitfalls handled here
+(``../shared/reference/dynamixel.md`` §0.6, §2.6):
+
+- a status packet shorter than asked for (an error reply carries no data) makes the SDK raise IndexError:
+  every call is guarded, lengths are checked, and ``port.is_using`` is reset so the next call is not
+  answered with COMM_PORT_BUSY;
+- group reads drop each servo's error byte (the Alert bit): :class:`SyncReader` sends the request with
+  ``GroupSyncRead`` but collects the replies with the packet handler's ``readRx`` / ``fastSyncReadRx`` and
+  parses the blocks itself, so it sees every error byte and survives a short fast reply;
+- ``getData`` returns unsigned ints: values are decoded by :class:`~player.backends.dynamixel.control_table.Register`
+  (two's complement where the register is signed);
+- a missing servo costs the whole timeout, which :class:`~player.backends.dynamixel.port.BusPort` keeps short.
+
+Configuration uses acknowledged writes (each returns a status packet, so a refused or lost write is known);
+the per-tick goal stream uses an unacknowledged Sync Write (one packet, no replies to wait for).
+"""
+
+from __future__ import annotations
+
+import termios
+import time
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, NamedTuple
+
+import serial
+from dynamixel_sdk import (
+    BROADCAST_ID,
+    COMM_PORT_BUSY,
+    COMM_RX_CORRUPT,
+    COMM_RX_TIMEOUT,
+    COMM_SUCCESS,
+    COMM_TX_FAIL,
+    INST_PING,
+    PKT_ERROR,
+    PKT_ID,
+    PKT_INSTRUCTION,
+    PKT_LENGTH_L,
+    PKT_PARAMETER0,
+    GroupSyncRead,
+    GroupSyncWrite,
+    PacketHandler,
+)
+
+from player.backends.dynamixel.control_table import (
+    STATUS_ALERT_BIT,
+    Register,
+    describe_status_error,
+    encode_unsigned,
+)
+from player.backends.dynamixel.port import BusPort
+from player.errors import CommunicationError, InputError
+
+#: What the port itself can raise: pyserial's errors, OS errors, and termios.error (not an OSError) from
+#: pyserial's tcflush once the device is gone (an adapter unplugged mid-run, a pty whose other side closed).
+PORT_ERRORS = (serial.SerialException, OSError, termios.error)
+
+_RESULTS = {
+    COMM_RX_TIMEOUT: "no reply (timeout)",
+    COMM_RX_CORRUPT: "corrupt reply",
+    COMM_TX_FAIL: "could not send",
+    COMM_PORT_BUSY: "port busy",
+}
+
+#: The text of a reply that arrived with a bad CRC (or cut short), as :func:`describe_result` gives it.
+REPLY_CORRUPT = _RESULTS[COMM_RX_CORRUPT]
+
+
+#: How long an unacknowledged write waits for a status packet it did not ask for, beyond the wire time of the
+#: request and of the reply at the bus's baud rate: the longest Return Delay Time (508 us; the factory value is
+#: 500 us) plus a margin for the host waking up. At 57600 baud (the factory rate) the wire time alone is 4.2 ms.
+UNACKNOWLEDGED_SETTLE_MS = 2.0
+#: Bytes on the wire of a write (12 + its data) and of its status reply (11).
+_WRITE_AND_STATUS_BYTES = 12 + 11
+
+
+def describe_result(result: int) -> str:
+    """Short text for an SDK COMM_* result code."""
+    return _RESULTS.get(result, f"SDK result {result}")
+
+
+class Ping(NamedTuple):
+    """A servo's answer to Ping.
+
+    Attributes:
+        model_number: Model Number register value.
+        firmware: Firmware version.
+    """
+
+    model_number: int
+    firmware: int
+
+
+class SyncReadFailure(CommunicationError):
+    """One sync read did not bring back every servo's data (a transient failure the backend may retry).
+
+    Attributes:
+        missing: IDs whose reply was absent, corrupt or short.
+        reason: The first failure, e.g. ``no reply (timeout)``.
+    """
+
+    def __init__(self, missing: tuple[int, ...], reason: str, describe: Callable[[int], str]) -> None:
+        self.missing = missing
+        self.reason = reason
+        super().__init__(f"sync read failed ({reason}) for {', '.join(describe(i) for i in missing)}")
+
+
+class ServoBus:
+    """A Dynamixel Protocol 2.0 bus on one serial port (plain class: it has a lifecycle).
+
+    Args:
+        port: Serial device path.
+        baud: Baud rate (bit/s); the SDK accepts up to 4 Mbps.
+        names: Joint name per servo ID, for messages.
+        latency_ms: See :class:`~player.backends.dynamixel.port.BusPort`.
+    """
+
+    def __init__(
+        self, port: str, baud: int, *, names: Mapping[int, str] | None = None, latency_ms: float | None = None
+    ) -> None:
+        self.port_name = port
+        self.baud = baud
+        self.names = dict(names or {})
+        self.port = BusPort(port, latency_ms)
+        self.packet_handler: Any = PacketHandler(2.0)
+        #: IDs whose status packets carried the Alert bit since the caller last cleared this set.
+        self.alerts: set[int] = set()
+        #: Why the last :meth:`ping` that failed got no answer, e.g. ``no reply (timeout)`` or ``corrupt reply``.
+        self.last_ping_failure = ""
+        if self.port.getCFlagBaud(baud) <= 0:
+            raise InputError(
+                f"baud {baud} is not supported by dynamixel-sdk (it accepts 9600 ... 4000000; 4.5 Mbps is not)",
+                field="baud",
+            )
+
+    def describe(self, servo_id: int) -> str:
+        """``servo 3 (elbow)``, or ``servo 3`` when the ID drives no known joint."""
+        name = self.names.get(servo_id)
+        return f"servo {servo_id} ({name})" if name else f"servo {servo_id}"
+
+    @property
+    def is_open(self) -> bool:
+        """Whether the serial port is open."""
+        return bool(self.port.is_open)
+
+    def open(self) -> None:
+        """Open the port at the configured baud.
+
+        Raises:
+            CommunicationError: When the device cannot be opened (missing, no permission).
+        """
+        try:
+            self.port.setBaudRate(self.baud)
+        except (serial.SerialException, OSError) as exc:
+            cause = exc.__context__ if isinstance(exc.__context__, OSError) else exc
+            reason = cause.strerror if isinstance(cause, OSError) and cause.strerror else str(exc)
+            hint = ""
+            if isinstance(cause, PermissionError) or "ermission" in str(exc):
+                hint = (
+                    " (add yourself to the dialout group: sudo usermod -aG dialout $USER, then log in again)"
+                )
+            elif isinstance(cause, FileNotFoundError) or "No such file" in str(exc):
+                hint = " (is the adapter plugged in? `ls /dev/ttyUSB* /dev/serial/by-id/` lists serial ports)"
+            raise CommunicationError(f"cannot open {self.port_name}: {reason}{hint}") from None
+
+    def close(self) -> None:
+        """Close the port (safe to call more than once)."""
+        if self.port.is_open:
+            try:
+                self.port.closePort()
+            except PORT_ERRORS:
+                self.port.is_open = False
+        self.port.is_using = False
+
+    def set_baud(self, baud: int) -> bool:
+        """Reopen the port at another baud; False when the SDK does not support it."""
+        if self.port.getCFlagBaud(baud) <= 0:
+            return False
+        self.baud = baud
+        self.open()
+        return True
+
+    # -- the one guarded path into the SDK ---------------------------------------------------------------
+
+    def _sdk(self, call: Callable[..., Any], *args: Any) -> Any:
+        """Call the SDK; a short reply (IndexError) becomes None, an OS error a CommunicationError."""
+        try:
+            return call(*args)
+        except IndexError:  # a short status packet (reference §2.6.3)
+            return None
+        except PORT_ERRORS as exc:
+            raise CommunicationError(
+                f"{self.port_name} failed: {_port_reason(exc)} (adapter unplugged or bus powered off?)"
+            ) from None
+        finally:
+            self.port.is_using = False
+
+    def _note_error(self, servo_id: int, error: int) -> None:
+        if error & STATUS_ALERT_BIT:
+            self.alerts.add(servo_id)
+
+    # -- acknowledged single-servo access ----------------------------------------------------------------
+
+    def ping(self, servo_id: int, attempts: int = 2) -> Ping | None:
+        """Ping one servo; None when no valid reply came back after ``attempts`` tries (why: ``last_ping_failure``)."""
+        self.last_ping_failure = "no reply"
+        for _ in range(attempts):
+            packet = [0] * 10
+            packet[PKT_ID] = servo_id
+            packet[PKT_LENGTH_L] = 3
+            packet[PKT_INSTRUCTION] = INST_PING
+            reply = self._sdk(self.packet_handler.txRxPacket, self.port, packet)
+            if reply is None:
+                self.last_ping_failure = "short reply"
+                continue
+            rx, result, error = reply
+            self.last_ping_failure = describe_result(result) if result != COMM_SUCCESS else "malformed reply"
+            # Reply params after the error byte: model number L, H, firmware version (EM protocol2 Ping).
+            if result == COMM_SUCCESS and len(rx) >= PKT_PARAMETER0 + 4 + 2 and rx[PKT_ID] == servo_id:
+                self._note_error(servo_id, error)
+                p = PKT_PARAMETER0
+                return Ping(rx[p + 1] | rx[p + 2] << 8, rx[p + 3])
+        return None
+
+    def read(self, servo_id: int, register: Register, attempts: int = 3) -> int:
+        """Read one register of one servo (acknowledged), decoded per the register's signedness.
+
+        Raises:
+            CommunicationError: No valid reply after ``attempts`` tries, or the servo answered with an error.
+        """
+        reason = "no reply"
+        for _ in range(attempts):
+            reply = self._sdk(
+                self.packet_handler.readTxRx, self.port, servo_id, register.address, register.size
+            )
+            if reply is None:
+                reason = "short reply"
+                continue
+            data, result, error = reply
+            if result != COMM_SUCCESS:
+                reason = describe_result(result)
+                continue
+            self._note_error(servo_id, error)
+            if error & 0x7F:
+                raise CommunicationError(
+                    f"{self.describe(servo_id)} refused to read {register.name}: {describe_status_error(error)}"
+                )
+            if len(data) < register.size:
+                reason = "short reply"
+                continue
+            return register.decode(data)
+        raise CommunicationError(f"could not read {register.name} from {self.describe(servo_id)}: {reason}")
+
+    def write(self, servo_id: int, register: Register, value: int, attempts: int = 3) -> None:
+        """Write one register of one servo and wait for its status packet (acknowledged write).
+
+        Raises:
+            CommunicationError: No status after ``attempts`` tries, or the servo refused (e.g. Access Error).
+        """
+        data = encode_unsigned(value, register.size)
+        reason = "no reply"
+        for _ in range(attempts):
+            reply = self._sdk(
+                self.packet_handler.writeTxRx, self.port, servo_id, register.address, register.size, data
+            )
+            if reply is None:
+                reason = "short reply"
+                continue
+            result, error = reply
+            if result != COMM_SUCCESS:
+                reason = describe_result(result)
+                continue
+            self._note_error(servo_id, error)
+            if error & 0x7F:
+                raise CommunicationError(
+                    f"{self.describe(servo_id)} refused {register.name} = {value}: {describe_status_error(error)}"
+                )
+            return
+        raise CommunicationError(
+            f"could not write {register.name} = {value} to {self.describe(servo_id)}: {reason}"
+        )
+
+    def write_unacknowledged(self, servo_id: int, register: Register, value: int) -> None:
+        """Write one register without waiting for a status packet (for items that decide whether one comes).
+
+        Raises:
+            CommunicationError: When the packet could not be written to the port.
+        """
+        data = encode_unsigned(value, register.size)
+        result = self._sdk(
+            self.packet_handler.writeTxOnly, self.port, servo_id, register.address, register.size, data
+        )
+        if result != COMM_SUCCESS:
+            raise CommunicationError(f"could not send {register.name} = {value} to {self.describe(servo_id)}")
+        # The servo may answer after all (Status Return Level 2), up to the longest Return Delay Time (508 us)
+        # plus wire and adapter latency later: let that reply arrive and drop it, or the next request would
+        # take it for its own answer (a read would then return another register's value).
+        wire_ms = (_WRITE_AND_STATUS_BYTES + register.size) * self.port.tx_time_per_byte
+        time.sleep((wire_ms + UNACKNOWLEDGED_SETTLE_MS + 2.0 * self.port.latency_ms) / 1000.0)
+        self._sdk(self.port.clearPort)
+
+    # -- sync transfers -----------------------------------------------------------------------------------
+
+    def sync_writer(self, register: Register, ids: Sequence[int]) -> SyncWriter:
+        """A Sync Write of ``register`` to ``ids`` (unacknowledged)."""
+        return SyncWriter(self, register, ids)
+
+    def sync_reader(
+        self, register: Register, ids: Sequence[int], *, fast: bool, return_delay_us: int = 0
+    ) -> SyncReader:
+        """A Sync Read (or Fast Sync Read) of ``register`` from ``ids``."""
+        return SyncReader(self, register, ids, fast=fast, return_delay_us=return_delay_us)
+
+
+def _port_reason(exc: BaseException) -> str:
+    """``Input/output error`` from an OSError or a termios.error ``(errno, text)``, else the exception text."""
+    if isinstance(exc, OSError) and exc.strerror:
+        return exc.strerror
+    if isinstance(exc, termios.error) and len(exc.args) == 2:
+        return str(exc.args[1])
+    return str(exc)
+
+
+class SyncWriter:
+    """One Sync Write packet per call: the same register of several servos, no status replies."""
+
+    def __init__(self, bus: ServoBus, register: Register, ids: Sequence[int]) -> None:
+        self.bus = bus
+        self.register = register
+        self.ids = tuple(ids)
+        self._group = GroupSyncWrite(bus.port, bus.packet_handler, register.address, register.size)
+        for servo_id in self.ids:
+            self._group.addParam(servo_id, encode_unsigned(0, register.size))
+
+    def send(self, values: Sequence[int]) -> None:
+        """Send one value per ID (in ``ids`` order).
+
+        Raises:
+            CommunicationError: When the packet could not be written to the port.
+        """
+        size = self.register.size
+        for servo_id, value in zip(self.ids, values, strict=True):
+            self._group.changeParam(servo_id, encode_unsigned(value, size))
+        result = self.bus._sdk(self._group.txPacket)
+        if result == COMM_PORT_BUSY:  # only after a foreign unpaired Tx; _sdk has reset the flag
+            result = self.bus._sdk(self._group.txPacket)
+        if result != COMM_SUCCESS:
+            raise CommunicationError(
+                f"sync write of {self.register.name} failed: {describe_result(result if result is not None else COMM_TX_FAIL)}"
+            )
+
+
+class SyncReader:
+    """One Sync Read or Fast Sync Read per call, replies parsed here so every error byte is seen.
+
+    Args:
+        bus: The bus.
+        register: What to read (e.g. the 8-byte present velocity + position block).
+        ids: Servos, in reply order.
+        fast: Fast Sync Read (one chained reply packet) instead of one status packet per servo.
+        return_delay_us: The servos' Return Delay Time, added to the reply timeout once per status packet.
+    """
+
+    def __init__(
+        self, bus: ServoBus, register: Register, ids: Sequence[int], *, fast: bool, return_delay_us: int = 0
+    ) -> None:
+        self.bus = bus
+        self.register = register
+        self.ids = tuple(ids)
+        self.fast = fast
+        self._group = GroupSyncRead(bus.port, bus.packet_handler, register.address, register.size)
+        for servo_id in self.ids:
+            self._group.addParam(servo_id)
+        replies = 1 if fast else len(self.ids)
+        self._extra_ms = replies * return_delay_us / 1000.0
+        # The SDK sizes every sync read timeout as (11 + size) * N; the fast reply is 8 + N * (size + 4).
+        self._reply_bytes = 8 + len(self.ids) * (register.size + 4) if fast else None
+
+    def read(self) -> list[list[int]]:
+        """Data bytes per servo (in ``ids`` order).
+
+        Raises:
+            SyncReadFailure: When any servo's data is missing, corrupt or short (nothing is returned then).
+        """
+        bus = self.bus
+        tx = self._group.fastSyncReadTxPacket if self.fast else self._group.txPacket
+        port = bus.port
+        port.extra_timeout_ms = self._extra_ms
+        port.expected_reply_bytes = self._reply_bytes
+        try:
+            result = bus._sdk(tx)
+        finally:
+            port.extra_timeout_ms = 0.0
+            port.expected_reply_bytes = None
+        if result != COMM_SUCCESS:
+            reason = describe_result(result if result is not None else COMM_TX_FAIL)
+            raise SyncReadFailure(self.ids, reason, bus.describe)
+        return self._receive_fast() if self.fast else self._receive()
+
+    def _receive(self) -> list[list[int]]:
+        """Collect one status packet per servo, in any order, skipping packets of the wrong shape.
+
+        A late reply to an earlier request (the host or the bus stalled past a timeout) can arrive after the
+        SDK's ``clearPort``; the SDK would take it for the answer. Here a packet counts only if its ID is one
+        we wait for and it carries exactly ``size`` data bytes (Length = size + 4, reference §1.3). Replies
+        whose data contain FF FF FD arrive byte-stuffed; the SDK removes the stuffing.
+        """
+        bus, size = self.bus, self.register.size
+        expected = size + 4  # Length field of a status packet carrying `size` data bytes
+        found: dict[int, list[int]] = {}
+        wanted = set(self.ids)
+        reason = ""
+        while len(found) < len(wanted):
+            reply = bus._sdk(bus.packet_handler.rxPacket, bus.port, False)
+            if reply is None:
+                reason = "short reply"
+                continue
+            packet, result = reply
+            if result != COMM_SUCCESS:
+                reason = describe_result(result)
+                break
+            servo_id, error = packet[PKT_ID], packet[PKT_ERROR]
+            if servo_id not in wanted:
+                continue
+            if error & STATUS_ALERT_BIT:
+                bus.alerts.add(servo_id)
+            # The Length field, not len(packet): the SDK's removeStuffing shortens the packet in place but
+            # leaves the list's trailing bytes behind (a reply whose data held FF FF FD is one byte "longer").
+            if error & 0x7F or packet[PKT_LENGTH_L] | packet[PKT_LENGTH_L + 1] << 8 != expected:
+                reason = reason or f"{bus.describe(servo_id)}: {describe_status_error(error)} or wrong length"
+                continue
+            found[servo_id] = packet[PKT_PARAMETER0 + 1 : PKT_PARAMETER0 + 1 + size]
+        if len(found) < len(wanted):
+            missing = tuple(i for i in self.ids if i not in found)
+            raise SyncReadFailure(missing, reason or "no reply (timeout)", bus.describe)
+        return [found[i] for i in self.ids]
+
+    def _receive_fast(self) -> list[list[int]]:
+        """Receive the one chained Fast Sync Read packet: ID 0xFE, blocks ERR, ID, data[size], CRC_L, CRC_H.
+
+        The packet must hold exactly one block per servo in request order (8 + N*(size + 4) bytes, reference
+        §1.6); a packet of another shape (a late reply to an earlier request) is skipped. The SDK's packet CRC
+        is the last block's running CRC, so it covers every block.
+        """
+        bus, size = self.bus, self.register.size
+        step = size + 4
+        expected = 8 + len(self.ids) * step
+        reason = "no reply (timeout)"
+        partial: set[int] = set()
+        while True:
+            reply = bus._sdk(bus.packet_handler.rxPacket, bus.port, True)
+            if reply is None:
+                reason = "short reply"
+                continue
+            packet, result = reply
+            if result != COMM_SUCCESS:
+                reason = describe_result(result) if result != COMM_RX_TIMEOUT or not partial else reason
+                break
+            if packet[PKT_ID] != BROADCAST_ID:
+                continue
+            ids = packet[PKT_PARAMETER0 + 1 : len(packet) - 2 : step]
+            if len(packet) == expected and tuple(ids) == self.ids:
+                blocks = []
+                for k, servo_id in enumerate(self.ids):
+                    start = PKT_PARAMETER0 + k * step
+                    error = packet[start]
+                    if error & STATUS_ALERT_BIT:
+                        bus.alerts.add(servo_id)
+                    if error & 0x7F:
+                        raise SyncReadFailure((servo_id,), describe_status_error(error), bus.describe)
+                    blocks.append(packet[start + 2 : start + 2 + size])
+                return blocks
+            if (len(packet) - 8) % step == 0 and set(ids) <= set(self.ids):
+                partial = set(ids)  # a short chain: the servos after the last block did not answer
+                reason = "short fast reply"
+        missing = tuple(i for i in self.ids if i not in partial)
+        raise SyncReadFailure(missing, reason, bus.describe)

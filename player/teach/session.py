@@ -1,0 +1,514 @@
+"""Teach sessions: switch torque off, let a person move the arm by hand, and turn what they did into a take.
+
+Two capture modes:
+
+* ``keyframes``: each captured pose becomes a key. A capture happens when the user presses Enter (key time = the
+  elapsed time since the session started), or with ``spacing_s`` S the i-th key is placed at i*S seconds; without
+  a keyboard (``poll_key=None``, the headless ``--duration`` case) a key is then captured automatically at every
+  multiple of S. ``u`` takes back the last key, ``q`` finishes.
+* ``continuous``: present positions are sampled on absolute deadlines t0 + k/rate, each stamped with the
+  **measured** time (the midpoint of the monotonic clock just before and just after the read). A sample is
+  flagged ``dropped`` when its read failed (no positions) or when it came more than 1.5 periods after the
+  previous one. Ends on ``q``, Ctrl-C, or after ``duration_s``.
+
+Every sample (or key) is journaled as it is taken (:mod:`player.teach.journal`), so a crash loses at most the last
+0.5 s. When the session ends, the take is written atomically: ``TAKE.yaml`` (a version-1 animation in degrees,
+hermite/monotone tracks for the taught joints) and, for a continuous take, ``TAKE.raw.csv`` (every raw sample,
+see :func:`raw_path_for`). The journal is deleted only after both are on disk. **Torque stays off on the taught
+joints when the session ends** (the arm would otherwise jump back to a stale goal or hold where a person's hand
+left it); switch it on again by playing an animation.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import yaml
+
+from player.animation import parse_animation
+from player.animation.schema import parse_yaml
+from player.backends.base import Backend
+from player.errors import AnimationError, BackendError, InputError, NotSupportedError, UnknownNameError
+from player.robot import Robot
+from player.teach.journal import (
+    JournalHeader,
+    Sample,
+    TakeJournal,
+    journal_path_for,
+    raw_take_csv,
+    read_journal,
+    write_atomic,
+)
+from player.teach.reduction import Reduction, keys_as_pairs, reduce_take
+
+MODES = ("keyframes", "continuous")
+DEFAULT_TOLERANCE_DEG = 0.3
+#: A sample is late (flagged dropped) when it follows the previous one by more than this many periods.
+LATE_PERIODS = 1.5
+#: A continuous run of failed reads this long ends the take ("bus lost": a pulled cable, a dead adapter).
+BUS_LOST_S = 1.0
+#: Key times and values in keyframe files are rounded to this many decimals (0.1 ms, 1e-4 degree).
+DECIMALS = 4
+
+#: Signature of the keyboard poll: wait at most ``timeout_s`` for one key, return it (``"\n"``, ``"u"``, ``"q"``) or None.
+KeyPoll = Callable[[float], str | None]
+
+
+class TeachStatus(NamedTuple):
+    """What the live display shows, reported once per tick.
+
+    Attributes:
+        elapsed_s: Time since the session started (s).
+        joints: Taught joint names.
+        positions: Their present positions (rad); NaN when the read failed.
+        keys: Keys captured so far (keyframe mode).
+        samples: Samples recorded so far (continuous mode).
+        dropped: Dropped samples so far.
+        event: ``"key"``, ``"undo"`` or ``""``: what happened on this tick.
+    """
+
+    elapsed_s: float
+    joints: tuple[str, ...]
+    positions: tuple[float, ...]
+    keys: int
+    samples: int
+    dropped: int
+    event: str
+
+
+class TakeFiles(NamedTuple):
+    """What was written for a take.
+
+    Attributes:
+        animation_path: The version-1 animation (``TAKE.yaml``).
+        raw_path: The raw samples (``TAKE.raw.csv``), None in keyframe mode.
+        keys_kept: Keys written over all tracks.
+        samples: Raw samples (continuous) or captured keys (keyframes).
+        dropped: Samples flagged dropped.
+        worst_deviation_deg: Worst deviation of the written curves from the raw samples (0 for keyframes).
+        duration_s: Take length (s).
+    """
+
+    animation_path: Path
+    raw_path: Path | None
+    keys_kept: int
+    samples: int
+    dropped: int
+    worst_deviation_deg: float
+    duration_s: float
+
+
+class TeachResult(NamedTuple):
+    """The end of a teach session.
+
+    Attributes:
+        files: What was written, or None when nothing was captured.
+        stop_reason: ``"duration"``, ``"q"``, ``"Ctrl-C"``, ``"stop requested"`` or ``"bus lost"``.
+    """
+
+    files: TakeFiles | None
+    stop_reason: str
+
+
+def raw_path_for(out_path: str | os.PathLike[str]) -> Path:
+    """Where a continuous take's raw samples go: ``TAKE.yaml`` -> ``TAKE.raw.csv`` in the same folder."""
+    out = Path(out_path)
+    return out.with_name(out.stem + ".raw.csv")
+
+
+def resolve_joints(robot: Robot, joints: Sequence[str] | None) -> tuple[str, ...]:
+    """The taught joints: ``joints`` checked against the robot, in the robot's order (all when None).
+
+    Raises:
+        UnknownNameError: Naming the bad joint and listing the robot's joints.
+    """
+    if not joints:
+        return robot.joint_names
+    for name in joints:
+        if name not in robot.joint_names:
+            raise UnknownNameError("joint", name, robot.joint_names, source=robot.source, field="--joints")
+    return tuple(name for name in robot.joint_names if name in joints)
+
+
+class TeachSession:
+    """One teach session on an open backend.
+
+    Args:
+        backend: An open backend; it must support ``set_torque`` (or ``set_compliant`` with ``compliant``).
+        robot: The robot description.
+        joints: Joint names to teach (others keep their torque and hold).
+        out_path: The take file to write (``TAKE.yaml``); the journal goes beside it.
+        mode: ``keyframes`` or ``continuous``.
+        rate_hz: Sampling rate (continuous) and display rate (keyframes).
+        duration_s: Stop after this long (required without a keyboard).
+        spacing_s: Keyframe mode: key i at i * spacing_s.
+        tolerance_deg: Reduction tolerance for a continuous take (degrees, against the raw samples).
+        compliant: Use the backend's compliant (current-based) mode instead of switching torque off.
+        advance_simulation: Call ``backend.send`` each tick holding the start pose (a simulator only moves
+            when sent a setpoint; never set it for real servos).
+        clock: Monotonic clock (s). Injectable with ``sleep`` for deterministic tests.
+        sleep: Sleep (s) used when no keyboard is polled.
+        on_status: Called once per tick with a :class:`TeachStatus` (the live display).
+        sync_interval_s: Journal sync interval (s, <= 0.5).
+    """
+
+    def __init__(
+        self,
+        backend: Backend,
+        robot: Robot,
+        joints: Sequence[str] | None,
+        out_path: str | os.PathLike[str],
+        *,
+        mode: str = "keyframes",
+        rate_hz: float = 100.0,
+        duration_s: float | None = None,
+        spacing_s: float | None = None,
+        tolerance_deg: float = DEFAULT_TOLERANCE_DEG,
+        compliant: bool = False,
+        advance_simulation: bool = False,
+        clock: Callable[[], float] = time.monotonic,
+        sleep: Callable[[float], None] = time.sleep,
+        on_status: Callable[[TeachStatus], None] | None = None,
+        sync_interval_s: float = 0.25,
+    ) -> None:
+        if mode not in MODES:
+            raise UnknownNameError("teach mode", mode, MODES)
+        if not (math.isfinite(rate_hz) and rate_hz > 0):
+            raise InputError(f"expected a positive rate (Hz), found {rate_hz}", field="--rate")
+        if duration_s is not None and not duration_s > 0:
+            raise InputError(f"expected a positive duration (s), found {duration_s}", field="--duration")
+        if spacing_s is not None and not (math.isfinite(spacing_s) and spacing_s >= 10.0**-DECIMALS):
+            # Key times are written to DECIMALS places: a finer spacing would repeat them (an unloadable take).
+            raise InputError(
+                f"expected a finite spacing of at least {10.0**-DECIMALS:g} s, found {spacing_s}",
+                field="--spacing",
+            )
+        if not tolerance_deg > 10.0**-DECIMALS:
+            raise InputError(
+                f"expected a tolerance > 0.0001 degree, found {tolerance_deg}", field="--tolerance"
+            )
+        self.backend = backend
+        self.robot = robot
+        self.joints = resolve_joints(robot, joints)
+        self.out_path = Path(out_path)
+        self.mode = mode
+        self.rate_hz = float(rate_hz)
+        self.duration_s = duration_s
+        self.spacing_s = spacing_s
+        self.tolerance_deg = tolerance_deg
+        self.compliant = compliant
+        self.advance_simulation = advance_simulation
+        self._clock = clock
+        self._sleep = sleep
+        self._on_status = on_status
+        self._sync_interval_s = sync_interval_s
+        self._columns = [backend.joint_names.index(name) for name in self.joints]
+        self._stop_reason: str | None = None
+        self._failed_ticks = 0.0
+
+    def request_stop(self) -> None:
+        """Ask the session to finish at the next tick (safe from a signal handler or another thread)."""
+        self._stop_reason = "stop requested"
+
+    def run(self, poll_key: KeyPoll | None = None) -> TeachResult:
+        """Release the taught joints, capture until told to stop, and write the take.
+
+        Args:
+            poll_key: Keyboard poll (see :data:`KeyPoll`), or None to run headless (then ``duration_s`` is needed).
+
+        Raises:
+            InputError: When a journal of an unfinished take is in the way, or headless without a duration.
+            NotSupportedError: When the backend cannot release the joints.
+        """
+        if poll_key is None and self.duration_s is None:
+            raise InputError("without a keyboard, give --duration S so the take can end", field="--duration")
+        if poll_key is None and self.mode == "keyframes" and self.spacing_s is None:
+            raise InputError("keyframe capture without a keyboard needs --spacing S", field="--spacing")
+        journal = TakeJournal(
+            journal_path_for(self.out_path),
+            robot=self.robot.name,
+            joints=self.joints,
+            rate_hz=self.rate_hz,
+            mode=self.mode,
+            clock=self._clock,
+            sync_interval_s=self._sync_interval_s,
+        )
+        try:
+            hold = list(self.backend.read().positions)
+            self._release()
+            reason = self._capture(journal, poll_key, hold)
+        except BaseException:
+            if journal.appended:
+                journal.close()  # kept on disk: `player teach --recover` turns it into a take
+            else:
+                journal.remove()  # nothing captured: do not leave a journal in the way of the next take
+            raise
+        journal.close()
+        contents = read_journal(journal.path)
+        if not contents.samples:
+            journal.remove()
+            return TeachResult(None, reason)
+        files = write_take(contents.header, contents.samples, self.out_path, self.tolerance_deg)
+        journal.remove()
+        return TeachResult(files, reason)
+
+    def _release(self) -> None:
+        if self.compliant:
+            set_compliant = getattr(self.backend, "set_compliant", None)
+            if set_compliant is None:
+                raise NotSupportedError(
+                    f"{type(self.backend).__name__} has no compliant mode; drop --compliant"
+                )
+            set_compliant(True, list(self.joints))
+        else:
+            self.backend.set_torque(False, list(self.joints))
+
+    def _capture(self, journal: TakeJournal, poll_key: KeyPoll | None, hold: list[float]) -> str:
+        """Run the capture loop; return why it stopped. Ctrl-C anywhere in the loop finishes the take."""
+        try:
+            return self._loop(journal, poll_key, hold)
+        except KeyboardInterrupt:
+            return "Ctrl-C"
+
+    def _loop(self, journal: TakeJournal, poll_key: KeyPoll | None, hold: list[float]) -> str:
+        dt = 1.0 / self.rate_hz
+        continuous = self.mode == "continuous"
+        auto_spacing = self.spacing_s is not None and poll_key is None
+        keys: list[float] = []  # key times (keyframe mode)
+        samples = dropped = 0
+        last_t = -math.inf
+        last_good = 0.0
+        capture_pending = False  # Enter was pressed on a tick whose read failed: capture on the next good one
+        present = (math.nan,) * len(self.joints)
+        self._failed_ticks = self.backend.stats().get("failed_ticks", 0.0)
+        t0 = self._clock()
+        k = 0
+        while True:
+            event = ""
+            command = self._wait(t0 + k * dt, poll_key)
+            if command == "q":
+                return "q"
+            if self._stop_reason is not None:
+                return self._stop_reason
+            before = self._clock()
+            try:
+                positions = self._read()
+            except BackendError:
+                positions = None
+            after = self._clock()
+            t = 0.5 * (before + after) - t0
+            if positions is not None:
+                present = positions
+                last_good = t
+                if self.advance_simulation:
+                    self.backend.send(hold)
+            elif t - last_good >= BUS_LOST_S:
+                return "bus lost"
+            if continuous:
+                late = t - last_t > LATE_PERIODS * dt
+                flag = positions is None or (samples > 0 and late)
+                journal.append(t, positions, flag)
+                samples += 1
+                dropped += flag
+                last_t = t
+            elif command == "u":
+                capture_pending = False
+                if keys:
+                    keys.pop()
+                    journal.undo()
+                    event = "undo"
+            else:
+                capture_pending |= command == "\n"
+                capture_pending |= auto_spacing and t >= len(keys) * (self.spacing_s or 0.0)
+                if capture_pending and positions is not None:
+                    capture_pending = False
+                    key_t = self._key_time(len(keys), t, keys)
+                    if key_t is not None:
+                        journal.append(key_t, positions)
+                        keys.append(key_t)
+                        event = "key"
+            journal.sync_if_due()  # a key captured just after a sync must not wait for the next one
+            if self._on_status is not None:
+                self._on_status(TeachStatus(t, self.joints, present, len(keys), samples, dropped, event))
+            if self.duration_s is not None and t >= self.duration_s:
+                return "duration"
+            # Absolute deadlines; when a tick overran by more than a period, skip the missed deadlines.
+            k = max(k + 1, math.floor((self._clock() - t0) / dt))
+
+    def _key_time(self, index: int, elapsed: float, keys: list[float]) -> float | None:
+        """The time of the next key, or None when it would not come strictly after the previous one."""
+        spacing = self.spacing_s
+        key_t = index * spacing if spacing is not None else round(elapsed, DECIMALS)
+        if keys and key_t <= keys[-1]:
+            return None
+        return key_t
+
+    def _wait(self, deadline: float, poll_key: KeyPoll | None) -> str | None:
+        """Wait until ``deadline`` (absolute), returning the first command key typed meanwhile."""
+        while True:
+            remaining = deadline - self._clock()
+            if poll_key is None:
+                if remaining > 0:
+                    self._sleep(remaining)
+                return None
+            key = poll_key(max(remaining, 0.0))
+            if key is not None:
+                key = "\n" if key in ("\r", "\n", "enter") else key.lower()
+                if key in ("\n", "u", "q"):
+                    return key
+            if deadline - self._clock() <= 0:
+                return None
+
+    def _read(self) -> tuple[float, ...] | None:
+        """The taught joints' positions, or None when the read failed.
+
+        A backend may answer a failed tick with its last good state (the Dynamixel backend does, counting it in
+        ``stats()["failed_ticks"]``); such a stale answer counts as a failed read here.
+        """
+        state = self.backend.read().positions
+        failed = self.backend.stats().get("failed_ticks", 0.0)
+        if failed > self._failed_ticks:
+            self._failed_ticks = failed
+            return None
+        return tuple(float(state[i]) for i in self._columns)
+
+
+def animation_text(tracks: dict[str, list[list[float]]], comment: Sequence[str] = ()) -> str:
+    """A version-1 animation document (units deg, hermite/monotone tracks) as YAML text, keys one per line."""
+    doc: dict[str, Any] = {
+        "version": 1,
+        "units": "deg",
+        "tracks": {
+            name: {"interpolation": "hermite", "tangents": "monotone", "keys": keys}
+            for name, keys in tracks.items()
+        },
+    }
+    body = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=200)
+    return "".join(f"# {line}\n" for line in comment) + body
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.resolve() == b.resolve() or (b.exists() and os.path.samefile(a, b))
+    except OSError:
+        return False
+
+
+def _write(path: Path, text: str) -> None:
+    """Write a take's file atomically; a folder that is missing or not writable is bad input, not a crash."""
+    try:
+        write_atomic(path, text)
+    except OSError as exc:
+        raise InputError(f"cannot write: {exc.strerror or exc}", source=str(path)) from None
+
+
+def _valid_animation(text: str, out: Path) -> str:
+    """``text`` if it loads as an animation; otherwise an error, before anything is written or deleted.
+
+    Journals edited by hand or damaged on disk (negative or repeated times) would otherwise give a take
+    that ``player play`` refuses.
+    """
+    try:
+        parse_animation(parse_yaml(text, str(out), AnimationError), str(out))
+    except AnimationError as exc:
+        where = f"{exc.field}: " if exc.field else ""
+        raise InputError(
+            f"the take would not be a valid animation ({where}{exc.problem}); the take is not written",
+            source=str(out),
+        ) from None
+    return text
+
+
+def write_take(
+    header: JournalHeader,
+    samples: Sequence[Sample],
+    out_path: str | os.PathLike[str],
+    tolerance_deg: float = DEFAULT_TOLERANCE_DEG,
+) -> TakeFiles:
+    """Write a take from journaled samples: reduce a continuous take (and keep it raw), or write captured keys.
+
+    Raises:
+        InputError: When no sample holds a position for some joint.
+    """
+    out = Path(out_path)
+    if out.is_dir():  # checked before the raw take is written beside it
+        raise InputError("is a folder; expected a file name for the take", source=str(out))
+    dropped = sum(s.dropped for s in samples)
+    duration = samples[-1].t if samples else 0.0
+    if header.mode == "keyframes":
+        tracks = {}
+        for j, name in enumerate(header.joints):
+            # A key without a position for this joint (a failed read) is left out of its track: a NaN key
+            # would make the whole take unloadable.
+            tracks[name] = [
+                [round(s.t, DECIMALS), round(math.degrees(s.positions[j]), DECIMALS)]
+                for s in samples
+                if math.isfinite(s.positions[j])
+            ]
+            if not tracks[name]:
+                raise InputError(
+                    f"no key holds a position for joint {name!r}; nothing to write", source=str(out)
+                )
+        comment = [
+            f"Taught with `player teach` on {header.robot} ({header.start_wall_time}): {len(samples)} keys."
+        ]
+        _write(out, _valid_animation(animation_text(tracks, comment), out))
+        kept = sum(len(keys) for keys in tracks.values())
+        return TakeFiles(out, None, kept, len(samples), 0, 0.0, duration)
+    raw_path = raw_path_for(out)
+    _write(raw_path, raw_take_csv(header, samples))
+    # Key times count from the first sample: a take starts at t = 0 where its first pose was read. (Measured
+    # stamps start a few ms after the session clock; a gap there would read as a hold, then a sudden start.)
+    times = [s.t - samples[0].t for s in samples]
+    columns = {name: [math.degrees(s.positions[j]) for s in samples] for j, name in enumerate(header.joints)}
+    for name, column in columns.items():
+        if not any(math.isfinite(v) for v in column):
+            raise InputError(
+                f"no sample holds a position for joint {name!r}; nothing to write", source=str(out)
+            )
+    reduction: Reduction = reduce_take(times, columns, tolerance_deg, decimals=DECIMALS)
+    tracks = {name: keys_as_pairs(joint) for name, joint in reduction.joints.items()}
+    comment = [
+        f"Taught with `player teach --continuous` on {header.robot} ({header.start_wall_time}).",
+        f"{len(samples)} samples ({dropped} dropped) reduced to {reduction.keys_kept} keys; worst deviation "
+        f"{reduction.worst_deviation:.3f} deg from the raw take ({raw_path.name}), tolerance {tolerance_deg} deg.",
+    ]
+    _write(out, _valid_animation(animation_text(tracks, comment), out))
+    return TakeFiles(
+        out, raw_path, reduction.keys_kept, len(samples), dropped, reduction.worst_deviation, duration
+    )
+
+
+def recover(
+    journal_path: str | os.PathLike[str],
+    out_path: str | os.PathLike[str],
+    tolerance_deg: float = DEFAULT_TOLERANCE_DEG,
+    *,
+    keep_journal: bool = False,
+) -> TakeFiles:
+    """Turn the journal of an interrupted take into a take (a torn last line is dropped).
+
+    The journal is deleted once the take is written, unless ``keep_journal``.
+
+    Raises:
+        InputError: When the journal is unreadable or holds no sample.
+    """
+    out, journal = Path(out_path), Path(journal_path)
+    if journal.exists() and any(_same_file(journal, path) for path in (out, raw_path_for(out))):
+        # The take would be written over the journal, which is then deleted: both would be lost.
+        raise InputError(
+            f"--out {out} would overwrite the journal being recovered; choose another name",
+            source=str(journal),
+        )
+    contents = read_journal(journal_path)
+    if not contents.samples:
+        raise InputError("the journal holds no sample; nothing to recover", source=str(journal_path))
+    files = write_take(contents.header, contents.samples, out_path, tolerance_deg)
+    if not keep_journal:
+        Path(journal_path).unlink(missing_ok=True)
+    return files

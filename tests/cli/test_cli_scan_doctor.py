@@ -1,0 +1,190 @@
+"""`player scan` and `player doctor` against the bus emulator (real dynamixel-sdk over a pty)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from player.backends.dynamixel import port as bus_port
+from player.backends.dynamixel.backend import DynamixelBackend
+from player.cli import main
+from player.robot import load_robot
+from sim.bus.testing import EmulatorHandle, start_emulator
+
+
+@pytest.fixture(scope="module")
+def emu() -> Iterator[EmulatorHandle]:
+    with start_emulator() as handle:
+        yield handle
+
+
+@pytest.fixture(autouse=True)
+def all_servos_attached(emu: EmulatorHandle) -> Iterator[None]:
+    yield
+    emu.remove_servo()
+
+
+def test_scan_lists_every_servo(emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["scan", "--port", emu.port, "--ids", "0-8"]) == 0
+    out = capsys.readouterr().out
+    found = [line for line in out.splitlines() if " ID " in line]
+    assert [int(line.split("ID")[1].split()[0]) for line in found] == [1, 2, 3, 4, 5, 6]
+    assert all("XM430-W350" in line and "model 1020" in line and "firmware 48" in line for line in found)
+    assert "6 servo(s) found" in out
+
+
+def test_scan_skips_missing_ids_and_fails_when_empty(
+    emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]
+) -> None:
+    emu.remove_servo(3)
+    assert main(["scan", "--port", emu.port, "--ids", "2-4"]) == 0
+    out = capsys.readouterr().out
+    assert "ID   2" in out and "ID   4" in out and "ID   3" not in out
+    emu.remove_servo(1, 2, 3, 4, 5, 6)
+    assert main(["scan", "--port", emu.port, "--ids", "1-6"]) == 1
+    assert "0 servo(s) found" in capsys.readouterr().out
+
+
+def test_scan_all_bauds(emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["scan", "--port", emu.port, "--ids", "1", "--all-bauds"]) == 0
+    out = capsys.readouterr().out
+    for baud in (9600, 57600, 115200, 1_000_000, 2_000_000, 3_000_000, 4_000_000):
+        assert f"{baud:>8} baud: ID   1" in out  # a pty has no baud rate: the emulator answers at every one
+    assert "4500000 baud: skipped" in out
+
+
+def test_scan_rejects_bad_ids(emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as info:
+        main(["scan", "--port", emu.port, "--ids", "1-300"])
+    assert info.value.code == 2
+    assert "within 0-252" in capsys.readouterr().err
+
+
+def test_scan_refuses_a_port_in_use(emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]) -> None:
+    with DynamixelBackend(load_robot(), port=emu.port, latency_ms=5.0):
+        assert main(["scan", "--port", emu.port, "--ids", "1"]) == 2
+    assert f"in use by another player (pid {os.getpid()}" in capsys.readouterr().err
+
+
+def test_doctor_on_the_emulator(emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["doctor", "--port", emu.port, "--cycles", "30"]) == 0
+    out = capsys.readouterr().out
+    assert "latency timer  none: a pseudo-terminal" in out
+    assert out.count("XM430-W350 firmware 48") == 6
+    assert "SW + SR:" in out and "SW + FSR:" in out and "wire-time limit" in out
+    assert "result: all checks passed" in out
+
+
+def test_doctor_fails_on_missing_servo(emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]) -> None:
+    emu.remove_servo(3)
+    assert main(["doctor", "--port", emu.port, "--cycles", "10"]) == 1
+    out = capsys.readouterr().out
+    assert "[FAIL] servo          servo 3 (elbow) does not answer" in out
+    assert "result: FAILED" in out
+
+
+def test_doctor_fails_when_the_rate_cannot_be_reached(
+    emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["doctor", "--port", emu.port, "--cycles", "10", "--rate", "100000"]) == 1
+    assert "[FAIL] round trip" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("latency", "status", "code"),
+    [("16", "[FAIL] latency timer  16 ms", 1), ("1", "[  ok] latency timer  1 ms", 0)],
+)
+def test_doctor_reads_the_adapter_latency_timer(
+    emu: EmulatorHandle,
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    latency: str,
+    status: str,
+    code: int,
+) -> None:
+    # A fake sysfs tree in place of /sys/bus/usb-serial/devices/<tty>/latency_timer.
+    device = tmp_path / Path(os.path.realpath(emu.port)).name
+    device.mkdir()
+    (device / "latency_timer").write_text(latency + "\n")
+    monkeypatch.setattr(bus_port, "SYSFS_USB_SERIAL", tmp_path)
+    assert main(["doctor", "--port", emu.port, "--cycles", "10"]) == code
+    out = capsys.readouterr().out
+    assert status in out
+    if code:
+        assert f"echo 1 | sudo tee {device / 'latency_timer'}" in out
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["scan", "--latency-ms", "nan", "--ids", "1"],  # used to wait forever
+        ["scan", "--latency-ms", "-5", "--ids", "1"],
+        ["doctor", "--cycles", "0"],
+        ["doctor", "--cycles", "-3"],
+        ["doctor", "--rate", "0"],
+        ["doctor", "--rate", "nan"],
+    ],
+)
+def test_bad_numbers_are_refused_before_the_bus_is_touched(
+    emu: EmulatorHandle, capsys: pytest.CaptureFixture[str], args: list[str]
+) -> None:
+    with pytest.raises(SystemExit) as info:
+        main([*args, "--port", emu.port])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument {args[1]}: expected" in err and "Traceback" not in err
+
+
+def test_scan_at_a_baud_the_sdk_cannot_open_is_bad_input(
+    emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["scan", "--port", emu.port, "--baud", "250000", "--ids", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "baud 250000 is not supported by dynamixel-sdk" in err
+
+
+def test_doctor_p99_is_never_below_the_typical_cycle() -> None:
+    from player.cli.doctor import percentile
+
+    assert percentile([1.0, 1.0, 1.0, 1.0, 9.0], 0.99) == 9.0  # 5 cycles: the worst one
+    assert percentile([float(i) for i in range(1, 201)], 0.99) == 198.0
+    assert percentile([3.0], 0.99) == 3.0
+
+
+def _set_status_return_level(emu: EmulatorHandle, servo_id: int, level: int) -> None:
+    from player.backends.dynamixel.bus import ServoBus
+    from player.backends.dynamixel.control_table import STATUS_RETURN_LEVEL
+
+    bus = ServoBus(emu.port, 1_000_000, latency_ms=5.0)
+    bus.open()
+    try:
+        bus.write_unacknowledged(servo_id, STATUS_RETURN_LEVEL, level)
+    finally:
+        bus.close()
+
+
+def test_doctor_reports_a_servo_that_answers_ping_only_and_checks_the_rest(
+    emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]
+) -> None:
+    _set_status_return_level(emu, 3, 0)  # answers Ping only
+    try:
+        assert main(["doctor", "--port", emu.port, "--cycles", "10"]) == 0
+    finally:
+        _set_status_return_level(emu, 3, 2)
+    captured = capsys.readouterr()
+    assert "error" not in captured.err
+    assert "servo 3 (elbow) XM430-W350 firmware 48 answers Ping but not Read" in captured.out
+    assert captured.out.count("XM430-W350 firmware 48, return delay") == 5  # the others are still checked
+    assert "SW + SR:" in captured.out
+
+
+def test_doctor_at_a_bad_baud_leaves_the_port_free(
+    emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["doctor", "--port", emu.port, "--baud", "123"]) == 2
+    assert "baud 123 is not supported" in capsys.readouterr().err
+    assert main(["scan", "--port", emu.port, "--ids", "1"]) == 0  # the lock was not left behind

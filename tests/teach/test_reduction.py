@@ -1,0 +1,173 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.interpolate import PchipInterpolator
+from scipy.signal import savgol_filter
+
+from player.interpolation.joint_curve import JointCurve, Key
+from player.teach.reduction import _pchip_eval, pchip_slopes, reduce_joint, reduce_take, smooth
+
+ENCODER_STEP_DEG = 360.0 / 4096  # XM430 position resolution: what a real take is quantised to
+
+
+def _player_curve(reduction):
+    """The curve the player builds from the written keys (the player's default hermite/monotone)."""
+    keys = [Key(float(t), float(v)) for t, v in zip(reduction.times, reduction.values, strict=True)]
+    return JointCurve(keys, interpolation="hermite", tangents="monotone")
+
+
+def _random_take(seed, seconds=20.0, rate=100.0, joints=4, noise_deg=0.05):
+    """Smooth random motions (sums of sines, 0.05-0.8 Hz, tens of degrees), jittered timestamps, noise, quantised."""
+    rng = np.random.default_rng(seed)
+    n = int(seconds * rate)
+    t = np.arange(n) / rate + rng.uniform(0, 2e-3, n)  # measured times: late by up to 2 ms
+    positions = {}
+    for j in range(joints):
+        freqs = rng.uniform(0.05, 0.8, 3)
+        amps = rng.uniform(2, 40, 3)
+        phases = rng.uniform(0, 2 * np.pi, 3)
+        clean = sum(a * np.sin(2 * np.pi * f * t + p) for a, f, p in zip(amps, freqs, phases, strict=True))
+        noisy = clean + rng.normal(0, noise_deg, n)
+        positions[f"j{j}"] = np.round(noisy / ENCODER_STEP_DEG) * ENCODER_STEP_DEG
+    return t, positions
+
+
+def test_pchip_matches_scipy():
+    rng = np.random.default_rng(1)
+    for trial in range(20):
+        n = 2 + trial
+        x = np.cumsum(rng.uniform(0.01, 1.0, n))
+        y = rng.normal(size=n)
+        if n > 4:
+            y[2] = y[3]  # a flat segment
+        t = np.linspace(x[0], x[-1], 777)
+        oracle = PchipInterpolator(x, y)
+        np.testing.assert_allclose(_pchip_eval(x, y, t), oracle(t), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(pchip_slopes(x, y), oracle.derivative()(x), rtol=0, atol=1e-10)
+
+
+def test_pchip_holds_the_ends():
+    x = np.array([0.0, 1.0, 2.0])
+    y = np.array([1.0, 3.0, 2.0])
+    np.testing.assert_array_equal(_pchip_eval(x, y, np.array([-5.0, 9.0])), [1.0, 2.0])
+
+
+@pytest.mark.parametrize("window, order", [(7, 2), (5, 2), (9, 3), (11, 2)])
+def test_smooth_matches_scipy_savgol(window, order):
+    y = np.random.default_rng(2).normal(size=300).cumsum()
+    np.testing.assert_allclose(
+        smooth(y, window, order), savgol_filter(y, window, order, mode="interp"), atol=1e-9
+    )
+
+
+def test_smooth_is_zero_phase_and_keeps_quadratics():
+    t = np.linspace(0, 1, 101)
+    quadratic = 3 * t**2 - t + 2
+    np.testing.assert_allclose(smooth(quadratic), quadratic, atol=1e-12)  # no lag, no bias
+    short = np.array([1.0, 5.0, 2.0])
+    np.testing.assert_array_equal(smooth(short), short)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_takes_stay_within_tolerance_of_raw_samples(seed):
+    t, positions = _random_take(seed)
+    tolerance = 0.3
+    result = reduce_take(t, positions, tolerance)
+    worst = 0.0
+    for name, raw in positions.items():
+        joint = result.joints[name]
+        assert np.all(np.diff(joint.times) > 0)
+        deviation = np.abs(_player_curve(joint)(t) - raw)  # at the measured (unrounded) times
+        assert deviation.max() <= tolerance + 1e-9, name
+        assert joint.worst_deviation == pytest.approx(deviation.max(), abs=1e-9)
+        worst = max(worst, deviation.max())
+        # Far fewer keys than samples (2000 samples of smooth motion).
+        assert joint.times.size < 0.15 * raw.size, (name, joint.times.size)
+    assert result.worst_deviation == pytest.approx(worst, abs=1e-9)
+    assert result.keys_kept == sum(j.times.size for j in result.joints.values())
+    assert result.samples == t.size
+
+
+def test_tolerance_is_against_raw_even_when_noise_exceeds_it():
+    """Noise larger than the tolerance: the filter cannot hide it; keys fall back to raw values and it still holds."""
+    rng = np.random.default_rng(3)
+    t = np.arange(300) / 100.0
+    raw = 10 * np.sin(t) + rng.normal(0, 0.5, t.size)
+    joint = reduce_joint(t, raw, 0.3)
+    assert np.abs(_player_curve(joint)(t) - raw).max() <= 0.3 + 1e-9
+
+
+def test_recorded_take_from_the_simulated_arm():
+    """A take recorded from the MuJoCo arm following a smooth setpoint stream (real dynamics, gravity, lag)."""
+    from player.robot import load_robot
+    from sim.backend import SimBackend
+
+    robot = load_robot()
+    backend = SimBackend(robot, dt=0.01)
+    rng = np.random.default_rng(4)
+    home = np.array(robot.home)
+    freqs = rng.uniform(0.1, 0.5, len(home))
+    amps = np.radians(rng.uniform(5, 30, len(home)))
+    times, samples = [], []
+    with backend:
+        for k in range(1500):
+            s = k * 0.01
+            backend.send(home + amps * np.sin(2 * np.pi * freqs * s))
+            times.append(s)
+            samples.append(np.degrees(backend.read().positions))
+    samples_deg = np.array(samples)
+    positions = {name: samples_deg[:, i] for i, name in enumerate(robot.joint_names)}
+    result = reduce_take(times, positions, 0.3)
+    for name, raw in positions.items():
+        deviation = np.abs(_player_curve(result.joints[name])(np.array(times)) - raw)
+        assert deviation.max() <= 0.3 + 1e-9
+    assert result.keys_kept < 0.1 * samples_deg.size
+
+
+def test_resting_joint_needs_two_keys_and_nan_samples_are_skipped():
+    t = np.arange(500) / 100.0
+    rest = np.full(t.size, 12.5)
+    moving = 30 * np.sin(t)
+    moving[[10, 11, 250]] = np.nan  # failed reads
+    result = reduce_take(t, {"rest": rest, "moving": moving}, 0.3)
+    assert result.joints["rest"].times.tolist() == [0.0, t[-1]]
+    assert result.joints["rest"].values.tolist() == [12.5, 12.5]
+    ok = np.isfinite(moving)
+    curve = _player_curve(result.joints["moving"])
+    assert np.abs(curve(t[ok]) - moving[ok]).max() <= 0.3 + 1e-9
+
+
+def test_results_are_read_only_and_inputs_checked():
+    result = reduce_take([0.0, 1.0, 2.0], {"a": [0.0, 1.0, 0.0]}, 0.3)
+    with pytest.raises(ValueError):
+        result.joints["a"].times[0] = 5.0
+    with pytest.raises(ValueError, match="tolerance"):
+        reduce_take([0.0, 1.0], {"a": [0.0, 1.0]}, 0.0)
+    with pytest.raises(ValueError, match="samples"):
+        reduce_take([0.0, 1.0], {"a": [0.0]}, 0.3)
+    with pytest.raises(ValueError, match="no finite"):
+        reduce_take([0.0, 1.0], {"a": [np.nan, np.nan]}, 0.3)
+
+
+def test_key_times_are_rounded_but_deviation_is_measured_at_the_sample_times():
+    rng = np.random.default_rng(7)
+    t = np.arange(400) / 100.0 + rng.uniform(0, 1e-3, 400)  # timestamps with microseconds
+    raw = 60 * np.sin(3 * t)  # fast: 180 deg/s, so 50 us of rounding is 0.009 deg
+    joint = reduce_joint(t, raw, 0.3)
+    assert np.all(joint.times == np.round(joint.times, 4))
+    deviation = np.abs(_player_curve(joint)(t) - raw)
+    assert deviation.max() <= 0.3 and joint.worst_deviation == pytest.approx(deviation.max(), abs=1e-12)
+
+
+def test_duplicate_times_are_dropped():
+    result = reduce_take([0.0, 0.5, 0.5, 1.0], {"a": [0.0, 1.0, 9.0, 2.0]}, 0.01, window=1)
+    assert np.all(np.diff(result.joints["a"].times) > 0)
+    assert result.samples == 3
+
+
+def test_sixty_second_take_of_six_joints_stays_within_tolerance():
+    # Its speed (about 0.85 s) is measured by tests/benchmarks/keyframe_reduction.py, not asserted here.
+    t, positions = _random_take(5, seconds=60.0, joints=6)
+    result = reduce_take(t, positions, 0.3)
+    assert result.worst_deviation <= 0.3
