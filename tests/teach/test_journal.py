@@ -7,8 +7,8 @@ import re
 
 import pytest
 
-from player.teach import journal as take_journal
 from player.errors import InputError
+from player.teach import journal as take_journal
 from player.teach.journal import (
     TakeJournal,
     journal_path_for,
