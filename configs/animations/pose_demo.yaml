@@ -2,17 +2,17 @@
 # plane 9 cm above the table, easing in and out of it, while the tool turns up to 30 deg about the vertical (a
 # wrist turn) and tips 8 deg back at the far end of the loop (forward at the near end).
 # Positions are metres in the world frame of sim/scene.xml; quaternions are w, x, y, z; the tool points straight
-# down at quat [0, 0, 1, 0]. Played through inverse kinematics (player/kinematics.py): compiled at the control
+# down at quat [0, 0, 1, 0]. Played through inverse kinematics (player/kinematics/): compiled at the control
 # rate before anything moves; `player check` shows the IK report.
 #
-# Why so many keys (every 0.125 s, sampled from the smooth path): slerp turns at a constant angular velocity
-# between two keys, so each key where the turn changes is a step in angular velocity, which the joints see as an
-# acceleration spike of (step x control rate). Keys this close keep the steps small enough for the joints'
-# acceleration limits at 100 Hz; with keys 1 s apart `player check` reports accelerations 2-4x over the limits.
+# Orientation is not chosen, so it is squad (the default for pose tracks): C1, so the angular velocity never
+# steps at a key and the compiled joint motion has no velocity corners; `player check` is clean at 50 to 1000 Hz.
+# (With `orientation: slerp` each key where the turn changes is a step in angular velocity, which the joints see
+# as an acceleration spike of step x control rate: over the limits from 200 Hz up.) The keys, every 0.125 s,
+# are samples of the smooth path.
 version: 1
 poses:
   tool:
-    orientation: slerp
     tangents: catmull-rom
     keys:
       - {t: 0, position: [0.1700, 0.0000, 0.0900], quat: [0.00000000, 0.00000000, 1.00000000, 0.00000000]}

@@ -3,15 +3,29 @@
 The reader and the writer import the model; the model imports neither.
 """
 
-from player.animation.model import FORMAT_VERSION, UNITS, Animation, JointTrack, PoseTrack, sample_times
+from player.animation.model import (
+    DEFAULT_ORIENTATION,
+    FORMAT_VERSION,
+    POSE_ORIENTATIONS,
+    UNITS,
+    Animation,
+    JointTrack,
+    PoseTrack,
+    sample_times,
+)
+from player.animation.pose_constraint import CONSTRAINT_MODES, PoseConstraint
 from player.animation.reader import load_animation, parse_animation
 from player.animation.writer import animation_document, save_animation
 
 __all__ = [
+    "CONSTRAINT_MODES",
+    "DEFAULT_ORIENTATION",
     "FORMAT_VERSION",
+    "POSE_ORIENTATIONS",
     "UNITS",
     "Animation",
     "JointTrack",
+    "PoseConstraint",
     "PoseTrack",
     "animation_document",
     "load_animation",

@@ -12,21 +12,36 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import MappingProxyType
 
 import numpy as np
 
+from player.animation.pose_constraint import PoseConstraint
 from player.errors import AnimationError
 from player.interpolation.joint_curve import JointCurve
 from player.interpolation.orientation_curve import OrientationCurve
 
-__all__ = ["FORMAT_VERSION", "UNITS", "Animation", "JointTrack", "PoseTrack", "sample_times"]
+__all__ = [
+    "DEFAULT_ORIENTATION",
+    "FORMAT_VERSION",
+    "POSE_ORIENTATIONS",
+    "UNITS",
+    "Animation",
+    "JointTrack",
+    "PoseTrack",
+    "sample_times",
+]
 
 
 FORMAT_VERSION = 1
 #: Joint value units a file may use, and the factor that turns them into radians.
 UNITS = {"deg": math.pi / 180.0, "rad": 1.0}
+#: A pose track's ``orientation:`` choices: the curve methods, and ``none`` (position only).
+POSE_ORIENTATIONS = ("slerp", "squad", "nlerp", "none")
+#: The orientation interpolation of a pose track that does not choose: squad is C1 (slerp steps the angular
+#: velocity at every key, which the joints see as an acceleration spike of step x control rate).
+DEFAULT_ORIENTATION = "squad"
 
 
 @dataclass(frozen=True)
@@ -69,9 +84,14 @@ class PoseTrack:
     Attributes:
         site: The MJCF site name (for example ``tool``).
         position: x, y and z curves (metres), Hermite with the track's tangent rule.
-        orientation: The orientation curve (``quat_wxyz``).
+        orientation: The orientation curve (``quat_wxyz``); with ``orientation_method == "none"`` it is squad
+            through the keys' quaternions when they were given (shown, not solved for), else the identity.
         tangents: The tangent rule of the position curves.
-        orientation_method: ``slerp``, ``squad`` or ``nlerp``.
+        orientation_method: ``slerp``, ``squad``, ``nlerp`` or ``none`` (position only).
+        constraint: What IK must meet (pose, position only, or position and one tool axis) and the weights.
+        seed: Joint positions (rad) to start the IK search from, by joint name (``seed:`` in the file), or
+            ``None``; read-only.
+        quats_given: Whether the keys carry quaternions (``False`` only for ``orientation: none``).
     """
 
     site: str
@@ -79,6 +99,9 @@ class PoseTrack:
     orientation: OrientationCurve
     tangents: str
     orientation_method: str
+    constraint: PoseConstraint = field(default_factory=PoseConstraint)
+    seed: Mapping[str, float] | None = None
+    quats_given: bool = True
 
     def sample(self, t: float) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
         """Return ``(position_m, quat_wxyz)`` at animation time ``t`` (s)."""

@@ -10,23 +10,45 @@ import math
 import os
 import warnings
 from collections.abc import Mapping, Sequence
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 import yaml
 
-from player.animation.model import FORMAT_VERSION, UNITS, Animation, JointTrack, PoseTrack
+from player.animation.model import (
+    DEFAULT_ORIENTATION,
+    FORMAT_VERSION,
+    POSE_ORIENTATIONS,
+    UNITS,
+    Animation,
+    JointTrack,
+    PoseTrack,
+)
+from player.animation.pose_constraint import PoseConstraint
 from player.animation.schema import FieldReader, parse_yaml_node, read_text
 from player.animation.schema import _kind as _kind  # the same wording as every other file reader
 from player.errors import AnimationError, InputError, PlayerWarning, UnknownNameError
 from player.interpolation.joint_curve import INTERPOLATIONS, TANGENT_RULES, JointCurve, Key
-from player.interpolation.orientation_curve import ORIENTATION_METHODS, OrientationCurve
+from player.interpolation.orientation_curve import OrientationCurve
 
 __all__ = ["SHAPE_RULES", "load_animation", "parse_animation"]
 
 _TOP_FIELDS = ("version", "units", "tracks", "poses")
 _TRACK_FIELDS = ("interpolation", "tangents", "tension", "continuity", "bias", "keys")
-_POSE_FIELDS = ("orientation", "tangents", "tension", "continuity", "bias", "keys")
+_POSE_FIELDS = (
+    "orientation",
+    "weights",
+    "align",
+    "seed",
+    "tangents",
+    "tension",
+    "continuity",
+    "bias",
+    "keys",
+)
+_WEIGHT_FIELDS = ("position", "orientation")
+_ALIGN_FIELDS = ("axis",)
 _TANGENT_FIELDS = ("tangent", "tangent_in", "tangent_out")
 _SHAPE_FIELDS = ("tension", "continuity", "bias")
 _KEY_FIELDS = ("t", "value", *_TANGENT_FIELDS, *_SHAPE_FIELDS)
@@ -81,7 +103,7 @@ def _parse_document(doc: Any, source: str) -> Animation:
     tracks_doc = r.mapping(_or_empty(top, "tracks"), "tracks")
     poses_doc = r.mapping(_or_empty(top, "poses"), "poses")
     tracks = [_parse_track(r, name, spec, UNITS[units]) for name, spec in tracks_doc.items()]
-    poses = [_parse_pose(r, site, spec) for site, spec in poses_doc.items()]
+    poses = [_parse_pose(r, site, spec, UNITS[units]) for site, spec in poses_doc.items()]
     if not tracks and not poses:
         raise r.fail(None, "expected at least one joint track (tracks:) or pose track (poses:)")
     return Animation.create(tracks, poses, units=units, source=source)
@@ -270,13 +292,18 @@ def _joint_curve(r: FieldReader, field: str, keys: Sequence[Key], **options: Any
     return curve
 
 
-def _parse_pose(r: FieldReader, site: str, spec: Any) -> PoseTrack:
+def _parse_pose(r: FieldReader, site: str, spec: Any, scale: float) -> PoseTrack:
     field = f"poses.{site}"
     doc = r.mapping(spec, field)
     r.unknown_keys(doc, _POSE_FIELDS, field)
     method = r.choice(
-        doc.get("orientation", "slerp"), f"{field}.orientation", ORIENTATION_METHODS, "orientation method"
+        doc.get("orientation", DEFAULT_ORIENTATION),
+        f"{field}.orientation",
+        POSE_ORIENTATIONS,
+        "orientation method",
     )
+    constraint = _parse_constraint(r, doc, field, method)
+    seed = _parse_seed(r, doc, field, scale)
     rule, shape = _parse_rule(r, doc, field)
     items = _key_list(r, doc, field)
     axis_keys: list[list[Key]] = [[], [], []]
@@ -293,7 +320,12 @@ def _parse_pose(r: FieldReader, site: str, spec: Any) -> PoseTrack:
         position = _vector(
             r, r.required(doc_key, "position", key_field), f"{key_field}.position", 3, "[x, y, z]"
         )
-        quats.append(_quaternion(r, r.required(doc_key, "quat", key_field), f"{key_field}.quat"))
+        if method != "none" or "quat" in doc_key:
+            quats.append(_quaternion(r, r.required(doc_key, "quat", key_field), f"{key_field}.quat"))
+        if quats and len(quats) != index + 1:
+            raise r.fail(
+                f"{key_field}.quat", "missing: with orientation: none give 'quat' on every key or on none"
+            )
         times.append(t)
         t_in, t_out = _tangents(
             r, doc_key, key_field, "hermite", lambda v, f: _vector(r, v, f, 3, "[vx, vy, vz] (m/s)")
@@ -325,9 +357,13 @@ def _parse_pose(r: FieldReader, site: str, spec: Any) -> PoseTrack:
         )
         for axis in range(3)
     )
+    quats_given = bool(quats)
+    if not quats_given:
+        quats = [(1.0, 0.0, 0.0, 0.0)] * len(times)
+    curve_method = DEFAULT_ORIENTATION if method == "none" else method
     try:
         with np.errstate(divide="ignore", invalid="ignore"):  # rotations masks w = 0 (180 degree) divisions
-            orientation = OrientationCurve(times, _unit_quaternions(quats), method)
+            orientation = OrientationCurve(times, _unit_quaternions(quats), curve_method)
     except InputError as exc:
         raise r.fail(_join(field, exc.field), exc.problem) from None
     return PoseTrack(
@@ -336,6 +372,60 @@ def _parse_pose(r: FieldReader, site: str, spec: Any) -> PoseTrack:
         orientation=orientation,
         tangents=rule,
         orientation_method=method,
+        constraint=constraint,
+        seed=seed,
+        quats_given=quats_given,
+    )
+
+
+def _parse_constraint(r: FieldReader, doc: Mapping[str, Any], field: str, method: str) -> PoseConstraint:
+    """``weights:`` and ``align:``; ``orientation: none`` is position only (and rules out both orientation fields)."""
+    position_weight = orientation_weight = 1.0
+    if "weights" in doc:
+        weights = r.mapping(doc["weights"], f"{field}.weights")
+        r.unknown_keys(weights, _WEIGHT_FIELDS, f"{field}.weights")
+        if "position" in weights:
+            position_weight = r.number(weights["position"], f"{field}.weights.position", positive=True)
+        if "orientation" in weights:
+            orientation_weight = r.number(
+                weights["orientation"], f"{field}.weights.orientation", non_negative=True
+            )
+            if method == "none":
+                raise r.fail(
+                    f"{field}.weights.orientation",
+                    "orientation: none constrains no orientation; remove the weight or choose an orientation",
+                )
+    axis = None
+    if "align" in doc:
+        align = r.mapping(doc["align"], f"{field}.align")
+        r.unknown_keys(align, _ALIGN_FIELDS, f"{field}.align")
+        x, y, z = _vector(
+            r, r.required(align, "axis", f"{field}.align"), f"{field}.align.axis", 3, "[x, y, z]"
+        )
+        if math.hypot(x, y, z) < 1e-9:
+            raise r.fail(f"{field}.align.axis", "expected a non-zero tool axis [x, y, z] in the site's frame")
+        if method == "none":
+            raise r.fail(
+                f"{field}.align", "orientation: none constrains no orientation, so no axis can be aligned"
+            )
+        axis = (x, y, z)
+    if method == "none" or orientation_weight == 0.0:
+        return PoseConstraint("position", None, position_weight)
+    mode = "pose" if axis is None else "align"
+    return PoseConstraint(mode, axis, position_weight, orientation_weight)
+
+
+def _parse_seed(
+    r: FieldReader, doc: Mapping[str, Any], field: str, scale: float
+) -> Mapping[str, float] | None:
+    """``seed: {joint: value}`` in the file's units, to radians (the joint names are checked against the robot later)."""
+    if "seed" not in doc:
+        return None
+    seed = r.mapping(doc["seed"], f"{field}.seed")
+    if not seed:
+        raise r.fail(f"{field}.seed", "expected joint positions {joint: value}, found an empty mapping")
+    return MappingProxyType(
+        {name: _number(r, value, f"{field}.seed.{name}") * scale for name, value in seed.items()}
     )
 
 

@@ -37,7 +37,7 @@ def animation_document(animation: Animation) -> dict[str, Any]:
     if animation.tracks:
         doc["tracks"] = {name: _track_document(track.curve) for name, track in animation.tracks.items()}
     if animation.poses:
-        doc["poses"] = {site: _pose_document(pose) for site, pose in animation.poses.items()}
+        doc["poses"] = {site: _pose_document(pose, animation.scale) for site, pose in animation.poses.items()}
     return doc
 
 
@@ -81,17 +81,31 @@ def _key_extras(key: Key, convert: Any) -> dict[str, Any]:
     return extras
 
 
-def _pose_document(pose: PoseTrack) -> dict[str, Any]:
+def _pose_document(pose: PoseTrack, scale: float) -> dict[str, Any]:
     x, y, z = pose.position
-    doc: dict[str, Any] = {"orientation": pose.orientation_method, **_rule_document(x)}
+    # ``orientation`` is always written: a file that says it samples the same under any later default.
+    doc: dict[str, Any] = {"orientation": pose.orientation_method}
+    constraint = pose.constraint
+    weights = {}
+    if constraint.position_weight != 1.0:
+        weights["position"] = float(constraint.position_weight)
+    if constraint.orientation_weight != 1.0 and constraint.constrains_orientation:
+        weights["orientation"] = float(constraint.orientation_weight)
+    if constraint.mode == "position" and pose.orientation_method != "none":
+        weights["orientation"] = 0.0
+    if weights:
+        doc["weights"] = weights
+    if constraint.axis is not None:
+        doc["align"] = {"axis": [float(c) for c in constraint.axis]}
+    if pose.seed is not None:
+        doc["seed"] = {name: float(value) / scale for name, value in pose.seed.items()}
+    doc.update(_rule_document(x))
     keys = []
     for index, t in enumerate(x.times.tolist()):
         axis_keys = (x.keys[index], y.keys[index], z.keys[index])
-        key_doc: dict[str, Any] = {
-            "t": float(t),
-            "position": [float(k.value) for k in axis_keys],
-            "quat": [float(c) for c in pose.orientation.quats_wxyz[index]],
-        }
+        key_doc: dict[str, Any] = {"t": float(t), "position": [float(k.value) for k in axis_keys]}
+        if pose.quats_given:
+            key_doc["quat"] = [float(c) for c in pose.orientation.quats_wxyz[index]]
         for name in _TANGENT_FIELDS[1:]:
             components = [getattr(k, name) for k in axis_keys]
             if components[0] is not None:
