@@ -15,7 +15,12 @@ class UnreachableInterval:
         start: Time of the first unreachable sample (s).
         end: Time of the last unreachable sample (s).
         max_position_error: Worst position error in the interval (m).
-        max_orientation_error: Worst orientation error in the interval (rad).
+        max_orientation_error: Worst constrained orientation error in the interval (rad): the full angle for a
+            pose, the tool axis's angle for ``align``, 0 for position only.
+        reason: Why (see :data:`player.kinematics.path_tracker.MISS_REASONS`): ``position`` or ``orientation``
+            (no seed reaches the target even without joint limits), ``joint limit`` (one does once the limits are
+            lifted), ``branch`` (a seed reaches it, but no continuous path from the rest of the track does).
+        constrained: What the track constrains, as :meth:`player.animation.PoseConstraint.describe` says it.
     """
 
     site: str
@@ -23,6 +28,8 @@ class UnreachableInterval:
     end: float
     max_position_error: float
     max_orientation_error: float
+    reason: str = "position"
+    constrained: str = "pose"
 
     @property
     def max_position_error_mm(self) -> float:
@@ -36,9 +43,18 @@ class UnreachableInterval:
 
     def format(self) -> str:
         """One line describing the interval."""
+        what = {
+            "position": "out of reach (position)",
+            "orientation": "out of reach (orientation)",
+            "joint limit": "beyond the joint limits",
+            "branch": "reachable only on another IK branch (no continuous path)",
+        }.get(self.reason, self.reason)
+        errors = f"{self.max_position_error_mm:.2f} mm"
+        if self.constrained != "position only":
+            errors += f" and {self.max_orientation_error_deg:.2f} deg"
         return (
             f"unreachable: pose track {self.site!r} from t={self.start:.3f} s to t={self.end:.3f} s, "
-            f"worst error {self.max_position_error_mm:.2f} mm and {self.max_orientation_error_deg:.2f} deg"
+            f"{what}, worst error {errors} ({self.constrained})"
         )
 
 

@@ -8,6 +8,15 @@ on the weighted 6-D pose error (damped least squares [1] with the damping of Sug
     dq  = (J^T J + lambda I)^-1 J^T e,        J = [J_p ; w * J_r] restricted to the chain's dofs
     lambda = lambda_0 + e^T e / 2             (large far from the target, vanishing near it: fast final convergence)
 
+What is constrained follows the track's :class:`~player.animation.PoseConstraint`: the full pose (above), the
+position only (the rotation rows get weight 0), or the position and one tool axis ``a`` (``align``): then the
+rotation error is the turn taking the site's axis onto the target's, ``e_r = angle * (a x a*) / |a x a*|``, and
+the rotation rows are expressed in a frame whose third axis is the site's ``a``, whose row gets weight 0 (the turn
+about the axis is free). Weights scale the rows, and the tolerances apply to the weighted errors.
+
+Joints on the chain that are not 1-dof (a floating base's free joint, a ball joint) are held where they are: the
+solver never moves them (``held_qpos`` sets them, for example a humanoid torso's present pose).
+
 Joint limits are respected by box projection with an active set: a joint at a limit whose step points outward
 is frozen (its column removed) and the step recomputed; the result is clipped to the limits.
 
@@ -25,6 +34,7 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
+from player.animation.pose_constraint import PoseConstraint
 from player.errors import KinematicsError, UnknownNameError
 from player.kinematics.mjcf import load_model, site_names
 from player.robot import Robot
@@ -44,8 +54,9 @@ class IKResult(NamedTuple):
         q: Chain joint positions (rad, or m for slide joints), in :attr:`IKSolver.joint_names` order; always within
             the joint limits. The best configuration found even when not converged.
         position_error: Distance between the site and the target position (m).
-        orientation_error: Angle between the site and the target orientation (rad).
-        converged: Both errors are within the solver's tolerances.
+        orientation_error: The constrained orientation error (rad): the angle between the site's and the target's
+            orientation (``pose``), between the site's and the target's tool axis (``align``), or 0 (``position``).
+        converged: Both weighted errors are within the solver's tolerances.
         iterations: Number of Jacobian steps taken.
     """
 
@@ -59,9 +70,11 @@ class IKResult(NamedTuple):
 def chain_joint_names(model: mujoco.MjModel, robot: Robot, site: str) -> tuple[str, ...]:
     """The robot joints that move ``site``, in robot joint order.
 
+    Free and ball joints on the chain (a floating base) are not in the result: IK holds them.
+
     Raises:
         UnknownNameError: ``site`` is not a site of the model (the message lists the known sites).
-        KinematicsError: The chain holds a ball or free joint, or a joint the robot description does not drive.
+        KinematicsError: A 1-dof joint on the chain is not in the robot description, or no joint moves the site.
     """
     site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
     if site_id < 0:
@@ -72,9 +85,7 @@ def chain_joint_names(model: mujoco.MjModel, robot: Robot, site: str) -> tuple[s
         for j in range(model.body_jntadr[body], model.body_jntadr[body] + model.body_jntnum[body]):
             name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint #{j}"
             if int(model.jnt_type[j]) not in (_HINGE, _SLIDE):
-                raise KinematicsError(
-                    f"site {site!r}: joint {name!r} is a ball or free joint; IK needs 1-dof joints"
-                )
+                continue  # a floating base or a ball joint: held where it is
             if name not in robot.joint_names:
                 raise KinematicsError(
                     f"site {site!r}: joint {name!r} moves the site but is not in the robot description "
@@ -83,7 +94,7 @@ def chain_joint_names(model: mujoco.MjModel, robot: Robot, site: str) -> tuple[s
             found.add(name)
         body = int(model.body_parentid[body])
     if not found:
-        raise KinematicsError(f"site {site!r} is not moved by any joint")
+        raise KinematicsError(f"site {site!r} is not moved by any hinge or slide joint")
     return tuple(n for n in robot.joint_names if n in found)
 
 
@@ -103,6 +114,9 @@ class IKSolver:
         max_iterations: Iteration cap for a warm-started solve.
         damping: The constant part ``lambda_0`` of the Levenberg-Marquardt damping (m^2).
         max_step: Largest joint change per iteration (rad); larger steps are scaled down.
+        constraint: What to meet (full pose by default; see :class:`~player.animation.PoseConstraint`).
+        held_qpos: The whole model ``qpos`` to hold the joints the solver does not move at (a free-joint base's
+            position and quaternion); the model's ``qpos0`` when omitted.
 
     Raises:
         UnknownNameError: ``site`` is not in the model.
@@ -121,6 +135,8 @@ class IKSolver:
         max_iterations: int = 50,
         damping: float = 1e-6,
         max_step: float = 0.5,
+        constraint: PoseConstraint | None = None,
+        held_qpos: Sequence[float] | np.ndarray | None = None,
     ) -> None:
         self.model = model if model is not None else load_model(robot)
         self.robot = robot
@@ -134,6 +150,7 @@ class IKSolver:
         self.max_iterations = int(max_iterations)
         self.damping = float(damping)
         self.max_step = float(max_step)
+        self.constraint = constraint if constraint is not None else PoseConstraint()
 
         m = self.model
         self._site_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, site)
@@ -146,13 +163,33 @@ class IKSolver:
         self.home = _readonly(np.array([s.home for s in specs]))
 
         self.data = mujoco.MjData(m)
+        if held_qpos is not None:
+            if len(held_qpos) != m.nq:
+                raise ValueError(f"held_qpos needs the model's {m.nq} qpos values, got {len(held_qpos)}")
+            self.data.qpos[:] = held_qpos
         n = len(ids)
         # Working memory, allocated once. The chain's dofs are usually the model's first n: then the Jacobian
         # is used in place, otherwise its chain columns are gathered into _jc.
         self._jac = np.zeros((6, m.nv))
         self._gather = not np.array_equal(self._dof_index, np.arange(m.nv))
         self._jc = np.zeros((6, n)) if self._gather else self._jac
-        self._w2 = np.array([1.0, 1.0, 1.0, *([self.orientation_weight**2] * 3)])
+        c = self.constraint
+        wp2 = c.position_weight**2
+        wo2 = (c.orientation_weight * self.orientation_weight) ** 2
+        self._align = c.axis is not None
+        self._axis = np.array(c.axis if c.axis is not None else (0.0, 0.0, 1.0))
+        rotation_rows = {"pose": [wo2] * 3, "position": [0.0] * 3, "align": [wo2, wo2, 0.0]}[c.mode]
+        self._w2 = np.array([wp2] * 3 + rotation_rows)
+        # Converged when the weighted errors are within the tolerances: compare the raw errors with these.
+        self._tol_p2 = (self.position_tolerance / c.position_weight) ** 2
+        self._tol_o2 = (
+            (self.orientation_tolerance / c.orientation_weight) ** 2 if c.constrains_orientation else math.inf
+        )
+        self._cost_o2 = wo2 if c.constrains_orientation else 0.0
+        self._frame = np.zeros((3, 3))
+        self._axis_target = np.zeros(3)
+        self._axis_site = np.zeros(3)
+        self._rot_rows = np.zeros((3, n))
         self._e = np.zeros(6)
         self._we = np.zeros(6)
         self._a = np.zeros((n, n))
@@ -186,24 +223,28 @@ class IKSolver:
 
     def solve(
         self,
-        position: Sequence[float],
-        quat_wxyz: Sequence[float],
+        position: Sequence[float] | np.ndarray,
+        quat_wxyz: Sequence[float] | np.ndarray,
         initial: Sequence[float] | np.ndarray | None = None,
         *,
         max_iterations: int | None = None,
         min_iterations: int = 0,
+        limits: tuple[Sequence[float], Sequence[float]] | None = None,
     ) -> IKResult:
         """Find chain joint positions placing the site at ``position`` (m) with orientation ``quat_wxyz``.
 
         Args:
             position: Target position in the world frame (m).
-            quat_wxyz: Target orientation (unit quaternion, w first); either sign.
+            quat_wxyz: Target orientation (unit quaternion, w first); either sign. Ignored by a position-only
+                constraint; with ``align`` only where it turns the tool axis matters.
             initial: Start configuration (the previous solution for a warm start); home when omitted. Clipped
                 to the limits.
             max_iterations: Overrides the solver's iteration cap for this call.
             min_iterations: Steps to take even when ``initial`` is already within tolerance. One step from a
                 warm start lands far inside the tolerance (the convergence is quadratic), so a stream of solves
                 with ``min_iterations=1`` is smooth instead of a staircase of tolerance-sized steps.
+            limits: (lower, upper) to use instead of the robot's limits (to ask whether only a limit is in the
+                way; see :mod:`player.kinematics.path_tracker`).
 
         Returns:
             The best configuration found (within the limits), its errors and whether it converged.
@@ -215,19 +256,24 @@ class IKSolver:
         target_pos, target_quat = self._target_pos, self._target_quat
         quat, quat_inv, quat_err = self._quat, self._quat_inv, self._quat_err
         site_xpos, site_xmat = self._site_xpos, self._site_xmat
-        lower, upper = self._lower_list, self._upper_list
+        lower, upper = (
+            (self._lower_list, self._upper_list) if limits is None else (list(limits[0]), list(limits[1]))
+        )
         qpos, qslice, didx, gather = d.qpos, self._qpos_slice, self._dof_index, self._gather
+        align, axis, axis_site, axis_target = self._align, self._axis, self._axis_site, self._axis_target
         target_pos[:] = position
         target_quat[:] = quat_wxyz
         mujoco.mju_normalize4(target_quat)
+        if align:
+            mujoco.mju_rotVecQuat(axis_target, axis, target_quat)
         q = [
             lo if v < lo else hi if v > hi else v
             for v, lo, hi in zip(self._home_list if initial is None else initial, lower, upper, strict=True)
         ]
         n = len(q)
         e_pos, e_rot = e[:3], e[3:]
-        w_rot2 = w2[3]
-        tol_p2, tol_o2 = self.position_tolerance**2, self.orientation_tolerance**2
+        wp2, wo2 = w2[0], self._cost_o2
+        tol_p2, tol_o2 = self._tol_p2, self._tol_o2
         damping, max_step = self.damping, self.max_step
         best_q = q
         best_cost = best_p2 = best_o2 = math.inf
@@ -237,13 +283,17 @@ class IKSolver:
             qpos[qslice] = q
             mujoco.mj_kinematics(m, d)
             mujoco.mju_sub3(e_pos, target_pos, site_xpos)
-            mujoco.mju_mat2Quat(quat, site_xmat)
-            mujoco.mju_negQuat(quat_inv, quat)
-            mujoco.mju_mulQuat(quat_err, target_quat, quat_inv)
-            mujoco.mju_quat2Vel(e_rot, quat_err, 1.0)
+            if align:
+                mujoco.mju_mulMatVec3(axis_site, site_xmat, axis)
+                o2 = self._axis_error(axis_site, axis_target, e_rot)
+            else:
+                mujoco.mju_mat2Quat(quat, site_xmat)
+                mujoco.mju_negQuat(quat_inv, quat)
+                mujoco.mju_mulQuat(quat_err, target_quat, quat_inv)
+                mujoco.mju_quat2Vel(e_rot, quat_err, 1.0)
+                o2 = mujoco.mju_dot3(e_rot, e_rot)
             p2 = mujoco.mju_dot3(e_pos, e_pos)
-            o2 = mujoco.mju_dot3(e_rot, e_rot)
-            cost = p2 + w_rot2 * o2
+            cost = wp2 * p2 + wo2 * o2
             if cost < best_cost:
                 # A real improvement resets the stall counter; tiny ones (< 2 %) do not.
                 stalled = 0 if cost < 0.98 * best_cost else stalled + 1
@@ -261,6 +311,8 @@ class IKSolver:
             mujoco.mj_jacSite(m, d, jac[:3], jac[3:], sid)
             if gather:
                 np.take(jac, didx, axis=1, out=jc)
+            if align:
+                self._to_axis_frame(axis_site, jc, e_rot)
             # Normal equations of the weighted problem: (J^T W J + lambda I) dq = J^T W e.
             np.multiply(e, w2, out=we)
             lam = damping + 0.5 * cost
@@ -287,7 +339,39 @@ class IKSolver:
                 )
             ]
         converged = best_p2 <= tol_p2 and best_o2 <= tol_o2
-        return IKResult(tuple(best_q), math.sqrt(best_p2), math.sqrt(best_o2), converged, iterations)
+        o_err = math.sqrt(best_o2) if self.constraint.constrains_orientation else 0.0
+        return IKResult(tuple(best_q), math.sqrt(best_p2), o_err, converged, iterations)
+
+    @staticmethod
+    def _axis_error(axis_site: np.ndarray, axis_target: np.ndarray, e_rot: np.ndarray) -> float:
+        """Set ``e_rot`` to the rotation vector turning ``axis_site`` onto ``axis_target``; return its angle squared."""
+        mujoco.mju_cross(e_rot, axis_site, axis_target)
+        s = mujoco.mju_norm3(e_rot)
+        angle = math.atan2(s, mujoco.mju_dot3(axis_site, axis_target))
+        if s > 1e-12:
+            mujoco.mju_scl3(e_rot, e_rot, angle / s)
+        elif (
+            angle > 1.0
+        ):  # opposite axes: any perpendicular turn; take one about the site frame's first choice
+            perpendicular = np.cross(
+                axis_site, [1.0, 0.0, 0.0] if abs(axis_site[0]) < 0.9 else [0.0, 1.0, 0.0]
+            )
+            e_rot[:] = perpendicular * (angle / np.linalg.norm(perpendicular))
+        else:
+            e_rot[:] = 0.0
+        return angle * angle
+
+    def _to_axis_frame(self, axis_site: np.ndarray, jc: np.ndarray, e_rot: np.ndarray) -> None:
+        """Express the rotation rows in a frame whose third axis is the site's tool axis (that row has weight 0)."""
+        frame = self._frame
+        frame[2] = axis_site
+        helper = (1.0, 0.0, 0.0) if abs(axis_site[0]) < 0.9 else (0.0, 1.0, 0.0)
+        mujoco.mju_cross(frame[0], axis_site, np.asarray(helper))
+        mujoco.mju_normalize3(frame[0])
+        mujoco.mju_cross(frame[1], axis_site, frame[0])
+        np.matmul(frame, jc[3:], out=self._rot_rows)
+        jc[3:] = self._rot_rows
+        e_rot[:] = frame @ e_rot
 
     @staticmethod
     def _solve_step(

@@ -20,18 +20,13 @@ from player.kinematics.ik_report import BranchFlip, IKReport, UnreachableInterva
 from player.kinematics.ik_solver import (
     ORIENTATION_TOLERANCE,
     POSITION_TOLERANCE,
-    IKResult,
     IKSolver,
     load_model,
     site_names,
 )
+from player.kinematics.path_tracker import TrackedPath, classify_miss, track_path
 from player.robot import Robot
 
-#: Samples between two progress reports.
-PROGRESS_EVERY = 1000
-#: Iteration cap of the first (cold) solve of a track, and the number of extra seeds tried when it fails.
-COLD_ITERATIONS = 200
-COLD_SEEDS = 24
 #: Over-limit steps of one joint less than this far apart (s) are reported as one branch flip.
 FLIP_MERGE_S = 0.1
 
@@ -58,6 +53,7 @@ class CompiledPoses:
     orientation_errors: np.ndarray
     report: IKReport
     _rows: tuple[tuple[float, ...], ...] = field(repr=False, compare=False, default=())
+    _slopes: tuple[tuple[float, ...], ...] = field(repr=False, compare=False, default=())
 
     @property
     def times(self) -> np.ndarray:
@@ -65,9 +61,12 @@ class CompiledPoses:
         return np.arange(len(self.table)) / self.rate
 
     def positions(self, t: float) -> list[float]:
-        """Joint positions (rad) at animation time ``t``: linear interpolation between table rows, O(1).
+        """Joint positions (rad) at animation time ``t``: a C1 cubic through the table rows, O(1).
 
-        Before 0 the first row holds, after the last sample the last row.
+        At ``t = k / rate`` it is row ``k`` exactly. Between rows it is the cubic Hermite with central-difference
+        tangents (Catmull-Rom on the rows), so a player sampling between rows (another rate, a time lead) sees a
+        joint velocity without corners; straight lines between rows would put one at every row. Before 0 the
+        first row holds, after the last sample the last row.
         """
         rows = self._rows
         last = len(rows) - 1
@@ -83,7 +82,28 @@ class CompiledPoses:
             return list(rows[last])
         if u < 1e-9:
             return list(rows[k])
-        return [a + (b - a) * u for a, b in zip(rows[k], rows[k + 1], strict=True)]
+        u2 = u * u
+        u3 = u2 * u
+        h00 = 2.0 * u3 - 3.0 * u2 + 1.0
+        h10 = u3 - 2.0 * u2 + u
+        h01 = 1.0 - h00
+        h11 = u3 - u2
+        slopes = self._slopes
+        return [
+            h00 * a + h10 * ma + h01 * b + h11 * mb
+            for a, b, ma, mb in zip(rows[k], rows[k + 1], slopes[k], slopes[k + 1], strict=True)
+        ]
+
+
+def _row_slopes(table: np.ndarray) -> tuple[tuple[float, ...], ...]:
+    """Per-row tangents (change per row): central differences inside, one-sided at the ends."""
+    if len(table) < 2:
+        return tuple(tuple(0.0 for _ in row) for row in table.tolist())
+    slopes = np.empty_like(table)
+    slopes[1:-1] = 0.5 * (table[2:] - table[:-2])
+    slopes[0] = table[1] - table[0]
+    slopes[-1] = table[-1] - table[-2]
+    return tuple(tuple(row) for row in slopes.tolist())
 
 
 def compile_pose_tracks(
@@ -96,11 +116,15 @@ def compile_pose_tracks(
     position_tolerance: float = POSITION_TOLERANCE,
     orientation_tolerance: float = ORIENTATION_TOLERANCE,
     progress: Callable[[int], None] | None = None,
+    held_qpos: Sequence[float] | None = None,
 ) -> CompiledPoses:
     """Solve every pose track of ``animation`` at ``t = k / rate`` for ``k = 0 .. round(duration * rate)``.
 
-    Each sample is warm-started from the previous solution; the first one from ``initial`` (robot joint order,
-    rad; the robot's home when omitted), with extra deterministic seeds if that does not converge.
+    Global start, local tracking (:func:`player.kinematics.path_tracker.track_path`): the first sample is solved
+    from many seeds (the track's ``seed:`` over ``initial``, ``initial`` (the present pose; home when omitted),
+    home, and a spread within the limits); the path is tracked from each distinct solution, nearest the preferred
+    pose first, and the first that is reached and continuous throughout is kept; otherwise the tracker re-seeds
+    where it failed and bridges back to the start. What is still missed is reported with its reason.
 
     Args:
         animation: A ``player.animation.Animation`` (uses ``poses``, ``tracks``, ``duration``, ``source``).
@@ -112,15 +136,18 @@ def compile_pose_tracks(
         orientation_tolerance: IK tolerance (rad).
         progress: Called now and then with the number of samples solved since the last call (for a progress
             bar; the total is ``len(animation.poses) * (round(duration * rate) + 1)``).
+        held_qpos: The whole model ``qpos`` at which to hold what IK does not move (a free-joint base's present
+            pose); the model's ``qpos0`` when omitted.
 
     Returns:
         The joint table over the chain joints and the report (which may list problems; this does not raise).
 
     Raises:
-        UnknownNameError: A pose track is keyed on a site the model does not have (lists the known sites).
+        UnknownNameError: A pose track is keyed on a site the model does not have (lists the known sites), or
+            its ``seed:`` names a joint not on the site's chain.
         AnimationError: A joint track drives a joint that a pose track also drives (names both), or two pose
             tracks share a joint.
-        KinematicsError: A site's chain cannot be solved (ball/free joints, joints missing from the robot).
+        KinematicsError: A site's chain cannot be solved (joints missing from the robot).
     """
     if not rate > 0.0:
         raise ValueError(f"rate must be positive, got {rate}")
@@ -145,7 +172,14 @@ def compile_pose_tracks(
             model=model,
             position_tolerance=position_tolerance,
             orientation_tolerance=orientation_tolerance,
+            constraint=poses[site].constraint,
+            held_qpos=held_qpos,
         )
+        for name in poses[site].seed or {}:
+            if name not in solver.joint_names:
+                raise UnknownNameError(
+                    "seed joint", name, solver.joint_names, source=source, field=f"poses.{site}.seed.{name}"
+                )
         for joint in solver.joint_names:
             if joint in owner:
                 raise AnimationError(
@@ -173,17 +207,28 @@ def compile_pose_tracks(
     unreachable: list[UnreachableInterval] = []
     flips: list[BranchFlip] = []
     start = dict(zip(robot.joint_names, initial if initial is not None else robot.home, strict=True))
+    home = dict(zip(robot.joint_names, robot.home, strict=True))
+    times = np.arange(count) / rate
     for site, solver in solvers.items():
+        pose = poses[site]
         columns = [joint_names.index(n) for n in solver.joint_names]
-        q, p_err, o_err, ok = _solve_track(
-            poses[site], solver, rate, count, [start[n] for n in solver.joint_names], progress
-        )
-        table[:, columns] = q
-        np.maximum(pos_err, p_err, out=pos_err)
-        np.maximum(ori_err, o_err, out=ori_err)
-        unreachable += _unreachable_intervals(site, ok, p_err, o_err, rate)
         limits = [robot.joint(n).velocity_limit / rate for n in solver.joint_names]
-        flips += _branch_flips(site, solver.joint_names, q, limits, rate)
+        preferred = {**start, **(pose.seed or {})}
+        path = track_path(
+            solver,
+            _targets(pose, times),
+            pose.sample,
+            rate,
+            limits,
+            [preferred[n] for n in solver.joint_names],
+            extra_seeds=[[start[n] for n in solver.joint_names], [home[n] for n in solver.joint_names]],
+            progress=progress,
+        )
+        table[:, columns] = path.q
+        np.maximum(pos_err, path.position_errors, out=pos_err)
+        np.maximum(ori_err, path.orientation_errors, out=ori_err)
+        unreachable += _unreachable_intervals(site, path, solver, pose, rate)
+        flips += _branch_flips(site, solver.joint_names, path.q, limits, rate)
     for array in (table, pos_err, ori_err):
         array.setflags(write=False)
     report = IKReport(tuple(unreachable), tuple(flips), position_tolerance, orientation_tolerance)
@@ -196,73 +241,34 @@ def compile_pose_tracks(
         orientation_errors=ori_err,
         report=report,
         _rows=tuple(tuple(row) for row in table.tolist()),
+        _slopes=_row_slopes(table),
     )
 
 
-def _solve_track(
-    track: Any,
-    solver: IKSolver,
-    rate: float,
-    count: int,
-    initial: list[float],
-    progress: Callable[[int], None] | None = None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Solve one pose track warm-started sample by sample; returns (q, position error, orientation error, ok)."""
-    q = np.zeros((count, len(solver.joint_names)))
-    p_err = np.zeros(count)
-    o_err = np.zeros(count)
-    ok = np.zeros(count, dtype=bool)
-    position, quat = track.sample(0.0)
-    result = _cold_solve(solver, position, quat, initial)
-    for k in range(count):
-        if k:
-            position, quat = track.sample(k / rate)
-            result = solver.solve(position, quat, result.q, min_iterations=1)
-        q[k] = result.q
-        p_err[k] = result.position_error
-        o_err[k] = result.orientation_error
-        ok[k] = result.converged
-        if progress is not None and k % PROGRESS_EVERY == PROGRESS_EVERY - 1:
-            progress(PROGRESS_EVERY)
-    if progress is not None and count % PROGRESS_EVERY:
-        progress(count % PROGRESS_EVERY)
-    return q, p_err, o_err, ok
-
-
-def _cold_solve(solver: IKSolver, position: Any, quat: Any, initial: list[float]) -> IKResult:
-    """The first solve: from ``initial``, then from deterministic seeds until one converges.
-
-    A converged answer is polished with a few more steps: the warm-started samples after it land far inside the
-    tolerance, and a first sample left at the edge of it would show as a jump (an acceleration spike) at t = 0.
-    """
-    best = solver.solve(position, quat, initial, max_iterations=COLD_ITERATIONS)
-    if not best.converged:
-        rng = np.random.default_rng(0)
-        for _ in range(COLD_SEEDS):
-            seed = rng.uniform(solver.lower, solver.upper)
-            result = solver.solve(position, quat, seed, max_iterations=COLD_ITERATIONS)
-            if _cost(result, solver) < _cost(best, solver):
-                best = result
-            if result.converged:
-                break
-    return solver.solve(position, quat, best.q, min_iterations=3) if best.converged else best
-
-
-def _cost(result: IKResult, solver: IKSolver) -> float:
-    return result.position_error**2 + (solver.orientation_weight * result.orientation_error) ** 2
+def _targets(pose: Any, times: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The track's (position, quat_wxyz) at every sample time, through the batch curve paths."""
+    positions = np.stack([axis(times) for axis in pose.position], axis=1)
+    quats = pose.orientation(times)
+    return list(zip(positions, quats, strict=True))
 
 
 def _unreachable_intervals(
-    site: str, ok: np.ndarray, p_err: np.ndarray, o_err: np.ndarray, rate: float
+    site: str, path: TrackedPath, solver: IKSolver, pose: Any, rate: float
 ) -> list[UnreachableInterval]:
     intervals: list[UnreachableInterval] = []
-    bad = np.flatnonzero(~ok)
+    bad = np.flatnonzero(~path.ok)
     if bad.size == 0:
         return intervals
+    p_err, o_err = path.position_errors, path.orientation_errors
     # Split the failing sample indices into runs of consecutive indices.
     breaks = np.flatnonzero(np.diff(bad) > 1)
     for first, last in zip(np.r_[0, breaks + 1], np.r_[breaks, bad.size - 1], strict=True):
         i, j = int(bad[first]), int(bad[last])
+        worst = i + int(
+            np.argmax(
+                p_err[i : j + 1] / solver.position_tolerance + o_err[i : j + 1] / solver.orientation_tolerance
+            )
+        )
         intervals.append(
             UnreachableInterval(
                 site=site,
@@ -270,6 +276,8 @@ def _unreachable_intervals(
                 end=j / rate,
                 max_position_error=float(p_err[i : j + 1].max()),
                 max_orientation_error=float(o_err[i : j + 1].max()),
+                reason=classify_miss(solver, pose.sample(worst / rate), path.q[worst]),
+                constrained=pose.constraint.describe(),
             )
         )
     return intervals

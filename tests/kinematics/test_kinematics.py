@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 import pytest
 import yaml
+from scipy.interpolate import CubicHermiteSpline
 from scipy.spatial.transform import Rotation
 
 from player.animation import load_animation, parse_animation
@@ -177,8 +178,17 @@ def test_compiled_poses_is_a_motion_interpolating_rows(robot, model):
         compiled.table[0, 0] = 1.0
     q = compiled.positions(0.123)
     assert all(type(v) is float for v in q)
-    u = 0.123 * 50 - 6
-    assert np.allclose(q, (1 - u) * compiled.table[6] + u * compiled.table[7], atol=1e-12)
+    # A C1 cubic through the rows (Catmull-Rom on the rows): scipy's Hermite spline with numpy's central
+    # differences as the oracle; the velocity has no corner at a row, where straight lines would put one.
+    times = compiled.times
+    oracle = CubicHermiteSpline(times, compiled.table, np.gradient(compiled.table, times, axis=0))
+    for t in (0.123, 3.001, 7.77, 9.99):
+        assert np.allclose(compiled.positions(t), oracle(t), atol=1e-12)
+    assert compiled.positions(6 / 50) == compiled.table[6].tolist()
+    eps = 1e-7
+    before = (np.array(compiled.positions(0.3)) - compiled.positions(0.3 - eps)) / eps
+    after = (np.array(compiled.positions(0.3 + eps)) - compiled.positions(0.3)) / eps
+    assert np.allclose(before, after, atol=1e-4 + 1e-3 * np.abs(before).max())
     assert compiled.positions(-1.0) == compiled.table[0].tolist()
     assert compiled.positions(animation.duration + 5.0) == compiled.table[-1].tolist()
     rows = compiled.table
