@@ -222,9 +222,9 @@ class _Tracker:
         self.targets = targets
         self.sample = sample
         self.rate = rate
-        self.step_limits = step_limits * (1.0 + 1e-9)
+        self.step_limits = (step_limits * (1.0 + 1e-9)).tolist()
 
-    def _step(self, q_prev: np.ndarray, k: int, k_prev: int) -> tuple[IKResult, bool]:
+    def _step(self, q_prev: Sequence[float], k: int, k_prev: int) -> tuple[IKResult, bool]:
         """Solve sample ``k`` from the solution of ``k_prev``; continuation when one step fails or jumps."""
         solver = self.solver
         position, quat = self.targets[k]
@@ -233,57 +233,62 @@ class _Tracker:
             return result, True
         t_prev, t = k_prev / self.rate, k / self.rate
         for substeps in SUBSTEPS:
-            q = q_prev
+            q: Sequence[float] = q_prev
             for i in range(1, substeps + 1):
                 if i < substeps:
                     pos_i, quat_i = self.sample(t_prev + (t - t_prev) * i / substeps)
                 else:
                     pos_i, quat_i = position, quat
                 step = solver.solve(pos_i, quat_i, q, min_iterations=1)
-                q = np.asarray(step.q)
+                q = step.q
             if self._good(step, q_prev):
                 return step, True
             if step.converged and not result.converged:
                 result = step
         return result, result.converged and self._continuous(result, q_prev)
 
-    def _good(self, result: IKResult, q_prev: np.ndarray) -> bool:
+    def _good(self, result: IKResult, q_prev: Sequence[float]) -> bool:
         return result.converged and self._continuous(result, q_prev)
 
-    def _continuous(self, result: IKResult, q_prev: np.ndarray) -> bool:
-        return bool(np.all(np.abs(np.asarray(result.q) - q_prev) <= self.step_limits))
+    def _continuous(self, result: IKResult, q_prev: Sequence[float]) -> bool:
+        return all(
+            abs(a - b) <= limit for a, b, limit in zip(result.q, q_prev, self.step_limits, strict=True)
+        )
 
     def forward(self, q_start: np.ndarray, progress: Callable[[int], None] | None) -> TrackedPath:
         """Track the whole path from ``q_start`` (a solution of the first sample)."""
         count = len(self.targets)
-        n = len(self.solver.joint_names)
-        q = np.zeros((count, n))
-        p_err = np.zeros(count)
-        o_err = np.zeros(count)
-        ok = np.zeros(count, dtype=bool)
-        continuous = np.ones(count, dtype=bool)
         position, quat = self.targets[0]
-        first = self.solver.solve(position, quat, q_start, min_iterations=1)
-        q[0], p_err[0], o_err[0], ok[0] = first.q, *first[1:4]
+        result = self.solver.solve(position, quat, q_start, min_iterations=1)
+        rows = [result]
+        continuous = [True]
         for k in range(1, count):
-            result, cont = self._step(q[k - 1], k, k - 1)
-            q[k], p_err[k], o_err[k], ok[k] = result.q, *result[1:4]
-            continuous[k] = cont or not result.converged  # a miss is reported as a miss, not also as a jump
+            result, cont = self._step(result.q, k, k - 1)
+            rows.append(result)
+            continuous.append(
+                cont or not result.converged
+            )  # a miss is reported as a miss, not also as a jump
             if progress is not None and (k + 1) % PROGRESS_EVERY == 0:
                 progress(PROGRESS_EVERY)
         if progress is not None and count % PROGRESS_EVERY:
             progress(count % PROGRESS_EVERY)
-        return TrackedPath(q, p_err, o_err, ok, continuous)
+        return TrackedPath(
+            np.array([r.q for r in rows]),
+            np.array([r.position_error for r in rows]),
+            np.array([r.orientation_error for r in rows]),
+            np.array([r.converged for r in rows], dtype=bool),
+            np.array(continuous, dtype=bool),
+        )
 
     def backward(self, q_at: np.ndarray, k: int) -> np.ndarray | None:
         """Track from sample ``k`` back to sample 0; the solution at 0 when every step is reached continuously."""
-        q = q_at
+        q: Sequence[float] = q_at.tolist()
         for j in range(k - 1, -1, -1):
             result, good = self._step(q, j, j + 1)
             if not good:
                 return None
-            q = np.asarray(result.q)
-        return q
+            q = result.q
+        return np.asarray(q)
 
 
 def classify_miss(solver: IKSolver, target: Target, q_near: Sequence[float]) -> str:

@@ -1,7 +1,16 @@
-"""Benchmark: warm-started IK on the shipped arm, ours vs mink, at equal tolerance; and a full pose-track compile.
+"""Benchmark: IK on the shipped arm, ours vs mink: speed, the success table, and a full pose-track compile.
 
-Run: ``.venv/bin/python tests/benchmarks/ik.py [--poses N]``
+Run: ``.venv/bin/python tests/benchmarks/ik.py [--poses N] [--paths N]``
 
+Success table: ``--paths`` (200) random reachable paths made by forward kinematics of smooth joint paths (sums of
+slow sines around random centres across the joint ranges; a quarter of them swing to within 2 deg of a joint
+limit), 2 s at 100 Hz. Both solvers start from the same seed, the robot's home (where a real clip starts). mink
+tracks warm-started from its solve of the first pose from home; ours is
+:func:`player.kinematics.path_tracker.track_path` (the compiler's global start and local tracking). A path is
+solved when every sample is within 0.5 mm and 0.1 deg and no step is faster than the joints' velocity limits
+(a branch flip). Target: ours 100 %.
+
+Speed:
 Both solvers get the same sequence of reachable targets (forward kinematics of a smooth random joint trajectory
 sampled at 500 Hz), start from the same configuration, warm-start every solve from the previous solution and
 iterate until the site is within 0.5 mm and 0.1 deg of the target (or 50 iterations). mink: ``FrameTask`` on the
@@ -25,6 +34,11 @@ from player.robot import load_robot
 
 RATE = 500.0
 REPEATS = 3
+#: The success table's paths: duration (s), rate (Hz), share swinging near a limit, closest approach (deg).
+PATH_S = 2.0
+PATH_RATE = 100.0
+NEAR_LIMIT_SHARE = 0.25
+NEAR_LIMIT_DEG = 2.0
 
 
 #: Centre and amplitude (deg) of the benchmark's joint motion: a large workspace sweep that keeps the elbow bent
@@ -146,12 +160,148 @@ def compare(solver: IKSolver, count: int, rate: float) -> float:
     return ratio
 
 
+class RandomPath:
+    """One random smooth joint path within the limits: per joint, centre + amplitude * (three slow sines) / 3."""
+
+    def __init__(self, rng: np.random.Generator, lower: np.ndarray, upper: np.ndarray) -> None:
+        n = len(lower)
+        margin = np.radians(1.0)
+        amplitude = rng.uniform(0.1, 0.6, n)
+        amplitude = np.minimum(amplitude, (upper - lower) / 2 - margin)
+        centre = rng.uniform(lower + amplitude + margin, upper - amplitude - margin)
+        if rng.uniform() < NEAR_LIMIT_SHARE:
+            j = int(rng.integers(n))
+            # Swing joint j to within NEAR_LIMIT_DEG of one of its limits (the sines' sum reaches +-1 at most,
+            # so place the centre such that the path's own extreme lands there).
+            side = 1.0 if rng.uniform() < 0.5 else -1.0
+            edge = (upper[j] if side > 0 else lower[j]) - side * np.radians(NEAR_LIMIT_DEG)
+            centre[j] = edge - side * amplitude[j]
+            self.near_limit = True
+        else:
+            self.near_limit = False
+        self.centre, self.amplitude = centre, amplitude
+        self.freqs = rng.uniform(0.2, 0.6, (n, 3))
+        self.phases = rng.uniform(0, 2 * math.pi, (n, 3))
+        # Normalise so the extreme over the path is exactly +-amplitude (near-limit paths do reach their edge).
+        t = np.linspace(0.0, PATH_S, 2001)
+        waves = np.sin(2 * math.pi * self.freqs[None] * t[:, None, None] + self.phases[None]).sum(axis=2)
+        self.scale = 1.0 / np.max(np.abs(waves), axis=0)
+
+    def __call__(self, t: float) -> np.ndarray:
+        """Joint positions (rad) at ``t``."""
+        wave = np.sin(2 * math.pi * self.freqs * t + self.phases).sum(axis=1)
+        return self.centre + self.amplitude * wave * self.scale
+
+
+def path_solved(
+    q: np.ndarray, errors: np.ndarray, step_limits: np.ndarray, tol_p: float, tol_o: float
+) -> bool:
+    """Every sample within tolerance and no step over the velocity limits."""
+    reached = bool(np.all((errors[:, 0] <= tol_p) & (errors[:, 1] <= tol_o)))
+    return reached and bool(np.all(np.abs(np.diff(q, axis=0)) <= step_limits * (1 + 1e-9)))
+
+
+def mink_track(
+    model, site: str, targets, q0, weight: float, tol_p: float, tol_o: float, first_iterations: int
+):
+    """mink warm-started along the targets from ``q0`` (the first solve may take ``first_iterations``)."""
+    import mink
+
+    configuration = mink.Configuration(model)
+    task = mink.FrameTask(site, "site", position_cost=1.0, orientation_cost=weight)
+    limits = [mink.ConfigurationLimit(model)]
+    site_error = SiteError(configuration.data, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site))
+    configuration.update(np.asarray(q0, dtype=float))
+    errors = np.zeros((len(targets), 2))
+    q = np.zeros((len(targets), model.nq))
+    dt = 1.0 / PATH_RATE
+    for k, (pos, quat) in enumerate(targets):
+        task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3(np.asarray(quat)), np.asarray(pos)))
+        cap = first_iterations if k == 0 else 50
+        for it in range(cap + 1):
+            p_err, o_err = site_error(pos, quat)
+            if (p_err <= tol_p and o_err <= tol_o) or it == cap:
+                break
+            velocity = mink.solve_ik(configuration, [task], dt, "daqp", limits=limits)
+            configuration.integrate_inplace(velocity, dt)
+        errors[k] = p_err, o_err
+        q[k] = configuration.q
+    return q, errors
+
+
+def success_table(robot, solver: IKSolver, paths: int) -> None:
+    """Print the share of random reachable FK-made paths solved by ours and by mink, both from home."""
+    from player.kinematics.path_tracker import track_path
+
+    rng = np.random.default_rng(2026)
+    count = round(PATH_S * PATH_RATE) + 1
+    times = np.arange(count) / PATH_RATE
+    step_limits = np.array([robot.joint(n).velocity_limit / PATH_RATE for n in solver.joint_names])
+    tol_p, tol_o = solver.position_tolerance, solver.orientation_tolerance
+    home = np.array(solver.home)
+    rows = {
+        "ours": [0, 0, 0.0, 0.0, 0.0],
+        "mink": [0, 0, 0.0, 0.0, 0.0],
+    }  # solved, near-limit solved, s, mm, deg
+    near = 0
+    failures = []
+    for index in range(paths):
+        path = RandomPath(rng, solver.lower, solver.upper)
+        near += path.near_limit
+        targets = [tuple(a.copy() for a in solver.forward(path(t))) for t in times]
+
+        def sample(t: float, path=path):
+            return tuple(a.copy() for a in solver.forward(path(t)))
+
+        start = time.perf_counter()
+        ours = track_path(solver, targets, sample, PATH_RATE, step_limits, home)
+        seconds = time.perf_counter() - start
+        errors = np.stack([ours.position_errors, ours.orientation_errors], axis=1)
+        ok = path_solved(ours.q, errors, step_limits, tol_p, tol_o)
+        _tally(rows["ours"], ok, path.near_limit, seconds, errors)
+        if not ok:
+            failures.append(index)
+        start = time.perf_counter()
+        q, errors = mink_track(
+            solver.model, solver.site, targets, home, solver.orientation_weight, tol_p, tol_o, 200
+        )
+        seconds = time.perf_counter() - start
+        ok = path_solved(q[:, : len(home)], errors, step_limits, tol_p, tol_o)
+        _tally(rows["mink"], ok, path.near_limit, seconds, errors)
+    print(
+        f"\nsuccess table: {paths} random reachable FK-made paths ({PATH_S:g} s at {PATH_RATE:g} Hz, "
+        f"{near} near a limit), both from home; solved = every sample within 0.5 mm / 0.1 deg, no flip"
+    )
+    print(
+        f"{'':6} {'solved':>8} {'share':>7} {'near-limit':>10} {'s/path':>7} {'worst mm':>9} {'worst deg':>9}"
+    )
+    for name, (solved, solved_near, seconds, mm, deg) in rows.items():
+        print(
+            f"{name:6} {solved:8d} {100 * solved / paths:6.1f}% {solved_near:5d}/{near:<4d} "
+            f"{seconds / paths:7.3f} {mm:9.3f} {deg:9.3f}"
+        )
+    if failures:
+        print(f"ours failed on paths {failures}")
+    print(f"target: ours 100 % -> {'met' if not failures else 'NOT met'}")
+
+
+def _tally(row: list, ok: bool, near_limit: bool, seconds: float, errors: np.ndarray) -> None:
+    row[0] += ok
+    row[1] += ok and near_limit
+    row[2] += seconds
+    row[3] = max(row[3], float(errors[:, 0].max()) * 1000)
+    row[4] = max(row[4], math.degrees(float(errors[:, 1].max())))
+
+
 def main() -> None:
     """Run the benchmark and print the figures."""
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--poses", type=int, default=2000, help="number of poses (default %(default)s)")
+    parser.add_argument(
+        "--paths", type=int, default=200, help="paths in the success table (default %(default)s; 0 skips it)"
+    )
     args = parser.parse_args()
 
     robot = load_robot()
@@ -162,6 +312,8 @@ def main() -> None:
     )
     compare(solver, args.poses, RATE)
     compare(solver, args.poses, 50.0)
+    if args.paths:
+        success_table(robot, solver, args.paths)
 
     seconds, samples, clean = compile_demo(robot, model)
     print(
