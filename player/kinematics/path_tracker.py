@@ -162,48 +162,73 @@ def track_path(
         continuous throughout, or else the one with the fewest failures after re-seeding.
     """
     tracker = _Tracker(solver, targets, sample, rate, np.asarray(step_limits))
+    count = len(targets)
+    reported = 0
+
+    def report(samples: int) -> None:
+        nonlocal reported
+        reported += samples
+        if progress is not None:
+            progress(samples)
+
     preferred_q = np.clip(np.asarray(preferred, dtype=float), solver.lower, solver.upper)
     seeds = [preferred_q, *map(np.asarray, extra_seeds), *spread_seeds(solver)]
     starts, best_try = distinct_solutions(solver, targets[0], seeds)
     starts.sort(key=lambda r: float(np.linalg.norm(np.asarray(r.q) - preferred_q)))
     if not starts:
         starts = [best_try]
-    best: TrackedPath | None = None
+    # Probe each start branch up to its first failure (a failure costs the continuation retries once); the
+    # first that gets through is the answer, else the one that got furthest is re-seeded where it failed.
+    best_reach, best_start, best_before = -1, np.asarray(starts[0].q), np.asarray(starts[0].q)
     for index, start in enumerate(starts[:MAX_BRANCHES]):
-        path = tracker.forward(np.asarray(start.q), progress if index == 0 else None)
-        if best is None or path.failures < best.failures:
-            best = path
-        if best.failures == 0:
-            return best
-    assert best is not None
+        path, reach = tracker.forward(
+            np.asarray(start.q), report if index == 0 else None, stop_at_failure=True
+        )
+        if path is not None:
+            return path
+        if reach > best_reach:
+            best_reach, best_start, best_before = reach, np.asarray(start.q), tracker.last_good
     for _ in range(MAX_RESEEDS):
-        bridged = _bridge(tracker, best, preferred_q)
-        if bridged is None or bridged.failures >= best.failures:
+        bridged = _bridge(tracker, best_reach, best_before, preferred_q)
+        if bridged is None:
             break
-        best = bridged
-        if best.failures == 0:
+        path, reach, start_q, before = bridged
+        if path is not None:
+            report(max(0, count - reported))
+            return path
+        if reach <= best_reach:
             break
-    return best
+        best_reach, best_start, best_before = reach, start_q, before
+    path, _ = tracker.forward(best_start, None)
+    assert path is not None
+    report(max(0, count - reported))
+    return path
 
 
-def _bridge(tracker: _Tracker, path: TrackedPath, preferred: np.ndarray) -> TrackedPath | None:
-    """Re-seed at the first failure; return the best full path on a branch tracked back from there to the start."""
-    k = path.first_failure()
-    if k is None or k == 0:
+def _bridge(
+    tracker: _Tracker, k: int, q_before: np.ndarray, preferred: np.ndarray
+) -> tuple[TrackedPath | None, int, np.ndarray, np.ndarray] | None:
+    """Re-seed at sample ``k`` (where the best branch failed) and track each solution back to the start.
+
+    Returns the full path of the first bridged branch that gets through, else how far the best one got (its
+    first failure, its start and its last good sample), or None when no solution tracks back to the start.
+    """
+    if k <= 0:
         return None
     solver = tracker.solver
-    seeds = [path.q[k - 1], preferred, *spread_seeds(solver)]
+    seeds = [q_before, preferred, *spread_seeds(solver)]
     solutions, _ = distinct_solutions(solver, tracker.targets[k], seeds)
-    best: TrackedPath | None = None
+    solutions.sort(key=lambda r: float(np.linalg.norm(np.asarray(r.q) - q_before)))
+    best: tuple[TrackedPath | None, int, np.ndarray, np.ndarray] | None = None
     for solution in solutions[:MAX_BRANCHES]:
-        back = tracker.backward(np.asarray(solution.q), k)
-        if back is None:
+        start = tracker.backward(np.asarray(solution.q), k)
+        if start is None:
             continue
-        candidate = tracker.forward(back, None)
-        if best is None or candidate.failures < best.failures:
-            best = candidate
-        if best.failures == 0:
-            break
+        path, reach = tracker.forward(start, None, stop_at_failure=True)
+        if path is not None:
+            return path, reach, start, start
+        if best is None or reach > best[1]:
+            best = (None, reach, start, tracker.last_good)
     return best
 
 
@@ -223,6 +248,7 @@ class _Tracker:
         self.sample = sample
         self.rate = rate
         self.step_limits = (step_limits * (1.0 + 1e-9)).tolist()
+        self.last_good = np.zeros(len(solver.joint_names))
 
     def _step(self, q_prev: Sequence[float], k: int, k_prev: int) -> tuple[IKResult, bool]:
         """Solve sample ``k`` from the solution of ``k_prev``; continuation when one step fails or jumps."""
@@ -255,30 +281,55 @@ class _Tracker:
             abs(a - b) <= limit for a, b, limit in zip(result.q, q_prev, self.step_limits, strict=True)
         )
 
-    def forward(self, q_start: np.ndarray, progress: Callable[[int], None] | None) -> TrackedPath:
-        """Track the whole path from ``q_start`` (a solution of the first sample)."""
+    def forward(
+        self,
+        q_start: np.ndarray,
+        progress: Callable[[int], None] | None,
+        *,
+        stop_at_failure: bool = False,
+    ) -> tuple[TrackedPath | None, int]:
+        """Track the whole path from ``q_start`` (a solution of the first sample).
+
+        Returns:
+            The path (None when ``stop_at_failure`` and a sample failed) and the index of the first failed
+            sample (the sample count when none); :attr:`last_good` is then the solution just before it.
+        """
         count = len(self.targets)
         position, quat = self.targets[0]
         result = self.solver.solve(position, quat, q_start, min_iterations=1)
         rows = [result]
         continuous = [True]
+        first_failure = 0 if not result.converged else count
         for k in range(1, count):
-            result, cont = self._step(result.q, k, k - 1)
+            if first_failure < count and stop_at_failure:
+                self.last_good = np.asarray(rows[-2].q if len(rows) > 1 else q_start)
+                return None, first_failure
+            if rows[-1].converged:
+                result, cont = self._step(result.q, k, k - 1)
+            else:  # inside a missed stretch: no continuation retries (they would cost 20 solves per sample)
+                result = self.solver.solve(*self.targets[k], result.q, min_iterations=1)
+                cont = True
             rows.append(result)
             continuous.append(
                 cont or not result.converged
             )  # a miss is reported as a miss, not also as a jump
+            if first_failure == count and not (result.converged and cont):
+                first_failure = k
             if progress is not None and (k + 1) % PROGRESS_EVERY == 0:
                 progress(PROGRESS_EVERY)
+        if first_failure < count and stop_at_failure:
+            self.last_good = np.asarray(rows[-2].q if len(rows) > 1 else q_start)
+            return None, first_failure
         if progress is not None and count % PROGRESS_EVERY:
             progress(count % PROGRESS_EVERY)
-        return TrackedPath(
+        path = TrackedPath(
             np.array([r.q for r in rows]),
             np.array([r.position_error for r in rows]),
             np.array([r.orientation_error for r in rows]),
             np.array([r.converged for r in rows], dtype=bool),
             np.array(continuous, dtype=bool),
         )
+        return path, first_failure
 
     def backward(self, q_at: np.ndarray, k: int) -> np.ndarray | None:
         """Track from sample ``k`` back to sample 0; the solution at 0 when every step is reached continuously."""

@@ -1,0 +1,10 @@
+# Test robot for tests/kinematics: the sim arm's limits (deg) on arm4.xml.
+version: 1
+name: arm4
+model: arm4.xml
+units: deg
+joints:
+  base: {limits: {lower: -170, upper: 170, velocity: 200, acceleration: 1200}, home: 0, servo: {id: 1}}
+  shoulder: {limits: {lower: -100, upper: 100, velocity: 180, acceleration: 1000}, home: 15, servo: {id: 2}}
+  elbow: {limits: {lower: -135, upper: 135, velocity: 180, acceleration: 1000}, home: 75, servo: {id: 3}}
+  wrist_pitch: {limits: {lower: -115, upper: 115, velocity: 240, acceleration: 2000}, home: 60, servo: {id: 4}}
