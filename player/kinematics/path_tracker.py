@@ -44,9 +44,11 @@ SPREAD_SEEDS = 48
 COLD_ITERATIONS = 200
 #: Two solutions are one branch when no joint differs by more than this (rad).
 DISTINCT_RAD = 0.05
-#: At most this many start branches are tracked, and this many re-seeds tried.
+#: At most this many start branches are tracked, this many re-seeds tried, and this many branches found at a
+#: re-seed tracked back to the start.
 MAX_BRANCHES = 12
 MAX_RESEEDS = 4
+MAX_BRIDGES = 12
 #: Sub-steps of the continuation retry of a failed sample.
 SUBSTEPS = (4, 16)
 #: Samples between two progress reports.
@@ -220,7 +222,7 @@ def _bridge(
     solutions, _ = distinct_solutions(solver, tracker.targets[k], seeds)
     solutions.sort(key=lambda r: float(np.linalg.norm(np.asarray(r.q) - q_before)))
     best: tuple[TrackedPath | None, int, np.ndarray, np.ndarray] | None = None
-    for solution in solutions[:MAX_BRANCHES]:
+    for solution in solutions[:MAX_BRIDGES]:
         start = tracker.backward(np.asarray(solution.q), k)
         if start is None:
             continue

@@ -161,7 +161,7 @@ def compare(solver: IKSolver, count: int, rate: float) -> float:
 
 
 class RandomPath:
-    """One random smooth joint path within the limits: per joint, centre + amplitude * (three slow sines) / 3."""
+    """One random smooth joint path within the limits: per joint, centre + amplitude * (three slow sines), scaled to +-1."""
 
     def __init__(self, rng: np.random.Generator, lower: np.ndarray, upper: np.ndarray) -> None:
         n = len(lower)
@@ -169,23 +169,22 @@ class RandomPath:
         amplitude = rng.uniform(0.1, 0.6, n)
         amplitude = np.minimum(amplitude, (upper - lower) / 2 - margin)
         centre = rng.uniform(lower + amplitude + margin, upper - amplitude - margin)
-        if rng.uniform() < NEAR_LIMIT_SHARE:
-            j = int(rng.integers(n))
-            # Swing joint j to within NEAR_LIMIT_DEG of one of its limits (the sines' sum reaches +-1 at most,
-            # so place the centre such that the path's own extreme lands there).
-            side = 1.0 if rng.uniform() < 0.5 else -1.0
-            edge = (upper[j] if side > 0 else lower[j]) - side * np.radians(NEAR_LIMIT_DEG)
-            centre[j] = edge - side * amplitude[j]
-            self.near_limit = True
-        else:
-            self.near_limit = False
-        self.centre, self.amplitude = centre, amplitude
         self.freqs = rng.uniform(0.2, 0.6, (n, 3))
         self.phases = rng.uniform(0, 2 * math.pi, (n, 3))
         # Normalise so the extreme over the path is exactly +-amplitude (near-limit paths do reach their edge).
         t = np.linspace(0.0, PATH_S, 2001)
         waves = np.sin(2 * math.pi * self.freqs[None] * t[:, None, None] + self.phases[None]).sum(axis=2)
-        self.scale = 1.0 / np.max(np.abs(waves), axis=0)
+        peak = np.where(waves.max(axis=0) >= -waves.min(axis=0), waves.max(axis=0), waves.min(axis=0))
+        self.scale = 1.0 / np.abs(peak)
+        self.near_limit = bool(rng.uniform() < NEAR_LIMIT_SHARE)
+        if self.near_limit:
+            # Swing joint j to within NEAR_LIMIT_DEG of one of its limits: its wave's extreme (+-1 after the
+            # scale) lands there, on the side the extreme is on.
+            j = int(rng.integers(n))
+            side = float(np.sign(peak[j]))
+            edge = (upper[j] if side > 0 else lower[j]) - side * np.radians(NEAR_LIMIT_DEG)
+            centre[j] = edge - side * amplitude[j]
+        self.centre, self.amplitude = centre, amplitude
 
     def __call__(self, t: float) -> np.ndarray:
         """Joint positions (rad) at ``t``."""
