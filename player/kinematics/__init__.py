@@ -1,6 +1,7 @@
 """Kinematics: inverse kinematics on the robot's MJCF model and the compilation of pose tracks to joint streams.
 
-A flat public API over these modules: :mod:`player.kinematics.mjcf` (the one MJCF loader), :mod:`player.kinematics.ik_solver` (the damped-least-squares solver),
+A flat public API over these modules: :mod:`player.kinematics.mjcf` (the one MJCF loader), :mod:`player.kinematics.ik_solver` (the damped-least-squares solver, with the constraints of :class:`player.animation.PoseConstraint`),
+:mod:`player.kinematics.path_tracker` (global start, local tracking, re-seeding: a whole path solved continuously),
 :mod:`player.kinematics.pose_compiler` (pose tracks solved at the control rate into a ``Motion``) and
 :mod:`player.kinematics.ik_report` (unreachable intervals and branch flips found while compiling).
 """
@@ -16,9 +17,11 @@ from player.kinematics.ik_solver import (
     chain_joint_names,
 )
 from player.kinematics.mjcf import load_mjcf, load_model, site_names
+from player.kinematics.path_tracker import MISS_REASONS, TrackedPath, classify_miss, track_path
 from player.kinematics.pose_compiler import CompiledPoses, compile_pose_tracks
 
 __all__ = [
+    "MISS_REASONS",
     "ORIENTATION_TOLERANCE",
     "POSITION_TOLERANCE",
     "BranchFlip",
@@ -26,10 +29,13 @@ __all__ = [
     "IKReport",
     "IKResult",
     "IKSolver",
+    "TrackedPath",
     "UnreachableInterval",
     "chain_joint_names",
+    "classify_miss",
     "compile_pose_tracks",
     "load_mjcf",
     "load_model",
     "site_names",
+    "track_path",
 ]
