@@ -84,7 +84,10 @@ EXPECTED_ERRORS = {
     "position_arity.yaml": "poses.tool.keys[0].position: expected 3 numbers [x, y, z], found a list of 2 items",
     "missing_quat.yaml": "poses.tool.keys[0].quat: missing (required)",
     "unknown_orientation.yaml": "poses.tool.orientation: unknown orientation method 'lerp'; expected one of: "
-    "slerp, squad, nlerp",
+    "slerp, squad, nlerp, none",
+    "align_with_orientation_none.yaml": "poses.tool.align: orientation: none constrains no orientation",
+    "zero_align_axis.yaml": "poses.tool.align.axis: expected a non-zero tool axis [x, y, z]",
+    "negative_orientation_weight.yaml": "poses.tool.weights.orientation: expected a number >= 0, found -0.5",
     "pose_non_increasing_time.yaml": "poses.tool.keys[2].t: expected a time greater than 2.0 (keys[1].t), "
     "found 1.5",
 }
