@@ -157,11 +157,12 @@ def track_path(
         step_limits: Largest continuous change per sample per joint (rad): velocity limit / rate.
         preferred: The pose the result should stay nearest (the track's seed, the present pose, or home).
         extra_seeds: More seeds for the first solve (home, the present pose).
-        progress: Told the number of samples tracked on the first branch, now and then.
+        progress: Told how many samples were solved, now and then; the calls add up to ``len(targets)``.
 
     Returns:
         The chosen path: the first of the branches, in order of distance from ``preferred``, that is reached and
-        continuous throughout, or else the one with the fewest failures after re-seeding.
+        continuous throughout (tried from the start, then from the re-seeds), or else the one that got furthest
+        before its first failure, with what it then missed.
     """
     tracker = _Tracker(solver, targets, sample, rate, np.asarray(step_limits))
     count = len(targets)
@@ -170,7 +171,7 @@ def track_path(
     def report(samples: int) -> None:
         nonlocal reported
         reported += samples
-        if progress is not None:
+        if progress is not None and samples > 0:
             progress(samples)
 
     preferred_q = np.clip(np.asarray(preferred, dtype=float), solver.lower, solver.upper)
@@ -187,6 +188,7 @@ def track_path(
             np.asarray(start.q), report if index == 0 else None, stop_at_failure=True
         )
         if path is not None:
+            report(count - reported)
             return path
         if reach > best_reach:
             best_reach, best_start, best_before = reach, np.asarray(start.q), tracker.last_good

@@ -100,7 +100,9 @@ def test_five_joints_follow_position_and_one_tool_axis(seed):
 def test_four_joints_cannot_align_an_axis_and_the_report_says_so():
     robot, model = arm("arm4")
     animation, _ = fk_track(robot, model, 1, align={"axis": [0, 0, 1]})
-    compiled = compile_pose_tracks(animation, robot, RATE, model=model)
+    counts: list[int] = []
+    compiled = compile_pose_tracks(animation, robot, RATE, model=model, progress=counts.append)
+    assert sum(counts) == len(compiled.table)  # also when the first branch fails and others are tried
     assert compiled.report.unreachable
     assert all(i.constrained == "position + tool axis [0, 0, 1]" for i in compiled.report.unreachable)
 
