@@ -182,57 +182,63 @@ def track_path(
         starts = [best_try]
     # Probe each start branch up to its first failure (a failure costs the continuation retries once); the
     # first that gets through is the answer, else the one that got furthest is re-seeded where it failed.
-    best_reach, best_start, best_before = -1, np.asarray(starts[0].q), np.asarray(starts[0].q)
+    best_reach = -1
+    best: tuple[np.ndarray, list[IKResult] | None] = (np.asarray(starts[0].q), None)
+    best_rows: list[IKResult] = []
     for index, start in enumerate(starts[:MAX_BRANCHES]):
-        path, reach = tracker.forward(
-            np.asarray(start.q), report if index == 0 else None, stop_at_failure=True
-        )
+        q_start = np.asarray(start.q)
+        path, reach = tracker.forward(q_start, report if index == 0 else None, stop_at_failure=True)
         if path is not None:
             report(count - reported)
             return path
         if reach > best_reach:
-            best_reach, best_start, best_before = reach, np.asarray(start.q), tracker.last_good
+            best_reach, best, best_rows = reach, (q_start, None), tracker.last_rows
     for _ in range(MAX_RESEEDS):
-        bridged = _bridge(tracker, best_reach, best_before, preferred_q)
+        bridged = _bridge(tracker, best_rows, preferred_q)
         if bridged is None:
             break
-        path, reach, start_q, before = bridged
+        path, reach, prefix = bridged
         if path is not None:
-            report(max(0, count - reported))
+            report(count - reported)
             return path
         if reach <= best_reach:
             break
-        best_reach, best_start, best_before = reach, start_q, before
-    path, _ = tracker.forward(best_start, None)
+        best_reach, best, best_rows = reach, (best[0], prefix), tracker.last_rows
+    path, _ = tracker.forward(best[0], None, prefix=best[1])
     assert path is not None
-    report(max(0, count - reported))
+    report(count - reported)
     return path
 
 
 def _bridge(
-    tracker: _Tracker, k: int, q_before: np.ndarray, preferred: np.ndarray
-) -> tuple[TrackedPath | None, int, np.ndarray, np.ndarray] | None:
-    """Re-seed at sample ``k`` (where the best branch failed) and track each solution back to the start.
+    tracker: _Tracker, rows: list[IKResult], preferred: np.ndarray
+) -> tuple[TrackedPath | None, int, list[IKResult]] | None:
+    """Re-seed where a branch failed (``rows`` are its good samples before) and bridge back to it or the start.
 
-    Returns the full path of the first bridged branch that gets through, else how far the best one got (its
-    first failure, its start and its last good sample), or None when no solution tracks back to the start.
+    Each solution of the failed sample is tracked backwards until it joins the failed branch (its sample ``j`` is
+    within one velocity-limited step of the branch's sample ``j - 1``: the branches meet, as two IK branches do
+    at a singularity) or reaches the start. The spliced path is then tracked forward. Returns the full path of
+    the first bridge that gets through, else how far the best one got and its spliced prefix, or None when no
+    solution bridges at all.
     """
+    k = len(rows)
     if k <= 0:
         return None
     solver = tracker.solver
+    q_before = np.asarray(rows[-1].q)
     seeds = [q_before, preferred, *spread_seeds(solver)]
     solutions, _ = distinct_solutions(solver, tracker.targets[k], seeds)
     solutions.sort(key=lambda r: float(np.linalg.norm(np.asarray(r.q) - q_before)))
-    best: tuple[TrackedPath | None, int, np.ndarray, np.ndarray] | None = None
+    best: tuple[TrackedPath | None, int, list[IKResult]] | None = None
     for solution in solutions[:MAX_BRIDGES]:
-        start = tracker.backward(np.asarray(solution.q), k)
-        if start is None:
+        prefix = tracker.backward(solution, rows)
+        if prefix is None:
             continue
-        path, reach = tracker.forward(start, None, stop_at_failure=True)
+        path, reach = tracker.forward(np.asarray(prefix[0].q), None, stop_at_failure=True, prefix=prefix)
         if path is not None:
-            return path, reach, start, start
+            return path, reach, prefix
         if best is None or reach > best[1]:
-            best = (None, reach, start, tracker.last_good)
+            best = (None, reach, prefix)
     return best
 
 
@@ -252,7 +258,7 @@ class _Tracker:
         self.sample = sample
         self.rate = rate
         self.step_limits = (step_limits * (1.0 + 1e-9)).tolist()
-        self.last_good = np.zeros(len(solver.joint_names))
+        self.last_rows: list[IKResult] = []
 
     def _step(self, q_prev: Sequence[float], k: int, k_prev: int) -> tuple[IKResult, bool]:
         """Solve sample ``k`` from the solution of ``k_prev``; continuation when one step fails or jumps."""
@@ -291,38 +297,46 @@ class _Tracker:
         progress: Callable[[int], None] | None,
         *,
         stop_at_failure: bool = False,
+        prefix: list[IKResult] | None = None,
     ) -> tuple[TrackedPath | None, int]:
-        """Track the whole path from ``q_start`` (a solution of the first sample).
+        """Track the path from ``q_start`` (a solution of the first sample), or onwards from ``prefix``.
+
+        Args:
+            q_start: Start of the first solve (unused with ``prefix``).
+            progress: Told how many samples were solved, now and then.
+            stop_at_failure: Stop at the first sample not reached continuously (a probe).
+            prefix: Samples already solved (0 .. m - 1, each reached continuously); tracking goes on from m.
 
         Returns:
             The path (None when ``stop_at_failure`` and a sample failed) and the index of the first failed
-            sample (the sample count when none); :attr:`last_good` is then the solution just before it.
+            sample (the sample count when none); :attr:`last_rows` then holds the good samples before it.
         """
         count = len(self.targets)
-        position, quat = self.targets[0]
-        result = self.solver.solve(position, quat, q_start, min_iterations=1)
-        rows = [result]
-        continuous = [True]
-        first_failure = 0 if not result.converged else count
-        for k in range(1, count):
+        if prefix:
+            rows = list(prefix)
+        else:
+            position, quat = self.targets[0]
+            rows = [self.solver.solve(position, quat, q_start, min_iterations=1)]
+        result = rows[-1]
+        continuous = [True] * len(rows)
+        first_failure = count if all(r.converged for r in rows) else 0
+        for k in range(len(rows), count):
             if first_failure < count and stop_at_failure:
-                self.last_good = np.asarray(rows[-2].q if len(rows) > 1 else q_start)
-                return None, first_failure
-            if rows[-1].converged:
+                break
+            if result.converged:
                 result, cont = self._step(result.q, k, k - 1)
             else:  # inside a missed stretch: no continuation retries (they would cost 20 solves per sample)
                 result = self.solver.solve(*self.targets[k], result.q, min_iterations=1)
                 cont = True
             rows.append(result)
-            continuous.append(
-                cont or not result.converged
-            )  # a miss is reported as a miss, not also as a jump
+            # A miss is reported as a miss, not also as a jump.
+            continuous.append(cont or not result.converged)
             if first_failure == count and not (result.converged and cont):
                 first_failure = k
             if progress is not None and (k + 1) % PROGRESS_EVERY == 0:
                 progress(PROGRESS_EVERY)
         if first_failure < count and stop_at_failure:
-            self.last_good = np.asarray(rows[-2].q if len(rows) > 1 else q_start)
+            self.last_rows = rows[:first_failure]
             return None, first_failure
         if progress is not None and count % PROGRESS_EVERY:
             progress(count % PROGRESS_EVERY)
@@ -335,15 +349,22 @@ class _Tracker:
         )
         return path, first_failure
 
-    def backward(self, q_at: np.ndarray, k: int) -> np.ndarray | None:
-        """Track from sample ``k`` back to sample 0; the solution at 0 when every step is reached continuously."""
-        q: Sequence[float] = q_at.tolist()
+    def backward(self, solution: IKResult, rows: list[IKResult]) -> list[IKResult] | None:
+        """Track ``solution`` (of sample ``len(rows)``) back until it joins ``rows`` or reaches sample 0.
+
+        Returns the spliced samples ``0 .. len(rows)`` (the branch's up to the join, then the bridge), or None
+        when a backward step fails first.
+        """
+        k = len(rows)
+        bridge = [solution]
         for j in range(k - 1, -1, -1):
-            result, good = self._step(q, j, j + 1)
+            if self._continuous(bridge[-1], rows[j].q):
+                return rows[: j + 1] + bridge[::-1]
+            result, good = self._step(bridge[-1].q, j, j + 1)
             if not good:
                 return None
-            q = result.q
-        return np.asarray(q)
+            bridge.append(result)
+        return bridge[::-1]
 
 
 def classify_miss(solver: IKSolver, target: Target, q_near: Sequence[float]) -> str:
