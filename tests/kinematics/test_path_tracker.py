@@ -197,3 +197,17 @@ def test_an_unreachable_interval_says_why(robot, model):
     (interval,) = compile_pose_tracks(animation, robot, 50.0, model=model).report.unreachable
     assert interval.reason == "position"
     assert "out of reach (position)" in interval.format() and "(pose)" in interval.format()
+
+
+def test_a_path_through_the_stretched_elbow_singularity_keeps_going(robot, model, solver, step_limits):
+    # The elbow swings from +25 to -25 deg through 0, where the arm is stretched and the elbow-up and
+    # elbow-down branches meet. Damped least squares may bounce back there onto the mirrored branch; whichever
+    # branch the tracker keeps must be reached and continuous (within the velocity limits) throughout.
+    def q(t):
+        u = t / 2.0
+        return np.radians([-80, -30 + 10 * u, 25 - 50 * u, 70, 90, -60])
+
+    targets, sample = path_targets(solver, q)
+    path = track_path(solver, targets, sample, RATE, step_limits, q(0.0))
+    assert path.failures == 0
+    assert_solved(robot, model, path.q, targets, step_limits)
