@@ -33,6 +33,7 @@ tracks:
     keys: [[0.1, 0], [0.5, 20], [1.0, 20.5]]
 poses:
   tool:
+    orientation: slerp  # compared with scipy's Slerp below (the default is squad)
     keys:
       - {t: 0, position: [0.2, 0.0, 0.15], quat: [1, 0, 0, 0]}
       - {t: 0.5, position: [0.18, 0.05, 0.2], quat: [0.9238795325112867, 0.0, 0.3826834323650898, 0.0]}
