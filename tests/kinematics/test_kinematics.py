@@ -363,8 +363,8 @@ def test_mixed_animation_joint_track_outside_the_chain(gripper_robot):
 # --- on the simulated arm -------------------------------------------------------------------------------------
 
 
-def test_sim_tool_orientation_follows_the_slerp_path(robot, model):
-    """Stream the compiled demo into SimBackend at 100 Hz and compare the measured tool orientation with the slerp.
+def test_sim_tool_orientation_follows_the_interpolated_path(robot, model):
+    """Stream the compiled demo into SimBackend at 100 Hz and compare the measured tool orientation with the interpolated one (squad).
 
     The measured angle is not zero for two physical reasons, both measured here rather than assumed:
     gravity droop of the position servos (a static offset, measured by holding the first pose: 2.8 deg on the
