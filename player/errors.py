@@ -35,6 +35,23 @@ class InputError(PlayerError):
         parts = [p for p in (source, field) if p]
         super().__init__(": ".join([*parts, problem]))
 
+    def with_field(self, field: str) -> InputError:
+        """The same error, naming ``field`` instead (the CLI names its flag where the library named a parameter)."""
+        renamed = type(self).__new__(type(self))  # the same fields, without re-running a subclass's __init__
+        renamed.__dict__.update(self.__dict__)
+        renamed.field = field
+        parts = [p for p in (self.source, field) if p]
+        renamed.args = (": ".join([*parts, self.problem]),)
+        return renamed
+
+
+class OptionError(InputError, ValueError):
+    """A parameter of a library call is out of range (``rate``, ``speed``, ...).
+
+    It is a ``ValueError``, as scipy raises for a bad argument, and an :class:`InputError`, so the command line
+    reports it as bad input (exit 2) under the name of its flag. ``field`` is the parameter's name.
+    """
+
 
 class AnimationError(InputError):
     """An animation file is malformed or inconsistent."""

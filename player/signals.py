@@ -1,15 +1,18 @@
-"""Keep a signal from cutting a bus's connect or close in half.
+"""The one signal guard: what SIGINT and SIGTERM do, and keeping them from cutting a bus's connect or close in half.
+
+- :func:`handled` and :func:`smooth_stop` (around a run): the signals call a handler (a smooth stop; a second
+  Ctrl-C aborts), and the previous handlers come back afterwards.
 
 A servo bus is unsafe only in the middle of a sequence: torque on but the watchdog not yet armed, the watchdog
 disarmed on three servos of six. ``open()`` and ``close()`` of a backend are such sequences, and the command line
-installs its own handlers (smooth stop on SIGINT/SIGTERM) only *between* them. So:
+installs its own handlers (smooth stop on SIGINT/SIGTERM) only *between* them. So, around those sequences:
 
 - :func:`sigterm_raises` (around a connect): SIGTERM with its default action would kill the process on the spot;
   it raises KeyboardInterrupt instead, so the connect's cleanup runs (torque back off, watchdog disarmed).
 - :func:`signals_deferred` (around a close or a cleanup): SIGINT and SIGTERM wait until the bus is safe, then act
   as they would have (KeyboardInterrupt, the handler that was installed, or the default action).
 
-Both do nothing outside the main thread (only it may set signal handlers).
+All of them do nothing outside the main thread (only it may set signal handlers).
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import contextlib
 import os
 import signal
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Sequence
 from types import FrameType
 from typing import Any
 
@@ -67,3 +70,36 @@ def signals_deferred() -> Iterator[None]:
                 handler(signum, None)  # e.g. KeyboardInterrupt, or the CLI's stop request
             elif handler is signal.SIG_DFL:
                 os.kill(os.getpid(), signum)  # the default action (SIGTERM: exit), now that the bus is safe
+
+
+@contextlib.contextmanager
+def handled(handler: Callable[[int], None], signals: Sequence[int] = _SIGNALS) -> Iterator[None]:
+    """Within the block, each of ``signals`` calls ``handler(signum)``; the previous handlers return after it.
+
+    Outside the main thread (where handlers cannot be set) the block runs unguarded.
+    """
+    if not _main_thread():
+        yield
+        return
+    previous = {sig: signal.signal(sig, lambda signum, frame: handler(signum)) for sig in signals}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+@contextlib.contextmanager
+def smooth_stop(request_stop: Callable[[], None]) -> Iterator[None]:
+    """SIGINT and SIGTERM ask for a smooth stop; a second one raises KeyboardInterrupt (the abort)."""
+    count = 0
+
+    def handler(signum: int) -> None:
+        nonlocal count
+        count += 1
+        if count > 1:
+            raise KeyboardInterrupt
+        request_stop()
+
+    with handled(handler):
+        yield

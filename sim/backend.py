@@ -61,18 +61,37 @@ class SimBackend(Backend):
         self.robot = robot
         self.joint_names = robot.joint_names
         self.dt = float(dt)
+        self._fixed_substeps = substeps
         start = robot.home if initial_positions is None else tuple(initial_positions)
         self.simulation = ArmSimulation(robot.model_path, self.joint_names, start)
-        if substeps is None:
-            substeps = max(1, round(self.dt / self.simulation.timestep))
-        self.substeps = int(substeps)
-        self.simulation.model.opt.timestep = self.dt / self.substeps
+        self._model_timestep = self.simulation.timestep
+        self.substeps = 1
+        self._apply_tick_period()
         self._model = self.simulation.model
         self._data = self.simulation.data
         self._view = view
         self._viewer: Any = None
         self._ticks = 0
         self._closed = False
+
+    #: The simulated world moves only when sent a setpoint: one tick per send.
+    steps_when_sent = True
+
+    def set_tick_period(self, dt: float) -> None:
+        """Advance ``dt`` of simulated time per send from now on (the substeps follow, as in the constructor).
+
+        Raises:
+            ValueError: ``dt`` is not positive.
+        """
+        super().set_tick_period(dt)
+        self._apply_tick_period()
+
+    def _apply_tick_period(self) -> None:
+        substeps = self._fixed_substeps
+        if substeps is None:
+            substeps = max(1, round(self.dt / self._model_timestep))
+        self.substeps = int(substeps)
+        self.simulation.model.opt.timestep = self.dt / self.substeps
 
     @property
     def timestep(self) -> float:

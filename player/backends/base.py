@@ -9,7 +9,7 @@ from __future__ import annotations
 import abc
 from collections.abc import Sequence
 from types import TracebackType
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 
 class JointState(NamedTuple):
@@ -18,10 +18,14 @@ class JointState(NamedTuple):
     Attributes:
         positions: Joint positions in radians.
         velocities: Joint velocities in rad/s.
+        stale: True when this tick's read failed and the backend answered with its last good state (a servo
+            bus retries within the tick and gives up after its fault budget; a caller that must not take an old
+            pose for a new one, such as a teach take, checks this).
     """
 
     positions: tuple[float, ...]
     velocities: tuple[float, ...]
+    stale: bool = False
 
 
 class Backend(abc.ABC):
@@ -32,6 +36,11 @@ class Backend(abc.ABC):
 
     #: Joint names, in the order of every position tuple this backend takes or returns.
     joint_names: tuple[str, ...]
+    #: The control tick (s) between sends; :func:`player.play` sets it to the plan's (see :meth:`set_tick_period`).
+    dt: float = 0.01
+    #: True for a simulator, whose world only moves when it is sent a setpoint (one tick per send): a caller
+    #: that only reads (a teach take) keeps sending the hold pose so that time passes. False for real servos.
+    steps_when_sent: ClassVar[bool] = False
 
     @abc.abstractmethod
     def open(self) -> None:
@@ -58,6 +67,26 @@ class Backend(abc.ABC):
         from player.errors import NotSupportedError
 
         raise NotSupportedError(f"{type(self).__name__} cannot switch torque")
+
+    def set_compliant(self, enabled: bool, joints: Sequence[str] | None = None) -> None:
+        """Let joints yield to a hand while still holding their goal (all joints when ``joints`` is None).
+
+        Raises:
+            NotSupportedError: When the backend has no compliant mode.
+        """
+        from player.errors import NotSupportedError
+
+        raise NotSupportedError(f"{type(self).__name__} has no compliant mode")
+
+    def set_tick_period(self, dt: float) -> None:
+        """Set the control tick (s) the backend expects between sends (a simulator advances this much per send).
+
+        Raises:
+            ValueError: ``dt`` is not positive.
+        """
+        if not dt > 0.0:
+            raise ValueError(f"`dt` must be positive, found {dt}")
+        self.dt = float(dt)
 
     def stats(self) -> dict[str, float]:
         """Counters for the end-of-run summary (retries, errors); empty by default."""

@@ -23,7 +23,7 @@ def create_backend(name: str, robot: Robot, **options: Any) -> Backend:
         UnknownNameError: When no backend has that name (the message lists them).
     """
     if name not in BACKENDS:
-        raise UnknownNameError("backend", name, BACKENDS, field="--backend")
+        raise UnknownNameError("backend", name, BACKENDS, field="backend")
     module_name, class_name = BACKENDS[name].split(":")
     backend_class = getattr(importlib.import_module(module_name), class_name)
     backend: Backend = backend_class(robot, **options)

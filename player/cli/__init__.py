@@ -14,7 +14,7 @@ import warnings
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from player.errors import InputError, PlayerError, PlayerWarning
 
@@ -39,6 +39,34 @@ examples:
 exit codes: 0 success, 1 failure (or violations found by `check`), 2 bad input (nothing moved).
 Add --debug to any command to see the traceback behind an error.
 """
+
+
+#: Library parameter -> the flag that sets it: library errors name parameters, the CLI names its flags.
+FLAGS = {
+    "rate": "--rate",
+    "speed": "--speed",
+    "loops": "--loop",
+    "start": "--start",
+    "end": "--end",
+    "end_pose": "--end-pose",
+    "lead_s": "--lead",
+    "rate/speed/loops": "--rate/--speed/--loop",
+    "backend": "--backend",
+    "port": "--port",
+    "baud": "--baud",
+    "joints": "--joints",
+    "rate_hz": "--rate",
+    "duration_s": "--duration",
+    "spacing_s": "--spacing",
+    "tolerance_deg": "--tolerance",
+}
+
+
+def as_flags(error: PlayerError) -> PlayerError:
+    """The error as the command line says it: a library parameter (``rate``) becomes its flag (``--rate``)."""
+    if isinstance(error, InputError) and error.source is None and error.field in FLAGS:
+        return error.with_field(FLAGS[error.field])
+    return error
 
 
 def common_options() -> argparse.ArgumentParser:
@@ -77,16 +105,32 @@ PROGRESS_MIN_SAMPLES = 20_000
 
 
 @contextmanager
-def ik_progress(poses: int, duration: float, rate: float) -> Iterator[Callable[[int], None] | None]:
-    """A tqdm progress bar on stderr for compiling pose tracks, when on a terminal and the work is long."""
-    total = poses * (round(duration * rate) + 1)
-    if total < PROGRESS_MIN_SAMPLES or not sys.stderr.isatty():
-        yield None
-        return
-    from tqdm import tqdm
+def ik_progress() -> Iterator[Callable[[int, int], None]]:
+    """A progress callback ``(solved, total)`` for solving pose tracks.
 
-    with tqdm(total=total, unit="pose", desc="solving pose tracks (IK)", file=sys.stderr, leave=False) as bar:
-        yield bar.update
+    It shows a tqdm bar on stderr when on a terminal and the work is long (:data:`PROGRESS_MIN_SAMPLES`).
+    """
+    bar: Any = None
+
+    def update(solved: int, total: int) -> None:
+        nonlocal bar
+        if bar is None:
+            if total < PROGRESS_MIN_SAMPLES or not sys.stderr.isatty():
+                bar = False
+                return
+            from tqdm import tqdm
+
+            bar = tqdm(
+                total=total, unit="pose", desc="solving pose tracks (IK)", file=sys.stderr, leave=False
+            )
+        if bar:
+            bar.update(solved)
+
+    try:
+        yield update
+    finally:
+        if bar:
+            bar.close()
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -120,7 +164,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         except PlayerError as exc:
             if debug:
                 raise
-            print(f"player {args.command}: error: {exc}", file=sys.stderr)
+            print(f"player {args.command}: error: {as_flags(exc)}", file=sys.stderr)
             return exc.exit_code
         except KeyboardInterrupt:
             print(f"player {args.command}: interrupted", file=sys.stderr)

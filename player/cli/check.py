@@ -38,11 +38,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run `player check`."""
     prepared = prepare(args, args.animation)
-    lines = [v.describe() for v in prepared.violations]
-    if prepared.ik_report is not None:
-        lines += prepared.ik_report.lines()
+    lines = [v.describe() for v in prepared.violations] + list(prepared.ik_problems)
     robot = prepared.robot
-    print(f"{prepared.animation_path} on {robot.name} at {prepared.options.rate:g} Hz: ", end="")
+    print(f"{args.animation} on {robot.name} at {prepared.options.rate:g} Hz: ", end="")
     notes = [f"  note: {m.describe()}" for m in prepared.moving_at_end]
     if not lines:
         print(f"clean ({len(robot.joints)} joints within position, velocity and acceleration limits)")

@@ -36,4 +36,4 @@ def run(args: argparse.Namespace) -> int:
     path = str(configs_dir() / "animations" / "demo.yaml")
     if not args.quiet:
         print(f"playing {path} on the simulated arm (Ctrl-C stops smoothly)")
-    return run_playback(args, prepare(args, path))
+    return run_playback(args, prepare(args, path), path)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 
 from player.cli import common_options
@@ -66,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
     """Run `player emulate`."""
     from player.errors import InputError
     from player.robot import load_robot
+    from player.signals import handled
     from sim.bus.control import ControlServer
     from sim.bus.emulator import create_emulator
     from sim.bus.faults import parse_fault_spec
@@ -97,20 +97,18 @@ def run(args: argparse.Namespace) -> int:
     except BaseException:
         server.close()
         raise
-    previous = {sig: signal.signal(sig, lambda *_: server.stop()) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        print(f"port: {server.port}", flush=True)
-        print(
-            f"player emulate: {len(robot.joints)} servos (IDs {', '.join(str(j.servo.id) for j in robot.joints)}) "
-            f"at {baud} bit/s" + (f", control {args.control}" if args.control else ""),
-            file=sys.stderr,
-            flush=True,
-        )
-        server.serve()
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-        if control is not None:
-            control.close()
-        server.close()
+    with handled(lambda signum: server.stop()):
+        try:
+            print(f"port: {server.port}", flush=True)
+            print(
+                f"player emulate: {len(robot.joints)} servos (IDs {', '.join(str(j.servo.id) for j in robot.joints)}) "
+                f"at {baud} bit/s" + (f", control {args.control}" if args.control else ""),
+                file=sys.stderr,
+                flush=True,
+            )
+            server.serve()
+        finally:
+            if control is not None:
+                control.close()
+            server.close()
     return 0

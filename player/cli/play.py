@@ -39,4 +39,4 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run `player play`."""
-    return run_playback(args, prepare(args, args.animation))
+    return run_playback(args, prepare(args, args.animation), args.animation)

@@ -5,22 +5,18 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import signal
+import shlex
 import sys
+import threading
 import time
 import warnings
-from collections.abc import Iterator
-from contextlib import contextmanager
-from dataclasses import dataclass
 from pathlib import Path
-from types import FrameType
 
 from player.cli import check_writable, ik_progress
 from player.errors import InputError, LimitViolationError, PlayerWarning
-from player.kinematics.ik_report import IKReport
-from player.playback.loop import END_POSES, PlaybackOptions, PlaybackSummary, animation_times, command_sampler
-from player.playback.motion import Motion, build_motion
-from player.playback.safety import MovingEnd, Violation, moving_at_end, preflight
+from player.playback.loop import PlaybackSummary
+from player.playback.options import END_POSES, PlaybackOptions
+from player.playback.session import Plan, plan
 from player.robot import Robot, load_robot
 
 
@@ -120,21 +116,8 @@ def add_play_arguments(parser: argparse.ArgumentParser, *, backend_choice: bool 
     parser.add_argument("--quiet", action="store_true", help="no live status line and no summary")
 
 
-@dataclass(frozen=True)
-class Prepared:
-    """Everything decided before anything moves."""
-
-    robot: Robot
-    animation_path: str
-    motion: Motion
-    options: PlaybackOptions
-    violations: list[Violation]
-    ik_report: IKReport | None
-    moving_at_end: list[MovingEnd]
-
-
-def prepare(args: argparse.Namespace, animation_path: str) -> Prepared:
-    """Load the robot and the animation, build the motion, and run the pre-flight check."""
+def prepare(args: argparse.Namespace, animation_path: str) -> Plan:
+    """Load the robot and the animation, and plan the run (pose tracks solved, pre-flight checked)."""
     from player.animation import load_animation
 
     robot = load_robot(args.robot)
@@ -149,20 +132,8 @@ def prepare(args: argparse.Namespace, animation_path: str) -> Prepared:
         end_pose=getattr(args, "end_pose", "hold"),
         gravity_feedforward=args.gravity_feedforward,
     )
-    options.validate()
-    times = animation_times(options, animation.duration)  # bad --start or a run too long: before any IK
-    # Pose tracks are compiled at the rate the animation clock is sampled: one table row per tick, and ticks are
-    # dt * speed apart on that clock, evened out to a whole number over the animation so that the last row lands
-    # on its end (a table stopping short of the end never reaches the last pose).
-    rate = options.rate / options.speed
-    if animation.duration > 0:
-        rate = max(1, round(animation.duration * rate)) / animation.duration
-    with ik_progress(len(animation.poses), animation.duration, rate) as progress:
-        built = build_motion(animation, robot, rate, progress)
-    frame = command_sampler(built.motion, robot, robot.home, options)
-    violations = preflight(frame, robot.joints, times, options.dt)
-    moving = moving_at_end(frame, robot.joints, times, options.dt)
-    return Prepared(robot, animation_path, built.motion, options, violations, built.ik_report, moving)
+    with ik_progress() as progress:
+        return plan(animation, robot, options, progress)
 
 
 def _lead(value: str | None, robot: Robot) -> tuple[float, ...] | None:
@@ -179,46 +150,19 @@ def _lead(value: str | None, robot: Robot) -> tuple[float, ...] | None:
     return (seconds,) * len(robot.joints)
 
 
-def refuse_if_unsafe(prepared: Prepared, clamp: bool) -> None:
-    """Raise before anything moves when the motion breaks limits or IK failed, unless clamping was asked for."""
-    problems = len(prepared.violations)
-    ik_problems = 0 if prepared.ik_report is None else len(prepared.ik_report.lines())
-    if not (problems or ik_problems):
-        return
-    if clamp:
-        warnings.warn(
-            f"{problems} limit violation(s) and {ik_problems} IK problem(s): playing anyway with --clamp "
-            "(setpoints are limited before they are sent)",
-            PlayerWarning,
-            stacklevel=2,
-        )
-        return
-    first = prepared.violations[0].describe() if problems else prepared.ik_report.lines()[0]  # type: ignore[union-attr]
-    raise LimitViolationError(
-        f"{prepared.animation_path}: refusing to play: {problems} limit violation(s), {ik_problems} IK problem(s); "
-        f"first: {first}. Run `player check {prepared.animation_path}` for the list, or pass --clamp",
-        tuple(prepared.violations),
-    )
-
-
-@contextmanager
-def stop_on_signals(request_stop: object) -> Iterator[None]:
-    """Turn SIGINT and SIGTERM into a smooth stop; a second Ctrl-C aborts (the backend still closes safely)."""
-    count = 0
-
-    def handler(signum: int, frame: FrameType | None) -> None:
-        nonlocal count
-        count += 1
-        if count > 1:
-            raise KeyboardInterrupt
-        request_stop()  # type: ignore[operator]
-
-    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for sig, old in previous.items():
-            signal.signal(sig, old)
+def check_command(args: argparse.Namespace, animation_path: str) -> str:
+    """The `player check` command line that reports on exactly what this run would send."""
+    words = ["player", "check", animation_path]
+    if args.robot:
+        words += ["--robot", args.robot]
+    defaults = {"rate": 100.0, "speed": 1.0, "loop": 1, "start": 0.0, "end": None, "lead": None}
+    for name, default in defaults.items():
+        value = getattr(args, name)
+        if value != default:
+            words += [f"--{name}", f"{value:g}" if isinstance(value, float) else str(value)]
+    if args.gravity_feedforward:
+        words.append("--gravity-feedforward")
+    return " ".join(shlex.quote(w) for w in words)
 
 
 def set_realtime_priority(priority: int | None) -> None:
@@ -298,20 +242,26 @@ def print_summary(summary: PlaybackSummary, log: str | None, lead: bool) -> None
         print(f"log written to {Path(log)}", file=out)
 
 
-def run_playback(args: argparse.Namespace, prepared: Prepared) -> int:
+def run_playback(args: argparse.Namespace, the_plan: Plan, animation_path: str) -> int:
     """Refuse unsafe motion, open the backend, play with signals turned into smooth stops, print the summary."""
-    from player.backends.registry import create_backend
     from player.playback.clock import FakeClock, MonotonicClock
-    from player.playback.loop import Playback
+    from player.playback.session import open_backend, play
     from player.playback.telemetry import Telemetry
+    from player.signals import smooth_stop
 
-    refuse_if_unsafe(prepared, args.clamp)
+    try:
+        the_plan.raise_if_unsafe(args.clamp)
+    except LimitViolationError as exc:
+        raise LimitViolationError(
+            f"{exc}. Run `{check_command(args, animation_path)}` for the list, or pass --clamp",
+            exc.violations,
+        ) from None
     if args.rt_priority is not None and not 1 <= args.rt_priority <= 99:  # with --fast too: bad input is bad
         raise InputError(f"expected a priority from 1 to 99, found {args.rt_priority}", field="--rt-priority")
     if args.log is not None:
         check_writable(args.log, "--log")
-    for moving in prepared.moving_at_end:
-        warnings.warn(f"{prepared.animation_path}: {moving.describe()}", PlayerWarning, stacklevel=2)
+    for moving in the_plan.moving_at_end:
+        warnings.warn(f"{animation_path}: {moving.describe()}", PlayerWarning, stacklevel=2)
     backend_name = getattr(args, "backend", "sim")
     if args.fast and backend_name != "sim":
         raise InputError(
@@ -319,28 +269,27 @@ def run_playback(args: argparse.Namespace, prepared: Prepared) -> int:
         )
     if args.view and backend_name != "sim":
         raise InputError("--view shows the simulated arm only", field="--view")
-    options: dict[str, object] = {"dt": prepared.options.dt}
+    port, baud = (
+        (None, None) if backend_name == "sim" else (getattr(args, "port", None), getattr(args, "baud", None))
+    )
+    options: dict[str, object] = {"dt": the_plan.options.dt}
     if backend_name == "sim":
         options["view"] = args.view
-    else:
-        options["port"] = getattr(args, "port", None)
-        options["baud"] = getattr(args, "baud", None)
-    backend = create_backend(backend_name, prepared.robot, **options)
     clock = FakeClock() if args.fast else MonotonicClock()
-    if not args.fast:
-        set_realtime_priority(args.rt_priority)
-    telemetry = Telemetry(prepared.robot.joint_names, args.log)
-    status = StatusLine(prepared.motion.duration, enabled=not args.quiet and not args.fast)
-    with backend:
-        playback = Playback(
-            prepared.motion, prepared.robot, backend, clock, prepared.options, telemetry, on_tick=status
-        )
-        with stop_on_signals(playback.request_stop):
+    telemetry = Telemetry(the_plan.robot.joint_names, args.log)
+    status = StatusLine(the_plan.motion.duration, enabled=not args.quiet and not args.fast)
+    stop = threading.Event()
+    with open_backend(the_plan.robot, backend_name, port, baud, **options) as backend:
+        if not args.fast:
+            set_realtime_priority(args.rt_priority)
+        with smooth_stop(stop.set):
             try:
-                summary = playback.run()
+                summary = play(
+                    the_plan, backend, clock=clock, telemetry=telemetry, on_tick=status, clamp=True, stop=stop
+                )
             finally:
                 status.close()
     if not args.quiet:
-        compensating = prepared.options.lead_s is not None or prepared.options.gravity_feedforward
+        compensating = the_plan.options.lead_s is not None or the_plan.options.gravity_feedforward
         print_summary(summary, args.log, lead=compensating)
     return 0

@@ -100,8 +100,9 @@ def _joint_writer(animation: Animation, rate: float, robot_path: str | None) -> 
     from player.robot import load_robot
 
     robot = load_robot(robot_path)
-    with ik_progress(len(animation.poses), animation.duration, rate) as progress:
-        built = build_motion(animation, robot, rate, progress)
+    total = len(animation.poses) * (round(animation.duration * rate) + 1)
+    with ik_progress() as progress:
+        built = build_motion(animation, robot, rate, lambda solved: progress(solved, total))
     if built.ik_report is not None:
         for line in built.ik_report.lines():
             print(f"warning: {line}", file=sys.stderr)

@@ -12,8 +12,7 @@ import termios
 import time
 import tty
 from collections.abc import Iterator
-from contextlib import contextmanager
-from types import FrameType
+from contextlib import AbstractContextManager, contextmanager
 from typing import Any
 
 from player.errors import InputError
@@ -157,7 +156,6 @@ def _teach(args: argparse.Namespace) -> int:
             spacing_s=args.spacing,
             tolerance_deg=args.tolerance,
             compliant=args.compliant,
-            advance_simulation=args.backend == "sim",
             on_status=on_status,
         )
         how = "compliant" if args.compliant else "torque off"
@@ -260,20 +258,8 @@ def _keyboard(enabled: bool) -> Iterator[Any]:
         termios.tcsetattr(fd, termios.TCSADRAIN, saved)
 
 
-@contextmanager
-def _terminate_stops(session: Any) -> Iterator[None]:
+def _terminate_stops(session: Any) -> AbstractContextManager[None]:
     """SIGTERM (and SIGHUP) finish the take cleanly instead of killing it."""
+    from player.signals import handled
 
-    def handler(signum: int, frame: FrameType | None) -> None:
-        session.request_stop()
-
-    try:
-        previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGTERM, signal.SIGHUP)}
-    except ValueError:  # not the main thread (main() called from a worker): leave signals alone
-        yield
-        return
-    try:
-        yield
-    finally:
-        for sig, old in previous.items():
-            signal.signal(sig, old)
+    return handled(lambda signum: session.request_stop(), (signal.SIGTERM, signal.SIGHUP))

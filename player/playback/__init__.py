@@ -7,8 +7,9 @@ run on one backend) and :mod:`~player.playback.telemetry` (the log and the summa
 """
 
 from player.playback.clock import Clock, FakeClock, MonotonicClock, Ticker
-from player.playback.loop import Playback, PlaybackOptions, PlaybackSummary
+from player.playback.loop import Playback, PlaybackSummary
 from player.playback.motion import Motion, build_motion
+from player.playback.options import PlaybackOptions
 from player.playback.safety import SafetyFilter, Violation, preflight
 from player.playback.telemetry import Telemetry
 

@@ -63,7 +63,6 @@ def preflight(
     joints: Sequence[JointSpec],
     times: Sequence[float],
     dt: float,
-    start_pose: Sequence[float] | None = None,
 ) -> list[Violation]:
     """Sample a motion at the control rate and list every limit violation, grouped into intervals.
 
@@ -72,7 +71,6 @@ def preflight(
         joints: The joints, with their limits.
         times: The animation times of consecutive ticks (their wall-clock spacing is ``dt``).
         dt: The control period (s); velocity and acceleration are finite differences over it.
-        start_pose: Unused by the check itself; reserved for callers that ramp first.
 
     Returns:
         The violations, ordered by joint then time.

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 import os
-import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -33,7 +32,8 @@ import yaml
 from player.animation import parse_animation
 from player.animation.schema import parse_yaml
 from player.backends.base import Backend
-from player.errors import AnimationError, BackendError, InputError, NotSupportedError, UnknownNameError
+from player.errors import AnimationError, BackendError, InputError, OptionError, UnknownNameError
+from player.playback.clock import Clock, MonotonicClock
 from player.robot import Robot
 from player.teach.journal import (
     JournalHeader,
@@ -131,7 +131,7 @@ def resolve_joints(robot: Robot, joints: Sequence[str] | None) -> tuple[str, ...
         return robot.joint_names
     for name in joints:
         if name not in robot.joint_names:
-            raise UnknownNameError("joint", name, robot.joint_names, source=robot.source, field="--joints")
+            raise UnknownNameError("joint", name, robot.joint_names, field="joints")
     return tuple(name for name in robot.joint_names if name in joints)
 
 
@@ -149,10 +149,8 @@ class TeachSession:
         spacing_s: Keyframe mode: key i at i * spacing_s.
         tolerance_deg: Reduction tolerance for a continuous take (degrees, against the raw samples).
         compliant: Use the backend's compliant (current-based) mode instead of switching torque off.
-        advance_simulation: Call ``backend.send`` each tick holding the start pose (a simulator only moves
-            when sent a setpoint; never set it for real servos).
-        clock: Monotonic clock (s). Injectable with ``sleep`` for deterministic tests.
-        sleep: Sleep (s) used when no keyboard is polled.
+        clock: The time source (:class:`~player.playback.clock.MonotonicClock` by default; a fake clock makes
+            a session deterministic in tests).
         on_status: Called once per tick with a :class:`TeachStatus` (the live display).
         sync_interval_s: Journal sync interval (s, <= 0.5).
     """
@@ -170,27 +168,25 @@ class TeachSession:
         spacing_s: float | None = None,
         tolerance_deg: float = DEFAULT_TOLERANCE_DEG,
         compliant: bool = False,
-        advance_simulation: bool = False,
-        clock: Callable[[], float] = time.monotonic,
-        sleep: Callable[[float], None] = time.sleep,
+        clock: Clock | None = None,
         on_status: Callable[[TeachStatus], None] | None = None,
         sync_interval_s: float = 0.25,
     ) -> None:
         if mode not in MODES:
             raise UnknownNameError("teach mode", mode, MODES)
         if not (math.isfinite(rate_hz) and rate_hz > 0):
-            raise InputError(f"expected a positive rate (Hz), found {rate_hz}", field="--rate")
+            raise OptionError(f"expected a positive rate (Hz), found {rate_hz}", field="rate_hz")
         if duration_s is not None and not duration_s > 0:
-            raise InputError(f"expected a positive duration (s), found {duration_s}", field="--duration")
+            raise OptionError(f"expected a positive duration (s), found {duration_s}", field="duration_s")
         if spacing_s is not None and not (math.isfinite(spacing_s) and spacing_s >= 10.0**-DECIMALS):
             # Key times are written to DECIMALS places: a finer spacing would repeat them (an unloadable take).
-            raise InputError(
+            raise OptionError(
                 f"expected a finite spacing of at least {10.0**-DECIMALS:g} s, found {spacing_s}",
-                field="--spacing",
+                field="spacing_s",
             )
         if not tolerance_deg > 10.0**-DECIMALS:
-            raise InputError(
-                f"expected a tolerance > 0.0001 degree, found {tolerance_deg}", field="--tolerance"
+            raise OptionError(
+                f"expected a tolerance > 0.0001 degree, found {tolerance_deg}", field="tolerance_deg"
             )
         self.backend = backend
         self.robot = robot
@@ -202,14 +198,12 @@ class TeachSession:
         self.spacing_s = spacing_s
         self.tolerance_deg = tolerance_deg
         self.compliant = compliant
-        self.advance_simulation = advance_simulation
-        self._clock = clock
-        self._sleep = sleep
+        self._time = MonotonicClock() if clock is None else clock
+        self._clock = self._time.now
         self._on_status = on_status
         self._sync_interval_s = sync_interval_s
         self._columns = [backend.joint_names.index(name) for name in self.joints]
         self._stop_reason: str | None = None
-        self._failed_ticks = 0.0
 
     def request_stop(self) -> None:
         """Ask the session to finish at the next tick (safe from a signal handler or another thread)."""
@@ -226,9 +220,9 @@ class TeachSession:
             NotSupportedError: When the backend cannot release the joints.
         """
         if poll_key is None and self.duration_s is None:
-            raise InputError("without a keyboard, give --duration S so the take can end", field="--duration")
+            raise OptionError("without a keyboard, give a duration so the take can end", field="duration_s")
         if poll_key is None and self.mode == "keyframes" and self.spacing_s is None:
-            raise InputError("keyframe capture without a keyboard needs --spacing S", field="--spacing")
+            raise OptionError("keyframe capture without a keyboard needs a key spacing", field="spacing_s")
         journal = TakeJournal(
             journal_path_for(self.out_path),
             robot=self.robot.name,
@@ -259,12 +253,7 @@ class TeachSession:
 
     def _release(self) -> None:
         if self.compliant:
-            set_compliant = getattr(self.backend, "set_compliant", None)
-            if set_compliant is None:
-                raise NotSupportedError(
-                    f"{type(self.backend).__name__} has no compliant mode; drop --compliant"
-                )
-            set_compliant(True, list(self.joints))
+            self.backend.set_compliant(True, list(self.joints))
         else:
             self.backend.set_torque(False, list(self.joints))
 
@@ -285,7 +274,6 @@ class TeachSession:
         last_good = 0.0
         capture_pending = False  # Enter was pressed on a tick whose read failed: capture on the next good one
         present = (math.nan,) * len(self.joints)
-        self._failed_ticks = self.backend.stats().get("failed_ticks", 0.0)
         t0 = self._clock()
         k = 0
         while True:
@@ -305,7 +293,7 @@ class TeachSession:
             if positions is not None:
                 present = positions
                 last_good = t
-                if self.advance_simulation:
+                if self.backend.steps_when_sent:
                     self.backend.send(hold)
             elif t - last_good >= BUS_LOST_S:
                 return "bus lost"
@@ -353,8 +341,7 @@ class TeachSession:
         while True:
             remaining = deadline - self._clock()
             if poll_key is None:
-                if remaining > 0:
-                    self._sleep(remaining)
+                self._time.sleep_until(deadline)
                 return None
             key = poll_key(max(remaining, 0.0))
             if key is not None:
@@ -367,15 +354,13 @@ class TeachSession:
     def _read(self) -> tuple[float, ...] | None:
         """The taught joints' positions, or None when the read failed.
 
-        A backend may answer a failed tick with its last good state (the Dynamixel backend does, counting it in
-        ``stats()["failed_ticks"]``); such a stale answer counts as a failed read here.
+        A backend may answer a failed tick with its last good state (the Dynamixel backend does, marking it
+        ``stale``); such an answer counts as a failed read here.
         """
-        state = self.backend.read().positions
-        failed = self.backend.stats().get("failed_ticks", 0.0)
-        if failed > self._failed_ticks:
-            self._failed_ticks = failed
+        state = self.backend.read()
+        if state.stale:
             return None
-        return tuple(float(state[i]) for i in self._columns)
+        return tuple(float(state.positions[i]) for i in self._columns)
 
 
 def animation_text(tracks: dict[str, list[list[float]]], comment: Sequence[str] = ()) -> str:

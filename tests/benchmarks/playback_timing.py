@@ -24,8 +24,8 @@ import warnings
 import numpy as np
 
 from player.animation import load_animation
+from player.playback import Playback, PlaybackOptions
 from player.playback.clock import FakeClock, MonotonicClock
-from player.playback.loop import Playback, PlaybackOptions
 from player.playback.motion import build_motion
 from player.playback.telemetry import Telemetry
 from player.robot import configs_dir, load_robot

@@ -4,8 +4,9 @@ import warnings
 
 import pytest
 
+from player.playback import Playback, PlaybackOptions
 from player.playback.clock import FakeClock
-from player.playback.loop import Playback, PlaybackOptions, animation_times
+from player.playback.schedule import animation_times
 from player.playback.telemetry import Telemetry, estimate_lag
 from tests.conftest import LagServo, make_robot
 
@@ -227,13 +228,13 @@ def test_animation_times_land_on_the_end_when_the_span_is_not_a_whole_number_of_
 @pytest.mark.parametrize(
     ("options", "duration", "field"),
     [
-        (PlaybackOptions(start=20.0), 10.5, "--start"),
-        (PlaybackOptions(start=0.5), 0.0, "--start"),
-        (PlaybackOptions(rate=1e9), 10.5, "--rate/--speed/--loop"),
-        (PlaybackOptions(speed=1e-9), 10.5, "--rate/--speed/--loop"),
-        (PlaybackOptions(speed=1e-320), 10.5, "--rate/--speed/--loop"),
-        (PlaybackOptions(loops=10**9), 10.5, "--rate/--speed/--loop"),
-        (PlaybackOptions(loops=10**8), 0.0, "--rate/--speed/--loop"),
+        (PlaybackOptions(start=20.0), 10.5, "start"),
+        (PlaybackOptions(start=0.5), 0.0, "start"),
+        (PlaybackOptions(rate=1e9), 10.5, "rate/speed/loops"),
+        (PlaybackOptions(speed=1e-9), 10.5, "rate/speed/loops"),
+        (PlaybackOptions(speed=1e-320), 10.5, "rate/speed/loops"),
+        (PlaybackOptions(loops=10**9), 10.5, "rate/speed/loops"),
+        (PlaybackOptions(loops=10**8), 0.0, "rate/speed/loops"),
     ],
 )
 def test_a_start_past_the_end_or_an_endless_run_is_an_input_error(options, duration, field):
@@ -246,7 +247,7 @@ def test_a_start_past_the_end_or_an_endless_run_is_an_input_error(options, durat
 
 def test_a_control_rate_too_low_to_limit_a_servo_is_an_input_error(robot3):
     from player.errors import InputError
-    from player.playback.loop import MIN_RATE_HZ
+    from player.playback.options import MIN_RATE_HZ
 
     with pytest.raises(InputError, match="at least"):
         PlaybackOptions(rate=MIN_RATE_HZ / 2).validate()

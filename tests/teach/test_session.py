@@ -19,16 +19,21 @@ ROBOT = load_robot()
 
 
 class FakeClock:
-    """Monotonic time that only moves when someone sleeps or reads."""
+    """Monotonic time that only moves when someone sleeps or reads (a ``player.playback.Clock``)."""
 
     def __init__(self) -> None:
-        self.now = 100.0
+        self.t = 100.0
 
-    def __call__(self) -> float:
-        return self.now
+    def now(self) -> float:
+        return self.t
+
+    __call__ = now
 
     def sleep(self, seconds: float) -> None:
-        self.now += max(seconds, 0.0)
+        self.t += max(seconds, 0.0)
+
+    def sleep_until(self, deadline: float) -> None:
+        self.t = max(self.t, deadline)
 
 
 class HandBackend(Backend):
@@ -76,7 +81,7 @@ class HandBackend(Backend):
             raise BackendError("no reply")
         if index in self.stale_at and self.last is not None:  # like the Dynamixel backend: last good state
             self.failed_ticks += 1
-            return self.last
+            return self.last._replace(stale=True)
         target = self.motion(t)
         positions = tuple(
             target[i] if name in self.limp else ROBOT.home[i] for i, name in enumerate(self.joint_names)
@@ -100,7 +105,6 @@ def _session(backend, clock, tmp_path, **options):
         options.pop("joints", None),
         tmp_path / "take.yaml",
         clock=clock,
-        sleep=clock.sleep,
         **options,
     )
 
@@ -188,7 +192,7 @@ def test_keyframes_enter_undo_quit(tmp_path):
         elapsed = clock() - 100.0
         if pending and pending[0][0] <= elapsed + timeout_s:
             at, key = pending.pop(0)
-            clock.now = max(clock.now, 100.0 + at)
+            clock.t = max(clock.t, 100.0 + at)
             return key
         clock.sleep(timeout_s)
         return None
@@ -278,18 +282,20 @@ def test_bad_options():
     with pytest.raises(UnknownNameError, match="wrist_pitch"):
         TeachSession(backend, ROBOT, ["elbow", "knee"], "x.yaml")
     session = TeachSession(backend, ROBOT, None, "x.yaml", mode="keyframes", duration_s=1.0)
-    with pytest.raises(InputError, match="--spacing"):
+    # The library names its parameters (the CLI maps them to its flags); they are ValueErrors, as in scipy.
+    with pytest.raises(ValueError, match="^spacing_s: "):
         session.run()
-    with pytest.raises(InputError, match="--duration"):
+    with pytest.raises(InputError, match="^duration_s: "):
         TeachSession(backend, ROBOT, None, "x.yaml", mode="continuous").run()
-    with pytest.raises(InputError, match="rate"):
+    with pytest.raises(InputError, match="^rate_hz: "):
         TeachSession(backend, ROBOT, None, "x.yaml", rate_hz=0.0)
 
 
 def test_sim_backend_is_stepped_while_teaching(tmp_path):
     clock = FakeClock()
     backend = HandBackend(clock, _motion)
-    _session(backend, clock, tmp_path, duration_s=0.5, advance_simulation=True).run()
+    backend.steps_when_sent = True  # as the sim backend says of itself
+    _session(backend, clock, tmp_path, duration_s=0.5).run()
     assert backend.sent == backend.reads - 1  # every tick after the first read of the hold pose
 
 
@@ -674,7 +680,7 @@ def test_a_spacing_the_take_cannot_hold_is_refused_before_teaching(spacing):
     backend = HandBackend(FakeClock(), _motion)
     with pytest.raises(InputError, match=r"expected a finite spacing of at least 0\.0001 s") as info:
         TeachSession(backend, ROBOT, None, "x.yaml", mode="keyframes", spacing_s=spacing, duration_s=1.0)
-    assert info.value.field == "--spacing"
+    assert info.value.field == "spacing_s"
 
 
 def test_a_key_reaches_the_disk_within_half_a_second_even_when_no_other_key_follows(tmp_path):
@@ -688,7 +694,7 @@ def test_a_key_reaches_the_disk_within_half_a_second_even_when_no_other_key_foll
         elapsed = clock() - 100.0
         if pending and pending[0][0] <= elapsed + timeout_s:
             at, key = pending.pop(0)
-            clock.now = max(clock.now, 100.0 + at)
+            clock.t = max(clock.t, 100.0 + at)
             return key
         clock.sleep(timeout_s)
         return None

@@ -422,7 +422,7 @@ class DynamixelBackend(Backend):
             self._stop(
                 diagnose_read_failure(self._require_bus(), self._plans, failure, self._consecutive_failures)
             )
-        return self._last
+        return self._last._replace(stale=True)
 
     def _note_clamp(self, index: int) -> None:
         self._counts["clamped_setpoints"] += 1
