@@ -1,13 +1,14 @@
 """Keyframe motion player for Dynamixel servos and a MuJoCo simulated arm.
 
-The public API, flat: load an animation and a robot, build a motion, play it on a backend.
+The public API, flat: load an animation and a robot, plan the run (everything checked before anything moves),
+play the plan on a backend. README.md's "Scripting playback" shows a whole script.
 
->>> from player import load_animation, load_robot, build_motion
+>>> from player import load_animation, load_robot, plan, play, open_backend
 """
 
 from player.animation import Animation, JointTrack, PoseTrack, load_animation, save_animation
 from player.backends.base import Backend, JointState
-from player.backends.registry import create_backend
+from player.backends.registry import create_backend, open_backend
 from player.errors import (
     AnimationError,
     BackendError,
@@ -16,6 +17,7 @@ from player.errors import (
     KinematicsError,
     LimitViolationError,
     NotSupportedError,
+    OptionError,
     PlayerError,
     PlayerWarning,
     PortBusyError,
@@ -25,12 +27,23 @@ from player.errors import (
 )
 from player.interpolation.joint_curve import INTERPOLATIONS, TANGENT_RULES, JointCurve, Key
 from player.interpolation.orientation_curve import ORIENTATION_METHODS, OrientationCurve
-from player.playback.clock import FakeClock, MonotonicClock, Ticker
-from player.playback.loop import Playback, PlaybackOptions, PlaybackSummary
-from player.playback.motion import Motion, build_motion
-from player.playback.safety import SafetyFilter, Violation, preflight
-from player.playback.telemetry import Telemetry
-from player.robot import Robot, load_robot
+from player.playback import (
+    Clock,
+    FakeClock,
+    MonotonicClock,
+    Motion,
+    Playback,
+    PlaybackOptions,
+    PlaybackSummary,
+    SafetyFilter,
+    Telemetry,
+    Ticker,
+    Violation,
+    build_motion,
+    preflight,
+)
+from player.playback.session import Plan, plan, play
+from player.robot import Robot, configs_dir, load_robot
 
 __all__ = [
     "INTERPOLATIONS",
@@ -40,6 +53,7 @@ __all__ = [
     "AnimationError",
     "Backend",
     "BackendError",
+    "Clock",
     "CommunicationError",
     "FakeClock",
     "InputError",
@@ -52,7 +66,9 @@ __all__ = [
     "MonotonicClock",
     "Motion",
     "NotSupportedError",
+    "OptionError",
     "OrientationCurve",
+    "Plan",
     "Playback",
     "PlaybackOptions",
     "PlaybackSummary",
@@ -69,9 +85,13 @@ __all__ = [
     "UnknownNameError",
     "Violation",
     "build_motion",
+    "configs_dir",
     "create_backend",
     "load_animation",
     "load_robot",
+    "open_backend",
+    "plan",
+    "play",
     "preflight",
     "save_animation",
 ]

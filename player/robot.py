@@ -6,6 +6,7 @@ everything here is SI: radians, rad/s, rad/s^2, seconds.
 
 from __future__ import annotations
 
+import importlib.resources
 import math
 import os
 from collections.abc import Mapping
@@ -126,13 +127,37 @@ class Robot:
 
 
 def default_robot_path() -> Path:
-    """The shipped simulated arm's description, used when ``--robot`` is omitted."""
+    """The shipped simulated arm's description, used when no robot file is given."""
     return configs_dir() / "robots" / "sim_arm.yaml"
 
 
 def configs_dir() -> Path:
-    """The ``configs/`` folder of this checkout (installed in editable mode)."""
-    return Path(__file__).resolve().parent.parent / "configs"
+    """The shipped robot and animation files (``configs/`` of the repository, the package ``player.configs``)."""
+    return package_path("player.configs")
+
+
+def package_path(package: str, relative: str = "") -> Path:
+    """A file shipped inside an installed Python package (what a ``package://PACKAGE/PATH`` model names).
+
+    Raises:
+        ModuleNotFoundError: No such package is installed.
+    """
+    return Path(str(importlib.resources.files(package))) / relative
+
+
+#: A model path in a robot file may name a file shipped in an installed package, as ROS's URDF does.
+PACKAGE_SCHEME = "package://"
+
+
+def resolve_model_path(value: str, base_dir: Path) -> Path:
+    """The MJCF file a robot file's ``model`` names: ``package://PACKAGE/PATH``, or a path relative to the file."""
+    if value.startswith(PACKAGE_SCHEME):
+        package, _, relative = value[len(PACKAGE_SCHEME) :].partition("/")
+        try:
+            return package_path(package, relative).resolve()
+        except (ModuleNotFoundError, TypeError, ValueError):
+            return Path(value)  # reported as not found, naming what was asked for
+    return (base_dir / value).resolve()
 
 
 def load_robot(path: str | os.PathLike[str] | None = None) -> Robot:
@@ -174,7 +199,7 @@ def parse_robot(data: Any, source: str, base_dir: Path) -> Robot:
     units = r.choice(doc.get("units", "deg"), "units", UNITS, "unit")
     scale = UNITS[units]
     model_rel = r.string(r.required(doc, "model", None), "model")
-    model_path = (base_dir / model_rel).resolve()
+    model_path = resolve_model_path(model_rel, base_dir)
     if not model_path.is_file():
         raise r.fail("model", f"MJCF file not found: {model_path}")
     bus = _parse_bus(r, doc.get("bus", {}))

@@ -6,7 +6,7 @@
 # sim/README.md). A controller that holds each setpoint for one tick dt adds dt / 2 on top.
 version: 1
 name: sim_arm
-model: ../../sim/scene.xml
+model: package://sim/scene.xml   # sim/scene.xml of the installed player (a path is relative to this file)
 units: deg
 
 bus:

@@ -379,7 +379,8 @@ def _unit_quaternions(quats: list[tuple[float, float, float, float]]) -> np.ndar
 
 
 def _is_fixed(q: np.ndarray) -> np.ndarray:
-    return np.all(q / np.linalg.norm(q, axis=1, keepdims=True) == q, axis=1)
+    result: np.ndarray = np.all(q / np.linalg.norm(q, axis=1, keepdims=True) == q, axis=1)
+    return result
 
 
 def _nudge_to_fixed(row: np.ndarray) -> np.ndarray:

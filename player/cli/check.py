@@ -20,7 +20,7 @@ exit status: 0 when clean, 1 when anything is listed, 2 for bad input.
 """
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the `check` subcommand."""
     parser = subparsers.add_parser(
         "check",

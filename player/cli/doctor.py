@@ -31,7 +31,7 @@ examples:
 OK, WARN, FAIL, INFO = "ok", "warn", "FAIL", "info"
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``doctor`` subcommand."""
     parser = subparsers.add_parser(
         "doctor",

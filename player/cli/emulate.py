@@ -32,7 +32,7 @@ Serves until SIGINT or SIGTERM, then exits 0.
 """
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the `emulate` subcommand."""
     parser = subparsers.add_parser(
         "emulate",

@@ -25,7 +25,7 @@ _STEP_S = 0.001
 _MAX_SAMPLES = 200_000
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``info`` subcommand."""
     parser = subparsers.add_parser(
         "info",

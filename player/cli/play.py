@@ -21,7 +21,7 @@ Ctrl-C aborts at once (the servos are still left safe).
 """
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the `play` subcommand."""
     parser = subparsers.add_parser(
         "play",

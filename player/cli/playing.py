@@ -244,8 +244,9 @@ def print_summary(summary: PlaybackSummary, log: str | None, lead: bool) -> None
 
 def run_playback(args: argparse.Namespace, the_plan: Plan, animation_path: str) -> int:
     """Refuse unsafe motion, open the backend, play with signals turned into smooth stops, print the summary."""
+    from player.backends.registry import open_backend
     from player.playback.clock import FakeClock, MonotonicClock
-    from player.playback.session import open_backend, play
+    from player.playback.session import play
     from player.playback.telemetry import Telemetry
     from player.signals import smooth_stop
 

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+from types import ModuleType
 
 from player.animation import load_animation
 from player.cli import common_options
-from player.errors import InputError
+from player.errors import InputError, NotSupportedError
 
 EPILOG = """\
 The default figure has one row per joint track (two per pose track): position on the left, velocity on the
@@ -20,7 +21,7 @@ examples:
 """
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``plot`` subcommand."""
     parser = subparsers.add_parser(
         "plot",
@@ -40,13 +41,30 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     parser.set_defaults(run=run)
 
 
+def require_plotting() -> ModuleType:
+    """Import :mod:`player.plotting` (matplotlib is heavy, and optional: the ``plot`` extra).
+
+    Raises:
+        NotSupportedError: matplotlib is not installed; the message says how to install it.
+    """
+    try:
+        import matplotlib  # noqa: F401
+    except ModuleNotFoundError:
+        raise NotSupportedError(
+            "plotting needs matplotlib, which is not installed: pip install 'servo-player[plot]'"
+        ) from None
+    from player import plotting
+
+    return plotting
+
+
 def run(args: argparse.Namespace) -> int:
     """Load the animation and draw the figure."""
     from player.cli.sample import refuse_overwriting_input
 
     refuse_overwriting_input(args.out, args.animation)
     animation = load_animation(args.animation)
-    from player import plotting  # matplotlib is heavy: import only when plotting
+    plotting = require_plotting()
 
     if args.compare_rotations and not animation.poses:
         raise InputError(

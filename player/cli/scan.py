@@ -24,7 +24,7 @@ examples:
 DEFAULT_BAUD = 1_000_000
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``scan`` subcommand."""
     parser = subparsers.add_parser(
         "scan",

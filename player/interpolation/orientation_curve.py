@@ -67,7 +67,8 @@ def _read_only(a: np.ndarray) -> np.ndarray:
 
 def _angle_4d(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     # Angle between unit 4-vectors, accurate also when tiny (half the rotation angle between them).
-    return 2.0 * np.arctan2(np.linalg.norm(a - b, axis=-1), np.linalg.norm(a + b, axis=-1))
+    result: np.ndarray = 2.0 * np.arctan2(np.linalg.norm(a - b, axis=-1), np.linalg.norm(a + b, axis=-1))
+    return result
 
 
 def _slerp_rows(
@@ -79,10 +80,11 @@ def _slerp_rows(
     c1 = np.sin(u * omega) * inv_sin
     tiny = inv_sin == 0.0
     if not tiny.any():
-        return c0[:, None] * a + c1[:, None] * b
+        result: np.ndarray = c0[:, None] * a + c1[:, None] * b
+        return result
     c0[tiny] = 1.0 - u[tiny]
     c1[tiny] = u[tiny]
-    out = c0[:, None] * a + c1[:, None] * b
+    out: np.ndarray = c0[:, None] * a + c1[:, None] * b
     out[tiny] /= np.linalg.norm(out[tiny], axis=-1, keepdims=True)
     return out
 
@@ -344,7 +346,8 @@ class OrientationCurve:
         q0, q1 = q[k], q[k + 1]
         if self.method == "nlerp":
             out = (1.0 - u)[:, None] * q0 + u[:, None] * q1
-            return out / np.linalg.norm(out, axis=1, keepdims=True)
+            result: np.ndarray = out / np.linalg.norm(out, axis=1, keepdims=True)
+            return result
         p = _slerp_rows(q0, q1, self._omega[k], self._inv_sin[k], u)
         if self.method == "slerp":
             return p

@@ -227,4 +227,5 @@ class PiecewiseCubic:
         row = table[x.astype(np.intp)]
         row -= t < self._lows[row]
         row += t >= self._highs[row]
-        return row
+        result: np.ndarray = row
+        return result

@@ -78,4 +78,5 @@ class BarycentricPolynomial:
         out = (q @ y) / q.sum(axis=1)
         hit_row, hit_node = np.nonzero(exact)
         out[hit_row] = y[hit_node]
-        return out
+        result: np.ndarray = out
+        return result

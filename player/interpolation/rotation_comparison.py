@@ -74,7 +74,8 @@ def matrix_lerp(R0: ArrayLike, R1: ArrayLike, u: ArrayLike) -> np.ndarray:
     a = np.asarray(R0, dtype=float)
     b = np.asarray(R1, dtype=float)
     uu = np.asarray(u, dtype=float)[..., None, None]
-    return (1.0 - uu) * a + uu * b
+    result: np.ndarray = (1.0 - uu) * a + uu * b
+    return result
 
 
 def euler_lerp(q0: ArrayLike, q1: ArrayLike, u: ArrayLike, seq: str = "xyz") -> np.ndarray:
@@ -126,7 +127,8 @@ def nearest_rotation(matrix: ArrayLike) -> np.ndarray:
     d = np.where(d == 0, 1.0, d)
     u = u.copy()
     u[..., :, 2] *= d[..., None]
-    return u @ vt
+    result: np.ndarray = u @ vt
+    return result
 
 
 def _trace(quats: np.ndarray, t: np.ndarray, orthogonality_error: np.ndarray | None = None) -> MethodTrace:

@@ -91,7 +91,8 @@ def quat_conjugate(q: ArrayLike) -> np.ndarray:
         The conjugate(s).
     """
     a = _as_quat(q)
-    return a * np.array([1.0, -1.0, -1.0, -1.0])
+    result: np.ndarray = a * np.array([1.0, -1.0, -1.0, -1.0])
+    return result
 
 
 def quat_normalize(q: ArrayLike) -> np.ndarray:
@@ -110,7 +111,8 @@ def quat_normalize(q: ArrayLike) -> np.ndarray:
     norm = np.linalg.norm(a, axis=-1, keepdims=True)
     if not np.all(np.isfinite(norm)) or np.any(norm == 0.0):
         raise InputError("a quaternion must be finite and non-zero to be normalised")
-    return a / norm
+    result: np.ndarray = a / norm
+    return result
 
 
 def quat_xyzw_from_wxyz(q_wxyz: ArrayLike) -> np.ndarray:
@@ -215,7 +217,8 @@ def quat_from_matrix(matrix: ArrayLike) -> np.ndarray:
     c = choice[..., None]
     out = np.where(c == 0, wq, np.where(c == 1, xq, np.where(c == 2, yq, zq)))
     out = out / np.linalg.norm(out, axis=-1, keepdims=True)
-    return np.where(out[..., :1] < 0, -out, out)
+    result: np.ndarray = np.where(out[..., :1] < 0, -out, out)
+    return result
 
 
 def quat_from_axis_angle(axis: ArrayLike, angle: ArrayLike) -> np.ndarray:
@@ -298,7 +301,8 @@ def rotvec_from_quat(q: ArrayLike) -> np.ndarray:
     # angle / s = (2 / w) atan(s / w) / (s / w), expanded where the quotient would lose digits.
     series = (2.0 / w_safe) * (1.0 - ratio**2 / 3.0 + ratio**4 / 5.0)
     scale = np.where(small, series, angle / np.where(small, 1.0, s))
-    return scale * v
+    result: np.ndarray = scale * v
+    return result
 
 
 def _parse_seq(seq: str) -> tuple[list[int], bool]:
@@ -424,7 +428,8 @@ def quat_angle(q0: ArrayLike, q1: ArrayLike) -> np.ndarray:
     b = _as_quat(q1, "q1")
     dot = np.sum(a * b, axis=-1, keepdims=True)
     b = np.where(dot < 0, -b, b)
-    return 4.0 * np.arctan2(np.linalg.norm(a - b, axis=-1), np.linalg.norm(a + b, axis=-1))
+    result: np.ndarray = 4.0 * np.arctan2(np.linalg.norm(a - b, axis=-1), np.linalg.norm(a + b, axis=-1))
+    return result
 
 
 def _shortest(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
@@ -456,7 +461,8 @@ def slerp(q0: ArrayLike, q1: ArrayLike, u: ArrayLike) -> np.ndarray:
     c0 = np.where(tiny, 1.0 - uu, np.sin((1.0 - uu) * omega) * inv_sin)
     c1 = np.where(tiny, uu, np.sin(uu * omega) * inv_sin)
     out = c0 * a + c1 * b
-    return out / np.linalg.norm(out, axis=-1, keepdims=True)
+    result: np.ndarray = out / np.linalg.norm(out, axis=-1, keepdims=True)
+    return result
 
 
 def nlerp(q0: ArrayLike, q1: ArrayLike, u: ArrayLike) -> np.ndarray:
@@ -477,4 +483,5 @@ def nlerp(q0: ArrayLike, q1: ArrayLike, u: ArrayLike) -> np.ndarray:
     b = _shortest(a, _as_quat(q1, "q1"))
     uu = np.asarray(u, dtype=float)[..., None]
     out = (1.0 - uu) * a + uu * b
-    return out / np.linalg.norm(out, axis=-1, keepdims=True)
+    result: np.ndarray = out / np.linalg.norm(out, axis=-1, keepdims=True)
+    return result

@@ -22,9 +22,8 @@ from player.kinematics.ik_solver import (
     POSITION_TOLERANCE,
     IKResult,
     IKSolver,
-    load_model,
-    site_names,
 )
+from player.kinematics.mjcf import load_model, site_names
 from player.robot import Robot
 
 #: Samples between two progress reports.

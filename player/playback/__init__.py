@@ -11,6 +11,7 @@ from player.playback.loop import Playback, PlaybackSummary
 from player.playback.motion import Motion, build_motion
 from player.playback.options import PlaybackOptions
 from player.playback.safety import SafetyFilter, Violation, preflight
+from player.playback.session import Plan, plan, play
 from player.playback.telemetry import Telemetry
 
 __all__ = [
@@ -21,10 +22,13 @@ __all__ = [
     "Playback",
     "PlaybackOptions",
     "PlaybackSummary",
+    "Plan",
     "SafetyFilter",
     "Telemetry",
     "Ticker",
     "Violation",
     "build_motion",
+    "plan",
+    "play",
     "preflight",
 ]

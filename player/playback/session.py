@@ -6,21 +6,20 @@ and the same motion::
     animation = load_animation("wave.yaml")
     robot = load_robot()
     the_plan = plan(animation, robot, PlaybackOptions(rate=100))
-    with open_backend(robot, "sim") as backend:
+    with open_backend(robot, "sim") as backend:  # from player.backends
         summary = play(the_plan, backend, clock=FakeClock())
 """
 
 from __future__ import annotations
 
-import contextlib
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from player.animation import Animation
 from player.backends.base import Backend
 from player.errors import LimitViolationError, PlayerWarning
-from player.kinematics.ik_report import IKReport
 from player.playback.clock import Clock, MonotonicClock
 from player.playback.loop import Playback, PlaybackSummary
 from player.playback.motion import Motion, build_motion
@@ -30,7 +29,10 @@ from player.playback.schedule import animation_times, command_sampler
 from player.playback.telemetry import Telemetry
 from player.robot import Robot
 
-__all__ = ["Plan", "ik_rate", "open_backend", "plan", "play"]
+if TYPE_CHECKING:
+    from player.kinematics.ik_report import IKReport
+
+__all__ = ["Plan", "ik_rate", "plan", "play"]
 
 #: Told (samples solved since the last call, samples in all) while pose tracks are solved.
 Progress = Callable[[int, int], None]
@@ -152,7 +154,7 @@ def play(
 
     Args:
         plan: From :func:`plan`.
-        backend: An open backend (see :func:`open_backend`), for the same robot.
+        backend: An open backend (see :func:`player.backends.open_backend`), for the same robot.
         clock: The time source; the wall clock (:class:`MonotonicClock`) by default, a
             :class:`~player.playback.clock.FakeClock` to run a simulator as fast as it goes.
         telemetry: Collects the per-tick log; a fresh one when None.
@@ -183,38 +185,3 @@ def play(
         stop=stop,
     )
     return playback.run()
-
-
-@contextlib.contextmanager
-def open_backend(
-    robot: Robot,
-    kind: str = "sim",
-    port: str | None = None,
-    baud: int | None = None,
-    **options: object,
-) -> Iterator[Backend]:
-    """Open a backend for ``robot`` and always close it (leaving servos safe), as a context manager.
-
-    Args:
-        robot: The robot.
-        kind: ``sim`` (the MuJoCo arm) or ``dynamixel`` (servos on a bus).
-        port: The serial port (dynamixel; default: the robot file's).
-        baud: The baud rate (dynamixel; default: the robot file's).
-        **options: Further backend options (``view`` for the sim, ``dt`` for either).
-
-    Raises:
-        UnknownNameError: ``kind`` is not a backend.
-        OptionError: ``port`` or ``baud`` given for the sim.
-    """
-    from player.backends.registry import create_backend
-    from player.errors import OptionError
-
-    if kind == "sim" and (port is not None or baud is not None):
-        raise OptionError(
-            "the simulated arm has no serial port or baud rate", field="port" if port else "baud"
-        )
-    if kind != "sim":
-        options = {"port": port, "baud": baud, **options}
-    backend = create_backend(kind, robot, **options)
-    with backend:
-        yield backend

@@ -72,7 +72,8 @@ class EmulatorHandle:
         answer = json.loads(line)
         if not answer.get("ok"):
             raise EmulatorError(str(answer.get("error")))
-        return answer
+        result: dict[str, Any] = answer
+        return result
 
     def set_faults(self, spec: str) -> None:
         """Change faults at run time (grammar in :mod:`sim.bus.faults`), e.g. ``"drop_next=1"``."""

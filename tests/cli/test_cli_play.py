@@ -117,10 +117,7 @@ def test_bad_robot_file_is_a_one_line_error_naming_the_field(tmp_path, capsys):
     robot = (
         (configs_dir() / "robots" / "sim_arm.yaml").read_text().replace("velocity: 200", "velocity: -5", 1)
     )
-    bad = _write(tmp_path, robot, "robot.yaml")
-    (tmp_path / "robot.yaml").write_text(
-        robot.replace("../../sim/scene.xml", str(configs_dir().parent / "sim/scene.xml"))
-    )
+    bad = _write(tmp_path, robot, "robot.yaml")  # its model is package://sim/scene.xml: found from anywhere
     code = main(["play", str(ANIMATIONS / "wave.yaml"), "--robot", str(bad), "--fast"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1

@@ -8,6 +8,7 @@ exist and the IK's answer at the keys can be compared with the joints the keys c
 from __future__ import annotations
 
 import math
+import re
 
 import mujoco
 import numpy as np
@@ -416,7 +417,7 @@ def test_two_pose_tracks_sharing_joints_is_an_error(gripper_robot):
 def _robot_with_model(tmp_path, mjcf: str):
     (tmp_path / "arm.xml").write_text(mjcf)
     text = (configs_dir() / "robots" / "sim_arm.yaml").read_text()
-    (tmp_path / "robot.yaml").write_text(text.replace("model: ../../sim/scene.xml", "model: arm.xml"))
+    (tmp_path / "robot.yaml").write_text(re.sub(r"^model: .*$", "model: arm.xml", text, count=1, flags=re.M))
     return load_robot(tmp_path / "robot.yaml")
 
 
