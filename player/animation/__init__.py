@@ -5,7 +5,7 @@ The reader and the writer import the model; the model imports neither.
 
 from player.animation.model import FORMAT_VERSION, UNITS, Animation, JointTrack, PoseTrack, sample_times
 from player.animation.reader import load_animation, parse_animation
-from player.animation.writer import animation_document, save_animation
+from player.animation.writer import animation_document, animation_text, save_animation
 
 __all__ = [
     "FORMAT_VERSION",
@@ -14,6 +14,7 @@ __all__ = [
     "JointTrack",
     "PoseTrack",
     "animation_document",
+    "animation_text",
     "load_animation",
     "parse_animation",
     "sample_times",

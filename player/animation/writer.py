@@ -6,6 +6,7 @@ Loading the saved file back samples identically (same keys, modes and parameters
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -18,7 +19,7 @@ if TYPE_CHECKING:
     from player.animation.model import Animation, PoseTrack
     from player.interpolation.joint_curve import JointCurve, Key
 
-__all__ = ["animation_document", "save_animation"]
+__all__ = ["animation_document", "animation_text", "save_animation"]
 
 FORMAT_VERSION = 1
 _TANGENT_FIELDS = ("tangent", "tangent_in", "tangent_out")
@@ -108,18 +109,24 @@ def _pose_document(pose: PoseTrack) -> dict[str, Any]:
     return doc
 
 
-def save_animation(animation: Animation, path: str | os.PathLike[str]) -> None:
+def animation_text(animation: Animation, comment: Sequence[str] = ()) -> str:
+    """The version-1 YAML text of ``animation``: ``comment`` lines first (as ``#`` comments), then one key a line."""
+    lines = comment or ("servo-player animation (format version 1)",)
+    body = yaml.safe_dump(animation_document(animation), sort_keys=False, default_flow_style=None, width=200)
+    return "".join(f"# {line}\n" for line in lines) + body
+
+
+def save_animation(animation: Animation, path: str | os.PathLike[str], comment: Sequence[str] = ()) -> None:
     """Write ``animation`` as a version-1 YAML file, atomically (a crash leaves the old file or the new one).
 
-    The text goes to a temporary file in the same folder, which is flushed, fsynced and renamed over ``path``.
+    The text (see :func:`animation_text`) goes to a temporary file in the same folder, which is flushed, fsynced
+    and renamed over ``path``.
 
     Raises:
         AnimationError: When the file cannot be written.
     """
     path = Path(path)
-    text = "# servo-player animation (format version 1)\n" + yaml.safe_dump(
-        animation_document(animation), sort_keys=False, default_flow_style=None, width=110
-    )
+    text = animation_text(animation, comment)
     try:
         write_text_atomic(path, text)
     except OSError as exc:

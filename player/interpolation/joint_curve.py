@@ -9,7 +9,7 @@ A :class:`JointCurve` validates its keys and precomputes everything once; evalua
   (:class:`player.interpolation.piecewise_cubic.PiecewiseCubic`; several curves at once with
   :class:`player.interpolation.joint_curve_bundle.JointCurveBundle`).
 
-Semantics follow glTF 2.0 Appendix C (``reference/interpolation.md`` §1.1): outside ``[start, end]`` the curve
+Semantics follow glTF 2.0, Appendix C (animation samplers): outside ``[start, end]`` the curve
 holds its end values with zero velocity and acceleration; at a key's exact time ``step`` returns that key's value.
 Every piece is evaluated from the key on its left (right-continuous), so the velocity reported exactly at a key is
 the leaving slope and exactly at ``end`` it is 0 (the hold).

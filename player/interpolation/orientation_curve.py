@@ -4,7 +4,7 @@ The constructor validates the keys, normalises and unflips them, and precomputes
 1/sin of it, squad control points). Two evaluation paths share those tables:
 
 * :meth:`OrientationCurve.quat` - one time, pure Python ``math`` with a monotonic cursor (the per-tick path; about
-  1 us for slerp, no numpy, see ``../shared/reference/interpolation.md`` section 2.4);
+  1 us for slerp, no numpy: ``tests/benchmarks/interpolation.py`` measures it);
 * :meth:`OrientationCurve.__call__` and :meth:`OrientationCurve.angular_velocity` - arrays of times, numpy.
 
 Squad is Shoemake's spherical cubic, squad(u) = slerp(slerp(q_k, q_{k+1}, u), slerp(a_k, b_k, u), 2u(1 - u)),

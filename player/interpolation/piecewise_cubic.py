@@ -9,7 +9,7 @@ Why this is fast: for sorted times (the normal case when pre-sampling a trajecto
 found with one ``searchsorted`` of the few break points into the times, and each row's block of samples is a
 single BLAS product ``[1, u, u^2, u^3] @ C_r`` written straight into the output. That avoids the per-sample
 gather of coefficients that makes plain numpy 3-7x slower than scipy's compiled PPoly
-(``reference/interpolation.md`` §2.3). Unsorted times are grouped by row, chunk by chunk, with a stable radix
+(``tests/benchmarks/interpolation.py`` compares the two). Unsorted times are grouped by row, chunk by chunk, with a stable radix
 sort of the (small) row numbers, evaluated the same way and gathered back into place.
 """
 

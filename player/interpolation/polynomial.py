@@ -6,8 +6,7 @@ Berrut & Trefethen, "Barycentric Lagrange Interpolation", SIAM Review 46(3), 200
 (their eq. 9.4): ``D_ij = (w_j / w_i) / (x_i - x_j)``, ``D_ii = -sum_{j != i} D_ij``. ``p'`` and ``p''`` have lower
 degree, so the barycentric formula on the node values ``D y`` and ``D D y`` gives them exactly.
 
-Degree-n polynomials through keyframes wiggle (Runge's phenomenon, ``reference/interpolation.md`` §1.7), which is
-why :class:`player.interpolation.joint_curve.JointCurve` warns beyond a handful of keys.
+Degree-n polynomials through keyframes wiggle (Runge's phenomenon), which is why :class:`player.interpolation.joint_curve.JointCurve` warns beyond a handful of keys.
 """
 
 from __future__ import annotations

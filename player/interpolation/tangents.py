@@ -2,7 +2,7 @@
 
 Every rule returns two lists, ``(slopes_in, slopes_out)``: the slope arriving at key k and the slope leaving it.
 Only Kochanek-Bartels with non-zero continuity makes them differ (a deliberate kink); for the other rules they
-are the same list. Notation follows ``reference/interpolation.md`` §1.4: ``h[k] = t[k+1] - t[k]`` and
+are the same list. Notation: ``h[k] = t[k+1] - t[k]`` and
 ``delta[k] = (y[k+1] - y[k]) / h[k]`` (the secant slope of segment k).
 
 The rules are pure Python on a handful of keys: they run once, when a curve is built.
@@ -132,7 +132,8 @@ def kochanek_bartels_tangents(
 ) -> Slopes:
     """Kochanek-Bartels (TCB) slopes with the non-uniform timing adjustment.
 
-    Kochanek & Bartels, SIGGRAPH 1984; formulas as in ``reference/interpolation.md`` §1.4. With
+    Kochanek & Bartels, "Interpolating splines with local tension, continuity, and bias control", SIGGRAPH
+    1984, with their adjustment for non-uniform key spacing. With
     ``a = p[k] - p[k-1]`` and ``b = p[k+1] - p[k]`` (per-segment parameter units)::
 
         DS_k = (1-T)(1+B)(1-C)/2 a + (1-T)(1-B)(1+C)/2 b     (arriving)

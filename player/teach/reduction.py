@@ -4,8 +4,9 @@ The recipe, per joint:
 
 1. **Filter** the raw samples with a zero-phase Savitzky-Golay smoother (quadratic fit over a short centred
    window, :func:`smooth`), so that keys do not pick up sensor noise and quantisation.
-2. **Insert keys greedily**: start from the first and last sample; evaluate the Hermite curve with monotone
-   tangents (the player's default, identical to ``scipy.interpolate.PchipInterpolator``) at every sample time;
+2. **Insert keys greedily**: start from the first and last sample; evaluate the curve the take is saved as (a
+   :class:`~player.interpolation.JointCurve` with the default monotone tangents, :func:`curve_values`) at every
+   sample time;
    while the worst deviation from the **raw** samples exceeds ``tolerance``, add a key at the worst sample (value
    from the filtered signal; if the worst sample is already a key, its value becomes the raw sample). This always
    terminates: at worst every sample is a key holding its raw value.
@@ -32,6 +33,8 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from player.interpolation.tangents import monotone_tangents
 
 FloatArray = NDArray[np.float64]
 
@@ -144,7 +147,7 @@ def reduce_joint(
     is_key = np.zeros(n, dtype=bool)
     is_key[[0, -1]] = True
     value = candidate.copy()  # value[i] is the key value used if sample i is a key
-    curve = _pchip_eval(tk[is_key], value[is_key], t)
+    curve = curve_values(tk[is_key], value[is_key], t)
     error = np.abs(curve - raw)
     while True:
         worst = int(np.argmax(error))
@@ -157,10 +160,10 @@ def reduce_joint(
             value[worst] = raw_key[worst]
         is_key[worst] = True
         _update(t, tk, raw, is_key, value, error, worst)
-    error = np.abs(_pchip_eval(tk[is_key], value[is_key], t) - raw)
+    error = np.abs(curve_values(tk[is_key], value[is_key], t) - raw)
     _prune(t, tk, raw, is_key, value, error, tolerance)
     keys = np.flatnonzero(is_key)
-    worst_deviation = float(np.max(np.abs(_pchip_eval(tk[keys], value[keys], t) - raw)))
+    worst_deviation = float(np.max(np.abs(curve_values(tk[keys], value[keys], t) - raw)))
     return _frozen(tk[keys].copy(), value[keys].copy(), worst_deviation)
 
 
@@ -194,63 +197,45 @@ def smooth(values: ArrayLike, window: int = SMOOTH_WINDOW, order: int = SMOOTH_O
     return out
 
 
-def pchip_slopes(x: FloatArray, y: FloatArray) -> FloatArray:
-    """Monotone (Fritsch-Butland) key slopes, exactly as ``scipy.interpolate.PchipInterpolator``.
+def curve_values(x: FloatArray, y: FloatArray, t: FloatArray) -> FloatArray:
+    """The curve a take is saved as, through keys ``(x, y)``, at times ``t`` (holding its ends outside).
 
-    Interior: 0 where the neighbouring secants differ in sign or either is 0, else the weighted harmonic mean
-    (w1 + w2) / m = w1 / d[k-1] + w2 / d[k] with w1 = 2 h[k] + h[k-1], w2 = h[k] + 2 h[k-1]. Ends: the
-    shape-preserving three-point formula (scipy ``_edge_case``). Two keys: the secant (linear).
+    That is the animation format's default :class:`~player.interpolation.JointCurve`: cubic Hermite with the
+    slopes of :func:`~player.interpolation.tangents.monotone_tangents`, the very function the curve uses, so the
+    tolerance is measured on what ``player play`` will sample (a test checks the two agree). The evaluation is
+    vectorised here because the search evaluates small local curves tens of thousands of times, where building
+    a ``JointCurve`` each time would cost 25x more.
     """
-    h = np.diff(x)
-    delta = np.diff(y) / h
-    if x.size == 2:
-        return np.full(2, delta[0])
-    slopes = np.zeros_like(y)
-    w1 = 2.0 * h[1:] + h[:-1]
-    w2 = h[1:] + 2.0 * h[:-1]
-    flat = (np.sign(delta[1:]) != np.sign(delta[:-1])) | (delta[1:] == 0.0) | (delta[:-1] == 0.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        harmonic = (w1 / delta[:-1] + w2 / delta[1:]) / (w1 + w2)
-        slopes[1:-1] = np.where(flat, 0.0, 1.0 / harmonic)
-    slopes[0] = _end_slope(h[0], h[1], delta[0], delta[1])
-    slopes[-1] = _end_slope(h[-1], h[-2], delta[-1], delta[-2])
-    return slopes
-
-
-def _end_slope(h0: float, h1: float, m0: float, m1: float) -> float:
-    d = ((2.0 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
-    if np.sign(d) != np.sign(m0):
-        return 0.0
-    if np.sign(m0) != np.sign(m1) and abs(d) > 3.0 * abs(m0):
-        return 3.0 * m0
-    return float(d)
-
-
-def _pchip_eval(x: FloatArray, y: FloatArray, t: FloatArray, slopes: FloatArray | None = None) -> FloatArray:
-    """Evaluate the monotone cubic Hermite through keys (x, y) at times t (holding the ends outside)."""
     if x.size == 1:
         return np.full(t.shape, y[0])
-    m = pchip_slopes(x, y) if slopes is None else slopes
+    m = np.asarray(monotone_tangents(x.tolist(), y.tolist())[1])
     k = np.clip(np.searchsorted(x, t, side="right") - 1, 0, x.size - 2)
     h = x[k + 1] - x[k]
     s = np.clip((t - x[k]) / h, 0.0, 1.0)
     s2 = s * s
     s3 = s2 * s
-    return (
+    result: FloatArray = (
         (2.0 * s3 - 3.0 * s2 + 1.0) * y[k]
         + (s3 - 2.0 * s2 + s) * h * m[k]
         + (-2.0 * s3 + 3.0 * s2) * y[k + 1]
         + (s3 - s2) * h * m[k + 1]
     )
+    return result
 
 
 def _window(is_key: NDArray[np.bool_], index: int) -> tuple[int, int, NDArray[np.intp]]:
-    """The sample range whose curve depends on the key at sample ``index`` (3 keys each side), and the keys."""
+    """The sample range whose curve depends on the key at sample ``index`` (3 keys each side), and its keys.
+
+    A monotone tangent depends on its key's two neighbours, and a segment on the tangents at its two ends, so
+    the curve over keys ``p-3 .. p+3`` depends on keys ``p-4 .. p+4``; the keys returned reach two further each
+    side, so every one of those is an interior key (or a true end) of the local curve and gets the same tangent
+    as in the whole curve: the local curve equals the whole curve on the window.
+    """
     keys = np.flatnonzero(is_key)
     position = int(np.searchsorted(keys, index))
     lo = keys[max(position - 3, 0)]
     hi = keys[min(position + 3, keys.size - 1)]
-    return int(lo), int(hi) + 1, keys
+    return int(lo), int(hi) + 1, keys[max(position - 5, 0) : position + 6]
 
 
 def _update(
@@ -264,7 +249,7 @@ def _update(
 ) -> None:
     """Refresh ``error`` near the key at sample ``index`` after it was added or changed."""
     lo, hi, keys = _window(is_key, index)
-    error[lo:hi] = np.abs(_pchip_eval(tk[keys], value[keys], t[lo:hi]) - raw[lo:hi])
+    error[lo:hi] = np.abs(curve_values(tk[keys], value[keys], t[lo:hi]) - raw[lo:hi])
 
 
 def _prune(
@@ -281,7 +266,7 @@ def _prune(
     for index in np.flatnonzero(is_key)[1:-1]:
         is_key[index] = False
         lo, hi, keys = _window(is_key, index)
-        trial = np.abs(_pchip_eval(tk[keys], value[keys], t[lo:hi]) - raw[lo:hi])
+        trial = np.abs(curve_values(tk[keys], value[keys], t[lo:hi]) - raw[lo:hi])
         if np.max(trial) <= limit:
             error[lo:hi] = trial
         else:
@@ -314,7 +299,7 @@ __all__: Sequence[str] = (
     "JointReduction",
     "Reduction",
     "keys_as_pairs",
-    "pchip_slopes",
+    "curve_values",
     "reduce_joint",
     "reduce_take",
     "smooth",

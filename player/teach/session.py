@@ -25,12 +25,9 @@ import math
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
-import yaml
-
-from player.animation import parse_animation
-from player.animation.schema import parse_yaml
+from player.animation import Animation, animation_text, parse_animation
 from player.backends.base import Backend
 from player.errors import AnimationError, BackendError, InputError, OptionError, UnknownNameError
 from player.playback.clock import Clock, MonotonicClock
@@ -363,9 +360,16 @@ class TeachSession:
         return tuple(float(state.positions[i]) for i in self._columns)
 
 
-def animation_text(tracks: dict[str, list[list[float]]], comment: Sequence[str] = ()) -> str:
-    """A version-1 animation document (units deg, hermite/monotone tracks) as YAML text, keys one per line."""
-    doc: dict[str, Any] = {
+def take_animation(tracks: dict[str, list[list[float]]], source: str) -> Animation:
+    """A take as an animation (units deg, hermite/monotone tracks), validated as ``player play`` will load it.
+
+    Journals edited by hand or damaged on disk (negative or repeated times) would otherwise give a take that
+    ``player play`` refuses; that is an error here, before anything is written or deleted.
+
+    Raises:
+        InputError: The keys do not make a valid animation.
+    """
+    doc = {
         "version": 1,
         "units": "deg",
         "tracks": {
@@ -373,8 +377,14 @@ def animation_text(tracks: dict[str, list[list[float]]], comment: Sequence[str] 
             for name, keys in tracks.items()
         },
     }
-    body = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=200)
-    return "".join(f"# {line}\n" for line in comment) + body
+    try:
+        return parse_animation(doc, source)
+    except AnimationError as exc:
+        where = f"{exc.field}: " if exc.field else ""
+        raise InputError(
+            f"the take would not be a valid animation ({where}{exc.problem}); the take is not written",
+            source=source,
+        ) from None
 
 
 def _same_file(a: Path, b: Path) -> bool:
@@ -390,23 +400,6 @@ def _write(path: Path, text: str) -> None:
         write_atomic(path, text)
     except OSError as exc:
         raise InputError(f"cannot write: {exc.strerror or exc}", source=str(path)) from None
-
-
-def _valid_animation(text: str, out: Path) -> str:
-    """``text`` if it loads as an animation; otherwise an error, before anything is written or deleted.
-
-    Journals edited by hand or damaged on disk (negative or repeated times) would otherwise give a take
-    that ``player play`` refuses.
-    """
-    try:
-        parse_animation(parse_yaml(text, str(out), AnimationError), str(out))
-    except AnimationError as exc:
-        where = f"{exc.field}: " if exc.field else ""
-        raise InputError(
-            f"the take would not be a valid animation ({where}{exc.problem}); the take is not written",
-            source=str(out),
-        ) from None
-    return text
 
 
 def write_take(
@@ -442,7 +435,7 @@ def write_take(
         comment = [
             f"Taught with `player teach` on {header.robot} ({header.start_wall_time}): {len(samples)} keys."
         ]
-        _write(out, _valid_animation(animation_text(tracks, comment), out))
+        _write(out, animation_text(take_animation(tracks, str(out)), comment))
         kept = sum(len(keys) for keys in tracks.values())
         return TakeFiles(out, None, kept, len(samples), 0, 0.0, duration)
     raw_path = raw_path_for(out)
@@ -463,7 +456,7 @@ def write_take(
         f"{len(samples)} samples ({dropped} dropped) reduced to {reduction.keys_kept} keys; worst deviation "
         f"{reduction.worst_deviation:.3f} deg from the raw take ({raw_path.name}), tolerance {tolerance_deg} deg.",
     ]
-    _write(out, _valid_animation(animation_text(tracks, comment), out))
+    _write(out, animation_text(take_animation(tracks, str(out)), comment))
     return TakeFiles(
         out, raw_path, reduction.keys_kept, len(samples), dropped, reduction.worst_deviation, duration
     )

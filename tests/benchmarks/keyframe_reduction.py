@@ -13,7 +13,7 @@ import time
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from player.teach.reduction import _pchip_eval, reduce_take, smooth
+from player.teach.reduction import curve_values, reduce_take, smooth
 
 TOLERANCE_DEG = 0.3
 STEP_DEG = 360.0 / 4096
@@ -37,7 +37,7 @@ def uniform_keys(t, raw):
     for stride in range(200, 0, -1):
         index = np.unique(np.r_[np.arange(0, t.size, stride), t.size - 1])
         values = filtered if stride > 1 else raw
-        if np.abs(_pchip_eval(t[index], values[index], t) - raw).max() <= TOLERANCE_DEG:
+        if np.abs(curve_values(t[index], values[index], t) - raw).max() <= TOLERANCE_DEG:
             return index.size
     return t.size
 
@@ -60,7 +60,7 @@ def main() -> None:
     repeats = 20
     start = time.perf_counter()
     for _ in range(repeats):
-        _pchip_eval(joint.times, joint.values, dense)
+        curve_values(joint.times, joint.values, dense)
     ours_eval = (time.perf_counter() - start) / repeats
     start = time.perf_counter()
     for _ in range(repeats):

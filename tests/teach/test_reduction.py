@@ -5,8 +5,8 @@ import pytest
 from scipy.interpolate import PchipInterpolator
 from scipy.signal import savgol_filter
 
-from player.interpolation.joint_curve import JointCurve, Key
-from player.teach.reduction import _pchip_eval, pchip_slopes, reduce_joint, reduce_take, smooth
+from player.interpolation import JointCurve, Key
+from player.teach.reduction import curve_values, reduce_joint, reduce_take, smooth
 
 ENCODER_STEP_DEG = 360.0 / 4096  # XM430 position resolution: what a real take is quantised to
 
@@ -33,7 +33,7 @@ def _random_take(seed, seconds=20.0, rate=100.0, joints=4, noise_deg=0.05):
     return t, positions
 
 
-def test_pchip_matches_scipy():
+def test_the_reduction_measures_on_the_saved_curve_which_is_scipys_pchip():
     rng = np.random.default_rng(1)
     for trial in range(20):
         n = 2 + trial
@@ -43,14 +43,41 @@ def test_pchip_matches_scipy():
             y[2] = y[3]  # a flat segment
         t = np.linspace(x[0], x[-1], 777)
         oracle = PchipInterpolator(x, y)
-        np.testing.assert_allclose(_pchip_eval(x, y, t), oracle(t), rtol=0, atol=1e-12)
-        np.testing.assert_allclose(pchip_slopes(x, y), oracle.derivative()(x), rtol=0, atol=1e-10)
+        np.testing.assert_allclose(curve_values(x, y, t), oracle(t), rtol=0, atol=1e-12)
+        saved = JointCurve([Key(float(a), float(b)) for a, b in zip(x, y, strict=True)])
+        np.testing.assert_allclose(saved(t), oracle(t), rtol=0, atol=1e-12)
+        inner = x[1:-1]  # at the ends the saved curve holds still (zero velocity outside the keys)
+        np.testing.assert_allclose(saved(inner, derivative=1), oracle.derivative()(inner), rtol=0, atol=1e-9)
+
+
+def test_the_reduction_curve_is_the_saved_joint_curve_even_on_a_local_window():
+    from player.teach.reduction import _window
+
+    rng = np.random.default_rng(7)
+    x = np.round(np.cumsum(rng.uniform(0.01, 0.5, 60)), 4)
+    y = np.round(rng.normal(size=60).cumsum(), 4)
+    t = np.linspace(x[0] - 1, x[-1] + 1, 5000)
+    saved = JointCurve([Key(float(a), float(b)) for a, b in zip(x, y, strict=True)])
+    np.testing.assert_allclose(curve_values(x, y, t), saved(t), rtol=0, atol=1e-12)
+    # The search evaluates only the keys near a change: there it must agree with the whole curve.
+    samples = np.linspace(x[0], x[-1], 3000)
+    is_key = np.isin(samples, x)
+    is_key[np.searchsorted(samples, x).clip(0, samples.size - 1)] = True
+    keyed = samples[is_key]
+    values = np.interp(keyed, x, y)
+    whole = JointCurve([Key(float(a), float(b)) for a, b in zip(keyed, values, strict=True)])(samples)
+    lookup = np.full(samples.size, np.nan)
+    lookup[is_key] = values
+    for index in np.flatnonzero(is_key)[::7]:
+        lo, hi, keys = _window(is_key, int(index))
+        local = curve_values(samples[keys], lookup[keys], samples[lo:hi])
+        np.testing.assert_allclose(local, whole[lo:hi], rtol=0, atol=1e-12)
 
 
 def test_pchip_holds_the_ends():
     x = np.array([0.0, 1.0, 2.0])
     y = np.array([1.0, 3.0, 2.0])
-    np.testing.assert_array_equal(_pchip_eval(x, y, np.array([-5.0, 9.0])), [1.0, 2.0])
+    np.testing.assert_array_equal(curve_values(x, y, np.array([-5.0, 9.0])), [1.0, 2.0])
 
 
 @pytest.mark.parametrize("window, order", [(7, 2), (5, 2), (9, 3), (11, 2)])

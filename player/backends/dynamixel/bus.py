@@ -2,7 +2,7 @@
 
 The one place SDK calls happen, so that its result codes, status tuples and exceptions never reach callers
 (they get :class:`~player.errors.CommunicationError` with the servo named). SDK pitfalls handled here
-(``../shared/reference/dynamixel.md`` §0.6, §2.6):
+(reproduced with dynamixel-sdk 4.1.0):
 
 - a status packet shorter than asked for (an error reply carries no data) makes the SDK raise IndexError:
   every call is guarded, lengths are checked, and ``port.is_using`` is reset so the next call is not
