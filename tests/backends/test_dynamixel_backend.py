@@ -172,8 +172,9 @@ def test_transient_drops_are_retried_and_counted(emu: EmulatorHandle, robot: Rob
         b2_ticks = [b.read() for _ in range(robot.bus.max_consecutive_failures - 1)]
         emu.set_faults("drop=0")
         assert all(s.positions == b2_ticks[0].positions for s in b2_ticks)
+        assert all(s.stale for s in b2_ticks) and not state.stale  # an old answer says so
         b.send(list(state.positions))
-        b.read()
+        assert not b.read().stale
         assert b.stats()["failed_ticks"] == robot.bus.max_consecutive_failures - 1
 
 

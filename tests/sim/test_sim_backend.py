@@ -209,3 +209,20 @@ def test_viewer_that_fails_to_open_is_not_supported(monkeypatch: pytest.MonkeyPa
     monkeypatch.setattr(mujoco.viewer, "launch_passive", launch_passive)
     with pytest.raises(NotSupportedError, match="--view needs a display.*GLFW"):
         SimBackend(ROBOT, view=True).open()
+
+
+def test_the_sim_says_it_steps_when_sent_and_follows_a_new_tick_period():
+    from player.backends.base import Backend
+
+    robot = load_robot()
+    backend = SimBackend(robot, dt=0.01)
+    assert backend.steps_when_sent and not Backend.steps_when_sent
+    backend.set_tick_period(0.004)
+    assert backend.dt == 0.004 and backend.substeps * backend.timestep == pytest.approx(0.004, rel=1e-12)
+    before = backend.stats()["sim_time_s"]
+    backend.send(list(robot.home))
+    assert backend.stats()["sim_time_s"] - before == pytest.approx(0.004, rel=1e-9)
+    with pytest.raises(ValueError, match="dt"):
+        backend.set_tick_period(0.0)
+    with pytest.raises(NotSupportedError, match="compliant"):
+        backend.set_compliant(True)  # the interface offers it; the sim has no compliant mode
