@@ -30,14 +30,14 @@ import datetime
 import json
 import math
 import os
-import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import IO, NamedTuple
 
 from player.errors import InputError
 from player.files import fsync_directory, write_text_atomic
+from player.playback.clock import Clock, MonotonicClock
 
 JOURNAL_FORMAT = "servo-player take journal"
 JOURNAL_VERSION = 1
@@ -111,7 +111,8 @@ class TakeJournal:
         joints: Joint names (column order).
         rate_hz: Sampling rate for the header.
         mode: ``continuous`` or ``keyframes``.
-        clock: Monotonic clock (s) deciding when to sync; injectable for tests.
+        clock: The time source deciding when to sync (:class:`~player.playback.clock.MonotonicClock` by
+            default; a fake clock in tests).
         sync_interval_s: Sync when this much clock time has passed since the last sync (<= 0.5 s).
 
     Raises:
@@ -126,7 +127,7 @@ class TakeJournal:
         joints: Sequence[str],
         rate_hz: float,
         mode: str = "continuous",
-        clock: Callable[[], float] = time.monotonic,
+        clock: Clock | None = None,
         sync_interval_s: float = 0.25,
     ) -> None:
         if mode not in MODES:
@@ -135,7 +136,7 @@ class TakeJournal:
             raise ValueError(f"sync_interval_s must be in (0, {MAX_SYNC_INTERVAL_S}], got {sync_interval_s}")
         self.path = Path(path)
         self.joints = tuple(joints)
-        self._clock = clock
+        self._clock = (MonotonicClock() if clock is None else clock).now
         self._sync_interval_s = sync_interval_s
         self.syncs = 0
         self.appended = 0

@@ -226,7 +226,7 @@ class TeachSession:
             joints=self.joints,
             rate_hz=self.rate_hz,
             mode=self.mode,
-            clock=self._clock,
+            clock=self._time,
             sync_interval_s=self._sync_interval_s,
         )
         try:

@@ -8,6 +8,7 @@ import re
 import pytest
 
 from player.errors import InputError
+from player.playback import FakeClock
 from player.teach import journal as take_journal
 from player.teach.journal import (
     TakeJournal,
@@ -20,19 +21,11 @@ from player.teach.journal import (
 JOINTS = ("shoulder", "elbow", "wrist_pitch")
 
 
-class FakeClock:
-    def __init__(self) -> None:
-        self.now = 0.0
-
-    def __call__(self) -> float:
-        return self.now
-
-
 def _write(path, n, clock=None, dt=0.01):
     clock = clock or FakeClock()
     with TakeJournal(path, robot="arm", joints=JOINTS, rate_hz=100.0, clock=clock) as journal:
         for i in range(n):
-            clock.now = i * dt
+            clock.sleep_until(i * dt)
             positions = None if i == 3 else (0.1 * i, -0.2 * i, math.sin(i))
             journal.append(i * dt, positions, dropped=(i == 3))
     return journal
@@ -131,20 +124,20 @@ def test_fsync_cadence_bounds_the_loss(tmp_path, monkeypatch, dt):
     synced_at: list[float] = []
     clock = FakeClock()
     real_fsync = os.fsync
-    monkeypatch.setattr(take_journal.os, "fsync", lambda fd: (synced_at.append(clock.now), real_fsync(fd)))
+    monkeypatch.setattr(take_journal.os, "fsync", lambda fd: (synced_at.append(clock.now()), real_fsync(fd)))
     path = tmp_path / "t.journal"
     journal = TakeJournal(path, robot="arm", joints=("a",), rate_hz=1 / dt, clock=clock)
     sample_times = []
     for i in range(int(5.0 / dt)):
-        clock.now = i * dt
-        journal.append(clock.now, [0.0])
-        sample_times.append(clock.now)
+        clock.sleep_until(i * dt)
+        journal.append(clock.now(), [0.0])
+        sample_times.append(clock.now())
         # Everything appended before the last fsync is on disk; check the oldest unsynced sample's age.
         unsynced = [t for t in sample_times if t > synced_at[-1]] if synced_at else sample_times
         if unsynced:
-            assert clock.now - unsynced[0] <= take_journal.MAX_SYNC_INTERVAL_S + 1e-9
+            assert clock.now() - unsynced[0] <= take_journal.MAX_SYNC_INTERVAL_S + 1e-9
     journal.close()
-    assert synced_at[-1] == clock.now  # close syncs
+    assert synced_at[-1] == clock.now()  # close syncs
     gaps = [b - a for a, b in zip(synced_at, synced_at[1:], strict=False)]
     assert max(gaps) <= take_journal.MAX_SYNC_INTERVAL_S + dt + 1e-9
     # And it does not fsync on every sample at high rates (that would stall a 100 Hz loop on a slow disk).
@@ -157,8 +150,8 @@ def test_fsync_happens_on_disk_not_only_in_python_buffer(tmp_path):
     path = tmp_path / "t.journal"
     journal = TakeJournal(path, robot="arm", joints=("a",), rate_hz=100.0, clock=clock)
     for i in range(30):
-        clock.now = i * 0.01
-        journal.append(clock.now, [float(i)])
+        clock.sleep_until(i * 0.01)
+        journal.append(clock.now(), [float(i)])
     # 0.29 s passed: one sync at >= 0.25 s has pushed those lines to the file (read by another handle).
     on_disk = read_journal(path).samples
     assert len(on_disk) >= 26
