@@ -25,6 +25,9 @@ def atomic_write(path: str | os.PathLike[str]) -> Iterator[TextIO]:
     target = Path(path)
     fd, temp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     try:
+        os.fchmod(
+            fd, 0o666 & ~current_umask()
+        )  # mkstemp makes it 0600; an output gets what `open` would give
         with os.fdopen(fd, "w", encoding="utf-8") as handle:
             yield handle
             handle.flush()
@@ -34,6 +37,13 @@ def atomic_write(path: str | os.PathLike[str]) -> Iterator[TextIO]:
         Path(temp_name).unlink(missing_ok=True)
         raise
     fsync_directory(target.parent)
+
+
+def current_umask() -> int:
+    """The process's file-creation mask (read by setting it and putting it back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def write_text_atomic(path: str | os.PathLike[str], text: str) -> None:

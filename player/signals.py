@@ -90,16 +90,18 @@ def handled(handler: Callable[[int], None], signals: Sequence[int] = _SIGNALS) -
 
 
 @contextlib.contextmanager
-def smooth_stop(request_stop: Callable[[], None]) -> Iterator[None]:
-    """SIGINT and SIGTERM ask for a smooth stop; a second one raises KeyboardInterrupt (the abort)."""
-    count = 0
+def smooth_stop(request_stop: Callable[[], None]) -> Iterator[list[int]]:
+    """SIGINT and SIGTERM ask for a smooth stop; a second one raises KeyboardInterrupt (the abort).
+
+    Yields the list of the signals received, so the caller can exit as the shell expects (128 + the number).
+    """
+    received: list[int] = []
 
     def handler(signum: int) -> None:
-        nonlocal count
-        count += 1
-        if count > 1:
+        received.append(signum)
+        if len(received) > 1:
             raise KeyboardInterrupt
         request_stop()
 
     with handled(handler):
-        yield
+        yield received

@@ -39,7 +39,11 @@ def add_timing_arguments(parser: argparse.ArgumentParser) -> None:
         "--speed", type=float, default=1.0, help="time scale: 2 plays twice as fast (default: %(default)s)"
     )
     parser.add_argument(
-        "--loop", type=int, default=1, metavar="N", help="play N times (default: %(default)s)"
+        "--loop",
+        type=_loops,
+        default=1,
+        metavar="N|forever",
+        help="play N times, or forever (until Ctrl-C: an installation's show); memory stays constant (default: 1)",
     )
     parser.add_argument(
         "--start", type=float, default=0.0, metavar="S", help="start at this animation time, s (default: 0)"
@@ -64,6 +68,16 @@ def add_timing_arguments(parser: argparse.ArgumentParser) -> None:
         help="offset the animated joints by the sag a position servo shows under the arm's weight (g(q)/kp from "
         "the robot's MJCF model); with --lead auto the measured motion lines up with the animation in time and place",
     )
+
+
+def _loops(text: str) -> float:
+    """``--loop``: a whole number, or ``forever``."""
+    if text.strip().lower() in ("forever", "inf"):
+        return math.inf
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number or forever, found {text!r}") from None
 
 
 def add_play_arguments(parser: argparse.ArgumentParser, *, backend_choice: bool = True) -> None:
@@ -159,7 +173,10 @@ def check_command(args: argparse.Namespace, animation_path: str) -> str:
     for name, default in defaults.items():
         value = getattr(args, name)
         if value != default:
-            words += [f"--{name}", f"{value:g}" if isinstance(value, float) else str(value)]
+            shown = (
+                "forever" if value == math.inf else f"{value:g}" if isinstance(value, float) else str(value)
+            )
+            words += [f"--{name}", shown]
     if args.gravity_feedforward:
         words.append("--gravity-feedforward")
     return " ".join(shlex.quote(w) for w in words)
@@ -283,7 +300,7 @@ def run_playback(args: argparse.Namespace, the_plan: Plan, animation_path: str) 
     with open_backend(the_plan.robot, backend_name, port, baud, **options) as backend:
         if not args.fast:
             set_realtime_priority(args.rt_priority)
-        with smooth_stop(stop.set):
+        with smooth_stop(stop.set) as signals:
             try:
                 summary = play(
                     the_plan, backend, clock=clock, telemetry=telemetry, on_tick=status, clamp=True, stop=stop
@@ -293,4 +310,5 @@ def run_playback(args: argparse.Namespace, the_plan: Plan, animation_path: str) 
     if not args.quiet:
         compensating = the_plan.options.lead_s is not None or the_plan.options.gravity_feedforward
         print_summary(summary, args.log, lead=compensating)
-    return 0
+    # Stopped by a signal: the shell's convention, 128 + its number (130 for Ctrl-C, 143 for SIGTERM).
+    return 128 + signals[0] if signals else 0

@@ -90,7 +90,7 @@ class Playback:
         self.stop.set()
 
     def run(self) -> PlaybackSummary:
-        """Play; return the summary. The telemetry log is written however the run ends."""
+        """Play; return the summary. The telemetry log is flushed and closed however the run ends."""
         try:
             return self._run()
         finally:
@@ -102,6 +102,7 @@ class Playback:
         present = backend.read().positions
         schedule = Schedule(self.motion, self.robot, present, self.options)
         safety = SafetyFilter(self.robot.joints, dt, present)
+        telemetry.begin(dt, schedule.t_start)  # the soft-start ramp stays out of the tracking figures
         ticker = Ticker(self.clock, dt)
         late_limit = LATE_FRACTION * dt
         ticks = late = missed = 0
@@ -130,6 +131,6 @@ class Playback:
             worst_lateness_s=worst,
             stopped=schedule.stopped,
             clamps={j.name: c for j, c in zip(self.robot.joints, safety.clamp_counts, strict=True) if c},
-            tracking=telemetry.tracking(dt, start=schedule.t_start),
+            tracking=telemetry.tracking(),
             backend_stats=backend.stats(),
         )

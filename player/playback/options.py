@@ -23,7 +23,8 @@ class PlaybackOptions:
     Attributes:
         rate: Control rate (Hz).
         speed: Time scale: 2 plays twice as fast.
-        loops: How many times to play the [start, end] span.
+        loops: How many times to play the [start, end] span; ``math.inf`` loops until stopped (an installation's
+            show). Memory stays constant however long the run.
         start: Animation time to start from (s).
         end: Animation time to end at (s); None means the animation's duration.
         lead_s: Per-joint lead (s of wall-clock time, robot order): each joint's setpoint is sampled that much
@@ -35,7 +36,7 @@ class PlaybackOptions:
 
     rate: float = 100.0
     speed: float = 1.0
-    loops: int = 1
+    loops: float = 1
     start: float = 0.0
     end: float | None = None
     lead_s: tuple[float, ...] | None = None
@@ -57,8 +58,10 @@ class PlaybackOptions:
             )
         if not (math.isfinite(self.speed) and self.speed > 0):
             raise OptionError(f"expected a positive time scale, found {self.speed}", field="speed")
-        if self.loops < 1:
-            raise OptionError(f"expected at least 1 loop, found {self.loops}", field="loops")
+        if not (self.loops >= 1 and (math.isinf(self.loops) or float(self.loops).is_integer())):
+            raise OptionError(
+                f"expected a whole number of loops, at least 1, or inf, found {self.loops}", field="loops"
+            )
         if not (math.isfinite(self.start) and self.start >= 0):
             raise OptionError(f"expected a time >= 0 s, found {self.start}", field="start")
         if self.end is not None and not (math.isfinite(self.end) and self.end > self.start):

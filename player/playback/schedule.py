@@ -61,18 +61,17 @@ def command_sampler(motion: Motion, robot: Robot, hold: Sequence[float], options
     return frame
 
 
-def animation_times(options: PlaybackOptions, duration: float) -> list[float]:
-    """The animation time sampled at each tick of the animation phase, over all loops.
+def loop_times(options: PlaybackOptions, duration: float) -> list[float]:
+    """The animation time sampled at each tick of one loop: ``start`` to ``end`` inclusive.
 
-    Ticks are ``dt`` apart in wall time, so ``dt * speed`` apart on the animation clock; each loop runs from
-    ``start`` to ``end`` inclusive (the last tick lands exactly on ``end``; a further loop continues from the
-    tick after ``start``, so a cyclic animation runs through the seam at its own speed). When the span is not a
-    whole number of steps, the steps of a loop are evened out to span / round(span / step), so no tick is more
-    than half a step from its nominal time and the last key is still played.
+    Ticks are ``dt`` apart in wall time, so ``dt * speed`` apart on the animation clock, and the last tick lands
+    exactly on ``end``. When the span is not a whole number of steps, the steps are evened out to
+    span / round(span / step), so no tick is more than half a step from its nominal time and the last key is still
+    played. A further loop continues from the tick after ``start`` (see :func:`animation_times`).
 
     Raises:
         OptionError: ``start`` is after the end of the animation, or the run would take more than
-            :data:`~player.playback.options.MAX_TICKS` ticks.
+            :data:`~player.playback.options.MAX_TICKS` ticks (a loop that long, or that many finite loops).
     """
     if options.start > duration:
         raise OptionError(
@@ -83,7 +82,7 @@ def animation_times(options: PlaybackOptions, duration: float) -> list[float]:
     start = min(options.start, end)
     span = end - start
     steps = span / (options.dt * options.speed)
-    ticks = (steps + 1) * options.loops
+    ticks = (steps + 1) * (1 if math.isinf(options.loops) else options.loops)
     if not ticks <= MAX_TICKS:
         raise OptionError(
             f"{options.loops} loop(s) of {span:g} s at {options.rate:g} Hz and speed {options.speed:g} would take "
@@ -91,10 +90,29 @@ def animation_times(options: PlaybackOptions, duration: float) -> list[float]:
             field="rate/speed/loops",
         )
     n = max(1, round(steps)) if span > 0 else 0
-    one_loop = [start + span * k / n for k in range(n)] + [end]
-    # Each further loop starts one step after its start: the tick on ``end`` is also where a cyclic animation
-    # (last frame = first) begins again, and sending it twice would stall the motion for a tick at the seam.
-    return one_loop + one_loop[1:] * (options.loops - 1) if n else one_loop * options.loops
+    return [start + span * k / n for k in range(n)] + [end]
+
+
+def animation_times(options: PlaybackOptions, duration: float, loops: int | None = None) -> list[float]:
+    """The animation time sampled at each tick of the animation phase, over ``loops`` loops (default: all).
+
+    Each further loop starts one step after its start: the tick on ``end`` is also where a cyclic animation (last
+    frame = first) begins again, and sending it twice would stall the motion for a tick at the seam. A run that
+    loops forever has no finite list: give ``loops`` (two loops cover every tick-to-tick step, the seam included).
+
+    Raises:
+        OptionError: As :func:`loop_times`; or ``loops`` is None for a run that loops forever.
+    """
+    one_loop = loop_times(options, duration)
+    count = options.loops if loops is None else loops
+    if math.isinf(count):
+        raise OptionError(
+            "a run that loops forever has no finite list of times; expected a loop count", field="loops"
+        )
+    count = int(count)
+    if len(one_loop) == 1:
+        return one_loop * count
+    return one_loop + one_loop[1:] * (count - 1)
 
 
 class Schedule:
@@ -117,7 +135,9 @@ class Schedule:
         self.frame = command_sampler(motion, robot, present, options)
         compensating = options.lead_s is not None or options.gravity_feedforward
         self.animation_frame = RobotFrame(motion, robot, hold=present) if compensating else None
-        self.times = animation_times(options, motion.duration)
+        self.times = loop_times(options, motion.duration)
+        #: Ticks in the animation phase (``math.inf`` when looping forever).
+        self.animation_ticks = _phase_ticks(len(self.times), options.loops)
         first = self.frame(self.times[0])
         # Arrive at the first frame with the speed the animation starts with (one tick's difference), so the
         # hand-over from the soft start is smooth even when the first key is not at rest.
@@ -145,7 +165,7 @@ class Schedule:
             stop_requested: Turn the run into a stop (from this tick on).
         """
         joints = self.robot.joints
-        n_ramp, n_anim = len(self.ramp), len(self.times)
+        n_ramp, n_anim = len(self.ramp), self.animation_ticks
         tail = self._tail
         # Out of time to settle on the final setpoint (a clamped jump the filter is still catching up on): stop
         # where the filter is, at its acceleration limit, rather than end the run at speed.
@@ -169,7 +189,7 @@ class Schedule:
         if k < n_ramp:
             return self._emit(self.t_start + (k - n_ramp) * self._t_step, self.ramp[k], None, "ramp")
         if k < n_ramp + n_anim:
-            t = self.times[k - n_ramp]
+            t = self._time_at(k - n_ramp)
             now = self.animation_frame(t) if self.animation_frame is not None else None
             return self._emit(t, self.frame(t), now, "animation")
         last_frame = self.frame(self.times[-1])
@@ -184,6 +204,15 @@ class Schedule:
             return None
         return self._emit(self._tail_t0 + self._t_step, tail[0] if tail else self._final, None, end_pose)
 
+    def _time_at(self, i: int) -> float:
+        """The animation time of the i-th tick of the animation phase (see :func:`animation_times`)."""
+        times = self.times
+        if len(times) == 1:
+            return times[0]
+        if i < len(times):
+            return times[i]
+        return times[1 + (i - len(times)) % (len(times) - 1)]
+
     def _begin_tail(self, tail: list[list[float]], phase: str, k: int) -> list[list[float]]:
         self._tail, self._tail_phase, self._tail_t0, self._tail_k0 = tail, phase, self._last_t, k
         return tail
@@ -191,6 +220,13 @@ class Schedule:
     def _emit(self, t: float, target: Sequence[float], now: Sequence[float] | None, phase: str) -> Step:
         self._last_t = t
         return Step(t, target, now, phase)
+
+
+def _phase_ticks(per_loop: int, loops: float) -> float:
+    """Ticks in the animation phase: the first loop, then ``per_loop - 1`` for each further one."""
+    if math.isinf(loops):
+        return math.inf
+    return per_loop * int(loops) if per_loop == 1 else per_loop + (per_loop - 1) * (int(loops) - 1)
 
 
 def _settled(safety: SafetyFilter, goal: Sequence[float]) -> bool:

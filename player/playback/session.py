@@ -127,7 +127,9 @@ def plan(
     """
     options = PlaybackOptions() if options is None else options
     options.validate()
-    times = animation_times(options, animation.duration)  # a bad start or a run too long: before any IK
+    # A bad start or a run too long fails before any IK. One loop and its seam with the next are every step a
+    # run sends, however many loops it plays (forever included).
+    times = animation_times(options, animation.duration, loops=2 if options.loops > 1 else 1)
     rate = ik_rate(animation, options)
     total = len(animation.poses) * (round(animation.duration * rate) + 1)
     solved = None if progress is None else (lambda n: progress(n, total))

@@ -172,26 +172,54 @@ def test_lead_auto_lines_measured_motion_up_with_the_animation(tmp_path, capsys)
     assert "rms vs anim deg" in out
 
 
-def test_sigterm_mid_play_decelerates_to_a_stop_and_exits_cleanly(tmp_path):
-    """The real process in real time: SIGTERM becomes a bounded smooth stop, the log is kept, exit 0."""
-    import signal
+def _start_playing(log: Path, *extra: str):
+    """Start `player play demo.yaml --log LOG` in real time; return it once the log shows t >= 1.5 s."""
     import subprocess
     import sys
     import time
 
-    log = tmp_path / "run.csv"
     process = subprocess.Popen(
-        [sys.executable, "-m", "player", "play", str(ANIMATIONS / "demo.yaml"), "--log", str(log), "--quiet"],
+        [
+            sys.executable,
+            "-m",
+            "player",
+            "play",
+            str(ANIMATIONS / "demo.yaml"),
+            "--log",
+            str(log),
+            "--quiet",
+            *extra,
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )
-    time.sleep(4.0)  # mid-motion: the demo moves between 1 s and 11 s
+    deadline = (
+        time.monotonic() + 120.0
+    )  # a busy machine may take long to import MuJoCo; what counts is the log
+    while time.monotonic() < deadline:
+        lines = log.read_text().splitlines() if log.exists() else []
+        complete = [line for line in lines[1:-1] if line]  # the last line may be half written
+        if complete and float(complete[-1].split(",")[0]) >= 1.5:
+            return process
+        if process.poll() is not None:
+            raise AssertionError(f"player exited early: {process.communicate()}")
+        time.sleep(0.05)
+    process.kill()
+    raise AssertionError("the log never reached t = 1.5 s")
+
+
+def test_sigterm_mid_play_decelerates_to_a_stop_and_exits_as_the_shell_expects(tmp_path):
+    """The real process in real time: SIGTERM becomes a bounded smooth stop, the log is kept, exit 128 + 15."""
+    import signal
+
+    log = tmp_path / "run.csv"
+    process = _start_playing(log)
     process.send_signal(signal.SIGTERM)
-    out, err = process.communicate(timeout=30)
-    assert process.returncode == 0, err
+    out, err = process.communicate(timeout=60)
+    assert process.returncode == 128 + signal.SIGTERM, err
     _, data = _read_log(log)
     t = data[:, 0]
-    assert 1.0 < t[-1] < 11.0, "stopped early, mid-motion"
+    assert 1.5 <= t[-1] < 11.0, "stopped early, mid-motion"
     dt = 0.01
     for j, spec in enumerate(ROBOT.joints):
         cmd = data[:, 2 + 2 * j]
@@ -199,6 +227,34 @@ def test_sigterm_mid_play_decelerates_to_a_stop_and_exits_cleanly(tmp_path):
         assert np.max(np.abs(v)) <= spec.velocity_limit + 1e-9
         assert np.max(np.abs(np.diff(v))) <= spec.acceleration_limit * dt * (1 + 1e-6) + 1e-9
         assert abs(v[-1]) < 1e-9, "at rest at the end"
+
+
+def test_ctrl_c_mid_play_exits_130_after_the_smooth_stop(tmp_path):
+    import signal
+
+    log = tmp_path / "run.csv"
+    process = _start_playing(log)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130, err
+
+
+def test_a_killed_player_keeps_its_log_up_to_the_last_half_second(tmp_path):
+    """SIGKILL cannot be handled: the streamed log still holds every row flushed before it."""
+    import signal
+
+    log = tmp_path / "run.csv"
+    process = _start_playing(log)
+    seen = [line for line in log.read_text().splitlines()[1:-1] if line]
+    process.send_signal(signal.SIGKILL)
+    process.communicate(timeout=60)
+    lines = log.read_text().splitlines()
+    assert lines[0].startswith("t,lateness_s,base.command")
+    rows = [line.split(",") for line in lines[1:]]
+    complete = [r for r in rows if len(r) == len(lines[0].split(","))]
+    assert len(complete) >= len(seen) >= 1
+    assert float(complete[-1][0]) >= 1.5  # everything up to the moment we looked is there
+    assert [r[0] for r in complete[: len(seen)]] == [s.split(",")[0] for s in seen]
 
 
 def test_an_unwritable_log_is_refused_before_anything_moves(tmp_path, capsys):

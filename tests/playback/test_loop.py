@@ -31,7 +31,7 @@ class SineMotion:
 
 def _play(robot, motion, options, initial, stop_at=None, log=None):
     backend = LagServo(robot, options.dt, initial)
-    telemetry = Telemetry(robot.joint_names, log)
+    telemetry = Telemetry(robot.joint_names, log, keep_rows=True)
     playback = Playback(motion, robot, backend, FakeClock(), options, telemetry)
     if stop_at is not None:
         playback.on_tick = lambda t, k: playback.request_stop() if t >= stop_at else None

@@ -99,7 +99,7 @@ def test_a_stop_event_brings_the_run_to_a_bounded_stop():
         if t > 1.0:
             stop.set()
 
-    telemetry = Telemetry(ROBOT.joint_names)
+    telemetry = Telemetry(ROBOT.joint_names, keep_rows=True)
     with open_backend(ROBOT) as backend:
         summary = play(the_plan, backend, clock=FakeClock(), on_tick=on_tick, stop=stop, telemetry=telemetry)
     assert summary.stopped
@@ -129,7 +129,7 @@ def test_the_cli_names_its_flags_for_the_same_errors(capsys):
         "--rate:", ""
     )
     assert main(["check", str(WAVE), "--loop", "0"]) == 2
-    assert "--loop: expected at least 1 loop" in capsys.readouterr().err
+    assert "--loop: expected a whole number of loops, at least 1" in capsys.readouterr().err
 
 
 def test_the_refusal_repeats_the_options_that_caused_it(capsys, tmp_path):
