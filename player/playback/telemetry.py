@@ -25,8 +25,11 @@ from player.errors import InputError
 MAX_LAG_S = 0.3
 #: The log is flushed to the file at least this often (s of wall time).
 FLUSH_S = 0.5
-#: The lag statistics sample the run at about this rate (Hz): enough to find a lag to a tick, cheap at 1 kHz.
-LAG_SAMPLE_HZ = 100.0
+#: Rows folded into the statistics at a time (a bound on the memory they take, a few hundred kB).
+STATISTICS_CHUNK = 4096
+
+#: One tick: animation time, lateness, command, measured, animation target (or None).
+Row = tuple[float, float, Sequence[float], Sequence[float], Sequence[float] | None]
 
 
 @dataclass(frozen=True)
@@ -77,7 +80,6 @@ class Telemetry:
         self.measured: list[Sequence[float]] = []
         self.targets: list[Sequence[float] | None] = []
         self._file: TextIO | None = None
-        self._next_flush = 0.0
         if self.path is not None:
             self._file = self._open(self.path)
         self.begin(0.01, 0.0)
@@ -100,19 +102,25 @@ class Telemetry:
         self._dt = dt
         self._start = start - 1e-12
         self._count = 0
-        self._err_sum = [0.0] * n
-        self._err_sq = [0.0] * n
-        self._err_max = [0.0] * n
+        self._err_sq = np.zeros(n)
+        self._err_max = np.zeros(n)
         self._target_count = 0
-        self._target_sq = [0.0] * n
-        self._cmd_min = [math.inf] * n
-        self._cmd_max = [-math.inf] * n
+        self._target_sq = np.zeros(n)
+        self._cmd_min = np.full(n, np.inf)
+        self._cmd_max = np.full(n, -np.inf)
+        # Lag statistics per candidate shift s (in ticks, up to MAX_LAG_S) of measured[k] - command[k - s]: the
+        # count, sum and sum of squares, over every tick of the animation (see _accumulate).
         self._shifts = max(1, int(MAX_LAG_S / dt) + 1)
-        self._history = np.zeros((self._shifts, n))  # recent commands, a ring indexed by tick
-        self._lag_stride = max(1, round(1.0 / (LAG_SAMPLE_HZ * dt)))
+        self._tail = np.zeros((0, n))  # the last commands of the previous chunk, for the lag's shifts
         self._lag_count = np.zeros(self._shifts)
         self._lag_sum = np.zeros((self._shifts, n))
         self._lag_sq = np.zeros((self._shifts, n))
+        # Rows wait here (a tuple append per tick): written to the log at least every FLUSH_S (of wall time and of
+        # ticks), and folded into the statistics, vectorised, a STATISTICS_CHUNK of rows at a time.
+        self._unwritten: list[Row] = []
+        self._unfolded: list[Row] = []
+        self._chunk = max(1, int(FLUSH_S / dt))
+        self._next_flush = time.monotonic() + FLUSH_S
 
     def record(
         self,
@@ -129,50 +137,97 @@ class Telemetry:
             self.commands.append(command)
             self.measured.append(measured)
             self.targets.append(target)
+        row = (t, lateness, command, measured, target)
         if self._file is not None:
-            cells = [repr(round(float(t), 6)), repr(float(lateness))]
-            for c, m in zip(command, measured, strict=True):
-                cells += [repr(float(c)), repr(float(m))]
-            self._file.write(",".join(cells) + "\n")
-            now = time.monotonic()
-            if now >= self._next_flush:
-                self._file.flush()
-                self._next_flush = now + FLUSH_S
+            self._unwritten.append(row)
+            if len(self._unwritten) >= self._chunk or time.monotonic() >= self._next_flush:
+                self._flush()
         if t >= self._start:
-            self._accumulate(command, measured, target)
+            self._unfolded.append(row)
+            if len(self._unfolded) >= STATISTICS_CHUNK:
+                self._fold()
 
-    def _accumulate(
-        self, command: Sequence[float], measured: Sequence[float], target: Sequence[float] | None
-    ) -> None:
-        k = self._count
-        self._count = k + 1
-        for j, (c, m) in enumerate(zip(command, measured, strict=True)):
-            e = m - c
-            self._err_sum[j] += e
-            self._err_sq[j] += e * e
-            if abs(e) > self._err_max[j]:
-                self._err_max[j] = abs(e)
-            if c < self._cmd_min[j]:
-                self._cmd_min[j] = c
-            if c > self._cmd_max[j]:
-                self._cmd_max[j] = c
-        if target is not None:
-            self._target_count += 1
-            for j, (g, m) in enumerate(zip(target, measured, strict=True)):
-                self._target_sq[j] += (m - g) ** 2
-        history = self._history
-        history[k % self._shifts] = command
-        if k % self._lag_stride == 0:
-            # measured[k] - command[k - s] for every shift s that has a command yet (s <= k).
-            shifts = min(k + 1, self._shifts)
-            rows = (k - np.arange(shifts)) % self._shifts
-            diff = np.asarray(measured, dtype=float)[None, :] - history[rows]
-            self._lag_count[:shifts] += 1
-            self._lag_sum[:shifts] += diff
-            self._lag_sq[:shifts] += diff * diff
+    def _flush(self) -> None:
+        """Write the unwritten rows to the log and flush it."""
+        rows, self._unwritten = self._unwritten, []
+        self._next_flush = time.monotonic() + FLUSH_S
+        if self._file is None or not rows:
+            return
+        lines = []
+        for t, late, cmd, meas, _ in rows:
+            cells = [repr(round(float(t), 6)), repr(float(late))]
+            for c, m in zip(cmd, meas, strict=True):
+                cells += [repr(float(c)), repr(float(m))]
+            lines.append(",".join(cells))
+        self._file.write("\n".join(lines) + "\n")
+        self._file.flush()
+
+    def _fold(self) -> None:
+        """Fold the unfolded rows into the running statistics."""
+        rows, self._unfolded = self._unfolded, []
+        if rows:
+            self._accumulate(rows)
+
+    def _accumulate(self, rows: list[Row]) -> None:
+        cmd = np.array([row[2] for row in rows], dtype=float)
+        meas = np.array([row[3] for row in rows], dtype=float)
+        err = meas - cmd
+        self._err_sq += np.sum(err * err, axis=0)
+        self._err_max = np.maximum(self._err_max, np.max(np.abs(err), axis=0))
+        self._cmd_min = np.minimum(self._cmd_min, np.min(cmd, axis=0))
+        self._cmd_max = np.maximum(self._cmd_max, np.max(cmd, axis=0))
+        with_target = [i for i, row in enumerate(rows) if row[4] is not None]
+        if with_target:
+            tgt = np.array([rows[i][4] for i in with_target], dtype=float)
+            self._target_sq += np.sum((meas[with_target] - tgt) ** 2, axis=0)
+            self._target_count += len(with_target)
+        self._accumulate_lag(cmd, meas)
+        self._count += len(rows)
+
+    def _accumulate_lag(self, cmd: np.ndarray, meas: np.ndarray) -> None:
+        """Add this chunk's sum and sum of squares of measured[k] - command[k - s], for every shift s.
+
+        With H the commands of the chunk after the last ``T`` of the previous one, the sums over the chunk's rows
+        i (where command[k - s] exists: i >= s - T) expand as sum(m) - sum(c) and sum(m^2) - 2 sum(m c) +
+        sum(c^2): running sums give the single terms, and one FFT cross-correlation per joint gives sum(m c) for
+        every shift at once, so a tick costs O(log n), not O(shifts).
+        """
+        m, shifts = len(cmd), self._shifts
+        history = np.concatenate([self._tail, cmd])
+        tail = self._tail.shape[0]
+        s = np.arange(shifts)
+        first = np.maximum(s - tail, 0)  # first chunk row with a command s ticks before it
+        count = np.maximum(m - first, 0)
+        ok = count > 0
+        first = np.minimum(first, m)
+
+        def suffix(values: np.ndarray) -> np.ndarray:  # sum over rows first..m-1, per shift and joint
+            cumulative = np.concatenate([np.zeros((1, values.shape[1])), np.cumsum(values, axis=0)])
+            result: np.ndarray = cumulative[m] - cumulative[first]
+            return result
+
+        def window(values: np.ndarray) -> np.ndarray:  # sum of history rows tail+first-s .. tail+m-1-s
+            cumulative = np.concatenate([np.zeros((1, values.shape[1])), np.cumsum(values, axis=0)])
+            lo = np.clip(tail + first - s, 0, len(values))
+            hi = np.clip(tail + m - s, 0, len(values))
+            result: np.ndarray = cumulative[hi] - cumulative[lo]
+            return result
+
+        size = 1 << int(np.ceil(np.log2(len(history) + m)))
+        spectrum = np.fft.rfft(history, size, axis=0) * np.conj(np.fft.rfft(meas, size, axis=0))
+        correlation = np.fft.irfft(spectrum, size, axis=0)  # [d] = sum_i meas[i] history[i + d], d mod size
+        cross = correlation[(tail - s) % size]
+        cross[~ok] = 0.0
+        self._lag_count += count
+        self._lag_sum += np.where(ok[:, None], suffix(meas) - window(history), 0.0)
+        self._lag_sq += np.where(
+            ok[:, None], suffix(meas * meas) - 2.0 * cross + window(history * history), 0.0
+        )
+        self._tail = history[-(shifts - 1) :] if shifts > 1 else history[:0]
 
     def write(self) -> None:
-        """Flush and close the log (if there is one); the rows are already on their way to it."""
+        """Write what is pending, then flush and close the log (if there is one)."""
+        self._flush()
         if self._file is None:
             return
         try:
@@ -193,16 +248,19 @@ class Telemetry:
             dt: Ignored (the tick of :meth:`begin` is used); kept for callers of the earlier interface.
             start: Ignored likewise.
         """
+        self._fold()
         if self._count == 0:
             return []
         n = self._count
         out = []
         for j, name in enumerate(self.joint_names):
-            rms = math.sqrt(self._err_sq[j] / n)
-            vs_target = math.sqrt(self._target_sq[j] / self._target_count) if self._target_count else None
-            moved = self._cmd_max[j] - self._cmd_min[j] >= 1e-3
+            rms = math.sqrt(float(self._err_sq[j]) / n)
+            vs_target = (
+                math.sqrt(float(self._target_sq[j]) / self._target_count) if self._target_count else None
+            )
+            moved = float(self._cmd_max[j] - self._cmd_min[j]) >= 1e-3
             lag = self._lag(j) if moved and n >= 4 else 0.0
-            out.append(JointTracking(name, rms, self._err_max[j], lag, vs_target))
+            out.append(JointTracking(name, rms, float(self._err_max[j]), lag, vs_target))
         return out
 
     def _lag(self, joint: int) -> float:

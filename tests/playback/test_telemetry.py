@@ -32,11 +32,14 @@ def _peak_bytes(ticks: int, path) -> int:
     return peak
 
 
-def test_memory_does_not_grow_with_the_length_of_a_run(tmp_path):
-    short = _peak_bytes(500, tmp_path / "short.csv")
-    long = _peak_bytes(5_000, tmp_path / "long.csv")
-    assert long < short + 64 * 1024, (short, long)  # 10x the ticks, the same memory (file buffers aside)
-    assert len((tmp_path / "long.csv").read_text().splitlines()) == 5_001
+def test_memory_does_not_grow_with_the_length_of_a_run(tmp_path, monkeypatch):
+    from player.playback import telemetry
+
+    monkeypatch.setattr(telemetry, "STATISTICS_CHUNK", 256)  # both runs fold their statistics many times
+    short = _peak_bytes(1_000, tmp_path / "short.csv")
+    long = _peak_bytes(8_000, tmp_path / "long.csv")
+    assert long < 1.2 * short + 16 * 1024, (short, long)  # 8x the ticks, the same memory
+    assert len((tmp_path / "long.csv").read_text().splitlines()) == 8_001
 
 
 def test_running_statistics_match_the_whole_arrays():
