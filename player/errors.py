@@ -9,6 +9,16 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
+#: The most characters of a value a message quotes.
+EXCERPT_CHARS = 80
+
+
+def excerpt(text: str, limit: int = EXCERPT_CHARS) -> str:
+    """``text`` cut to about ``limit`` characters, saying how much was left out (a message quotes, never dumps)."""
+    if len(text) <= limit:
+        return text
+    return f"{text[: limit - 20]}... ({len(text):,} characters)"
+
 
 class PlayerError(Exception):
     """Base class of every error raised by the player."""
@@ -77,7 +87,9 @@ class UnknownNameError(InputError):
         self.name = name
         self.valid = tuple(valid)
         super().__init__(
-            f"unknown {kind} {name!r}; expected one of: {', '.join(self.valid)}", source=source, field=field
+            f"unknown {kind} {excerpt(repr(name))}; expected one of: {excerpt(', '.join(self.valid), 400)}",
+            source=source,
+            field=field,
         )
 
 

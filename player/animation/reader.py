@@ -25,6 +25,10 @@ from player.interpolation.orientation_curve import ORIENTATION_METHODS, Orientat
 __all__ = ["SHAPE_RULES", "load_animation", "parse_animation"]
 
 _TOP_FIELDS = ("version", "units", "tracks", "poses")
+#: The most joint and pose tracks a file may hold: far more than any robot has joints or tools, and a bound on
+#: the work a hostile file can ask for before it is refused.
+MAX_TRACKS = 1024
+MAX_POSE_TRACKS = 64
 _TRACK_FIELDS = ("interpolation", "tangents", "tension", "continuity", "bias", "keys")
 _POSE_FIELDS = ("orientation", "tangents", "tension", "continuity", "bias", "keys")
 _TANGENT_FIELDS = ("tangent", "tangent_in", "tangent_out")
@@ -80,6 +84,9 @@ def _parse_document(doc: Any, source: str) -> Animation:
     units = r.choice(top.get("units", "deg"), "units", UNITS, "unit")
     tracks_doc = r.mapping(_or_empty(top, "tracks"), "tracks")
     poses_doc = r.mapping(_or_empty(top, "poses"), "poses")
+    for field, found, most in (("tracks", tracks_doc, MAX_TRACKS), ("poses", poses_doc, MAX_POSE_TRACKS)):
+        if len(found) > most:
+            raise r.fail(field, f"{len(found):,} tracks; expected at most {most:,} (one per joint or site)")
     tracks = [_parse_track(r, name, spec, UNITS[units]) for name, spec in tracks_doc.items()]
     poses = [_parse_pose(r, site, spec) for site, spec in poses_doc.items()]
     if not tracks and not poses:

@@ -15,7 +15,7 @@ from typing import Any
 
 import yaml
 
-from player.errors import InputError, UnknownNameError
+from player.errors import InputError, UnknownNameError, excerpt
 
 
 class FieldReader:
@@ -61,7 +61,10 @@ class FieldReader:
         """Return ``value`` as a finite float."""
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.fail(field, f"expected a number, found {_kind(value)}")
-        number = float(value)
+        try:
+            number = float(value)
+        except OverflowError:
+            raise self.fail(field, f"expected a number below 1.8e308 in size, found {_kind(value)}") from None
         if not math.isfinite(number):
             raise self.fail(field, f"expected a finite number, found {value!r}")
         if positive and number <= 0:
@@ -77,7 +80,8 @@ class FieldReader:
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.fail(field, f"expected an integer, found {_kind(value)}")
         if (lower is not None and value < lower) or (upper is not None and value > upper):
-            raise self.fail(field, f"expected an integer in [{lower}, {upper}], found {value}")
+            shown = value if value.bit_length() <= 64 else _kind(value)
+            raise self.fail(field, f"expected an integer in [{lower}, {upper}], found {shown}")
         return int(value)
 
     def string(self, value: Any, field: str | None) -> str:
@@ -164,7 +168,15 @@ def parse_yaml_node(
     loader = _Loader(text)
     try:
         node = loader.get_single_node()
+        if node is not None and "&" in text:  # no anchor, no alias: nothing can expand
+            _check_expansion(node, source, error_type)
         return node, (None if node is None else loader.construct_document(node))
+    except ValueError as exc:  # int() of a number with more digits than Python converts (4300)
+        raise error_type(
+            f"a value YAML cannot turn into a number: {excerpt(str(exc))}", source=source
+        ) from None
+    except RecursionError:
+        raise error_type("nested too deeply to read", source=source) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else None
@@ -174,6 +186,57 @@ def parse_yaml_node(
         raise error_type(f"YAML error: {exc}".replace("\n", " "), source=source) from None
     finally:
         loader.dispose()
+
+
+#: The most values a document may hold once its aliases (``*name``) are expanded, and the most expansion may add
+#: over the values written: a few kilobytes of anchors and aliases can stand for billions of values ("billion
+#: laughs"), and every reader after the parser walks the expanded document.
+MAX_EXPANDED_VALUES = 2_000_000
+MAX_ALIAS_GROWTH = 10
+
+
+def _check_expansion(root: yaml.Node, source: str, error_type: type[InputError]) -> None:
+    """Refuse a document whose aliases expand it far beyond what was written, or that refers to itself."""
+    sizes: dict[int, int] = {}
+    written = 0
+    stack: list[tuple[yaml.Node, bool]] = [(root, False)]
+    open_nodes: set[int] = set()
+    while stack:
+        node, children_done = stack.pop()
+        key = id(node)
+        if children_done:
+            open_nodes.discard(key)
+            size = 1 + sum(sizes[id(child)] for child in _children(node))
+            sizes[key] = size
+            if size > MAX_EXPANDED_VALUES:
+                break
+            continue
+        if key in sizes:
+            continue
+        if key in open_nodes:
+            raise error_type(
+                "an alias refers to a value that contains it (a recursive document)", source=source
+            )
+        written += 1
+        open_nodes.add(key)
+        stack.append((node, True))
+        stack.extend((child, False) for child in _children(node) if id(child) not in sizes)
+    expanded = sizes.get(id(root), MAX_EXPANDED_VALUES + 1)
+    if expanded > MAX_EXPANDED_VALUES or expanded > MAX_ALIAS_GROWTH * written + 10_000:
+        shown = f"more than {MAX_EXPANDED_VALUES:,}" if expanded > MAX_EXPANDED_VALUES else f"{expanded:,}"
+        raise error_type(
+            f"its aliases expand {written:,} written values to {shown}; expected at most "
+            f"{MAX_ALIAS_GROWTH}x what is written (write the values out, or use fewer aliases)",
+            source=source,
+        )
+
+
+def _children(node: yaml.Node) -> list[yaml.Node]:
+    if isinstance(node, yaml.MappingNode):
+        return [part for pair in node.value for part in pair]
+    if isinstance(node, yaml.SequenceNode):
+        return list(node.value)
+    return []
 
 
 def _join(field: str | None, key: str) -> str:
@@ -186,7 +249,9 @@ def _kind(value: Any) -> str:
     if isinstance(value, bool):
         return f"a boolean ({value})"
     if isinstance(value, str):
-        return f"a string ({value!r})"
+        return f"a string ({excerpt(repr(value))})"
+    if isinstance(value, int) and value.bit_length() > 64:
+        return f"an integer of about {int(value.bit_length() * 0.30103) + 1:,} digits"
     if isinstance(value, int | float):
         return f"a number ({value!r})"
     if isinstance(value, list):
