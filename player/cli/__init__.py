@@ -143,10 +143,34 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks instead of one-line errors")
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
-    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
         importlib.import_module(f"player.cli.{name}").register(subparsers)
     return parser
+
+
+def _subparser(parser: argparse.ArgumentParser, command: str) -> argparse.ArgumentParser:
+    for action in parser._subparsers._group_actions if parser._subparsers else ():
+        if isinstance(action, argparse._SubParsersAction) and command in action.choices:
+            chosen: argparse.ArgumentParser = action.choices[command]
+            return chosen
+    return parser
+
+
+#: The longest message the command line prints (a hostile file must not flood the terminal).
+MAX_MESSAGE_CHARS = 2000
+
+
+def printable(text: str) -> str:
+    """``text`` made safe for a terminal, on one line.
+
+    Control characters (newlines, escape sequences) are shown escaped, and the text is cut to
+    :data:`MAX_MESSAGE_CHARS`: names come from files, and files can hold anything.
+    """
+    safe = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+    if len(safe) > MAX_MESSAGE_CHARS:
+        safe = f"{safe[: MAX_MESSAGE_CHARS - 40]}... ({len(safe):,} characters in all)"
+    return safe
 
 
 def _version() -> str:
@@ -161,7 +185,11 @@ def _version() -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit code."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # an argument the command does not take: say so in the command's own words
+        (_subparser(parser, args.command) if args.command else parser).error(
+            f"unrecognized arguments: {printable(' '.join(extra))}"
+        )
     if args.command is None:
         parser.print_help()
         return 2
@@ -174,7 +202,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         except PlayerError as exc:
             if debug:
                 raise
-            print(f"player {args.command}: error: {as_flags(exc)}", file=sys.stderr)
+            print(f"player {args.command}: error: {printable(str(as_flags(exc)))}", file=sys.stderr)
             return exc.exit_code
         except KeyboardInterrupt:
             print(f"player {args.command}: interrupted", file=sys.stderr)
@@ -184,7 +212,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None):  # type: ignore[no-untyped-def]
-    print(f"warning: {message}", file=sys.stderr)
+    print(f"warning: {printable(str(message))}", file=sys.stderr)
 
 
 def entry_point() -> None:

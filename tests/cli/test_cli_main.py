@@ -43,3 +43,21 @@ def test_every_parameter_maps_to_a_flag_that_exists():
     renamed = as_flags(OptionError("expected a positive time scale, found 0", field="speed"))
     assert str(renamed) == "--speed: expected a positive time scale, found 0"
     assert isinstance(renamed, ValueError)
+
+
+def test_names_from_files_cannot_break_the_line_or_drive_the_terminal(capsys, tmp_path):
+    anim = tmp_path / "evil.yaml"
+    anim.write_text('version: 1\ntracks:\n  "\\e[2J\\e[31mbase\\nsecond line": {keys: [[0, 0], [1, 10]]}\n')
+    assert main(["check", str(anim)]) == 2
+    err = capsys.readouterr().err
+    assert "\x1b" not in err and len(err.strip().splitlines()) == 1
+    assert "\\x1b[2J" in err  # shown, escaped
+
+
+def test_an_extra_argument_points_to_the_commands_own_help(capsys):
+    wave = str(configs_dir() / "animations" / "wave.yaml")
+    with pytest.raises(SystemExit) as info:
+        main(["check", wave, "surplus"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "unrecognized arguments: surplus" in err and "player check --help" in err
