@@ -89,6 +89,45 @@ def check_writable(path: str, option: str) -> None:
         raise InputError("is a folder; expected a file name", source=path, field=option)
 
 
+def check_output(
+    path: str | None,
+    option: str,
+    reads: Sequence[str | os.PathLike[str] | None] = (),
+    force: bool | None = None,
+) -> None:
+    """Fail before anything moves when an output could not be written or would destroy something.
+
+    Args:
+        path: The output file (None: no output, nothing to check).
+        option: Its flag, for the message.
+        reads: Files this command reads: an output may never replace one of them.
+        force: None when the output may replace an earlier one (a log); False when an existing file is data the
+            user keeps (a take) and is refused; True when the user said ``--force``.
+
+    Raises:
+        InputError: Naming the flag and what is wrong.
+    """
+    if path is None:
+        return
+    check_writable(path, option)
+    for read in reads:
+        if read is not None and _same_file(path, read):
+            raise InputError(
+                f"is a file this command reads ({read}); choose another file", source=path, field=option
+            )
+    if force is False and Path(path).exists():
+        raise InputError(
+            "exists; choose another file, or pass --force to replace it", source=path, field=option
+        )
+
+
+def _same_file(a: str | os.PathLike[str], b: str | os.PathLike[str]) -> bool:
+    try:
+        return Path(a).resolve() == Path(b).resolve() or (Path(a).exists() and Path(a).samefile(b))
+    except OSError:
+        return False
+
+
 class _Parser(argparse.ArgumentParser):
     """An argument parser whose usage errors are one line, like every other bad-input error (exit 2).
 

@@ -12,7 +12,7 @@ import time
 import warnings
 from pathlib import Path
 
-from player.cli import check_writable, ik_progress
+from player.cli import check_output, ik_progress
 from player.errors import InputError, LimitViolationError, PlayerWarning
 from player.playback.loop import PlaybackSummary
 from player.playback.options import END_POSES, PlaybackOptions
@@ -276,8 +276,8 @@ def run_playback(args: argparse.Namespace, the_plan: Plan, animation_path: str) 
         ) from None
     if args.rt_priority is not None and not 1 <= args.rt_priority <= 99:  # with --fast too: bad input is bad
         raise InputError(f"expected a priority from 1 to 99, found {args.rt_priority}", field="--rt-priority")
-    if args.log is not None:
-        check_writable(args.log, "--log")
+    robot = the_plan.robot
+    check_output(args.log, "--log", reads=[animation_path, robot.source, robot.model_path])
     for moving in the_plan.moving_at_end:
         warnings.warn(f"{animation_path}: {moving.describe()}", PlayerWarning, stacklevel=2)
     backend_name = getattr(args, "backend", "sim")
@@ -287,6 +287,12 @@ def run_playback(args: argparse.Namespace, the_plan: Plan, animation_path: str) 
         )
     if args.view and backend_name != "sim":
         raise InputError("--view shows the simulated arm only", field="--view")
+    for flag in ("port", "baud"):
+        if backend_name == "sim" and getattr(args, flag, None) is not None:
+            raise InputError(
+                f"--{flag} is for --backend dynamixel; the simulated arm has no serial port",
+                field=f"--{flag}",
+            )
     port, baud = (
         (None, None) if backend_name == "sim" else (getattr(args, "port", None), getattr(args, "baud", None))
     )
@@ -294,7 +300,10 @@ def run_playback(args: argparse.Namespace, the_plan: Plan, animation_path: str) 
     if backend_name == "sim":
         options["view"] = args.view
     clock = FakeClock() if args.fast else MonotonicClock()
-    telemetry = Telemetry(the_plan.robot.joint_names, args.log)
+    try:
+        telemetry = Telemetry(the_plan.robot.joint_names, args.log)  # opened now: before anything moves
+    except InputError as exc:
+        raise exc.with_field("--log") from None
     status = StatusLine(the_plan.motion.duration, enabled=not args.quiet and not args.fast)
     stop = threading.Event()
     with open_backend(the_plan.robot, backend_name, port, baud, **options) as backend:

@@ -68,6 +68,11 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument("--out", metavar="TAKE.yaml", required=True, help="the animation to write")
     parser.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an existing TAKE.yaml (and its raw take): a take is data",
+    )
+    parser.add_argument(
         "--joints", metavar="a,b,...", help="comma-separated joints to teach (default: all); others hold"
     )
     parser.add_argument("--continuous", action="store_true", help="record a continuous take instead of keys")
@@ -119,9 +124,9 @@ def run(args: argparse.Namespace) -> int:
 
 def _teach(args: argparse.Namespace) -> int:
     from player.backends.registry import create_backend
-    from player.cli import check_writable
+    from player.cli import check_output
     from player.robot import load_robot
-    from player.teach.session import BUS_LOST_S, TeachSession, TeachStatus
+    from player.teach.session import BUS_LOST_S, TeachSession, TeachStatus, raw_path_for
 
     if args.continuous and args.spacing is not None:
         raise InputError("--spacing is for keyframe capture; drop it or --continuous", field="--spacing")
@@ -131,8 +136,10 @@ def _teach(args: argparse.Namespace) -> int:
             "teach reads keys from a terminal and stdin is not one; give --duration S to run headless",
             field="stdin",
         )
-    check_writable(args.out, "--out")  # before any torque goes off
     robot = load_robot(args.robot)
+    # Before any torque goes off: the take can be written, replaces nothing read, and no earlier take unasked.
+    for out in (args.out, str(raw_path_for(args.out)) if args.continuous else None):
+        check_output(out, "--out", reads=[robot.source, robot.model_path], force=args.force)
     joints = [name.strip() for name in args.joints.split(",") if name.strip()] if args.joints else None
     options: dict[str, Any] = {"dt": 1.0 / args.rate} if args.rate > 0 else {}
     if args.backend == "dynamixel":
@@ -158,6 +165,7 @@ def _teach(args: argparse.Namespace) -> int:
             compliant=args.compliant,
             on_status=on_status,
         )
+        session.check_ready(headless=headless)  # every option checked before a word is printed
         how = "compliant" if args.compliant else "torque off"
         print(f"teach ({mode}): {how} on {', '.join(session.joints)}; move the arm by hand")
         if headless:

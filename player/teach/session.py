@@ -206,6 +206,17 @@ class TeachSession:
         """Ask the session to finish at the next tick (safe from a signal handler or another thread)."""
         self._stop_reason = "stop requested"
 
+    def check_ready(self, headless: bool) -> None:
+        """Raise now what :meth:`run` would refuse: a headless take needs a duration, and keys a spacing.
+
+        Raises:
+            OptionError: Naming the parameter that is missing.
+        """
+        if headless and self.duration_s is None:
+            raise OptionError("without a keyboard, give a duration so the take can end", field="duration_s")
+        if headless and self.mode == "keyframes" and self.spacing_s is None:
+            raise OptionError("keyframe capture without a keyboard needs a key spacing", field="spacing_s")
+
     def run(self, poll_key: KeyPoll | None = None) -> TeachResult:
         """Release the taught joints, capture until told to stop, and write the take.
 
@@ -216,10 +227,7 @@ class TeachSession:
             InputError: When a journal of an unfinished take is in the way, or headless without a duration.
             NotSupportedError: When the backend cannot release the joints.
         """
-        if poll_key is None and self.duration_s is None:
-            raise OptionError("without a keyboard, give a duration so the take can end", field="duration_s")
-        if poll_key is None and self.mode == "keyframes" and self.spacing_s is None:
-            raise OptionError("keyframe capture without a keyboard needs a key spacing", field="spacing_s")
+        self.check_ready(headless=poll_key is None)
         journal = TakeJournal(
             journal_path_for(self.out_path),
             robot=self.robot.name,
