@@ -114,6 +114,8 @@ class Playback:
             if step is None:
                 break
             measured = backend.read().positions
+            # A stall skips animation time: the target jumps, and a limited setpoint then says why.
+            safety.cause = f"after {tick.missed} missed tick(s): the host fell behind" if tick.missed else ""
             command = safety.apply(step.target)
             backend.send(command)
             telemetry.record(step.t, tick.lateness, command, measured, step.animation_target)

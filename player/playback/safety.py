@@ -188,6 +188,8 @@ class SafetyFilter:
         self.velocities = [0.0] * len(self.joints)
         self.clamp_counts = [0] * len(self.joints)
         self._previous_goal = list(self.positions)
+        #: Why targets may jump this tick, for the warning (the loop sets it after missed ticks); empty otherwise.
+        self.cause = ""
 
     def reset(self, positions: Sequence[float], velocities: Sequence[float] | None = None) -> None:
         """Restart from a known state (e.g. after a ramp computed elsewhere)."""
@@ -276,8 +278,9 @@ class SafetyFilter:
         self.clamp_counts[j] += 1
         if self.clamp_counts[j] == 1:
             name = self.joints[j].name
+            cause = f" {self.cause}" if self.cause else ""
             warnings.warn(
-                f"{name}: setpoint limited by the safety filter (target {math.degrees(target):.2f} deg, "
+                f"{name}: setpoint limited by the safety filter{cause} (target {math.degrees(target):.2f} deg, "
                 f"sent {math.degrees(command):.2f} deg); further limits on {name} are counted, not shown",
                 PlayerWarning,
                 stacklevel=3,

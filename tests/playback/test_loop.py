@@ -377,3 +377,23 @@ def test_per_joint_leads_sample_each_joint_at_its_own_time(robot3):
         assert q[0] == tracks[0].curve.position(t + 0.05)
         assert q[2] == tracks[1].curve.position(t + 0.2)
         assert q[1] == other.positions(t + 0.1)[0]
+
+
+def test_a_limit_after_missed_ticks_says_the_host_fell_behind(robot3):
+    """A stall skips animation time; the jump the filter then limits is explained, not just reported."""
+
+    class StallingClock(FakeClock):
+        def sleep_until(self, deadline):
+            super().sleep_until(deadline)
+            if 0.6 < self.now() < 0.62:
+                self.advance(0.2)  # the host was descheduled for 20 ticks
+
+    motion = SineMotion(robot3.joint_names, duration=2.0)
+    opts = PlaybackOptions()
+    backend = LagServo(robot3, opts.dt, motion.positions(0.0))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        Playback(motion, robot3, backend, FakeClock(), opts, Telemetry(robot3.joint_names)).run()
+    assert not caught  # smooth on an idle host: nothing to limit
+    with pytest.warns(UserWarning, match="after 2[0-9] missed tick"):
+        Playback(motion, robot3, backend, StallingClock(), opts, Telemetry(robot3.joint_names)).run()

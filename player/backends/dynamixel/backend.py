@@ -280,8 +280,9 @@ class DynamixelBackend(Backend):
             if goal != present:
                 returning[plan.servo_id] = goal
                 warnings.warn(
-                    f"dynamixel: joint {plan.joint} is at {self._maps[i].rad(present):.3f} rad, outside its limits; "
-                    f"bringing it back to {self._maps[i].rad(goal):.3f} rad slowly before playing",
+                    f"dynamixel: joint {plan.joint} is at {math.degrees(self._maps[i].rad(present)):.1f} deg, outside "
+                    f"its limits; bringing it back to {math.degrees(self._maps[i].rad(goal)):.1f} deg slowly before "
+                    "playing",
                     PlayerWarning,
                     stacklevel=4,
                 )
