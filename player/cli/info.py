@@ -10,9 +10,11 @@ from player.animation import Animation, JointTrack, PoseTrack, load_animation
 from player.cli import common_options
 
 EPILOG = """\
-Peak velocity and acceleration are those of the interpolated curve (what playback sends), in the file's units
-for joint tracks; range is the smallest and largest value reached. Step tracks jump (infinite speed) and linear
-tracks have kinks (infinite acceleration) at their keys; info says so instead of printing a number.
+Peak velocity and acceleration of a joint track are what `player check` measures: the track sampled at the
+control rate (--rate, default 100 Hz) exactly as playback sends it, differenced tick to tick, in the file's units.
+A corner in a curve (a step, a linear key, a key whose tangent_in and tangent_out differ) shows up as the
+acceleration it takes at that rate; info marks step and linear tracks. Range is the smallest and largest value
+reached.
 
 examples:
   player info configs/animations/demo.yaml
@@ -37,21 +39,31 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("animation", metavar="ANIM", help="animation file (YAML or JSON, format version 1)")
+    parser.add_argument(
+        "--rate",
+        type=float,
+        default=100.0,
+        metavar="HZ",
+        help="control rate the peaks are measured at (default: 100)",
+    )
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Print the summary."""
+    from player.playback.options import PlaybackOptions
+
+    PlaybackOptions(rate=args.rate).validate()
     animation = load_animation(args.animation)
-    print("\n".join(describe(animation)))
+    print("\n".join(describe(animation, args.rate)))
     return 0
 
 
-def describe(animation: Animation) -> list[str]:
+def describe(animation: Animation, rate: float = 100.0) -> list[str]:
     """The lines ``player info`` prints."""
     lines = [
         f"{animation.source}: format version 1, joint units {animation.units}, duration {animation.duration:.3f} s, "
-        f"{len(animation.tracks)} joint track(s), {len(animation.poses)} pose track(s)"
+        f"{len(animation.tracks)} joint track(s), {len(animation.poses)} pose track(s); peaks at {rate:g} Hz"
     ]
     u = animation.units
     if animation.tracks:
@@ -62,7 +74,11 @@ def describe(animation: Animation) -> list[str]:
                 f"range {u}", f"peak |v| {u}/s", f"peak |a| {u}/s^2",
             )
         )  # fmt: skip
-        lines += [_joint_row(track) for track in animation.tracks.values()]
+        from player.playback.options import PlaybackOptions
+        from player.playback.schedule import animation_times
+
+        ticks = np.asarray(animation_times(PlaybackOptions(rate=rate), animation.duration))
+        lines += [_joint_row(track, ticks, 1.0 / rate) for track in animation.tracks.values()]
     if animation.poses:
         lines.append("")
         lines.append(
@@ -88,21 +104,22 @@ def _dense_times(start: float, end: float) -> np.ndarray:
     return np.linspace(start, end, count)
 
 
-def _joint_row(track: JointTrack) -> str:
+def _joint_row(track: JointTrack, ticks: np.ndarray, dt: float) -> str:
     curve = track.curve
     values = curve(_dense_times(curve.start, curve.end))
     lo, hi = (
         min(float(values.min()), *curve.values.tolist()),
         max(float(values.max()), *curve.values.tolist()),
     )
+    # As `check` measures: the curve at every tick, differenced (velocity), and differenced again.
+    sampled = curve(ticks)
+    speed = np.diff(sampled) / dt
+    accel = np.diff(speed) / dt
+    velocity = f"{float(np.max(np.abs(speed), initial=0.0)):.2f}"
+    acceleration = f"{float(np.max(np.abs(accel), initial=0.0)):.2f}"
     moving = len(curve.keys) > 1 and curve.values.min() != curve.values.max()
-    if curve.interpolation == "step" and moving:
-        velocity, acceleration = "jumps", "jumps"
-    else:
-        velocity = f"{curve.peak_velocity:.2f}"
-        acceleration = (
-            "kinks" if curve.interpolation == "linear" and moving else f"{curve.peak_acceleration:.2f}"
-        )
+    if moving and curve.interpolation in ("step", "linear"):
+        acceleration += " (steps)" if curve.interpolation == "step" else " (kinks)"
     tangents = curve.tangents if curve.interpolation == "hermite" else "-"
     return _row(
         track.name, curve.interpolation, tangents, str(len(curve.keys)), f"{curve.start:.3f}", f"{curve.end:.3f}",

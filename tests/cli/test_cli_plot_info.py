@@ -46,7 +46,8 @@ def test_info_lists_tracks_modes_keys_duration_and_peaks_with_units(capsys):
     assert code == 0 and err == ""
     lines = out.splitlines()
     assert lines[0] == (
-        f"{path}: format version 1, joint units deg, duration 6.000 s, 6 joint track(s), 0 pose track(s)"
+        f"{path}: format version 1, joint units deg, duration 6.000 s, 6 joint track(s), 0 pose track(s); "
+        "peaks at 100 Hz"
     )
     header = next(line for line in lines if line.startswith("joint track"))
     for column in ("interpolation", "tangents", "keys", "range deg", "peak |v| deg/s", "peak |a| deg/s^2"):
@@ -55,8 +56,14 @@ def test_info_lists_tracks_modes_keys_duration_and_peaks_with_units(capsys):
     for name, track in animation.tracks.items():
         row = next(line for line in lines if line.startswith(name + " ")).split()
         assert row[1:4] == ["hermite", track.curve.tangents, str(len(track.curve.keys))]
-        assert float(row[-2]) == pytest.approx(track.curve.peak_velocity, abs=0.005)
-        assert float(row[-1]) == pytest.approx(track.curve.peak_acceleration, abs=0.005)
+        # What `check` measures: the curve at each 100 Hz tick, differenced once and twice.
+        ticks = track.curve(np.linspace(0.0, 6.0, 601))
+        speed = np.diff(ticks) * 100.0
+        assert float(row[-2]) == pytest.approx(np.abs(speed).max(), abs=0.005)
+        assert float(row[-1]) == pytest.approx(np.abs(np.diff(speed) * 100.0).max(), abs=0.005)
+        # Smooth tracks: the sampled peaks approach the curve's own (a corner is where they part).
+        if track.curve.tangents != "kochanek-bartels":
+            assert float(row[-2]) == pytest.approx(track.curve.peak_velocity, rel=0.02)
         dense = track.curve(np.linspace(0, 6, 6001))
         assert row[6:9] == [f"{dense.min():.2f}", "..", f"{dense.max():.2f}"]
 
@@ -67,12 +74,23 @@ def test_info_says_step_jumps_and_linear_kinks_and_summarises_poses(capsys, pose
     lines = out.splitlines()
     base = next(line for line in lines if line.startswith("base "))
     shoulder = next(line for line in lines if line.startswith("shoulder "))
-    assert base.split()[-2:] == ["jumps", "jumps"]
-    assert shoulder.split()[-2:] == ["10.00", "kinks"]
+    assert base.split()[-1] == "(steps)" and float(base.split()[-3]) >= 1000  # a step: one tick's jump
+    assert shoulder.split()[-3] == "10.00" and shoulder.split()[-1] == "(kinks)"
     header = next(line for line in lines if line.startswith("pose track"))
     assert "peak |v| m/s" in header and "peak |w| deg/s" in header
     tool = next(line for line in lines if line.startswith("tool ")).split()
     assert tool[1:4] == ["squad", "monotone", "3"]
+
+
+def test_info_finds_the_corner_check_finds_where_tangent_in_and_out_differ(capsys, tmp_path):
+    anim = tmp_path / "corner.yaml"
+    anim.write_text(
+        "version: 1\ntracks:\n  base:\n    keys:\n      - [0, 0]\n"
+        "      - {t: 1, value: 30, tangent_in: 60, tangent_out: 0}\n      - [2, 30]\n"
+    )
+    code, out, _ = run(capsys, "info", str(anim))
+    row = next(line for line in out.splitlines() if line.startswith("base ")).split()
+    assert float(row[-1]) == pytest.approx(6000.0, rel=0.05)  # 60 deg/s lost in one 10 ms tick
 
 
 @pytest.mark.parametrize("extra", [[], ["--compare-rotations"]], ids=["tracks", "compare-rotations"])
