@@ -19,7 +19,6 @@ from player.cli import common_options
 from player.errors import InputError
 
 #: Most rows `player sample` writes (about 11 days at 100 Hz): more is a typo in a key time or in --rate.
-MAX_ROWS = 100_000_000
 _CHUNK = 65_536
 
 EPILOG = """\
@@ -160,15 +159,12 @@ def row_count(animation: Animation, rate: float) -> int:
     """Number of CSV rows, ``round(duration * rate) + 1``.
 
     Raises:
-        InputError: When that is more than :data:`MAX_ROWS` (a typo in a key time or in ``--rate``).
+        AnimationError: When that is more than ``check`` and ``play`` sample (the same bound, naming the key).
     """
-    product = animation.duration * rate
-    if not product < MAX_ROWS:
-        raise InputError(
-            f"{animation.duration:g} s at {rate:g} Hz would be more than {MAX_ROWS:.0e} rows; lower the rate",
-            field="--rate",
-        )
-    return round(product) + 1
+    from player.playback.schedule import check_length
+
+    check_length(animation, rate)
+    return round(animation.duration * rate) + 1
 
 
 def rows(animation: Animation, rate: float) -> Iterator[list[float]]:

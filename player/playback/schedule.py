@@ -14,7 +14,8 @@ import math
 from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
-from player.errors import OptionError
+from player.animation import Animation
+from player.errors import AnimationError, OptionError
 from player.playback.motion import Motion, RobotFrame
 from player.playback.options import MAX_TICKS, PlaybackOptions
 from player.playback.safety import SafetyFilter, ramp, stop_ramp
@@ -59,6 +60,33 @@ def command_sampler(motion: Motion, robot: Robot, hold: Sequence[float], options
         names = robot.joint_names
         frame = compensated(frame, GravityFeedforward(robot), [names.index(n) for n in motion.joint_names])
     return frame
+
+
+def check_length(animation: Animation, rate: float) -> None:
+    """Refuse an animation too long to sample at ``rate`` (more than MAX_TICKS samples), naming its last key.
+
+    A key time typed with a few zeros too many (``t: 100000000``) is the usual cause; the message says which key.
+
+    Raises:
+        AnimationError: Naming the file and the key that ends the animation.
+    """
+    samples = animation.duration * rate
+    if samples <= MAX_TICKS:
+        return
+    ends = [
+        (track.end, f"tracks.{name}.keys[{len(track.curve.keys) - 1}].t")
+        for name, track in animation.tracks.items()
+    ]
+    ends += [
+        (pose.end, f"poses.{site}.keys[{len(pose.times) - 1}].t") for site, pose in animation.poses.items()
+    ]
+    end, field = max(ends)
+    raise AnimationError(
+        f"the last key, at {end:g} s, makes the animation {samples:.3g} samples long at {rate:g} Hz; expected at "
+        f"most {MAX_TICKS:,} (is the key time a typo?)",
+        source=animation.source,
+        field=field,
+    )
 
 
 def loop_times(options: PlaybackOptions, duration: float) -> list[float]:

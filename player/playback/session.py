@@ -25,7 +25,7 @@ from player.playback.loop import Playback, PlaybackSummary
 from player.playback.motion import Motion, build_motion
 from player.playback.options import PlaybackOptions
 from player.playback.safety import MovingEnd, Violation, moving_at_end, preflight
-from player.playback.schedule import animation_times, command_sampler
+from player.playback.schedule import animation_times, check_length, command_sampler
 from player.playback.telemetry import Telemetry
 from player.robot import Robot
 
@@ -127,6 +127,7 @@ def plan(
     """
     options = PlaybackOptions() if options is None else options
     options.validate()
+    check_length(animation, options.rate / options.speed)  # a typo in a key time, named as such
     # A bad start or a run too long fails before any IK. One loop and its seam with the next are every step a
     # run sends, however many loops it plays (forever included).
     times = animation_times(options, animation.duration, loops=2 if options.loops > 1 else 1)

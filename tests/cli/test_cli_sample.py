@@ -195,7 +195,7 @@ def test_absurd_row_counts_are_refused_before_writing(capsys, tmp_path):
     path = tmp_path / "long.yaml"
     path.write_text("version: 1\ntracks: {a: {keys: [[0, 0], [1.0e+9, 5]]}}\n")
     code, out, err = run_sample(capsys, str(path))
-    assert code == 2 and out == "" and err.count("\n") == 1 and "would be more than" in err
+    assert code == 2 and out == "" and err.count("\n") == 1 and "tracks.a.keys[1].t" in err and "expected at most" in err
 
 
 def test_joints_writes_radians_of_the_joint_tracks_in_robot_order(capsys):

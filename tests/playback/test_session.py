@@ -143,3 +143,16 @@ def test_the_refusal_repeats_the_options_that_caused_it(capsys, tmp_path):
     hint = re.search(r"Run `(player check [^`]*)`", err).group(1)
     assert "--speed 8" in hint and "--rate 200" in hint
     assert main(hint.split()[1:]) == 1  # the hinted command finds what play refused
+
+
+def test_a_typo_in_a_key_time_is_named_in_check_play_and_sample_alike(tmp_path, capsys):
+    from player.cli import main
+
+    anim = tmp_path / "typo.yaml"
+    anim.write_text("version: 1\ntracks:\n  base: {keys: [[0, 0], [1, 10], [100000000, 20]]}\n")
+    errors = []
+    for command in (["check"], ["play", "--fast"], ["sample"]):
+        assert main([*command, str(anim)]) == 2
+        errors.append(capsys.readouterr().err.split("error: ", 1)[1])
+    assert all("tracks.base.keys[2].t" in e and "typo" in e and "--rate" not in e for e in errors)
+    assert len({e for e in errors}) == 1  # the same words from every command
