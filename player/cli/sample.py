@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import io
 import math
 import sys
 from collections.abc import Callable, Iterator
@@ -83,12 +82,13 @@ def run(args: argparse.Namespace) -> int:
     if args.out is None:
         write(sys.stdout)
         return 0
-    buffer = io.StringIO()
-    write(buffer)
+    from player.files import atomic_write
+
     try:
-        Path(args.out).write_text(buffer.getvalue(), encoding="utf-8")
+        with atomic_write(args.out) as handle:  # streamed: memory stays bounded however long the CSV
+            write(handle)
     except OSError as exc:
-        raise InputError(f"cannot write: {exc}", source=args.out) from None
+        raise InputError(f"cannot write: {exc.strerror or exc}", source=args.out) from None
     return 0
 
 

@@ -195,7 +195,13 @@ def test_absurd_row_counts_are_refused_before_writing(capsys, tmp_path):
     path = tmp_path / "long.yaml"
     path.write_text("version: 1\ntracks: {a: {keys: [[0, 0], [1.0e+9, 5]]}}\n")
     code, out, err = run_sample(capsys, str(path))
-    assert code == 2 and out == "" and err.count("\n") == 1 and "tracks.a.keys[1].t" in err and "expected at most" in err
+    assert (
+        code == 2
+        and out == ""
+        and err.count("\n") == 1
+        and "tracks.a.keys[1].t" in err
+        and "expected at most" in err
+    )
 
 
 def test_joints_writes_radians_of_the_joint_tracks_in_robot_order(capsys):
@@ -256,3 +262,28 @@ def test_out_naming_the_animation_itself_is_refused_and_the_file_kept(capsys, mi
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "--out: is the animation being read" in err, err
     assert mixed.read_bytes() == before
+
+
+def test_a_long_sample_is_streamed_to_the_file_not_built_in_memory(capsys, tmp_path, monkeypatch):
+    import tracemalloc
+
+    from player.cli import sample
+
+    monkeypatch.setattr(sample, "_CHUNK", 4096)  # both files span many chunks
+
+    main(["sample", str(ROOT / "configs" / "animations" / "nod.yaml"), "--rate", "10"])  # imports done
+    capsys.readouterr()
+    peaks, sizes = [], []
+    for seconds in (10, 80):
+        anim = tmp_path / f"long{seconds}.yaml"
+        anim.write_text(
+            f"version: 1\ntracks: {{a: {{keys: [[0, 0], [{seconds}, 5]]}}, b: {{keys: [[0, 1], [{seconds}, 2]]}}}}\n"
+        )
+        out = tmp_path / f"long{seconds}.csv"
+        tracemalloc.start()
+        assert main(["sample", str(anim), "--rate", "2000", "--out", str(out)]) == 0
+        peaks.append(tracemalloc.get_traced_memory()[1])
+        tracemalloc.stop()
+        sizes.append(out.stat().st_size)
+    assert sizes[1] > 7 * sizes[0] and sizes[1] > 4_000_000
+    assert peaks[1] < 1.5 * peaks[0]  # 8x the file, about the same memory: the CSV never sits in memory
