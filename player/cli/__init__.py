@@ -246,6 +246,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         except KeyboardInterrupt:
             print(f"player {args.command}: interrupted", file=sys.stderr)
             return 130
+        except ImportError as exc:
+            # Ctrl-C while a library loads (MuJoCo takes a while) surfaces as the library's ImportError.
+            if debug or not isinstance(exc.__context__ or exc.__cause__, KeyboardInterrupt):
+                raise
+            print(f"player {args.command}: interrupted", file=sys.stderr)
+            return 130
         except BrokenPipeError:
             return 0
 

@@ -11,6 +11,9 @@ END_POSES = ("hold", "home")
 #: The lowest control rate (Hz): below it one tick's step is a jump that a servo makes at its own full speed,
 #: whatever the per-tick speed limit says.
 MIN_RATE_HZ = 10.0
+#: The highest control rate (Hz): what the clock holds on a busy 2-core host (see the playback benchmark) and
+#: more than a Dynamixel bus carries for one servo at 4.5 Mbps; beyond it a run only misses ticks.
+MAX_RATE_HZ = 2000.0
 #: The most animation ticks one run may have (about 28 hours at 100 Hz); more is a typo in the rate, the speed or
 #: the loop count, and would only be found out of memory or after hours of pre-flight.
 MAX_TICKS = 10_000_000
@@ -55,6 +58,10 @@ class PlaybackOptions:
         if self.rate < MIN_RATE_HZ:
             raise OptionError(
                 f"expected a control rate of at least {MIN_RATE_HZ:g} Hz, found {self.rate:g}", field="rate"
+            )
+        if self.rate > MAX_RATE_HZ:
+            raise OptionError(
+                f"expected a control rate of at most {MAX_RATE_HZ:g} Hz, found {self.rate:g}", field="rate"
             )
         if not (math.isfinite(self.speed) and self.speed > 0):
             raise OptionError(f"expected a positive time scale, found {self.speed}", field="speed")

@@ -61,3 +61,23 @@ def test_an_extra_argument_points_to_the_commands_own_help(capsys):
     assert info.value.code == 2
     err = capsys.readouterr().err
     assert "unrecognized arguments: surplus" in err and "player check --help" in err
+
+
+def test_a_rate_beyond_what_the_clock_holds_is_refused(capsys):
+    wave = str(configs_dir() / "animations" / "wave.yaml")
+    assert main(["play", wave, "--fast", "--rate", "100000", "--clamp"]) == 2
+    assert "--rate: expected a control rate of at most 2000 Hz" in capsys.readouterr().err
+
+
+def test_ctrl_c_while_a_library_loads_is_an_interruption_not_a_traceback(capsys, monkeypatch):
+    import player.cli.info as info
+
+    def run(args):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as exc:
+            raise ImportError("mujoco: initialisation failed") from exc
+
+    monkeypatch.setattr(info, "run", run)
+    assert main(["info", str(configs_dir() / "animations" / "wave.yaml")]) == 130
+    assert "interrupted" in capsys.readouterr().err
