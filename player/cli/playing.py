@@ -259,6 +259,24 @@ def print_summary(summary: PlaybackSummary, log: str | None, lead: bool) -> None
         print(f"log written to {Path(log)}", file=out)
 
 
+def _check_bus_rate(the_plan: Plan, baud: int | None) -> None:
+    """Refuse a control rate the bus cannot carry for these servos at this baud, saying the highest that fits."""
+    from player.backends.dynamixel.wire_time import cycle_wire_time_s, highest_rate_hz
+
+    robot = the_plan.robot
+    baud = baud or robot.bus.baud
+    servos = len(robot.joints)
+    fast, delay = robot.bus.fast_sync_read, robot.bus.return_delay_us
+    highest = highest_rate_hz(servos, baud, fast=fast, return_delay_us=delay)
+    if the_plan.options.rate > highest:
+        wire_ms = cycle_wire_time_s(servos, baud, fast=fast, return_delay_us=delay) * 1e3
+        raise InputError(
+            f"at {baud} bit/s one cycle for {servos} servos takes {wire_ms:.1f} ms on the wire, so the highest "
+            f"rate that fits is {highest:.0f} Hz; lower --rate or raise the bus's baud rate",
+            field="--rate",
+        )
+
+
 def run_playback(args: argparse.Namespace, the_plan: Plan, animation_path: str) -> int:
     """Refuse unsafe motion, open the backend, play with signals turned into smooth stops, print the summary."""
     from player.backends.registry import open_backend
@@ -299,6 +317,8 @@ def run_playback(args: argparse.Namespace, the_plan: Plan, animation_path: str) 
     options: dict[str, object] = {"dt": the_plan.options.dt}
     if backend_name == "sim":
         options["view"] = args.view
+    if backend_name == "dynamixel":
+        _check_bus_rate(the_plan, baud)
     clock = FakeClock() if args.fast else MonotonicClock()
     try:
         telemetry = Telemetry(the_plan.robot.joint_names, args.log)  # opened now: before anything moves
@@ -320,4 +340,13 @@ def run_playback(args: argparse.Namespace, the_plan: Plan, animation_path: str) 
         compensating = the_plan.options.lead_s is not None or the_plan.options.gravity_feedforward
         print_summary(summary, args.log, lead=compensating)
     # Stopped by a signal: the shell's convention, 128 + its number (130 for Ctrl-C, 143 for SIGTERM).
-    return 128 + signals[0] if signals else 0
+    if signals:
+        return 128 + signals[0]
+    if summary.overrun_s:
+        print(
+            f"player: error: the loop could not keep {the_plan.options.rate:g} Hz for {summary.overrun_s} s "
+            f"({summary.missed_ticks} ticks missed); lower --rate",
+            file=sys.stderr,
+        )
+        return 1
+    return 0

@@ -335,3 +335,24 @@ def test_the_pose_table_reaches_the_end_of_the_animation_at_any_speed(tmp_path, 
     )
     prepared = prepare(args, str(_write(tmp_path, POSE_TRACK)))
     assert prepared.motion.times[-1] == pytest.approx(2.0, abs=1e-12)  # type: ignore[attr-defined]
+
+
+def test_a_rate_the_bus_cannot_carry_is_refused_before_the_port_is_touched(capsys, tmp_path):
+    port = tmp_path / "no-such-port"
+    code = main(
+        [
+            "play",
+            str(ANIMATIONS / "wave.yaml"),
+            "--backend",
+            "dynamixel",
+            "--port",
+            str(port),
+            "--baud",
+            "57600",
+        ]
+    )
+    err = capsys.readouterr().err
+    assert code == 2 and "--rate" in err and "highest rate that fits is" in err
+    # 6 servos, Fast Sync Read: 44 + 20 + 80 bytes of 10 bits at 57600 bit/s = 25 ms; 80 % of a tick: 32 Hz.
+    assert "32 Hz" in err
+    assert not port.exists()

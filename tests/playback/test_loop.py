@@ -397,3 +397,23 @@ def test_a_limit_after_missed_ticks_says_the_host_fell_behind(robot3):
     assert not caught  # smooth on an idle host: nothing to limit
     with pytest.warns(UserWarning, match="after 2[0-9] missed tick"):
         Playback(motion, robot3, backend, StallingClock(), opts, Telemetry(robot3.joint_names)).run()
+
+
+def test_a_rate_the_host_cannot_keep_is_reported_as_it_starts_and_in_the_summary(robot3):
+    class SlowHost(FakeClock):
+        """Every tick's work takes 1.6 periods: more than half the deadlines are missed."""
+
+        def sleep_until(self, deadline):
+            super().sleep_until(deadline)
+            self.advance(0.016)
+
+    motion = SineMotion(robot3.joint_names, duration=6.0)
+    opts = PlaybackOptions()
+    backend = LagServo(robot3, opts.dt, motion.positions(0.0))
+    with pytest.warns(UserWarning, match="falling behind"):
+        summary = Playback(motion, robot3, backend, SlowHost(), opts, Telemetry(robot3.joint_names)).run()
+    assert summary.overrun_s >= 3 and summary.missed_ticks > 0.4 * (summary.ticks + summary.missed_ticks)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a host that keeps up: no word of it
+        summary = Playback(motion, robot3, backend, FakeClock(), opts, Telemetry(robot3.joint_names)).run()
+    assert summary.overrun_s == 0

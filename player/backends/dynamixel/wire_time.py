@@ -51,3 +51,12 @@ def cycle_wire_time_s(
     """
     counts = cycle_bytes(servos, fast=fast, data_size=data_size, goal_size=goal_size)
     return counts.total * BITS_PER_BYTE / baud + counts.replies * return_delay_us * 1e-6
+
+
+#: The share of a tick the wire may take: the rest is the host's turn-around and the adapter's latency.
+WIRE_SHARE = 0.8
+
+
+def highest_rate_hz(servos: int, baud: int, *, fast: bool, return_delay_us: int = 0) -> float:
+    """The highest control rate (Hz) whose cycle fits in :data:`WIRE_SHARE` of a tick at ``baud``."""
+    return WIRE_SHARE / cycle_wire_time_s(servos, baud, fast=fast, return_delay_us=return_delay_us)
