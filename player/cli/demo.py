@@ -34,6 +34,5 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 def run(args: argparse.Namespace) -> int:
     """Run `player demo`."""
     path = str(configs_dir() / "animations" / "demo.yaml")
-    if not args.quiet:
-        print(f"playing {path} on the simulated arm (Ctrl-C stops smoothly)")
-    return run_playback(args, prepare(args, path), path)
+    announce = None if args.quiet else f"playing {path} on the simulated arm (Ctrl-C stops smoothly)"
+    return run_playback(args, prepare(args, path), path, announce=announce)

@@ -277,8 +277,13 @@ def _check_bus_rate(the_plan: Plan, baud: int | None) -> None:
         )
 
 
-def run_playback(args: argparse.Namespace, the_plan: Plan, animation_path: str) -> int:
-    """Refuse unsafe motion, open the backend, play with signals turned into smooth stops, print the summary."""
+def run_playback(
+    args: argparse.Namespace, the_plan: Plan, animation_path: str, announce: str | None = None
+) -> int:
+    """Refuse unsafe motion, open the backend, play with signals turned into smooth stops, print the summary.
+
+    ``announce`` is printed once the backend is open (so a refusal, or a viewer without a display, comes first).
+    """
     from player.backends.registry import open_backend
     from player.playback.clock import FakeClock, MonotonicClock
     from player.playback.session import play
@@ -327,6 +332,8 @@ def run_playback(args: argparse.Namespace, the_plan: Plan, animation_path: str) 
     status = StatusLine(the_plan.motion.duration, enabled=not args.quiet and not args.fast)
     stop = threading.Event()
     with open_backend(the_plan.robot, backend_name, port, baud, **options) as backend:
+        if announce:
+            print(announce, flush=True)
         if not args.fast:
             set_realtime_priority(args.rt_priority)
         with smooth_stop(stop.set) as signals:

@@ -356,3 +356,11 @@ def test_a_rate_the_bus_cannot_carry_is_refused_before_the_port_is_touched(capsy
     # 6 servos, Fast Sync Read: 44 + 20 + 80 bytes of 10 bits at 57600 bit/s = 25 ms; 80 % of a tick: 32 Hz.
     assert "32 Hz" in err
     assert not port.exists()
+
+
+def test_demo_with_a_viewer_but_no_display_says_so_before_anything_else(capsys, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["demo", "--view"]) == 2
+    out, err = capsys.readouterr()
+    assert "playing" not in out and "needs a display" in err
