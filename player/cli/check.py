@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from player.cli import common_options
+from player.cli import common_options, printable
 from player.cli.playing import add_timing_arguments, prepare
 
 EPILOG = """\
@@ -51,5 +51,5 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(f"{len(lines)} problem(s)")
     for line in [*(f"  {line}" for line in lines), *notes]:
-        print(line)
+        print(printable(line))
     return 1

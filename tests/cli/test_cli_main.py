@@ -81,3 +81,11 @@ def test_ctrl_c_while_a_library_loads_is_an_interruption_not_a_traceback(capsys,
     monkeypatch.setattr(info, "run", run)
     assert main(["info", str(configs_dir() / "animations" / "wave.yaml")]) == 130
     assert "interrupted" in capsys.readouterr().err
+
+
+def test_an_error_about_a_whole_file_quotes_only_an_excerpt(capsys, tmp_path):
+    csv = tmp_path / "run.csv"
+    csv.write_text("t,base\n" + "".join(f"{k / 100},{k}\n" for k in range(5000)))
+    assert main(["info", str(csv)]) == 2
+    err = capsys.readouterr().err
+    assert len(err) < 400 and "characters" in err and len(err.strip().splitlines()) == 1
