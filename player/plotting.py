@@ -73,13 +73,14 @@ def plot_rotation_comparison(animation: Animation, path: str | os.PathLike[str])
         for name, trace in traces.items():
             color, label = _METHOD_STYLE.get(name, ("black", name))
             if name == "matrix":
-                error_ax.plot(times, _field(trace, "orthogonality_error"), color=color, lw=1.4, label=label)
+                error = _quiet(_field(trace, "orthogonality_error"), 1e-12)
+                error_ax.plot(times, error, color=color, lw=1.4, label=label)
                 continue
             # slerp thickest and on top, so that it stays visible where squad and nlerp follow it closely
             style = {"color": color, "label": label, "lw": 2.4 if name == "slerp" else 1.4}
             style["zorder"] = 3 if name == "slerp" else 2
-            angle_ax.plot(times, np.degrees(_field(trace, "angle_travelled")), **style)
-            speed_ax.plot(times, np.degrees(_field(trace, "angular_speed")), **style)
+            angle_ax.plot(times, np.degrees(_quiet(_field(trace, "angle_travelled"), 1e-9)), **style)
+            speed_ax.plot(times, np.degrees(_quiet(_field(trace, "angular_speed"), 1e-9)), **style)
         for ax in row:
             _mark_keys(ax, pose.times)
             ax.grid(alpha=0.3)
@@ -93,6 +94,15 @@ def plot_rotation_comparison(animation: Animation, path: str | os.PathLike[str])
     axes[0][1].set_title("angular speed")
     axes[0][2].set_title("matrix lerp is not a rotation")
     _save(figure, path)
+
+
+def _quiet(values: np.ndarray, floor: float) -> np.ndarray:
+    """Rounding noise (|v| < ``floor``) as exact zeros.
+
+    A constant orientation then plots as flat lines, not as autoscaled 1e-12 spikes.
+    """
+    result: np.ndarray = np.where(np.abs(values) < floor, 0.0, values)
+    return result
 
 
 def _field(trace: Any, name: str) -> np.ndarray:

@@ -141,3 +141,22 @@ def test_plot_and_info_reject_bad_files_with_one_line(capsys):
         code, out, err = run(capsys, *command)
         assert code == 2 and out == "" and err.count("\n") == 1
         assert "poses.tool.keys[1].quat: expected a non-zero quaternion" in err
+
+
+def test_compare_rotations_on_a_constant_orientation_draws_flat_lines(tmp_path, monkeypatch):
+    from player import plotting
+    from player.animation import load_animation as load
+
+    anim = tmp_path / "still.yaml"
+    anim.write_text(
+        "version: 1\nposes:\n  tool:\n    keys:\n"
+        + "".join(
+            f"      - {{t: {t}, position: [0.2, 0, 0.1], quat: [0.7071068, 0, 0.7071068, 0]}}\n"
+            for t in (0, 1, 2)
+        )
+    )
+    figures = []
+    monkeypatch.setattr(plotting, "_save", lambda figure, path: figures.append(figure))
+    plotting.plot_rotation_comparison(load(anim), tmp_path / "x.png")
+    lines = [line for ax in figures[0].axes for line in ax.get_lines() if len(line.get_ydata()) > 10]
+    assert lines and all(np.all(np.asarray(line.get_ydata()) == 0.0) for line in lines)
