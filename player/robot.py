@@ -1,7 +1,8 @@
 """The robot description: joints, limits, servo mapping, bus settings and the MJCF model.
 
-One file describes both the simulated arm and the real one. Humans write degrees (``units: deg``, the default);
-everything here is SI: radians, rad/s, rad/s^2, seconds.
+One file describes both the simulated arm and the real one. Humans write degrees (``units: deg``, the default)
+for hinge joints and metres or millimetres for slide joints; everything here is SI: radians (or metres for a
+slide joint), rad/s (m/s), rad/s^2 (m/s^2), seconds.
 """
 
 from __future__ import annotations
@@ -21,6 +22,9 @@ from player.errors import RobotConfigError
 SERVO_MODELS = ("XM430-W350", "XL430-W250", "XL330-M288", "XM540-W270", "XH430-W350")
 FAULT_POLICIES = ("hold", "torque_off")
 UNITS = {"deg": math.pi / 180.0, "rad": 1.0}
+#: Units of a slide (prismatic) joint: an angle unit never applies to one.
+SLIDE_UNITS = {"m": 1.0, "mm": 1e-3}
+JOINT_TYPES = ("hinge", "slide")
 
 
 @dataclass(frozen=True)
@@ -30,14 +34,18 @@ class ServoSpec:
     Attributes:
         id: Bus ID (0-252).
         model: Model name, one of :data:`SERVO_MODELS`.
-        offset_rad: Joint angle minus servo angle (servo angle 0 rad = position 2048 pulses).
+        offset_rad: Joint position where the servo stands at its centre (position 2048 pulses), in the joint's SI
+            unit (rad, or m for a slide joint), despite the name.
         direction: +1, or -1 when the servo turns the opposite way to the joint.
+        scale: Servo radians per joint radian (a belt or gear ratio), or per metre for a slide joint (a lead
+            screw, a linear gripper). 1 for a servo on a hinge's axis.
     """
 
     id: int
     model: str
     offset_rad: float = 0.0
     direction: int = 1
+    scale: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -45,14 +53,18 @@ class JointSpec:
     """One joint of the robot.
 
     Attributes:
-        name: Joint name (also the MJCF joint and actuator name).
-        lower: Lower position limit (rad).
-        upper: Upper position limit (rad).
-        velocity_limit: Largest speed (rad/s).
-        acceleration_limit: Largest acceleration (rad/s^2).
-        home: Home position (rad).
-        lag_s: The measured lag of the servo behind its setpoint (s), used by ``--lead auto``.
-        servo: The servo that drives it.
+        name: Joint name (the MJCF joint's).
+        lower: Lower position limit (rad; m for a slide joint).
+        upper: Upper position limit (rad; m).
+        velocity_limit: Largest speed (rad/s; m/s).
+        acceleration_limit: Largest acceleration (rad/s^2; m/s^2).
+        home: Home position (rad; m).
+        lag_s: The measured lag of the servo behind its setpoint (s), used by ``--lead auto``; None until
+            measured (``player calibrate``).
+        servo: The servo that drives it; None for a joint that is only simulated.
+        kind: ``hinge`` (angles) or ``slide`` (lengths): the MJCF joint's type.
+        actuator: The MJCF actuator that drives it (by default the actuator named like the joint).
+        unit: The unit people read this joint in (``deg``, ``rad``, ``m`` or ``mm``).
     """
 
     name: str
@@ -61,8 +73,37 @@ class JointSpec:
     velocity_limit: float
     acceleration_limit: float
     home: float
-    lag_s: float
-    servo: ServoSpec
+    lag_s: float | None
+    servo: ServoSpec | None
+    kind: str = "hinge"
+    actuator: str = ""
+    unit: str = "deg"
+
+    def __post_init__(self) -> None:
+        if not self.actuator:
+            object.__setattr__(self, "actuator", self.name)
+
+    @property
+    def scale(self) -> float:
+        """SI units per display unit (``math.degrees`` is ``value / scale`` for a hinge in degrees)."""
+        return SLIDE_UNITS[self.unit] if self.kind == "slide" else UNITS[self.unit]
+
+    def display(self, value: float) -> float:
+        """``value`` (SI) in this joint's display unit."""
+        return value / self.scale
+
+    def require_servo(self) -> ServoSpec:
+        """The servo that drives this joint.
+
+        Raises:
+            RobotConfigError: The joint has none (it is only simulated), naming it.
+        """
+        if self.servo is None:
+            raise RobotConfigError(
+                f"joint {self.name} has no servo (add `servo: {{id: ..., model: ...}}` to drive it on a bus)",
+                field=f"joints.{self.name}.servo",
+            )
+        return self.servo
 
 
 @dataclass(frozen=True)
@@ -122,8 +163,27 @@ class Robot:
 
     @property
     def home(self) -> tuple[float, ...]:
-        """Home pose (rad) in joint order."""
+        """Home pose (rad; m for slide joints) in joint order."""
         return tuple(j.home for j in self.joints)
+
+    def require_servos(self) -> None:
+        """Check that every joint has a servo, as a servo bus needs.
+
+        Raises:
+            RobotConfigError: Naming every joint without one.
+        """
+        missing = [j.name for j in self.joints if j.servo is None]
+        if missing:
+            raise RobotConfigError(
+                f"joints without a servo cannot be driven on a bus: {', '.join(missing)} (add `servo: {{id: ..., "
+                "model: ...}}` to each, or play them on the simulated arm)",
+                source=self.source,
+            )
+
+    @property
+    def uncalibrated(self) -> tuple[str, ...]:
+        """The joints without a measured ``lag_s`` (``player calibrate`` measures it)."""
+        return tuple(j.name for j in self.joints if j.lag_s is None)
 
 
 def default_robot_path() -> Path:
@@ -172,9 +232,9 @@ def load_robot(path: str | os.PathLike[str] | None = None) -> Robot:
 
 
 _TOP_KEYS = ("version", "name", "model", "units", "bus", "joints")
-_JOINT_KEYS = ("limits", "home", "lag_s", "servo")
+_JOINT_KEYS = ("type", "units", "actuator", "limits", "home", "lag_s", "servo")
 _LIMIT_KEYS = ("lower", "upper", "velocity", "acceleration")
-_SERVO_KEYS = ("id", "model", "offset", "direction")
+_SERVO_KEYS = ("id", "model", "offset", "direction", "scale")
 _BUS_KEYS = (
     "port",
     "baud",
@@ -197,7 +257,6 @@ def parse_robot(data: Any, source: str, base_dir: Path) -> Robot:
         raise r.fail("version", f"unsupported version {version}; expected 1")
     name = r.string(doc.get("name", Path(source).stem), "name")
     units = r.choice(doc.get("units", "deg"), "units", UNITS, "unit")
-    scale = UNITS[units]
     model_rel = r.string(r.required(doc, "model", None), "model")
     model_path = resolve_model_path(model_rel, base_dir)
     if not model_path.is_file():
@@ -206,20 +265,28 @@ def parse_robot(data: Any, source: str, base_dir: Path) -> Robot:
     joints_doc = r.mapping(r.required(doc, "joints", None), "joints")
     if not joints_doc:
         raise r.fail("joints", "expected at least one joint")
-    joints = tuple(_parse_joint(r, name, spec, scale) for name, spec in joints_doc.items())
-    ids = [j.servo.id for j in joints]
+    joints = tuple(_parse_joint(r, name, spec, units) for name, spec in joints_doc.items())
+    ids = [j.servo.id for j in joints if j.servo is not None]
     for joint in joints:
-        if ids.count(joint.servo.id) > 1:
+        if joint.servo is not None and ids.count(joint.servo.id) > 1:
             raise r.fail(
                 f"joints.{joint.name}.servo.id", f"servo ID {joint.servo.id} is used by more than one joint"
             )
     return Robot(name=name, source=source, model_path=model_path, joints=joints, bus=bus)
 
 
-def _parse_joint(r: FieldReader, name: str, spec: Any, scale: float) -> JointSpec:
+def _parse_joint(r: FieldReader, name: str, spec: Any, file_units: str) -> JointSpec:
     field = f"joints.{name}"
     doc = r.mapping(spec, field)
     r.unknown_keys(doc, _JOINT_KEYS, field)
+    kind = r.choice(doc.get("type", "hinge"), f"{field}.type", JOINT_TYPES, "joint type")
+    # An angle unit never applies to a slide joint: the file's units are for hinges; a slide says m or mm.
+    valid_units = SLIDE_UNITS if kind == "slide" else UNITS
+    unit = r.choice(
+        doc.get("units", "m" if kind == "slide" else file_units), f"{field}.units", valid_units, "unit"
+    )
+    scale = valid_units[unit]
+    actuator = r.string(doc.get("actuator", name), f"{field}.actuator")
     limits = r.mapping(r.required(doc, "limits", field), f"{field}.limits")
     r.unknown_keys(limits, _LIMIT_KEYS, f"{field}.limits")
     lower = r.number(r.required(limits, "lower", f"{field}.limits"), f"{field}.limits.lower") * scale
@@ -237,17 +304,14 @@ def _parse_joint(r: FieldReader, name: str, spec: Any, scale: float) -> JointSpe
         raise r.fail(
             f"{field}.home", f"home {home / scale} is outside the limits [{lower / scale}, {upper / scale}]"
         )
-    lag = r.number(doc.get("lag_s", 0.0), f"{field}.lag_s", non_negative=True)
-    servo_doc = r.mapping(r.required(doc, "servo", field), f"{field}.servo")
-    r.unknown_keys(servo_doc, _SERVO_KEYS, f"{field}.servo")
-    servo = ServoSpec(
-        id=r.integer(r.required(servo_doc, "id", f"{field}.servo"), f"{field}.servo.id", lower=0, upper=252),
-        model=r.choice(
-            servo_doc.get("model", "XM430-W350"), f"{field}.servo.model", SERVO_MODELS, "servo model"
-        ),
-        offset_rad=r.number(servo_doc.get("offset", 0.0), f"{field}.servo.offset") * scale,
-        direction=_direction(r, servo_doc.get("direction", 1), f"{field}.servo.direction"),
+    lag = (
+        r.number(doc["lag_s"], f"{field}.lag_s", non_negative=True) if doc.get("lag_s") is not None else None
     )
+    servo = None
+    if doc.get("servo") is not None:
+        # A hinge's scale is a ratio (servo turns per joint turn); a slide's is servo radians per its length unit.
+        per_unit = scale if kind == "slide" else 1.0
+        servo = _parse_servo(r, doc["servo"], f"{field}.servo", scale, per_unit)
     return JointSpec(
         name=name,
         lower=lower,
@@ -257,6 +321,24 @@ def _parse_joint(r: FieldReader, name: str, spec: Any, scale: float) -> JointSpe
         home=home,
         lag_s=lag,
         servo=servo,
+        kind=kind,
+        actuator=actuator,
+        unit=unit,
+    )
+
+
+def _parse_servo(r: FieldReader, value: Any, field: str, scale: float, per_unit: float) -> ServoSpec:
+    doc = r.mapping(value, field)
+    r.unknown_keys(doc, _SERVO_KEYS, field)
+    # No silent default model: the wrong model means the wrong registers, units and limits on a real bus.
+    model = r.choice(r.required(doc, "model", field), f"{field}.model", SERVO_MODELS, "servo model")
+    return ServoSpec(
+        id=r.integer(r.required(doc, "id", field), f"{field}.id", lower=0, upper=252),
+        model=model,
+        offset_rad=r.number(doc.get("offset", 0.0), f"{field}.offset") * scale,
+        direction=_direction(r, doc.get("direction", 1), f"{field}.direction"),
+        # Stored per SI unit of the joint: a ratio for a hinge, servo radians per metre for a slide.
+        scale=r.number(doc.get("scale", 1.0), f"{field}.scale", positive=True) / per_unit,
     )
 
 

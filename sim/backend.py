@@ -63,7 +63,9 @@ class SimBackend(Backend):
         self.dt = float(dt)
         self._fixed_substeps = substeps
         start = robot.home if initial_positions is None else tuple(initial_positions)
-        self.simulation = ArmSimulation(robot.model_path, self.joint_names, start)
+        self.simulation = ArmSimulation(
+            robot.model_path, self.joint_names, start, actuator_names=[j.actuator for j in robot.joints]
+        )
         self._model_timestep = self.simulation.timestep
         self.substeps = 1
         self._apply_tick_period()

@@ -14,8 +14,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from player.errors import RobotConfigError
-from player.kinematics import load_mjcf
+from player.kinematics import load_mjcf, resolve_joints
 
 #: Name of the keyframe used when no initial positions are given.
 HOME_KEYFRAME = "home"
@@ -30,6 +29,7 @@ class ArmSimulation:
         initial_positions: Start pose (rad) in ``joint_names`` order; ``None`` starts from the ``home`` keyframe
             (or the model's reference pose when it has none). Actuator setpoints start at the same pose.
         timestep: Physics step (s); ``None`` keeps the model's ``<option timestep>``.
+        actuator_names: The position actuator of each joint (default: named like the joint).
 
     Raises:
         RobotConfigError: When the model does not load, or lacks a hinge/slide joint or an actuator for one of
@@ -43,6 +43,7 @@ class ArmSimulation:
         initial_positions: Sequence[float] | None = None,
         *,
         timestep: float | None = None,
+        actuator_names: Sequence[str] | None = None,
     ) -> None:
         self.model_path = Path(model_path)
         self.joint_names = tuple(joint_names)
@@ -52,7 +53,9 @@ class ArmSimulation:
                 raise ValueError(f"`timestep` must be positive, found {timestep}")
             self.model.opt.timestep = timestep
         self.data = mujoco.MjData(self.model)
-        qpos_adr, dof_adr, actuators = _resolve(self.model, self.model_path, self.joint_names)
+        qpos_adr, dof_adr, actuators = resolve_joints(
+            self.model, str(self.model_path), self.joint_names, actuator_names
+        )
         self._qpos_adr = np.asarray(qpos_adr, dtype=int)
         self._dof_adr = np.asarray(dof_adr, dtype=int)
         self._qpos_index = _as_index(qpos_adr)
@@ -173,34 +176,6 @@ class ArmSimulation:
         if array.shape != (len(self.joint_names),):
             raise ValueError(f"`{name}` must have {len(self.joint_names)} values, found shape {array.shape}")
         return array
-
-
-def _resolve(
-    model: mujoco.MjModel, path: Path, joint_names: Sequence[str]
-) -> tuple[list[int], list[int], list[int]]:
-    """Return the qpos addresses, dof addresses and actuator ids of the named joints."""
-    hinge_like = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
-    qpos_adr, dof_adr, actuators = [], [], []
-    for name in joint_names:
-        joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-        if joint < 0:
-            raise RobotConfigError(f"the model has no joint {name!r}", source=str(path))
-        if int(model.jnt_type[joint]) not in hinge_like:
-            raise RobotConfigError(f"joint {name!r} is not a hinge or slide joint", source=str(path))
-        actuator = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
-        if actuator < 0:
-            raise RobotConfigError(f"the model has no actuator {name!r} for joint {name!r}", source=str(path))
-        if (
-            int(model.actuator_trntype[actuator]) != int(mujoco.mjtTrn.mjTRN_JOINT)
-            or model.actuator_trnid[actuator, 0] != joint
-        ):
-            raise RobotConfigError(f"actuator {name!r} does not drive joint {name!r}", source=str(path))
-        if model.actuator_biasprm[actuator, 1] != -model.actuator_gainprm[actuator, 0]:
-            raise RobotConfigError(f"actuator {name!r} is not a position actuator", source=str(path))
-        qpos_adr.append(int(model.jnt_qposadr[joint]))
-        dof_adr.append(int(model.jnt_dofadr[joint]))
-        actuators.append(actuator)
-    return qpos_adr, dof_adr, actuators
 
 
 def _as_index(addresses: Sequence[int]) -> slice | np.ndarray:

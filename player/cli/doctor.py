@@ -137,7 +137,9 @@ def run(args: argparse.Namespace) -> int:
             f"echo 1 | sudo tee {sysfs}; for good: the udev rule in README.md (U2D2 section)",
         )
 
-    bus = ServoBus(args.port, baud, names={j.servo.id: j.name for j in robot.joints})  # checks the baud
+    bus = ServoBus(
+        args.port, baud, names={j.require_servo().id: j.name for j in robot.joints}
+    )  # checks the baud
     lock = PortLock(args.port)
     lock.acquire()
     try:
@@ -146,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
         wanted = robot.bus.return_delay_us
         firmware_ok = True
         for joint in robot.joints:
-            servo_id, model = joint.servo.id, MODELS[joint.servo.model]
+            servo_id, model = joint.require_servo().id, MODELS[joint.require_servo().model]
             ping = bus.ping(servo_id)
             label = bus.describe(servo_id)
             if ping is None:

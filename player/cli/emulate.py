@@ -101,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             print(f"port: {server.port}", flush=True)
             print(
-                f"player emulate: {len(robot.joints)} servos (IDs {', '.join(str(j.servo.id) for j in robot.joints)}) "
+                f"player emulate: {len(robot.joints)} servos (IDs {', '.join(str(j.require_servo().id) for j in robot.joints)}) "
                 f"at {baud} bit/s" + (f", control {args.control}" if args.control else ""),
                 file=sys.stderr,
                 flush=True,

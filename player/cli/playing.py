@@ -154,7 +154,14 @@ def _lead(value: str | None, robot: Robot) -> tuple[float, ...] | None:
     if value is None:
         return None
     if value == "auto":
-        return tuple(j.lag_s for j in robot.joints)
+        if robot.uncalibrated:
+            raise InputError(
+                f"robot {robot.name} is not calibrated: no lag_s for {', '.join(robot.uncalibrated)} in "
+                f"{robot.source} (add each joint's measured lag, lag_s in seconds, to the robot file, or give "
+                "--lead SECONDS)",
+                field="--lead",
+            )
+        return tuple(j.lag_s or 0.0 for j in robot.joints)
     try:
         seconds = float(value)
     except ValueError:
@@ -229,8 +236,8 @@ class StatusLine:
             sys.stderr.flush()
 
 
-def print_summary(summary: PlaybackSummary, log: str | None, lead: bool) -> None:
-    """Print the end-of-run summary (degrees and milliseconds, for people)."""
+def print_summary(summary: PlaybackSummary, log: str | None, lead: bool, robot: Robot | None = None) -> None:
+    """Print the end-of-run summary for people: each joint in its own unit (deg, or mm for a slide), ms."""
     out = sys.stdout
     state = "stopped early (safe stop)" if summary.stopped else "finished"
     print(
@@ -238,14 +245,15 @@ def print_summary(summary: PlaybackSummary, log: str | None, lead: bool) -> None
         f"worst lateness {summary.worst_lateness_s * 1e3:.3f} ms",
         file=out,
     )
-    header = f"{'joint':<14}{'rms err deg':>12}{'max err deg':>12}{'lag ms':>9}"  # measured vs command
+    header = f"{'joint':<14}{'unit':<6}{'rms err':>10}{'max err':>10}{'lag ms':>9}"  # measured vs command
     if lead:
-        header += f"{'rms vs anim deg':>17}"
+        header += f"{'rms vs anim':>13}"
     print(header, file=out)
     for tr in summary.tracking:
-        line = f"{tr.name:<14}{math.degrees(tr.rms_error):>12.3f}{math.degrees(tr.max_error):>12.3f}{tr.lag_s * 1e3:>9.1f}"
+        unit, per_unit = _display_unit(robot, tr.name)
+        line = f"{tr.name:<14}{unit:<6}{tr.rms_error / per_unit:>10.3f}{tr.max_error / per_unit:>10.3f}{tr.lag_s * 1e3:>9.1f}"
         if lead and tr.rms_error_vs_target is not None:
-            line += f"{math.degrees(tr.rms_error_vs_target):>17.3f}"
+            line += f"{tr.rms_error_vs_target / per_unit:>13.3f}"
         print(line, file=out)
     if summary.clamps:
         print(
@@ -257,6 +265,15 @@ def print_summary(summary: PlaybackSummary, log: str | None, lead: bool) -> None
         print("backend: " + ", ".join(f"{k} {v:g}" for k, v in summary.backend_stats.items()), file=out)
     if log:
         print(f"log written to {Path(log)}", file=out)
+
+
+def _display_unit(robot: Robot | None, joint: str) -> tuple[str, float]:
+    """A joint's unit for people and the SI amount in one of it (degrees for a hinge in radians: errors are small)."""
+    if robot is not None and joint in robot.joint_names:
+        spec = robot.joint(joint)
+        if spec.kind == "slide":
+            return "mm", 1e-3
+    return "deg", math.pi / 180.0
 
 
 def _check_bus_rate(the_plan: Plan, baud: int | None) -> None:
@@ -345,7 +362,7 @@ def run_playback(
                 status.close()
     if not args.quiet:
         compensating = the_plan.options.lead_s is not None or the_plan.options.gravity_feedforward
-        print_summary(summary, args.log, lead=compensating)
+        print_summary(summary, args.log, lead=compensating, robot=the_plan.robot)
     # Stopped by a signal: the shell's convention, 128 + its number (130 for Ctrl-C, 143 for SIGTERM).
     if signals:
         return 128 + signals[0]

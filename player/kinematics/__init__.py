@@ -17,6 +17,7 @@ from player.kinematics.ik_solver import (
 )
 from player.kinematics.mjcf import load_mjcf, load_model, site_names
 from player.kinematics.pose_compiler import CompiledPoses, compile_pose_tracks
+from player.kinematics.robot_model import ResolvedJoints, check_robot_model, resolve_joints
 
 __all__ = [
     "ORIENTATION_TOLERANCE",
@@ -26,10 +27,13 @@ __all__ = [
     "IKReport",
     "IKResult",
     "IKSolver",
+    "ResolvedJoints",
     "UnreachableInterval",
     "chain_joint_names",
+    "check_robot_model",
     "compile_pose_tracks",
     "load_mjcf",
     "load_model",
+    "resolve_joints",
     "site_names",
 ]

@@ -123,10 +123,14 @@ def plan(
     Raises:
         OptionError: An option is out of range (a ``ValueError``; its ``field`` names the parameter).
         UnknownNameError: A track names a joint or site the robot does not have.
+        RobotConfigError: The robot's model does not load, or lacks a joint or actuator the robot file names.
         PlayerError: Other bad input (the animation and the robot do not fit together).
     """
     options = PlaybackOptions() if options is None else options
     options.validate()
+    from player.kinematics.robot_model import check_robot_model
+
+    check_robot_model(robot)  # joints, actuators, meshes: what the sim and IK will need, whatever plays it
     check_length(animation, options.rate / options.speed)  # a typo in a key time, named as such
     # A bad start or a run too long fails before any IK. One loop and its seam with the next are every step a
     # run sends, however many loops it plays (forever included).

@@ -78,15 +78,20 @@ class EmulatedArm:
         self.hand = hand
         code = baud_code(baud)
         for joint in robot.joints:
-            spec = MODELS[joint.servo.model]
+            spec = MODELS[joint.require_servo().model]
             if code is not None and code > spec.baud_max:  # XL330: no 4.5 Mbps (Baud Rate 7)
                 raise InputError(
-                    f"servo {joint.servo.id} ({joint.name}) is an {spec.name}, which cannot run at {baud} bit/s",
+                    f"servo {joint.require_servo().id} ({joint.name}) is an {spec.name}, which cannot run at {baud} bit/s",
                     source="--baud",
                 )
-        self._offsets = [j.servo.offset_rad for j in robot.joints]
-        self._directions = [j.servo.direction for j in robot.joints]
-        self.servos = tuple(Servo(j.servo.id, j.servo.model, now, code) for j in robot.joints)
+        self._offsets = [j.require_servo().offset_rad for j in robot.joints]
+        self._directions = [j.require_servo().direction for j in robot.joints]
+        self._scales = [
+            j.require_servo().scale for j in robot.joints
+        ]  # servo rad per joint unit (gear, screw)
+        self.servos = tuple(
+            Servo(j.require_servo().id, j.require_servo().model, now, code) for j in robot.joints
+        )
         self._limp = [True] * len(self.servos)
         for index in range(len(self.servos)):
             plant.set_limp(index, True)
@@ -109,7 +114,7 @@ class EmulatedArm:
                 self.plant.set_limp(index, limp)
                 self._limp[index] = limp
             if shaft is not None:
-                targets[index] = self._directions[index] * shaft + self._offsets[index]
+                targets[index] = self._directions[index] * shaft / self._scales[index] + self._offsets[index]
         self.plant.set_targets(targets)
         if dt > 0:
             self.plant.step(dt)
@@ -128,10 +133,10 @@ class EmulatedArm:
         velocities = self.plant.velocities()
         efforts = self.plant.efforts()
         for index, servo in enumerate(self.servos):
-            direction = self._directions[index]
+            direction, scale = self._directions[index], self._scales[index]
             servo.update(
-                (positions[index] - self._offsets[index]) * direction,
-                velocities[index] * direction,
-                efforts[index] * direction,
+                (positions[index] - self._offsets[index]) * direction * scale,
+                velocities[index] * direction * scale,
+                efforts[index] * direction / scale,
                 dt,
             )

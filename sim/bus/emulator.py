@@ -38,7 +38,9 @@ def create_emulator(
     if plant is None:
         from sim.simulation import ArmSimulation
 
-        plant = ArmSimulation(robot.model_path, robot.joint_names, robot.home)
+        plant = ArmSimulation(
+            robot.model_path, robot.joint_names, robot.home, actuator_names=[j.actuator for j in robot.joints]
+        )
     scripted = ScriptedHand(hand, robot.joint_names) if hand is not None else None
     arm = EmulatedArm(robot, plant, time.perf_counter(), baud=baud, hand=scripted)
     bus = Bus(arm.servos)

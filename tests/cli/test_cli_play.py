@@ -2,6 +2,7 @@
 
 import csv
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -169,7 +170,7 @@ def test_demo_runs_fast_and_quiet(capsys):
 def test_lead_auto_lines_measured_motion_up_with_the_animation(tmp_path, capsys):
     assert main(["play", str(ANIMATIONS / "demo.yaml"), "--fast", "--lead", "auto"]) == 0
     out = capsys.readouterr().out
-    assert "rms vs anim deg" in out
+    assert "rms vs anim" in out and re.search(r"base +deg", out)
 
 
 def _start_playing(log: Path, *extra: str):

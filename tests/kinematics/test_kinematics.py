@@ -318,10 +318,10 @@ def gripper_robot(tmp_path):
     lines = ["version: 1", "model: arm.xml", "joints:"]
     for i, name in enumerate(joints, start=1):
         lines.append(
-            f"  {name}: {{limits: {{lower: -110, upper: 110, velocity: 200, acceleration: 1000}}, servo: {{id: {i}}}}}"
+            f"  {name}: {{limits: {{lower: -110, upper: 110, velocity: 200, acceleration: 1000}}, servo: {{id: {i}, model: XM430-W350}}}}"
         )
     lines.append(
-        "  gripper: {limits: {lower: 0, upper: 1.5, velocity: 50, acceleration: 500}, servo: {id: 7}}"
+        "  gripper: {limits: {lower: 0, upper: 1.5, velocity: 50, acceleration: 500}, servo: {id: 7, model: XM430-W350}}"
     )
     (tmp_path / "robot.yaml").write_text("\n".join(lines) + "\n")
     return load_robot(tmp_path / "robot.yaml")

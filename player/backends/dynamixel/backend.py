@@ -67,7 +67,7 @@ from player.errors import (
     ServoHardwareError,
     UnknownNameError,
 )
-from player.robot import Robot
+from player.robot import JointSpec, Robot
 from player.signals import signals_deferred, sigterm_raises
 
 #: A joint found outside its limits at torque-on comes back at this fraction of its speed limit...
@@ -101,6 +101,7 @@ class DynamixelBackend(Backend):
         latency_ms: float | None = None,
         check_every: int = 50,
     ) -> None:
+        robot.require_servos()  # a joint without a servo is refused, named, before the port is touched
         self.robot = robot
         self.joint_names = robot.joint_names
         self.port_name = port or robot.bus.port
@@ -108,15 +109,15 @@ class DynamixelBackend(Backend):
         self.dt = dt
         self.latency_ms = latency_ms
         self.check_every = max(2, check_every)
-        self._ids = tuple(j.servo.id for j in robot.joints)
-        self._models = tuple(MODELS[j.servo.model] for j in robot.joints)
-        self._maps = tuple(PositionMapping(j.servo.offset_rad, j.servo.direction) for j in robot.joints)
+        self._ids = tuple(j.require_servo().id for j in robot.joints)
+        self._models = tuple(MODELS[j.require_servo().model] for j in robot.joints)
+        self._maps = tuple(_mapping(j) for j in robot.joints)
         # Validated now, so that a bad robot file fails before the port is touched.
         self._limits = tuple(
             m.pulse_limits(j.lower, j.upper, j.name) for m, j in zip(self._maps, robot.joints, strict=True)
         )
         self._plans = tuple(
-            ServoPlan(j.servo.id, j.name, model, low, high)
+            ServoPlan(j.require_servo().id, j.name, model, low, high)
             for j, model, (low, high) in zip(robot.joints, self._models, self._limits, strict=True)
         )
         self._watchdog = watchdog_units(robot.bus.watchdog_s)
@@ -162,7 +163,7 @@ class DynamixelBackend(Backend):
             self._first_send = True
             self._consecutive_failures = 0
             self._check_after_failure = False
-            names = {j.servo.id: j.name for j in self.robot.joints}
+            names = {j.require_servo().id: j.name for j in self.robot.joints}
             try:
                 self._bus = ServoBus(self.port_name, self.baud, names=names, latency_ms=self.latency_ms)
                 self._bus.open()
@@ -607,3 +608,9 @@ class DynamixelBackend(Backend):
         out = {k: float(v) for k, v in self._counts.items()}
         out["fast_sync_read"] = float(self._fast)
         return out
+
+
+def _mapping(joint: JointSpec) -> PositionMapping:
+    """How the joint's position maps to its servo's pulses (offset, direction, scale from the robot file)."""
+    servo = joint.require_servo()
+    return PositionMapping(servo.offset_rad, servo.direction, servo.scale)

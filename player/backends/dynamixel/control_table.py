@@ -350,32 +350,37 @@ def baud_code(model: ServoModel, baud: int) -> int:
 class PositionMapping:
     """How one joint's radians map to its servo's pulses: offset, direction and the position-mode range.
 
-    ``joint_rad = direction * (pulses - 2048) * 2*pi/4096 + offset_rad``, hence
-    ``pulses = 2048 + direction * (joint_rad - offset_rad) * 4096/(2*pi)`` (``direction`` is +1 or -1).
+    ``joint = direction * (pulses - 2048) * 2*pi/4096 / scale + offset``, hence
+    ``pulses = 2048 + direction * scale * (joint - offset) * 4096/(2*pi)`` (``direction`` is +1 or -1). The joint
+    is in its SI unit: radians, or metres for a slide joint (then ``scale`` is servo radians per metre).
 
     Attributes:
-        offset_rad: Joint angle at servo angle 0 (2048 pulses).
+        offset_rad: Joint position at servo angle 0 (2048 pulses), rad (m for a slide joint).
         direction: +1, or -1 when the servo turns the other way.
+        scale: Servo radians per joint unit (a gear or belt ratio, a lead screw); 1 on the joint's axis.
     """
 
     offset_rad: float = 0.0
     direction: int = 1
+    scale: float = 1.0
 
     def pulses(self, joint_rad: float) -> int:
-        """Goal Position (pulses, rounded to the nearest) for a joint angle."""
-        return CENTER_PULSES + round(self.direction * (joint_rad - self.offset_rad) / RAD_PER_PULSE)
+        """Goal Position (pulses, rounded to the nearest) for a joint position."""
+        return CENTER_PULSES + round(
+            self.direction * self.scale * (joint_rad - self.offset_rad) / RAD_PER_PULSE
+        )
 
     def rad(self, pulses: int) -> float:
-        """Joint angle for a (sign-extended) Present Position."""
-        return self.direction * (pulses - CENTER_PULSES) * RAD_PER_PULSE + self.offset_rad
+        """Joint position for a (sign-extended) Present Position."""
+        return self.direction * (pulses - CENTER_PULSES) * RAD_PER_PULSE / self.scale + self.offset_rad
 
     def rad_s(self, velocity_units: int) -> float:
-        """Joint velocity (rad/s) for a (sign-extended) Present Velocity."""
-        return self.direction * velocity_units * RAD_S_PER_VELOCITY_UNIT
+        """Joint velocity for a (sign-extended) Present Velocity."""
+        return self.direction * velocity_units * RAD_S_PER_VELOCITY_UNIT / self.scale
 
     def velocity_units(self, joint_rad_s: float) -> int:
         """Velocity register value (0.229 rpm units, rounded) for a joint velocity."""
-        return round(self.direction * joint_rad_s / RAD_S_PER_VELOCITY_UNIT)
+        return round(self.direction * self.scale * joint_rad_s / RAD_S_PER_VELOCITY_UNIT)
 
     def pulse_limits(self, lower_rad: float, upper_rad: float, joint: str = "") -> tuple[int, int]:
         """Min and Max Position Limit (pulses) for the joint limits.

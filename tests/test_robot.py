@@ -1,0 +1,140 @@
+"""The robot file: slide joints in metres, actuators by name, optional servos, no silent defaults."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import pytest
+
+from player.cli import main
+from player.errors import RobotConfigError
+from player.robot import configs_dir, load_robot
+
+SHIPPED = (configs_dir() / "robots" / "sim_arm.yaml").read_text()
+NOD = str(configs_dir() / "animations" / "nod.yaml")
+
+SLIDE_ARM = """
+<mujoco model="slide arm">
+  <option timestep="0.002"/>
+  <worldbody>
+    <body name="base">
+      <joint name="turn" type="hinge" axis="0 0 1" range="-2 2" damping="1"/>
+      <geom type="box" size="0.05 0.05 0.02" mass="0.3"/>
+      <body name="carriage" pos="0 0 0.05">
+        <joint name="gripper" type="slide" axis="1 0 0" range="0 0.04" damping="5"/>
+        <geom type="box" size="0.01 0.01 0.01" mass="0.05"/>
+        <site name="tool"/>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <position name="turn_act" joint="turn" kp="20"/>
+    <position name="gripper_act" joint="gripper" kp="200"/>
+  </actuator>
+</mujoco>
+"""
+
+
+def _robot(tmp_path, joints: str, model: str = SLIDE_ARM):
+    (tmp_path / "arm.xml").write_text(model)
+    (tmp_path / "robot.yaml").write_text(f"version: 1\nname: slide\nmodel: arm.xml\njoints:\n{joints}")
+    return tmp_path / "robot.yaml"
+
+
+JOINTS = """\
+  turn:
+    actuator: turn_act
+    limits: {lower: -90, upper: 90, velocity: 90, acceleration: 500}
+  gripper:
+    type: slide
+    units: mm
+    actuator: gripper_act
+    limits: {lower: 0, upper: 38, velocity: 50, acceleration: 500}
+    home: 10
+    servo: {id: 2, model: XL330-M288, scale: 0.2}
+"""
+
+
+def test_a_slide_joint_is_in_metres_whatever_the_files_angle_unit(tmp_path):
+    robot = load_robot(_robot(tmp_path, JOINTS))
+    gripper = robot.joint("gripper")
+    assert gripper.kind == "slide" and gripper.unit == "mm"
+    assert (gripper.lower, gripper.upper, gripper.home) == pytest.approx((0.0, 0.038, 0.010))
+    assert gripper.velocity_limit == pytest.approx(0.05) and gripper.display(0.038) == pytest.approx(38.0)
+    assert gripper.servo is not None and gripper.servo.scale == pytest.approx(200.0)  # 0.2 rad/mm = 200 rad/m
+    turn = robot.joint("turn")
+    assert turn.upper == pytest.approx(math.radians(90)) and turn.servo is None and turn.lag_s is None
+
+
+def test_the_sim_drives_actuators_named_otherwise_and_slide_joints(tmp_path, capsys):
+    path = _robot(tmp_path, JOINTS)
+    anim = tmp_path / "grip.yaml"
+    anim.write_text("version: 1\ntracks:\n  turn: {keys: [[0, 0], [1, 30]]}\n")
+    assert (
+        main(["play", str(anim), "--robot", str(path), "--fast", "--quiet", "--log", str(tmp_path / "r.csv")])
+        == 0
+    )
+    rows = (tmp_path / "r.csv").read_text().splitlines()
+    last = dict(zip(rows[0].split(","), map(float, rows[-1].split(",")), strict=True))
+    assert last["turn.command"] == pytest.approx(math.radians(30))
+    assert last["turn.measured"] > math.radians(10)  # the actuator named turn_act moved the joint named turn
+    assert last["gripper.measured"] == pytest.approx(0.010, abs=0.002)  # holds its home, in metres
+
+
+def test_check_refuses_what_play_refuses_in_the_same_words(tmp_path, capsys):
+    path = _robot(tmp_path, JOINTS.replace("actuator: gripper_act", "actuator: gripper_motor"))
+    anim = tmp_path / "a.yaml"
+    anim.write_text("version: 1\ntracks:\n  turn: {keys: [[0, 0], [1, 30]]}\n")  # joint tracks only
+    words = []
+    for command in (["check"], ["play", "--fast", "--quiet"]):
+        assert main([*command, str(anim), "--robot", str(path)]) == 2
+        words.append(capsys.readouterr().err.split("error: ", 1)[1])
+    assert words[0] == words[1] and "no actuator 'gripper_motor'" in words[0] and "actuator:" in words[0]
+
+
+def test_a_joint_type_that_disagrees_with_the_model_is_refused(tmp_path, capsys):
+    path = _robot(tmp_path, JOINTS.replace("    type: slide\n    units: mm\n", ""))
+    assert (
+        main(["check", NOD, "--robot", str(path)]) == 2
+    )  # a slide taken as an angle: 38 "deg" on a 4 cm rail
+    assert "joint 'gripper' is a slide joint in the model" in capsys.readouterr().err
+    path = _robot(
+        tmp_path,
+        JOINTS.replace("  turn:\n", "  turn:\n    type: slide\n").replace(
+            "-90, upper: 90", "-0.1, upper: 0.1"
+        ),
+    )
+    assert main(["check", NOD, "--robot", str(path)]) == 2
+    assert "hinge joint in the model" in capsys.readouterr().err
+
+
+def test_a_bus_refuses_joints_without_a_servo_naming_them(tmp_path):
+    from player.backends.dynamixel import DynamixelBackend
+
+    robot = load_robot(_robot(tmp_path, JOINTS))
+    with pytest.raises(RobotConfigError, match="without a servo .*: turn"):
+        DynamixelBackend(robot, port="/dev/null")
+
+
+def test_a_servo_model_is_never_assumed(tmp_path):
+    with pytest.raises(RobotConfigError, match=r"servo\.model: missing"):
+        load_robot(_robot(tmp_path, JOINTS.replace(", model: XL330-M288", "")))
+
+
+def test_lead_auto_on_an_uncalibrated_robot_says_so(tmp_path, capsys):
+    path = tmp_path / "r.yaml"
+    path.write_text(re.sub(r"\n    lag_s: [0-9.]+", "", SHIPPED))
+    assert main(["play", NOD, "--robot", str(path), "--fast", "--quiet", "--lead", "auto"]) == 2
+    err = capsys.readouterr().err
+    assert "not calibrated" in err and "base" in err and "--lead SECONDS" in err
+
+
+def test_a_scaled_servo_maps_joint_units_to_pulses_and_back():
+    from player.backends.dynamixel.control_table import PositionMapping
+
+    lead_screw = PositionMapping(offset_rad=0.01, direction=-1, scale=200.0)  # 200 servo rad per metre
+    for metres in (0.0, 0.01, 0.025, 0.038):
+        assert lead_screw.rad(lead_screw.pulses(metres)) == pytest.approx(metres, abs=1.5e-3 / 200)
+    assert lead_screw.pulses(0.01) == 2048
+    assert lead_screw.pulses(0.01 + 2 * math.pi / 200) == 2048 - 4096  # one servo turn the other way
