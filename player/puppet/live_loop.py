@@ -1,0 +1,334 @@
+"""The live loop: inputs -> channels -> layers over the clip -> safety filter -> backend, at the control rate.
+
+One run: read the present pose; soft-start (a limited ramp, :func:`~player.playback.safety.ramp`) to where the
+layers begin (the clip's first frame, or the present pose); then, on every tick of the absolute-deadline
+:class:`~player.playback.clock.Ticker`, read the backend, poll every input (as late in the tick as possible, just
+before the targets are computed), update the channels, compose the layers, pass the
+:class:`~player.playback.safety.SafetyFilter`, send, log and record. ``duration`` or a stop request ends the
+run through :func:`~player.playback.safety.stop_ramp`: a bounded deceleration to rest.
+
+OSC control messages: ``/player/live CHANNEL 0|1`` switches a channel's live layer off or on, ``/player/clip
+NAME|stop`` switches clips, ``/player/fade SECONDS`` sets the transition time. Messages for no channel are
+ignored (counted per input), never an error.
+
+Deterministic under a :class:`~player.playback.clock.FakeClock` with a
+:class:`~player.puppet.input_event.ScriptedInput`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+from player.backends.base import Backend
+from player.errors import InputError, PlayerError
+from player.playback.clock import Clock, Ticker
+from player.playback.safety import SafetyFilter, ramp, stop_ramp
+from player.playback.telemetry import JointTracking
+from player.puppet.channel import Channel
+from player.puppet.clip_deck import ClipDeck
+from player.puppet.input_event import InputEvent, InputSource
+from player.puppet.layers import Layers
+from player.puppet.puppet_log import PuppetLog
+from player.puppet.rig import Rig
+from player.robot import Robot
+
+#: The lowest control rate (Hz), as for playback.
+MIN_RATE_HZ = 10.0
+#: A tick is counted late when it starts more than this fraction of a period after its deadline.
+LATE_FRACTION = 0.1
+CONTROL_PREFIX = "osc:/player/"
+
+
+class Recorder(Protocol):
+    """Takes what was commanded on each live tick (see :class:`~player.puppet.recorder.TakeRecorder`)."""
+
+    def append(self, t: float, command: Sequence[float]) -> None:
+        """Record the command sent at measured live time ``t`` (s)."""
+        ...
+
+
+@dataclass(frozen=True)
+class PuppetOptions:
+    """How to run.
+
+    Attributes:
+        rate: Control rate (Hz).
+        duration: Live time to run for (s), then stop smoothly; None runs until stopped.
+    """
+
+    rate: float = 100.0
+    duration: float | None = None
+
+    @property
+    def dt(self) -> float:
+        """The control period (s)."""
+        return 1.0 / self.rate
+
+    def validate(self) -> None:
+        """Raise :class:`InputError` naming the option that is out of range."""
+        if not (math.isfinite(self.rate) and self.rate >= MIN_RATE_HZ):
+            raise InputError(
+                f"expected a control rate of at least {MIN_RATE_HZ:g} Hz, found {self.rate}", field="--rate"
+            )
+        if self.duration is not None and not (math.isfinite(self.duration) and self.duration > 0):
+            raise InputError(
+                f"expected a positive number of seconds, found {self.duration}", field="--duration"
+            )
+
+
+@dataclass(frozen=True)
+class ChannelSummary:
+    """What one channel saw.
+
+    Attributes:
+        joint: The joint it drives.
+        source: Its source address.
+        received: Messages taken.
+        rejected: Messages for it whose value was not a number.
+        losses: Times its input stopped for longer than its timeout.
+        state: Its state at the end.
+    """
+
+    joint: str
+    source: str
+    received: int
+    rejected: int
+    losses: int
+    state: str
+
+
+@dataclass(frozen=True)
+class PuppetSummary:
+    """What happened during a live run.
+
+    Attributes:
+        ticks: Ticks run (commands sent), soft start and stop included.
+        live_ticks: Ticks of the live phase.
+        late_ticks: Ticks that started more than :data:`LATE_FRACTION` of a period late.
+        missed_ticks: Ticks skipped because the loop fell a whole period or more behind.
+        worst_lateness_s: The largest lateness (s).
+        stopped: True when a stop request (not ``duration``) ended the run.
+        clamps: Per joint, how many ticks the safety filter changed the setpoint.
+        channels: Per channel counts.
+        ignored: Per input, messages for no channel (unknown addresses, unknown control messages).
+        controls: Control messages applied.
+        transitions: Transitions started (all joints).
+        tracking: Per-joint tracking of command by measured position.
+        backend_stats: Counters from the backend.
+    """
+
+    ticks: int
+    live_ticks: int
+    late_ticks: int
+    missed_ticks: int
+    worst_lateness_s: float
+    stopped: bool
+    clamps: dict[str, int]
+    channels: list[ChannelSummary]
+    ignored: dict[str, int]
+    controls: int
+    transitions: int
+    tracking: list[JointTracking]
+    backend_stats: dict[str, float] = field(default_factory=dict)
+
+
+class PuppetLoop:
+    """Runs one live performance on one backend.
+
+    Args:
+        rig: The rig (its joints must be the robot's; see :meth:`Rig.check_joints`).
+        robot: The robot (joint order, limits, home).
+        backend: Where commands go; must be open.
+        clock: Time source (a fake clock in tests).
+        inputs: The open inputs.
+        options: Rate and duration.
+        deck: Clips to layer on (the caller starts one with :meth:`ClipDeck.play`), or None.
+        log: Collects the per-tick log; one is kept in memory when None.
+        recorder: Takes what was commanded on each live tick, or None.
+        live_joints: Only these channels take live input (the others play the clip), or None for all.
+        on_tick: Called after each tick with the loop (for status lines).
+    """
+
+    def __init__(
+        self,
+        rig: Rig,
+        robot: Robot,
+        backend: Backend,
+        clock: Clock,
+        inputs: Sequence[InputSource],
+        options: PuppetOptions,
+        *,
+        deck: ClipDeck | None = None,
+        log: PuppetLog | None = None,
+        recorder: Recorder | None = None,
+        live_joints: Sequence[str] | None = None,
+        on_tick: Callable[[PuppetLoop], None] | None = None,
+    ) -> None:
+        options.validate()
+        rig.check_joints(robot)
+        self.rig, self.robot, self.backend, self.clock = rig, robot, backend, clock
+        self.inputs = tuple(inputs)
+        self.options = options
+        self.deck = deck
+        self.log = log if log is not None else PuppetLog(robot.joint_names)
+        self.recorder = recorder
+        self.on_tick = on_tick
+        names = robot.joint_names
+        self.channels = {names.index(spec.joint): Channel(spec) for spec in rig.channels}
+        if live_joints is not None:
+            for channel in self.channels.values():
+                channel.enabled = channel.spec.joint in live_joints
+        self._routes: dict[str, list[Channel]] = {}
+        for channel in self.channels.values():
+            self._routes.setdefault(channel.spec.source.address, []).append(channel)
+        self.ignored = {source.name: 0 for source in self.inputs}
+        self.controls = 0
+        self.t = 0.0
+        self.phase = "start"
+        self.layers: Layers | None = None
+        self._stop_requested = False
+
+    def request_stop(self) -> None:
+        """Ask the loop to decelerate to rest and end (safe from a signal handler)."""
+        self._stop_requested = True
+
+    def run(self) -> PuppetSummary:
+        """Run; return the summary. The log is written however the run ends."""
+        try:
+            return self._run()
+        finally:
+            self.log.write()
+
+    def _run(self) -> PuppetSummary:
+        robot, backend, dt = self.robot, self.backend, self.options.dt
+        joints = robot.joints
+        present = list(backend.read().positions)
+        layers = Layers(robot, self.channels, self.deck, present, dt, self.rig.fade_s)
+        self.layers = layers
+        first, first_v = self._first_frame(present)
+        points = ramp(present, first, joints, dt, end_velocity=first_v)[:-1]
+        # The layers take over where the ramp was heading: at the first frame on t = 0, at the clip's speed.
+        layers.start([q - v * dt for q, v in zip(first, first_v, strict=True)], first_v)
+        n_ramp = len(points)
+        safety = SafetyFilter(joints, dt, present)
+        ticker = Ticker(self.clock, dt)
+        late_limit = LATE_FRACTION * dt
+        duration = self.options.duration
+        tail: list[list[float]] | None = None
+        tail_k0 = 0
+        ticks = late = missed = live_ticks = 0
+        worst = 0.0
+        stopped = False
+        live_t0: float | None = None
+        while True:
+            tick = ticker.wait()
+            k = tick.number
+            missed += tick.missed
+            t = (k - n_ramp) * dt
+            if tail is None and (self._stop_requested or (duration is not None and t > duration + 1e-9)):
+                stopped = self._stop_requested
+                tail = stop_ramp(safety.positions, safety.velocities, joints, dt)
+                tail_k0 = k
+                self.phase = "stop"
+            measured = backend.read().positions
+            now = self.clock.now()
+            self._poll(now, t)
+            for channel in self.channels.values():
+                channel.update(now, dt)
+            if tail is not None:
+                i = k - tail_k0
+                if i >= len(tail):
+                    break
+                target = tail[i]
+            elif k < n_ramp:
+                target = points[k]
+                self.phase = "start"
+            else:
+                self.phase = "live"
+                target = layers.step(t)
+                live_ticks += 1
+            command = safety.apply(target)
+            wall = time.time()
+            backend.send(command)
+            self.t = t
+            self.log.record(t, wall, tick.lateness, self._inputs(), command, measured)
+            if self.recorder is not None and self.phase == "live":
+                if live_t0 is None:
+                    live_t0 = now
+                self.recorder.append(now - live_t0, command)
+            ticks += 1
+            if tick.lateness > late_limit:
+                late += 1
+            worst = max(worst, tick.lateness)
+            if self.on_tick is not None:
+                self.on_tick(self)
+        return PuppetSummary(
+            ticks=ticks,
+            live_ticks=live_ticks,
+            late_ticks=late,
+            missed_ticks=missed,
+            worst_lateness_s=worst,
+            stopped=stopped,
+            clamps={j.name: c for j, c in zip(joints, safety.clamp_counts, strict=True) if c},
+            channels=[
+                ChannelSummary(c.spec.joint, c.spec.source.address, c.received, c.rejected, c.losses, c.state)
+                for c in self.channels.values()
+            ],
+            ignored=dict(self.ignored),
+            controls=self.controls,
+            transitions=layers.transitions,
+            tracking=self.log.telemetry.tracking(dt),
+            backend_stats=backend.stats(),
+        )
+
+    def _first_frame(self, present: Sequence[float]) -> tuple[list[float], list[float]]:
+        """Where the layers begin (the clip at t = 0 where it has tracks, else the present pose) and its speed."""
+        if self.deck is None:
+            return list(present), [0.0] * len(present)
+        positions, velocities = self.deck.sample(0.0)
+        first = [p if p is not None else q for p, q in zip(positions, present, strict=True)]
+        return first, velocities
+
+    def _inputs(self) -> list[float | None]:
+        out: list[float | None] = [None] * len(self.robot.joints)
+        for j, channel in self.channels.items():
+            out[j] = channel.input
+        return out
+
+    def _poll(self, now: float, t: float) -> None:
+        for source in self.inputs:
+            for event in source.poll():
+                targets = self._routes.get(event.address)
+                if targets is not None:
+                    for channel in targets:
+                        channel.feed(now, event.values)
+                elif not (event.address.startswith(CONTROL_PREFIX) and self._control(event, t)):
+                    self.ignored[source.name] += 1
+
+    def _control(self, event: InputEvent, t: float) -> bool:
+        """Apply a ``/player/...`` message; False when it is not one we know (it is then ignored)."""
+        command = event.address[len(CONTROL_PREFIX) :]
+        values = event.values
+        if command == "live" and len(values) == 2 and isinstance(values[0], str):
+            matches = [c for c in self.channels.values() if c.spec.joint == values[0]]
+            if not matches or not isinstance(values[1], int | float):
+                return False
+            matches[0].enabled = bool(values[1])
+        elif command == "clip" and len(values) == 1 and isinstance(values[0], str) and self.deck is not None:
+            name = values[0]
+            try:
+                self.deck.play(None if name == "stop" else name, t)
+            except PlayerError:
+                return False
+        elif command == "fade" and len(values) == 1 and isinstance(values[0], int | float):
+            if not (math.isfinite(values[0]) and values[0] > 0) or self.layers is None:
+                return False
+            self.layers.set_fade(float(values[0]))
+        else:
+            return False
+        self.controls += 1
+        return True

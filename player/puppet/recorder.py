@@ -1,0 +1,89 @@
+"""Recording a live pass: what was commanded, journaled as a teach take is, then reduced to editable keys.
+
+Each live tick appends the commanded positions of the recorded joints, stamped with the *measured* live time, to
+``TAKE.yaml.journal`` (:class:`~player.teach.journal.TakeJournal`: fsynced at least every 0.5 s, so a crash loses
+at most that; ``player puppet --recover TAKE.yaml.journal --record TAKE.yaml`` turns it into a take). When the run
+ends the journal becomes ``TAKE.yaml`` (keys within a tolerance, :func:`~player.teach.session.write_take`) and
+``TAKE.raw.csv``, and is deleted.
+
+Layered recording: with ``joints`` a subset (``--record-channels``) and a clip, the take keeps the clip's tracks
+for the other joints, so a performer can redo one channel at a time and replay the whole with ``player play``.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from player.animation import Animation, load_animation, save_animation
+from player.robot import Robot
+from player.teach.journal import TakeJournal, journal_path_for, read_journal
+from player.teach.session import DEFAULT_TOLERANCE_DEG, TakeFiles, write_take
+
+
+class TakeRecorder:
+    """Journals commanded positions of some joints and writes the take at the end.
+
+    Args:
+        out_path: The take to write (``TAKE.yaml``); its journal goes beside it.
+        robot: The robot (names, joint order of the commands).
+        joints: The joints to record, in any order.
+        rate_hz: The control rate, for the journal header.
+        clock: Monotonic clock deciding when the journal syncs.
+
+    Raises:
+        InputError: When a journal of an unfinished take is in the way, or it cannot be created.
+    """
+
+    def __init__(
+        self,
+        out_path: str | os.PathLike[str],
+        robot: Robot,
+        joints: Sequence[str],
+        rate_hz: float,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.out_path = Path(out_path)
+        names = robot.joint_names
+        self.joints = tuple(n for n in names if n in joints)
+        self._columns = [names.index(n) for n in self.joints]
+        self.journal = TakeJournal(
+            journal_path_for(out_path), robot=robot.name, joints=self.joints, rate_hz=rate_hz, clock=clock
+        )
+
+    def append(self, t: float, command: Sequence[float]) -> None:
+        """Journal the commanded positions (rad) at measured live time ``t`` (s)."""
+        self.journal.append(t, [command[i] for i in self._columns])
+
+    def finish(
+        self, clip: Animation | None = None, tolerance_deg: float = DEFAULT_TOLERANCE_DEG
+    ) -> TakeFiles | None:
+        """Close the journal and write the take (None when nothing was recorded); the journal is then deleted.
+
+        Args:
+            clip: The clip played under the recording: its tracks for joints not recorded are kept in the take
+                (when its units are those of the take, degrees).
+            tolerance_deg: Largest deviation of the written keys from what was commanded (deg).
+        """
+        self.journal.close()
+        contents = read_journal(self.journal.path)
+        if not contents.samples:
+            self.journal.remove()
+            return None
+        files = write_take(contents.header, contents.samples, self.out_path, tolerance_deg)
+        if clip is not None:
+            merge_clip(self.out_path, clip, self.joints)
+        self.journal.remove()
+        return files
+
+
+def merge_clip(take_path: Path, clip: Animation, recorded: Sequence[str]) -> None:
+    """Add ``clip``'s joint tracks for the joints not ``recorded`` to the take (same units only)."""
+    take = load_animation(take_path)
+    extra = [track for name, track in clip.tracks.items() if name not in recorded]
+    if not extra or clip.units != take.units:
+        return
+    merged = Animation.create([*take.tracks.values(), *extra], units=take.units, source=str(take_path))
+    save_animation(merged, take_path)
