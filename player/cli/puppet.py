@@ -17,7 +17,7 @@ if TYPE_CHECKING:
     from player.puppet.input_event import InputSource
     from player.puppet.live_loop import PuppetLoop, PuppetSummary
     from player.puppet.rig import Rig
-    from player.teach.session import TakeFiles
+    from player.puppet.recorder import RecordedTake
 
 EPILOG = """\
 examples:
@@ -264,7 +264,7 @@ class LiveStatus:
             sys.stderr.flush()
 
 
-def _print_summary(s: PuppetSummary, log: str | None, take: TakeFiles | None) -> None:
+def _print_summary(s: PuppetSummary, log: str | None, take: RecordedTake | None) -> None:
     state = "stopped (safe stop)" if s.stopped else "finished"
     print(
         f"{state}: {s.ticks} ticks ({s.live_ticks} live), {s.late_ticks} late, {s.missed_ticks} missed, "
@@ -283,7 +283,13 @@ def _print_summary(s: PuppetSummary, log: str | None, take: TakeFiles | None) ->
     if log:
         print(f"log written to {Path(log)}")
     if take is not None:
+        files = take.files
         print(
-            f"take written to {take.animation_path}: {take.keys_kept} keys from {take.samples} samples, "
-            f"worst deviation {take.worst_deviation_deg:.3f} deg"
+            f"take written to {files.animation_path}: {files.keys_kept} keys from {files.samples} samples, "
+            f"worst deviation {files.worst_deviation_deg:.3f} deg (tolerance {take.tolerance_deg:g} deg)"
         )
+        if take.violations:
+            print(
+                f"the take still breaks the robot's limits at {take.violations} place(s): replay it with "
+                f"`player play {files.animation_path} --clamp`, or record with more filtering (spring_ms)"
+            )

@@ -30,8 +30,9 @@ from player.puppet.clip_deck import ClipDeck
 from player.puppet.inertialization import Inertialization
 from player.robot import Robot
 
-#: Fraction of a joint's speed and acceleration limits a transition may use by itself.
-LIMIT_MARGIN = 0.8
+#: Fraction of a joint's speed and acceleration limits a transition may use by itself (the source it blends
+#: into moves and accelerates too).
+LIMIT_MARGIN = 0.6
 
 
 def transition_time(

@@ -6,6 +6,10 @@ at most that; ``player puppet --recover TAKE.yaml.journal --record TAKE.yaml`` t
 ends the journal becomes ``TAKE.yaml`` (keys within a tolerance, :func:`~player.teach.session.write_take`) and
 ``TAKE.raw.csv``, and is deleted.
 
+A reduced curve may bend harder between its keys than the commanded motion did (a 0.3 deg deviation over two
+ticks is an acceleration of 1500 deg/s^2), so the take is checked against the robot's limits at the control rate
+as ``player play`` will check it, and reduced again with a tighter tolerance (down to a tenth) until it passes.
+
 Layered recording: with ``joints`` a subset (``--record-channels``) and a clip, the take keeps the clip's tracks
 for the other joints, so a performer can redo one channel at a time and replay the whole with ``player play``.
 """
@@ -16,11 +20,31 @@ import os
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 from player.animation import Animation, load_animation, save_animation
+from player.playback.motion import RobotFrame, build_motion
+from player.playback.safety import preflight
 from player.robot import Robot
-from player.teach.journal import TakeJournal, journal_path_for, read_journal
+from player.teach.journal import JournalHeader, Sample, TakeJournal, journal_path_for, read_journal
 from player.teach.session import DEFAULT_TOLERANCE_DEG, TakeFiles, write_take
+
+#: Tolerances tried, as fractions of the one asked for, until the take is within the robot's limits.
+TOLERANCE_STEPS = (1.0, 0.3, 0.1)
+
+
+class RecordedTake(NamedTuple):
+    """What :meth:`TakeRecorder.finish` wrote.
+
+    Attributes:
+        files: The take files (see :class:`~player.teach.session.TakeFiles`).
+        tolerance_deg: The tolerance the keys were finally reduced with (deg).
+        violations: Limit violations ``player play`` will still find (0: it replays without ``--clamp``).
+    """
+
+    files: TakeFiles
+    tolerance_deg: float
+    violations: int
 
 
 class TakeRecorder:
@@ -46,6 +70,8 @@ class TakeRecorder:
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.out_path = Path(out_path)
+        self.robot = robot
+        self.rate_hz = rate_hz
         names = robot.joint_names
         self.joints = tuple(n for n in names if n in joints)
         self._columns = [names.index(n) for n in self.joints]
@@ -59,7 +85,7 @@ class TakeRecorder:
 
     def finish(
         self, clip: Animation | None = None, tolerance_deg: float = DEFAULT_TOLERANCE_DEG
-    ) -> TakeFiles | None:
+    ) -> RecordedTake | None:
         """Close the journal and write the take (None when nothing was recorded); the journal is then deleted.
 
         Args:
@@ -72,11 +98,37 @@ class TakeRecorder:
         if not contents.samples:
             self.journal.remove()
             return None
-        files = write_take(contents.header, contents.samples, self.out_path, tolerance_deg)
+        first = None
+        for step in TOLERANCE_STEPS:
+            result = self._write(contents.header, contents.samples, tolerance_deg * step, clip)
+            if result.violations == 0:
+                break
+            first = first or result
+        else:
+            # Tighter keys did not help (the motion itself is at the limits, or ticks ran late): keep the
+            # tolerance asked for, with its fewer keys, and say what remains.
+            assert first is not None
+            result = self._write(contents.header, contents.samples, first.tolerance_deg, clip)
+        self.journal.remove()
+        return result
+
+    def _write(
+        self, header: JournalHeader, samples: Sequence[Sample], tolerance: float, clip: Animation | None
+    ) -> RecordedTake:
+        files = write_take(header, samples, self.out_path, tolerance)
         if clip is not None:
             merge_clip(self.out_path, clip, self.joints)
-        self.journal.remove()
-        return files
+        return RecordedTake(files, tolerance, self._violations())
+
+    def _violations(self) -> int:
+        """How many limit violations the pre-flight check of ``player play`` finds in the take as written."""
+        take = load_animation(self.out_path)
+        motion = build_motion(take, self.robot, self.rate_hz).motion
+        dt = 1.0 / self.rate_hz
+        times = [k * dt for k in range(int(take.duration / dt) + 1)]
+        return len(
+            preflight(RobotFrame(motion, self.robot, hold=self.robot.home), self.robot.joints, times, dt)
+        )
 
 
 def merge_clip(take_path: Path, clip: Animation, recorded: Sequence[str]) -> None:

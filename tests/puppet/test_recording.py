@@ -1,0 +1,112 @@
+"""Recording a live pass: journaled, reduced, replayable with `player play`, recoverable after a crash."""
+
+import math
+
+import pytest
+
+from player.animation import load_animation
+from player.cli import main
+from player.playback.clock import FakeClock
+from player.puppet import PuppetLoop, PuppetOptions, ScriptedInput, parse_rig
+from player.puppet.recorder import TakeRecorder
+from player.robot import load_robot
+from player.teach.journal import journal_path_for
+
+DT = 0.01
+
+
+def performance(clock):
+    def value(t):  # a performer's gesture: from rest, swinging, in [0.1, 0.9]
+        return 0.5 - 0.4 * math.cos(2 * math.pi * 0.4 * t)
+
+    return ScriptedInput([(k * DT, "osc:/arm/elbow", (value(k * DT),)) for k in range(500)], clock.now, name="osc")
+
+
+RIG = {
+    "version": 1,
+    "inputs": {"osc": {}},
+    "channels": {
+        "elbow": {
+            "source": "osc:/arm/elbow",
+            "range": [0, 1],
+            "to": [30, 120],
+            "filter": {"type": "one-euro", "spring_ms": 20},
+        }
+    },
+}
+
+
+def record(tmp_path, duration=4.0):
+    from player.backends.registry import create_backend
+
+    robot = load_robot()
+    clock = FakeClock()
+    out = tmp_path / "take.yaml"
+    recorder = TakeRecorder(out, robot, ["elbow"], 100.0, clock=clock.now)
+    with create_backend("sim", robot, dt=DT) as backend:
+        loop = PuppetLoop(
+            parse_rig(RIG, "<test>"),
+            robot,
+            backend,
+            clock,
+            [performance(clock)],
+            PuppetOptions(duration=duration),
+            recorder=recorder,
+        )
+        summary = loop.run()
+    return loop, summary, recorder, out
+
+
+def test_recorded_pass_replays_with_player_play(tmp_path):
+    loop, summary, recorder, out = record(tmp_path)
+    assert journal_path_for(out).exists()  # crash-safe until the take is written
+    take = recorder.finish()
+    assert take is not None and take.violations == 0
+    assert not journal_path_for(out).exists()
+    assert (tmp_path / "take.raw.csv").exists()
+    animation = load_animation(out)
+    assert list(animation.tracks) == ["elbow"]
+    # The keys stay within the tolerance of what was commanded on every live tick.
+    tel = loop.log.telemetry
+    track = animation.tracks["elbow"]
+    live = [(t, c[2]) for t, c in zip(tel.times, tel.commands, strict=True) if 0 <= t <= 4.0]
+    worst = max(abs(math.degrees(track.position_rad(t) - q)) for t, q in live)
+    assert worst <= take.tolerance_deg + 1e-6
+    # And `player play` takes it as it is: no limit violation, no --clamp.
+    log = tmp_path / "replay.csv"
+    assert main(["play", str(out), "--fast", "--quiet", "--log", str(log)]) == 0
+    assert len(log.read_text().splitlines()) > 400
+
+
+def test_interrupted_recording_is_recovered(tmp_path, capsys):
+    _, _, recorder, out = record(tmp_path, duration=1.0)
+    recorder.journal.close()  # as a crash would leave it: journal on disk, no take
+    assert not out.exists()
+    assert main(["puppet", "--recover", str(journal_path_for(out)), "--record", str(out)]) == 0
+    assert "take written" in capsys.readouterr().out
+    assert load_animation(out).duration == pytest.approx(1.0, abs=0.02)
+
+
+def test_journal_in_the_way_is_bad_input(tmp_path):
+    out = tmp_path / "take.yaml"
+    journal_path_for(out).write_text("{}\n")
+    from player.errors import InputError
+
+    with pytest.raises(InputError, match="unfinished take"):
+        TakeRecorder(out, load_robot(), ["elbow"], 100.0)
+
+
+def test_layered_recording_keeps_the_clips_other_tracks(tmp_path):
+    from pathlib import Path
+
+    from player.puppet.recorder import merge_clip
+
+    _, _, recorder, out = record(tmp_path, duration=1.0)
+    recorder.finish()
+    wave = load_animation(Path(__file__).resolve().parents[2] / "configs" / "animations" / "wave.yaml")
+    recorded = load_animation(out).tracks["elbow"]
+    merge_clip(out, wave, ["elbow"])
+    merged = load_animation(out)
+    assert set(merged.tracks) == set(wave.tracks)
+    assert merged.tracks["shoulder"].position_rad(2.0) == pytest.approx(wave.tracks["shoulder"].position_rad(2.0))
+    assert merged.tracks["elbow"].position_rad(0.5) == pytest.approx(recorded.position_rad(0.5))
