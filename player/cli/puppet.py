@@ -16,8 +16,8 @@ from player.errors import InputError
 if TYPE_CHECKING:
     from player.puppet.input_event import InputSource
     from player.puppet.live_loop import PuppetLoop, PuppetSummary
-    from player.puppet.rig import Rig
     from player.puppet.recorder import RecordedTake
+    from player.puppet.rig import Rig
 
 EPILOG = """\
 examples:

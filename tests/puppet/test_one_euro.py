@@ -80,4 +80,3 @@ def test_spring_follows_a_step_without_overshoot_and_halves_in_its_halflife():
     y = 2 * math.log(2) / 0.05
     t = 0.05
     assert values[49] == pytest.approx(1 - (1 + y * t) * math.exp(-y * t), rel=1e-9)
-

@@ -19,7 +19,9 @@ def performance(clock):
     def value(t):  # a performer's gesture: from rest, swinging, in [0.1, 0.9]
         return 0.5 - 0.4 * math.cos(2 * math.pi * 0.4 * t)
 
-    return ScriptedInput([(k * DT, "osc:/arm/elbow", (value(k * DT),)) for k in range(500)], clock.now, name="osc")
+    return ScriptedInput(
+        [(k * DT, "osc:/arm/elbow", (value(k * DT),)) for k in range(500)], clock.now, name="osc"
+    )
 
 
 RIG = {
@@ -108,5 +110,7 @@ def test_layered_recording_keeps_the_clips_other_tracks(tmp_path):
     merge_clip(out, wave, ["elbow"])
     merged = load_animation(out)
     assert set(merged.tracks) == set(wave.tracks)
-    assert merged.tracks["shoulder"].position_rad(2.0) == pytest.approx(wave.tracks["shoulder"].position_rad(2.0))
+    assert merged.tracks["shoulder"].position_rad(2.0) == pytest.approx(
+        wave.tracks["shoulder"].position_rad(2.0)
+    )
     assert merged.tracks["elbow"].position_rad(0.5) == pytest.approx(recorded.position_rad(0.5))
