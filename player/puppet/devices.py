@@ -25,7 +25,8 @@ def open_inputs(rig: Rig, stack: ExitStack) -> list[InputSource]:
         elif kind == "midi":
             from player.puppet.midi_input import MidiInput
 
-            source = MidiInput(port=settings.get("port"), virtual=settings.get("virtual"))
+            wanted = [c.source.address for c in rig.channels if c.source.kind == "midi"]
+            source = MidiInput(port=settings.get("port"), virtual=settings.get("virtual"), wanted=wanted)
         else:
             from player.errors import NotSupportedError
 
