@@ -101,6 +101,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--view", action="store_true", help="sim only: open MuJoCo's viewer (needs a display)"
     )
+    parser.add_argument(
+        "--rt-priority",
+        type=int,
+        metavar="N",
+        default=None,
+        help="opt-in real-time scheduling (SCHED_FIFO priority N, 1-99; needs root or CAP_SYS_NICE): lower "
+        "latency jitter when the machine is busy",
+    )
     parser.add_argument("--quiet", action="store_true", help="no live status line and no summary")
     parser.set_defaults(run=run)
 
@@ -113,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("expected a rig file (RIG.yaml), or --recover JOURNAL", field="RIG.yaml")
     from player.animation import load_animation
     from player.backends.registry import create_backend
-    from player.cli.playing import stop_on_signals
+    from player.cli.playing import set_realtime_priority, stop_on_signals
     from player.playback.clock import MonotonicClock
     from player.playback.motion import build_motion
     from player.puppet.clip_deck import ClipDeck
@@ -151,6 +159,8 @@ def run(args: argparse.Namespace) -> int:
         deck.play(deck.names[0], 0.0)
     if args.record is not None:
         check_writable(args.record, "--record")
+    if args.rt_priority is not None and not 1 <= args.rt_priority <= 99:
+        raise InputError(f"expected a priority from 1 to 99, found {args.rt_priority}", field="--rt-priority")
     backend_options: dict[str, object] = {"dt": options.dt}
     if args.backend == "sim":
         backend_options["view"] = args.view
@@ -163,6 +173,7 @@ def run(args: argparse.Namespace) -> int:
     with ExitStack() as stack:
         inputs = open_inputs(rig, stack)
         recorder = TakeRecorder(args.record, robot, recorded, args.rate) if args.record else None
+        set_realtime_priority(args.rt_priority)
         with backend:
             loop = PuppetLoop(
                 rig,
