@@ -259,6 +259,15 @@ class LiveStatus:
             return
         self._next = now + 0.1
         parts = [f"{loop.phase:<5} t={loop.t:7.2f}s"]
+        gate = loop.gate
+        if (
+            gate is not None
+            and not gate.open
+            and gate.worst_joint is not None
+            and math.isfinite(gate.worst_gap)
+        ):
+            name = loop.robot.joints[gate.worst_joint].name
+            parts.append(f"gate: {name} {math.degrees(gate.worst_gap):.0f} deg from its leader")
         layers = loop.layers
         for j, channel in loop.channels.items():
             value = "   --" if channel.input is None else f"{math.degrees(channel.input):6.1f}"
@@ -287,6 +296,17 @@ def _print_summary(s: PuppetSummary, log: str | None, take: RecordedTake | None)
         print(f"{c.joint:<14}{c.source:<24}{c.received:>9}{c.rejected:>9}{c.losses:>7}  {c.state}")
     for name, count in s.ignored.items():
         print(f"ignored on {name}: {count} message(s) for no channel")
+    if s.leader_coupled is not None:
+        if s.leader_coupled:
+            print("leader arm: coupled")
+        elif s.leader_gap_rad is not None and math.isfinite(s.leader_gap_rad[1]):
+            joint, gap = s.leader_gap_rad
+            print(
+                f"leader arm: never coupled: {joint} was {math.degrees(gap):.1f} deg from its leader (the start "
+                "gate waits until every joint is within gate_deg, 45.8 deg by default); move the leader closer"
+            )
+        else:
+            print("leader arm: never coupled: no reading from the leader")
     if s.clamps:
         print("limited by the safety filter: " + ", ".join(f"{k} ({v} ticks)" for k, v in s.clamps.items()))
     if s.backend_stats:

@@ -27,6 +27,17 @@ def open_inputs(rig: Rig, stack: ExitStack) -> list[InputSource]:
 
             wanted = [c.source.address for c in rig.channels if c.source.kind == "midi"]
             source = MidiInput(port=settings.get("port"), virtual=settings.get("virtual"), wanted=wanted)
+        elif kind == "leader":
+            from player.backends.registry import create_backend
+            from player.puppet.leader_input import LeaderInput, leader_robot_path
+            from player.robot import UNITS, load_robot
+
+            leader = load_robot(leader_robot_path(rig.source, str(settings["robot"])))
+            backend = create_backend(
+                "dynamixel", leader, port=str(settings["port"]), baud=settings.get("baud")
+            )
+            joints = [c.source.address.split(":", 1)[1] for c in rig.channels if c.source.kind == "leader"]
+            source = LeaderInput(backend, joints, UNITS[rig.units])
         else:
             from player.errors import NotSupportedError
 

@@ -86,12 +86,17 @@ class Layers:
         self._live_prev: list[float | None] = [None] * n
         self._offsets: list[tuple[Inertialization, float] | None] = [None] * n
         self._epoch = deck.epoch if deck is not None else 0
+        self._couple_speed: dict[int, float] = {}
 
     def start(self, positions: Sequence[float], velocities: Sequence[float]) -> None:
         """Begin from this output and velocity (the end of the soft start); every joint then transitions."""
         self.outputs = list(positions)
         self.velocities = list(velocities)
         self.sources = [""] * len(self.outputs)
+
+    def couple(self, joint: int, speed_rad_s: float) -> None:
+        """Make the next transition of ``joint`` slow enough to peak at ``speed_rad_s`` (a leader's coupling)."""
+        self._couple_speed[joint] = speed_rad_s
 
     def set_fade(self, seconds: float) -> None:
         """Set the duration of the transitions that start from now on (at least one tick)."""
@@ -141,6 +146,10 @@ class Layers:
                 predicted = self.outputs[j] + self.velocities[j] * dt
                 x0, v0 = predicted - d, self.velocities[j] - dv
                 duration = transition_time(x0, v0, self.fade_s, *self._limits[j])
+                speed = self._couple_speed.pop(j, None) if source == "live" else None
+                if speed is not None:
+                    # The quintic from rest peaks at 2.11 |x0| / t1 (at t1 / 4).
+                    duration = max(duration, 2.11 * abs(x0) / speed)
                 self._offsets[j] = (Inertialization(x0, v0, duration), t)
                 self.sources[j] = source
                 self.transitions += 1

@@ -33,7 +33,8 @@ from player.puppet.clip_deck import ClipDeck
 from player.puppet.input_event import InputEvent, InputSource
 from player.puppet.layers import Layers
 from player.puppet.puppet_log import PuppetLog
-from player.puppet.rig import Rig
+from player.puppet.rig import DEFAULT_COUPLE_SPEED_RAD_S, DEFAULT_GATE_RAD, Rig
+from player.puppet.start_gate import StartGate
 from player.robot import Robot
 
 #: The lowest control rate (Hz), as for playback.
@@ -119,6 +120,8 @@ class PuppetSummary:
         transitions: Transitions started (all joints).
         tracking: Per-joint tracking of command by measured position.
         backend_stats: Counters from the backend.
+        leader_coupled: Whether the leader arm's start gate opened (None without a leader).
+        leader_gap_rad: While it stayed closed, the largest gap it saw last (rad), and on which joint.
     """
 
     ticks: int
@@ -134,6 +137,8 @@ class PuppetSummary:
     transitions: int
     tracking: list[JointTracking]
     backend_stats: dict[str, float] = field(default_factory=dict)
+    leader_coupled: bool | None = None
+    leader_gap_rad: tuple[str, float] | None = None
 
 
 class PuppetLoop:
@@ -182,6 +187,21 @@ class PuppetLoop:
         if live_joints is not None:
             for channel in self.channels.values():
                 channel.enabled = channel.spec.joint in live_joints
+        leader = [j for j, c in self.channels.items() if c.spec.source.kind == "leader"]
+        self.gate: StartGate | None = None
+        self._gated_live: dict[int, bool] = {}
+        if leader:
+            settings = rig.inputs.get("leader", {})
+            self.gate = StartGate(
+                leader,
+                math.radians(float(settings["gate_deg"])) if "gate_deg" in settings else DEFAULT_GATE_RAD,
+                math.radians(float(settings["couple_speed_deg_s"]))
+                if "couple_speed_deg_s" in settings
+                else DEFAULT_COUPLE_SPEED_RAD_S,
+            )
+            for j in leader:  # off live until the gate opens
+                self._gated_live[j] = self.channels[j].enabled
+                self.channels[j].enabled = False
         self._routes: dict[str, list[Channel]] = {}
         for channel in self.channels.values():
             self._routes.setdefault(channel.spec.source.address, []).append(channel)
@@ -249,6 +269,8 @@ class PuppetLoop:
                 self.phase = "start"
             else:
                 self.phase = "live"
+                if self.gate is not None and not self.gate.open:
+                    self._check_gate(measured)
                 target = layers.step(t)
                 live_ticks += 1
             command = safety.apply(target)
@@ -283,7 +305,26 @@ class PuppetLoop:
             transitions=layers.transitions,
             tracking=self.log.telemetry.tracking(dt),
             backend_stats=backend.stats(),
+            leader_coupled=None if self.gate is None else self.gate.open,
+            leader_gap_rad=self._gap(),
         )
+
+    def _gap(self) -> tuple[str, float] | None:
+        gate = self.gate
+        if gate is None or gate.open or gate.worst_joint is None:
+            return None
+        return self.robot.joints[gate.worst_joint].name, gate.worst_gap
+
+    def _check_gate(self, measured: Sequence[float]) -> None:
+        """Open the leader's start gate when every leader channel is close enough; then couple them."""
+        assert self.gate is not None and self.layers is not None
+        targets: list[float | None] = [None] * len(measured)
+        for j in self.gate.joints:
+            targets[j] = self.channels[j].input
+        if self.gate.check(targets, measured):
+            for j in self.gate.joints:
+                self.channels[j].enabled = self._gated_live[j]
+                self.layers.couple(j, self.gate.speed_rad_s)
 
     def _first_frame(self, present: Sequence[float]) -> tuple[list[float], list[float]]:
         """Where the layers begin (the clip at t = 0 where it has tracks, else the present pose) and its speed."""

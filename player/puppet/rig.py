@@ -53,6 +53,9 @@ DEFAULT_FADE_S = 0.5
 DEFAULT_GATE_RAD = 0.8
 DEFAULT_COUPLE_SPEED_RAD_S = 0.5
 
+#: Half the span of the one-to-one mapping of a leader channel without range and to (rig units).
+IDENTITY_SPAN = 1.0e4
+
 _TOP_KEYS = ("version", "units", "fade_s", "inputs", "channels")
 _INPUT_KEYS = {
     "osc": ("port", "host"),
@@ -267,6 +270,10 @@ def _channel(
         )
     if "to" not in doc and source.kind != "leader":
         raise r.fail(f"{field}.to", "missing (required): the output range in joint units")
+    if source.kind == "leader" and "range" not in doc and "to" not in doc:
+        # One to one: the leader joint's angle is the follower's (a range wider than any joint).
+        low, high = -IDENTITY_SPAN, IDENTITY_SPAN
+        center = 0.0
     to_low, to_high = _pair(r, doc["to"], f"{field}.to") if "to" in doc else (low, high)
     curve, expo = _curve(r, doc.get("curve", "linear"), f"{field}.curve")
     deadzone = r.number(doc.get("deadzone", 0.0), f"{field}.deadzone", non_negative=True)
