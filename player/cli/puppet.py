@@ -38,7 +38,7 @@ stem), /player/fade SECONDS (transition time). Unknown addresses are ignored and
 """
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the `puppet` subcommand."""
     from player.cli.playing import add_robot_argument
 
@@ -120,8 +120,8 @@ def run(args: argparse.Namespace) -> int:
     if args.rig is None:
         raise InputError("expected a rig file (RIG.yaml), or --recover JOURNAL", field="RIG.yaml")
     from player.animation import load_animation
-    from player.backends.registry import create_backend
-    from player.cli.playing import set_realtime_priority, stop_on_signals
+    from player.backends.registry import open_backend
+    from player.cli.playing import set_realtime_priority
     from player.playback.clock import MonotonicClock
     from player.playback.motion import build_motion
     from player.puppet.clip_deck import ClipDeck
@@ -131,6 +131,7 @@ def run(args: argparse.Namespace) -> int:
     from player.puppet.recorder import TakeRecorder
     from player.puppet.rig import load_rig
     from player.robot import load_robot
+    from player.signals import smooth_stop
 
     robot = load_robot(args.robot)
     rig = load_rig(args.rig)
@@ -164,17 +165,13 @@ def run(args: argparse.Namespace) -> int:
     backend_options: dict[str, object] = {"dt": options.dt}
     if args.backend == "sim":
         backend_options["view"] = args.view
-    else:
-        backend_options["port"] = args.port
-        backend_options["baud"] = args.baud
-    backend = create_backend(args.backend, robot, **backend_options)
     log = PuppetLog(robot.joint_names, args.log)
     status = LiveStatus(enabled=not args.quiet)
     with ExitStack() as stack:
         inputs = open_inputs(rig, stack)
         recorder = TakeRecorder(args.record, robot, recorded, args.rate) if args.record else None
-        set_realtime_priority(args.rt_priority)
-        with backend:
+        with open_backend(robot, args.backend, args.port, args.baud, **backend_options) as backend:
+            set_realtime_priority(args.rt_priority)
             loop = PuppetLoop(
                 rig,
                 robot,
@@ -190,7 +187,7 @@ def run(args: argparse.Namespace) -> int:
             )
             if not args.quiet:
                 _print_listening(inputs)
-            with stop_on_signals(loop.request_stop):
+            with smooth_stop(loop.request_stop) as signals:
                 try:
                     summary = loop.run()
                 finally:
@@ -203,7 +200,8 @@ def run(args: argparse.Namespace) -> int:
             )
     if not args.quiet:
         _print_summary(summary, args.log, take)
-    return 0
+    # Stopped by a signal: the shell's convention, 128 + its number (130 for Ctrl-C, 143 for SIGTERM).
+    return 128 + signals[0] if signals else 0
 
 
 def _record_channels(args: argparse.Namespace, rig: Rig) -> list[str] | None:

@@ -152,7 +152,7 @@ class PuppetLoop:
         inputs: The open inputs.
         options: Rate and duration.
         deck: Clips to layer on (the caller starts one with :meth:`ClipDeck.play`), or None.
-        log: Collects the per-tick log; one is kept in memory when None.
+        log: Collects the per-tick log; when None, one without a file that keeps its rows in memory.
         recorder: Takes what was commanded on each live tick, or None.
         live_joints: Only these channels take live input (the others play the clip), or None for all.
         on_tick: Called after each tick with the loop (for status lines).
@@ -179,7 +179,7 @@ class PuppetLoop:
         self.inputs = tuple(inputs)
         self.options = options
         self.deck = deck
-        self.log = log if log is not None else PuppetLog(robot.joint_names)
+        self.log = log if log is not None else PuppetLog(robot.joint_names, keep_rows=True)
         self.recorder = recorder
         self.on_tick = on_tick
         names = robot.joint_names
@@ -227,6 +227,7 @@ class PuppetLoop:
         robot, backend, dt = self.robot, self.backend, self.options.dt
         joints = robot.joints
         present = list(backend.read().positions)
+        self.log.begin(dt)
         layers = Layers(robot, self.channels, self.deck, present, dt, self.rig.fade_s)
         self.layers = layers
         first, first_v = self._first_frame(present)
@@ -303,7 +304,7 @@ class PuppetLoop:
             ignored=dict(self.ignored),
             controls=self.controls,
             transitions=layers.transitions,
-            tracking=self.log.telemetry.tracking(dt),
+            tracking=self.log.telemetry.tracking(),
             backend_stats=backend.stats(),
             leader_coupled=None if self.gate is None else self.gate.open,
             leader_gap_rad=self._gap(),

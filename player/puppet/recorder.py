@@ -17,12 +17,12 @@ for the other joints, so a performer can redo one channel at a time and replay t
 from __future__ import annotations
 
 import os
-import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import NamedTuple
 
 from player.animation import Animation, load_animation, save_animation
+from player.playback.clock import Clock
 from player.playback.motion import RobotFrame, build_motion
 from player.playback.safety import preflight
 from player.robot import Robot
@@ -55,7 +55,7 @@ class TakeRecorder:
         robot: The robot (names, joint order of the commands).
         joints: The joints to record, in any order.
         rate_hz: The control rate, for the journal header.
-        clock: Monotonic clock deciding when the journal syncs.
+        clock: The clock deciding when the journal syncs (the real monotonic clock when None).
 
     Raises:
         InputError: When a journal of an unfinished take is in the way, or it cannot be created.
@@ -67,7 +67,7 @@ class TakeRecorder:
         robot: Robot,
         joints: Sequence[str],
         rate_hz: float,
-        clock: Callable[[], float] = time.monotonic,
+        clock: Clock | None = None,
     ) -> None:
         self.out_path = Path(out_path)
         self.robot = robot

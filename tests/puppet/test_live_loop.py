@@ -210,7 +210,9 @@ def test_log_csv_columns(tmp_path):
     path = tmp_path / "live.csv"
     events = stream("osc:/a", 0.5, 0.0, 2.0)
     robot_names = ("j0", "j1", "j2")
-    loop, _, _ = run(events, duration=1.0, tmp_path=tmp_path, log=PuppetLog(robot_names, path))
+    loop, _, _ = run(
+        events, duration=1.0, tmp_path=tmp_path, log=PuppetLog(robot_names, path, keep_rows=True)
+    )
     lines = path.read_text().splitlines()
     header = lines[0].split(",")
     assert header[:3] == ["t", "wall_s", "lateness_s"]

@@ -44,7 +44,7 @@ def record(tmp_path, duration=4.0):
     robot = load_robot()
     clock = FakeClock()
     out = tmp_path / "take.yaml"
-    recorder = TakeRecorder(out, robot, ["elbow"], 100.0, clock=clock.now)
+    recorder = TakeRecorder(out, robot, ["elbow"], 100.0, clock=clock)
     with create_backend("sim", robot, dt=DT) as backend:
         loop = PuppetLoop(
             parse_rig(RIG, "<test>"),
