@@ -21,7 +21,7 @@ channels:
     source: osc:/arm/elbow
     range: [0.0, 1.0]
     to: [30, 120]
-    filter: one-euro
+    filter: {type: one-euro, spring_ms: 30}   # the spring smooths the steps of a stream that is not in step
     on_loss: hold
   wrist_pitch:
     source: osc:/arm/nod
