@@ -27,6 +27,11 @@ def open_inputs(rig: Rig, stack: ExitStack) -> list[InputSource]:
 
             wanted = [c.source.address for c in rig.channels if c.source.kind == "midi"]
             source = MidiInput(port=settings.get("port"), virtual=settings.get("virtual"), wanted=wanted)
+        elif kind == "gamepad":
+            from player.puppet.gamepad_input import GamepadInput
+
+            wanted = [c.source.address for c in rig.channels if c.source.kind == "gamepad"]
+            source = GamepadInput(int(settings.get("index", 0)), wanted)
         elif kind == "leader":
             from player.backends.registry import create_backend
             from player.puppet.leader_input import LeaderInput, leader_robot_path
