@@ -116,3 +116,22 @@ def test_cli_bad_rig_is_one_line_exit_2(tmp_path, capsys):
 def test_parse_rig_rejects_non_mapping():
     with pytest.raises(InputError):
         parse_rig([1, 2], "<test>")
+
+
+@pytest.mark.parametrize(
+    ("options", "field"),
+    [
+        (["--record-channels", "elbow"], "--record-channels"),  # needs --record
+        (["--record-channels", "knee", "--record", "TAKE"], "--record-channels"),
+        (["--rate", "5"], "--rate"),
+        (["--duration", "-1"], "--duration"),
+        (["--rt-priority", "0"], "--rt-priority"),
+        (["--clip", "missing.yaml"], "missing.yaml"),
+    ],
+)
+def test_cli_bad_options_are_one_line_exit_2(tmp_path, capsys, options, field):
+    path = write(tmp_path, GOOD)
+    options = [str(tmp_path / "take.yaml") if o == "TAKE" else o for o in options]
+    assert main(["puppet", str(path), "--duration", "1", *options]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and field in err[0]
