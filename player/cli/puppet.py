@@ -10,7 +10,7 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from player.cli import check_writable, common_options
+from player.cli import check_output, common_options
 from player.errors import InputError
 
 if TYPE_CHECKING:
@@ -79,6 +79,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         metavar="DEG",
         help="largest deviation of the recorded keys from what was commanded (deg, default 0.3)",
     )
+    parser.add_argument("--force", action="store_true", help="let --record replace an existing take")
     parser.add_argument(
         "--recover",
         metavar="JOURNAL",
@@ -140,8 +141,9 @@ def run(args: argparse.Namespace) -> int:
     options.validate()
     if args.backend != "sim" and args.view:
         raise InputError("--view shows the simulated arm only", field="--view")
-    if args.log is not None:
-        check_writable(args.log, "--log")
+    reads = [args.rig, robot.source, robot.model_path, *(args.clip or [])]
+    check_output(args.log, "--log", reads=[*reads, args.record])
+    check_output(args.record, "--record", reads=reads, force=args.force)
     live_joints = _record_channels(args, rig)
     recorded = list(live_joints) if live_joints is not None else [c.joint for c in rig.channels]
     clips = {}
@@ -158,8 +160,6 @@ def run(args: argparse.Namespace) -> int:
     deck = ClipDeck(clips, robot, options.dt) if clips else None
     if deck is not None:
         deck.play(deck.names[0], 0.0)
-    if args.record is not None:
-        check_writable(args.record, "--record")
     if args.rt_priority is not None and not 1 <= args.rt_priority <= 99:
         raise InputError(f"expected a priority from 1 to 99, found {args.rt_priority}", field="--rt-priority")
     backend_options: dict[str, object] = {"dt": options.dt}

@@ -127,11 +127,15 @@ def test_parse_rig_rejects_non_mapping():
         (["--duration", "-1"], "--duration"),
         (["--rt-priority", "0"], "--rt-priority"),
         (["--clip", "missing.yaml"], "missing.yaml"),
+        (["--log", "RIG"], "--log"),  # would replace the rig
+        (["--record", "EXISTING"], "--force"),  # a take is kept unless --force
     ],
 )
 def test_cli_bad_options_are_one_line_exit_2(tmp_path, capsys, options, field):
     path = write(tmp_path, GOOD)
-    options = [str(tmp_path / "take.yaml") if o == "TAKE" else o for o in options]
+    (tmp_path / "old.yaml").write_text("version: 1\n")
+    names = {"TAKE": tmp_path / "take.yaml", "RIG": path, "EXISTING": tmp_path / "old.yaml"}
+    options = [str(names.get(o, o)) for o in options]
     assert main(["puppet", str(path), "--duration", "1", *options]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and field in err[0]
