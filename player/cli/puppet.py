@@ -70,7 +70,8 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     parser.add_argument(
         "--record-channels",
         metavar="A,B",
-        help="record only these channels (joint names); the other channels play from --clip, not live",
+        help="record only these channels (joint names); the other channels play from --clip, not live, and the "
+        "take keeps the clip's tracks for them; without --duration the run lasts one pass of the clip",
     )
     parser.add_argument(
         "--tolerance",
@@ -157,6 +158,10 @@ def run(args: argparse.Namespace) -> int:
         clips[name] = build_motion(animation, robot, args.rate).motion
         if live_joints is None:
             recorded += [j for j in animation.tracks if j not in recorded]
+    if live_joints is not None and animations and args.duration is None:
+        # Redoing some channels over a clip: one pass of the clip, so the take's tracks line up.
+        options = PuppetOptions(rate=args.rate, duration=animations[0].duration)
+        options.validate()
     deck = ClipDeck(clips, robot, options.dt) if clips else None
     if deck is not None:
         deck.play(deck.names[0], 0.0)
