@@ -1,0 +1,141 @@
+"""Recording a live pass: what was commanded, journaled as a teach take is, then reduced to editable keys.
+
+Each live tick appends the commanded positions of the recorded joints, stamped with the *measured* live time, to
+``TAKE.yaml.journal`` (:class:`~player.teach.journal.TakeJournal`: fsynced at least every 0.5 s, so a crash loses
+at most that; ``player puppet --recover TAKE.yaml.journal --record TAKE.yaml`` turns it into a take). When the run
+ends the journal becomes ``TAKE.yaml`` (keys within a tolerance, :func:`~player.teach.session.write_take`) and
+``TAKE.raw.csv``, and is deleted.
+
+A reduced curve may bend harder between its keys than the commanded motion did (a 0.3 deg deviation over two
+ticks is an acceleration of 1500 deg/s^2), so the take is checked against the robot's limits at the control rate
+as ``player play`` will check it, and reduced again with a tighter tolerance (down to a tenth) until it passes.
+
+Layered recording: with ``joints`` a subset (``--record-channels``) and a clip, the take keeps the clip's tracks
+for the other joints, so a performer can redo one channel at a time and replay the whole with ``player play``.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import NamedTuple
+
+from player.animation import Animation, load_animation, save_animation
+from player.playback.clock import Clock
+from player.playback.motion import RobotFrame, build_motion
+from player.playback.safety import preflight
+from player.robot import Robot
+from player.teach.journal import JournalHeader, Sample, TakeJournal, journal_path_for, read_journal
+from player.teach.session import DEFAULT_TOLERANCE_DEG, TakeFiles, write_take
+
+#: Tolerances tried, as fractions of the one asked for, until the take is within the robot's limits.
+TOLERANCE_STEPS = (1.0, 0.3, 0.1)
+
+
+class RecordedTake(NamedTuple):
+    """What :meth:`TakeRecorder.finish` wrote.
+
+    Attributes:
+        files: The take files (see :class:`~player.teach.session.TakeFiles`).
+        tolerance_deg: The tolerance the keys were finally reduced with (deg).
+        violations: Limit violations ``player play`` will still find (0: it replays without ``--clamp``).
+    """
+
+    files: TakeFiles
+    tolerance_deg: float
+    violations: int
+
+
+class TakeRecorder:
+    """Journals commanded positions of some joints and writes the take at the end.
+
+    Args:
+        out_path: The take to write (``TAKE.yaml``); its journal goes beside it.
+        robot: The robot (names, joint order of the commands).
+        joints: The joints to record, in any order.
+        rate_hz: The control rate, for the journal header.
+        clock: The clock deciding when the journal syncs (the real monotonic clock when None).
+
+    Raises:
+        InputError: When a journal of an unfinished take is in the way, or it cannot be created.
+    """
+
+    def __init__(
+        self,
+        out_path: str | os.PathLike[str],
+        robot: Robot,
+        joints: Sequence[str],
+        rate_hz: float,
+        clock: Clock | None = None,
+    ) -> None:
+        self.out_path = Path(out_path)
+        self.robot = robot
+        self.rate_hz = rate_hz
+        names = robot.joint_names
+        self.joints = tuple(n for n in names if n in joints)
+        self._columns = [names.index(n) for n in self.joints]
+        self.journal = TakeJournal(
+            journal_path_for(out_path), robot=robot.name, joints=self.joints, rate_hz=rate_hz, clock=clock
+        )
+
+    def append(self, t: float, command: Sequence[float]) -> None:
+        """Journal the commanded positions (rad) at measured live time ``t`` (s)."""
+        self.journal.append(t, [command[i] for i in self._columns])
+
+    def finish(
+        self, clip: Animation | None = None, tolerance_deg: float = DEFAULT_TOLERANCE_DEG
+    ) -> RecordedTake | None:
+        """Close the journal and write the take (None when nothing was recorded); the journal is then deleted.
+
+        Args:
+            clip: The clip played under the recording: its tracks for joints not recorded are kept in the take
+                (when its units are those of the take, degrees).
+            tolerance_deg: Largest deviation of the written keys from what was commanded (deg).
+        """
+        self.journal.close()
+        contents = read_journal(self.journal.path)
+        if not contents.samples:
+            self.journal.remove()
+            return None
+        first = None
+        for step in TOLERANCE_STEPS:
+            result = self._write(contents.header, contents.samples, tolerance_deg * step, clip)
+            if result.violations == 0:
+                break
+            first = first or result
+        else:
+            # Tighter keys did not help (the motion itself is at the limits, or ticks ran late): keep the
+            # tolerance asked for, with its fewer keys, and say what remains.
+            assert first is not None
+            result = self._write(contents.header, contents.samples, first.tolerance_deg, clip)
+        self.journal.remove()
+        return result
+
+    def _write(
+        self, header: JournalHeader, samples: Sequence[Sample], tolerance: float, clip: Animation | None
+    ) -> RecordedTake:
+        files = write_take(header, samples, self.out_path, tolerance)
+        if clip is not None:
+            merge_clip(self.out_path, clip, self.joints)
+        return RecordedTake(files, tolerance, self._violations())
+
+    def _violations(self) -> int:
+        """How many limit violations the pre-flight check of ``player play`` finds in the take as written."""
+        take = load_animation(self.out_path)
+        motion = build_motion(take, self.robot, self.rate_hz).motion
+        dt = 1.0 / self.rate_hz
+        times = [k * dt for k in range(int(take.duration / dt) + 1)]
+        return len(
+            preflight(RobotFrame(motion, self.robot, hold=self.robot.home), self.robot.joints, times, dt)
+        )
+
+
+def merge_clip(take_path: Path, clip: Animation, recorded: Sequence[str]) -> None:
+    """Add ``clip``'s joint tracks for the joints not ``recorded`` to the take (same units only)."""
+    take = load_animation(take_path)
+    extra = [track for name, track in clip.tracks.items() if name not in recorded]
+    if not extra or clip.units != take.units:
+        return
+    merged = Animation.create([*take.tracks.values(), *extra], units=take.units, source=str(take_path))
+    save_animation(merged, take_path)
