@@ -120,5 +120,9 @@ class NotSupportedError(PlayerError):
     exit_code = 2
 
 
+class RenderError(PlayerError):
+    """A preview cannot be rendered or encoded here: no offscreen OpenGL, no video encoder, an encoder failure."""
+
+
 class PlayerWarning(UserWarning):
     """Something the user should know that does not stop the work (a normalised quaternion, a clamp)."""

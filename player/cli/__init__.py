@@ -19,7 +19,7 @@ from typing import NoReturn
 from player.errors import InputError, PlayerError, PlayerWarning
 
 #: Subcommand modules, in the order ``--help`` lists them.
-COMMANDS = ("demo", "play", "check", "sample", "plot", "info", "teach", "emulate", "scan", "doctor")
+COMMANDS = ("demo", "play", "check", "render", "sample", "plot", "info", "teach", "emulate", "scan", "doctor")
 
 DESCRIPTION = """\
 Play keyframe animations on Dynamixel servos or on a simulated MuJoCo arm.

@@ -1,0 +1,262 @@
+"""`player render`: an MP4 of an animation played on the simulated arm, or of a recorded run, made headless."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import warnings
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from player.cli import common_options
+from player.errors import InputError, PlayerWarning
+
+if TYPE_CHECKING:
+    from player.render.run_log import RunLog
+
+EPILOG = """\
+examples:
+  player render configs/animations/demo.yaml --out demo.mp4 --ghost
+  player render configs/animations/demo.yaml --out demo.mp4 --preset review --start 3 --end 7
+  player render --log run.csv --out run.mp4                       a recorded run (servos or sim)
+  player render configs/animations/demo.yaml --log run.csv --out run.mp4   ... with the keys marked
+  player render configs/animations/wave.yaml --out frames/        PNG frames into a folder
+
+The animation is played exactly as `player play ANIM --fast` plays it (soft start, pre-flight check, safety
+filter, MuJoCo physics on a simulated clock) and the video shows what was measured, frame by frame, at the
+video rate. --ghost draws the commanded pose as a translucent green copy of the arm: where the two part, the
+servos lag or sag. The HUD shows the animation time, the keys on a timeline (highlighted as they pass) and the
+worst tracking error so far. With --log the video shows a run recorded by `player play --log` (on servos or
+in sim; teach replays too), measured solid and commanded as the ghost.
+
+presets: draft 640x360, no shadows (fast); review 1280x720 with shadows (needs the model's offscreen buffer:
+<visual><global offwidth="1280" offheight="720"/></visual>).
+encoders: PyAV (pip install -e '.[preview]'), else a system ffmpeg on PATH, else --out DIR/ for PNG frames.
+Rendering is headless: MUJOCO_GL=egl is tried, then osmesa (set MUJOCO_GL to choose one).
+"""
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the `render` subcommand."""
+    from player.render.encoders.choice import ENCODERS
+    from player.render.presets import PRESETS
+
+    parser = subparsers.add_parser(
+        "render",
+        parents=[common_options()],
+        help="render an animation on the simulated arm (or a recorded run) to an MP4, headless",
+        description="Render a video preview: the animation played on the simulated arm, or a recorded run.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument(
+        "animation", metavar="ANIM", nargs="?", help="animation file (YAML or JSON); optional with --log"
+    )
+    parser.add_argument(
+        "--out", required=True, metavar="FILE.mp4|DIR/", help="the video file, or a folder for PNG frames"
+    )
+    parser.add_argument(
+        "--robot",
+        metavar="FILE",
+        help="robot description (YAML) whose MJCF is drawn; default: configs/robots/sim_arm.yaml",
+    )
+    parser.add_argument(
+        "--preset", choices=tuple(PRESETS), default="draft", help="frame size and quality (default: draft)"
+    )
+    parser.add_argument(
+        "--fps", type=float, default=30.0, help="video frames per second (default: %(default)g)"
+    )
+    parser.add_argument(
+        "--camera",
+        metavar="NAME",
+        help="a camera of the model, or 'free' (default: front, if the model has it)",
+    )
+    parser.add_argument(
+        "--ghost", action="store_true", help="draw the commanded pose translucent over the measured one"
+    )
+    parser.add_argument(
+        "--log",
+        metavar="RUN.csv",
+        help="render this recorded run (from `player play --log`) instead of simulating",
+    )
+    parser.add_argument(
+        "--start", type=float, default=None, metavar="S", help="first frame's animation time, s (default: 0)"
+    )
+    parser.add_argument(
+        "--end",
+        type=float,
+        default=None,
+        metavar="S",
+        help="animation time the video ends at, s (default: the end)",
+    )
+    parser.add_argument(
+        "--rate",
+        type=float,
+        default=100.0,
+        metavar="HZ",
+        help="control rate of the simulated run, Hz (default: %(default)g)",
+    )
+    parser.add_argument(
+        "--clamp",
+        action="store_true",
+        help="render even if the pre-flight check finds limit violations (clamped)",
+    )
+    parser.add_argument(
+        "--encoder", choices=ENCODERS, default="auto", help="how frames are written (default: auto)"
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar and no summary")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run `player render`."""
+    from player.kinematics import load_model
+    from player.render.encoders import open_encoder, wants_folder
+    from player.render.frame_source import FrameSource
+    from player.render.hud import Hud
+    from player.render.offscreen import OffscreenRenderer
+    from player.render.presets import preset_named
+    from player.render.run_log import read_run_log
+    from player.render.video import render_video
+    from player.robot import load_robot
+
+    if args.animation is None and args.log is None:
+        raise InputError("expected an animation file (ANIM), or --log RUN.csv to render a recorded run")
+    _check_out(args)
+    if not (math.isfinite(args.fps) and 1 <= args.fps <= 240):
+        raise InputError(
+            f"expected a frame rate from 1 to 240 frames per second, found {args.fps:g}", field="--fps"
+        )
+    preset = preset_named(args.preset)
+    robot = load_robot(args.robot)
+    animation = None
+    if args.animation is not None:
+        from player.animation import load_animation
+
+        animation = load_animation(args.animation)
+    log = read_run_log(args.log) if args.log is not None else None
+    joint_names = log.joint_names if log is not None else robot.joint_names
+    model = load_model(robot)
+    # The renderer first: a missing GL or a small offscreen buffer fails before any simulation.
+    with OffscreenRenderer(
+        model, joint_names, preset, camera=args.camera, source=str(robot.model_path)
+    ) as renderer:
+        physics_s = 0.0
+        if log is None:
+            assert animation is not None
+            log, physics_s, start, end = _simulate(args)
+        else:
+            start = args.start
+            end = args.end
+            if end is None and animation is not None:
+                end = min(animation.duration, float(log.times[-1]))
+        frames = FrameSource(log, args.fps, start=start, end=end)
+        hud = Hud(
+            preset.width,
+            preset.height,
+            frames.start,
+            frames.end,
+            _key_times(animation),
+            ghost=args.ghost,
+            title=Path(args.log or args.animation).name,
+        )
+        encoder = open_encoder(args.out, preset.width, preset.height, args.fps, args.encoder)
+        with _progress(len(frames), enabled=not args.quiet) as progress:
+            timings = render_video(frames, renderer, encoder, hud=hud, ghost=args.ghost, progress=progress)
+        gl = renderer.gl_backend
+    if not args.quiet:
+        per_frame = timings.per_frame_ms()
+        physics = 1e3 * physics_s / max(len(frames), 1)
+        total_ms = sum(per_frame.values()) + physics
+        video_s = len(frames) / args.fps
+        speed = video_s / (total_ms * len(frames) / 1e3) if total_ms > 0 else math.inf
+        kind = "PNG frames" if wants_folder(args.out) else f"H.264 ({encoder.name})"
+        print(
+            f"wrote {args.out}: {len(frames)} frames, {preset.width}x{preset.height} at {args.fps:g} fps, "
+            f"{video_s:.2f} s of t = {frames.start:g} to {frames.end:g} s, {kind}, MUJOCO_GL={gl}"
+        )
+        print(
+            f"ms per frame: render {per_frame['render']:.1f}, hud {per_frame['hud']:.1f}, "
+            f"encode {per_frame['encode']:.1f}, physics {physics:.1f}; {speed:.1f}x real time"
+        )
+    return 0
+
+
+def _simulate(args: argparse.Namespace) -> tuple[RunLog, float, float, float]:
+    """Play the animation as `play --fast` does; return its log, the time it took and the video's span."""
+    from player.backends.registry import create_backend
+    from player.cli.playing import prepare, refuse_if_unsafe
+    from player.render.simulated_run import simulate_run
+
+    options = argparse.Namespace(
+        robot=args.robot,
+        rate=args.rate,
+        speed=1.0,
+        loop=1,
+        start=0.0 if args.start is None else args.start,
+        end=args.end,
+        lead=None,
+        end_pose="hold",
+        gravity_feedforward=False,
+    )
+    prepared = prepare(options, args.animation)
+    refuse_if_unsafe(prepared, args.clamp)
+    for moving in prepared.moving_at_end:
+        warnings.warn(f"{args.animation}: {moving.describe()}", PlayerWarning, stacklevel=2)
+    backend = create_backend("sim", prepared.robot, dt=prepared.options.dt)
+    with backend:
+        result = simulate_run(
+            prepared.motion, prepared.robot, backend, prepared.options, source=args.animation
+        )
+    duration = prepared.motion.duration
+    end = duration if prepared.options.end is None else min(prepared.options.end, duration)
+    return result.log, result.physics_s, prepared.options.start, end
+
+
+def _key_times(animation: object) -> list[float]:
+    if animation is None:
+        return []
+    times: list[float] = []
+    for track in animation.tracks.values():  # type: ignore[attr-defined]
+        times += [float(t) for t in track.curve.times]
+    for pose in animation.poses.values():  # type: ignore[attr-defined]
+        times += [float(t) for t in pose.times]
+    return times
+
+
+def _check_out(args: argparse.Namespace) -> None:
+    from player.cli import check_writable
+    from player.cli.sample import refuse_overwriting_input
+    from player.render.encoders import wants_folder
+
+    for given in (args.animation, args.log):
+        if given is not None:
+            refuse_overwriting_input(args.out, given)
+    if wants_folder(args.out):
+        parent = Path(args.out).resolve().parent
+        if not parent.is_dir():
+            raise InputError(f"folder {parent} does not exist", source=args.out, field="--out")
+    else:
+        check_writable(args.out, "--out")
+
+
+class _progress:
+    """A tqdm bar on stderr while frames are rendered, only on a terminal; yields its ``update`` or None."""
+
+    def __init__(self, total: int, enabled: bool) -> None:
+        self.total = total
+        self.enabled = enabled and sys.stderr.isatty()
+        self._bar = None
+
+    def __enter__(self):  # type: ignore[no-untyped-def]
+        if not self.enabled:
+            return None
+        from tqdm import tqdm
+
+        self._bar = tqdm(total=self.total, unit="frame", desc="rendering", file=sys.stderr, leave=False)
+        return self._bar.update
+
+    def __exit__(self, *exc: object) -> None:
+        if self._bar is not None:
+            self._bar.close()

@@ -1,0 +1,55 @@
+"""Render presets: frame size and the quality knobs that decide what a frame costs on a CPU.
+
+Costs measured with llvmpipe on 2 cores (``shared/reference/preview.md`` section 1.2): 4x MSAA triples the cost
+at 720p and the default 4096-square shadow map is the single most expensive item, so neither preset uses MSAA,
+and only ``review`` draws shadows, from a 1024-square map.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from player.errors import UnknownNameError
+
+__all__ = ["DRAFT", "PRESETS", "REVIEW", "RenderPreset", "preset_named"]
+
+
+@dataclass(frozen=True)
+class RenderPreset:
+    """How frames are drawn.
+
+    Attributes:
+        name: ``draft`` or ``review``.
+        width: Frame width (pixels).
+        height: Frame height (pixels).
+        offsamples: Multisampling of the offscreen buffer (MuJoCo's ``visual/quality/offsamples``; 0 = none).
+        shadowsize: Side of the shadow map (pixels, ``visual/quality/shadowsize``).
+        shadows: Draw shadows.
+        reflection: Draw reflections on reflective materials (the floor).
+    """
+
+    name: str
+    width: int
+    height: int
+    offsamples: int
+    shadowsize: int
+    shadows: bool
+    reflection: bool
+
+
+#: 640x360, no shadows, no reflection, no MSAA: about 4 ms a frame with the ghost (EGL, llvmpipe).
+DRAFT = RenderPreset("draft", 640, 360, offsamples=0, shadowsize=1024, shadows=False, reflection=False)
+#: 1280x720 with shadows (1024-square map) and reflection, no MSAA: about 20 ms a frame with the ghost.
+REVIEW = RenderPreset("review", 1280, 720, offsamples=0, shadowsize=1024, shadows=True, reflection=True)
+PRESETS = {p.name: p for p in (DRAFT, REVIEW)}
+
+
+def preset_named(name: str) -> RenderPreset:
+    """The preset called ``name``.
+
+    Raises:
+        UnknownNameError: No preset has that name (the message lists them).
+    """
+    if name not in PRESETS:
+        raise UnknownNameError("preset", name, PRESETS, field="--preset")
+    return PRESETS[name]
