@@ -1,4 +1,4 @@
-"""Figures for ``player plot``: track positions and velocities, and the rotation-interpolation comparison.
+"""Figures for ``player plot``: track positions and velocities, the rotation-interpolation comparison, and runs.
 
 Matplotlib is imported here and nowhere else in the library; the CLI imports this module inside its command so
 that other commands start without it. Figures are drawn with the object API (no pyplot state, Agg canvas).
@@ -16,8 +16,9 @@ from matplotlib.figure import Figure
 
 from player.animation import Animation, JointTrack, PoseTrack
 from player.errors import InputError
+from player.render.run_log import RunLog
 
-__all__ = ["image_format", "plot_rotation_comparison", "plot_tracks"]
+__all__ = ["image_format", "plot_rotation_comparison", "plot_run", "plot_tracks", "run_figure", "run_phases"]
 
 #: Samples per second used to draw curves.
 PLOT_RATE_HZ = 500.0
@@ -212,3 +213,86 @@ def _save(figure: Figure, path: str | os.PathLike[str]) -> None:
     # An explicit format: matplotlib would otherwise append ".png" to a name without a suffix, and write
     # somewhere other than the path it was given.
     figure.savefig(path, dpi=110, format=image_format(path))
+
+
+def run_figure(log: RunLog, animation: Animation | None = None) -> Figure:
+    """The figure of a run: per joint, command and measured position and the tracking error; the tick lateness.
+
+    Phases are shaded: the soft start (``t < 0``, or before the animation's first key time when it starts
+    later) and, after the motion, the part where the command is at rest (a hold, a stop or a return home that
+    has ended). With ``animation`` the end of the animation bounds that part instead, and the keys are marked.
+
+    Args:
+        log: The run (see :func:`player.render.run_log.read_run_log`).
+        animation: The animation that was played, for its keys and its end; optional.
+    """
+    joints = log.joint_names
+    rows = len(joints) + 1
+    figure = _figure(rows, 2, title=f"{os.path.basename(log.source)}  ({len(log.times)} ticks)")
+    axes = figure.subplots(rows, 2, sharex=True, squeeze=False)
+    t = log.times
+    starts_at, ends_at = run_phases(log, animation)
+    key_times = _animation_key_times(animation)
+    for j, name in enumerate(joints):
+        position_ax, error_ax = axes[j]
+        position_ax.plot(t, np.degrees(log.commands[:, j]), color="tab:blue", lw=1.3, label="command")
+        position_ax.plot(
+            t, np.degrees(log.measured[:, j]), color="tab:orange", lw=1.1, ls="--", label="measured"
+        )
+        position_ax.set_ylabel(f"{name} (deg)")
+        error = np.degrees(log.errors[:, j])
+        error_ax.plot(t, error, color="tab:red", lw=1.1)
+        error_ax.axhline(0.0, color="0.6", lw=0.6)
+        error_ax.set_ylabel("error (deg)")
+        _label(
+            error_ax,
+            f"rms {np.sqrt(np.mean(error[t >= starts_at] ** 2)) if np.any(t >= starts_at) else 0.0:.2f} deg",
+        )
+    lateness_ax, _ = axes[-1]
+    lateness_ax.plot(t, log.lateness_s * 1e3, color="tab:purple", lw=1.0)
+    lateness_ax.set_ylabel("tick lateness (ms)")
+    axes[-1][1].set_visible(False)
+    for ax in (ax for row in axes for ax in row if ax.get_visible()):
+        if t[0] < starts_at:
+            ax.axvspan(t[0], starts_at, color="tab:green", alpha=0.12, lw=0, label="soft start")
+        if ends_at < t[-1]:
+            ax.axvspan(ends_at, t[-1], color="0.5", alpha=0.15, lw=0, label="after the motion")
+        if key_times.size:
+            _mark_keys(ax, key_times)
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=7, loc="upper right", ncols=2)
+    axes[0][0].set_title("position")
+    axes[0][1].set_title("tracking error: measured - command")
+    axes[-1][0].set_xlabel("time (s)")
+    axes[-2][1].set_xlabel("time (s)")
+    axes[-2][1].xaxis.set_tick_params(labelbottom=True)
+    return figure
+
+
+def plot_run(log: RunLog, path: str | os.PathLike[str], animation: Animation | None = None) -> None:
+    """Draw :func:`run_figure` and save it (PNG, or the format the suffix names)."""
+    _save(run_figure(log, animation), path)
+
+
+def run_phases(log: RunLog, animation: Animation | None = None) -> tuple[float, float]:
+    """Where the motion starts and ends in a run's log (s): the soft start is before, the settle after.
+
+    The log has no phase column, so: the soft start ends at t = 0 (the loop's ramp runs at negative time; a
+    run made with ``--start S`` ramps before S, which shows as motion). The motion ends at the animation's end
+    when it is given, else at the last tick where the command still changed.
+    """
+    t = log.times
+    start = 0.0 if t[0] < 0.0 else float(t[0])
+    if animation is not None:
+        return start, min(float(animation.duration), float(t[-1]))
+    moving = np.flatnonzero(np.any(np.abs(np.diff(log.commands, axis=0)) > 1e-9, axis=1))
+    end = float(t[moving[-1] + 1]) if moving.size else float(t[-1])
+    return start, max(end, start)
+
+
+def _animation_key_times(animation: Animation | None) -> np.ndarray:
+    if animation is None:
+        return np.empty(0)
+    times = [track.curve.times for track in animation.tracks.values()]
+    times += [pose.times for pose in animation.poses.values()]
+    return np.unique(np.concatenate(times)) if times else np.empty(0)

@@ -1,4 +1,4 @@
-"""``player plot``: draw an animation's tracks (or compare rotation interpolation methods) to a PNG file."""
+"""``player plot``: draw an animation's tracks, a comparison of rotation methods, or a recorded run, to a PNG."""
 
 from __future__ import annotations
 
@@ -14,9 +14,16 @@ right, keys marked as dots and grey lines. --compare-rotations draws, for each p
 and the angular speed under slerp, squad, nlerp, Euler-angle lerp and axis-angle lerp, and how far entry-wise
 matrix lerp strays from a rotation (max |R^T R - I|).
 
+--log RUN.csv draws a run from its telemetry log instead (`player play --log`, on servos or in sim; teach
+replays and puppet runs write the same columns): per joint the command and the measured position (deg) and
+the tracking error, then the tick lateness (ms). The soft start (t < 0) and the part after the motion are
+shaded; given ANIM too, its keys are marked and its end bounds the motion.
+
 examples:
   player plot configs/animations/demo.yaml --out demo.png
   player plot configs/animations/pose_demo.yaml --compare-rotations --out rotations.png
+  player play configs/animations/demo.yaml --fast --log run.csv && player plot --log run.csv --out run.png
+  player plot configs/animations/demo.yaml --log run.csv --out run.png
 """
 
 
@@ -30,20 +37,31 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("animation", metavar="ANIM", help="animation file (YAML or JSON, format version 1)")
+    parser.add_argument(
+        "animation", metavar="ANIM", nargs="?", help="animation file (YAML or JSON, format version 1)"
+    )
     parser.add_argument("--out", metavar="FILE.png", required=True, help="image file to write (PNG)")
     parser.add_argument(
         "--compare-rotations",
         action="store_true",
         help="compare rotation interpolation methods on each pose track instead",
     )
+    parser.add_argument(
+        "--log",
+        metavar="RUN.csv",
+        help="plot a recorded run (a telemetry log from `player play --log`) instead",
+    )
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Load the animation and draw the figure."""
+    """Load the animation (or the log) and draw the figure."""
     from player.cli.sample import refuse_overwriting_input
 
+    if args.log is not None:
+        return _run_log(args)
+    if args.animation is None:
+        raise InputError("expected an animation file (ANIM), or --log RUN.csv to plot a recorded run")
     refuse_overwriting_input(args.out, args.animation)
     animation = load_animation(args.animation)
     from player import plotting  # matplotlib is heavy: import only when plotting
@@ -59,6 +77,28 @@ def run(args: argparse.Namespace) -> int:
             plotting.plot_rotation_comparison(animation, args.out)
         else:
             plotting.plot_tracks(animation, args.out)
+    except OSError as exc:
+        raise InputError(f"cannot write: {exc}", source=args.out) from None
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _run_log(args: argparse.Namespace) -> int:
+    from player.cli.sample import refuse_overwriting_input
+    from player.render.run_log import read_run_log
+
+    if args.compare_rotations:
+        raise InputError("--compare-rotations compares an animation's rotations; it does not apply to --log")
+    for given in (args.log, args.animation):
+        if given is not None:
+            refuse_overwriting_input(args.out, given)
+    log = read_run_log(args.log)
+    animation = load_animation(args.animation) if args.animation is not None else None
+    from player import plotting
+
+    plotting.image_format(args.out)
+    try:
+        plotting.plot_run(log, args.out, animation)
     except OSError as exc:
         raise InputError(f"cannot write: {exc}", source=args.out) from None
     print(f"wrote {args.out}")
