@@ -86,7 +86,7 @@ class FrameSource:
         worst_joint = errors.argmax(axis=1)
         # The tick the running maximum was last reached at, to name its joint.
         where = np.maximum.accumulate(np.where(row_max >= worst_row, np.arange(len(ticks)), 0))
-        upto = np.clip(np.searchsorted(ticks, self.times, side="right") - 1, 0, len(ticks) - 1)
+        upto = np.clip(np.searchsorted(ticks, self.times + 1e-9, side="right") - 1, 0, len(ticks) - 1)
         self._worst = worst_row[upto]
         self._worst_joint = worst_joint[where[upto]]
 

@@ -8,6 +8,7 @@ to ``egl``, ``osmesa`` or ``glfw`` is the only one tried.
 
 from __future__ import annotations
 
+import ctypes.util
 import importlib
 import os
 import sys
@@ -21,6 +22,8 @@ __all__ = ["CANDIDATES", "GLContext", "open_gl_context"]
 CANDIDATES = ("egl", "osmesa")
 #: Every value of ``MUJOCO_GL`` that can render offscreen here (glfw needs a display).
 _KNOWN = ("egl", "osmesa", "glfw")
+#: The shared library each needs.
+_LIBRARIES = {"egl": "EGL", "osmesa": "OSMesa"}
 
 
 class GLContext(NamedTuple):
@@ -64,7 +67,7 @@ def open_gl_context(
         try:
             return GLContext(_create(backend, width, height), backend)
         except Exception as exc:  # each GL stack fails its own way (ImportError, RuntimeError, GLError...)
-            failures.append(f"MUJOCO_GL={backend}: {' '.join(str(exc).split()) or type(exc).__name__}")
+            failures.append(f"MUJOCO_GL={backend}: {_first_sentence(exc)}")
     raise RenderError(
         "no offscreen OpenGL available (tried "
         + "; ".join(failures)
@@ -72,9 +75,18 @@ def open_gl_context(
     )
 
 
+def _first_sentence(exc: Exception) -> str:
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text.split(". ")[0].rstrip(".")
+
+
 def _create(backend: str, width: int, height: int) -> Any:
     if backend not in _KNOWN:
         raise ValueError(f"unknown GL backend {backend!r}")
+    library = _LIBRARIES.get(backend)
+    if library is not None and ctypes.util.find_library(library) is None:
+        # Checked first: MuJoCo's wrappers fail later, and half-built contexts then complain on garbage collection.
+        raise RuntimeError(f"lib{library} not found")
     if backend in ("egl", "osmesa"):
         _select_pyopengl_platform(backend)
     module = importlib.import_module(f"mujoco.{backend}")
