@@ -50,7 +50,10 @@ class ReferenceRender:
     """MuJoCo's own ``mujoco.Renderer`` at a joint state: the oracle our renderer is compared with."""
 
     def __init__(self, robot: Robot, preset: RenderPreset) -> None:
-        import mujoco.egl  # noqa: F401  (after player.render.gl_context set PyOpenGL up for EGL)
+        from player.render.gl_context import open_gl_context
+
+        open_gl_context(8, 8).context.free()  # sets PyOpenGL's platform up the way the renderer does
+        import mujoco.egl  # noqa: F401
         from mujoco.rendering.classic import gl_context
 
         self.model = load_model(robot)
@@ -86,9 +89,6 @@ def reference_render():
     made: list[ReferenceRender] = []
 
     def make(robot: Robot, preset: RenderPreset) -> ReferenceRender:
-        from player.render.gl_context import open_gl_context
-
-        open_gl_context(8, 8).context.free()  # sets PyOpenGL's platform the way the renderer does
         made.append(ReferenceRender(robot, preset))
         return made[-1]
 
