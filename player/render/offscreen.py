@@ -83,6 +83,9 @@ class OffscreenRenderer:
         self._camera = _camera(model, camera, source)
         model.vis.quality.offsamples = preset.offsamples
         model.vis.quality.shadowsize = preset.shadowsize
+        model.vis.quality.numslices = preset.numslices
+        model.vis.quality.numstacks = preset.numstacks
+        model.vis.quality.numquads = preset.numquads
         bound_infinite_planes(model)
         self._data = mujoco.MjData(model)
         self._ghost = mujoco.MjData(model)

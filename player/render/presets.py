@@ -26,6 +26,9 @@ class RenderPreset:
         shadowsize: Side of the shadow map (pixels, ``visual/quality/shadowsize``).
         shadows: Draw shadows.
         reflection: Draw reflections on reflective materials (the floor).
+        numslices: Slices of round geoms (``visual/quality/numslices``; MuJoCo's default 28).
+        numstacks: Stacks of round geoms (``visual/quality/numstacks``; default 16).
+        numquads: Quads per box face side (``visual/quality/numquads``; default 4), for per-vertex lighting.
     """
 
     name: str
@@ -35,10 +38,17 @@ class RenderPreset:
     shadowsize: int
     shadows: bool
     reflection: bool
+    numslices: int = 28
+    numstacks: int = 16
+    numquads: int = 4
 
 
-#: 640x360, no shadows, no reflection, no MSAA: about 4 ms a frame with the ghost (EGL, llvmpipe).
-DRAFT = RenderPreset("draft", 640, 360, offsamples=0, shadowsize=1024, shadows=False, reflection=False)
+#: 640x360, no shadows, no reflection, no MSAA, coarser round geoms (llvmpipe transforms vertices on one core;
+#: this cut the CPU time of a frame with the ghost by a third here, at 360p the facets do not show).
+DRAFT = RenderPreset(
+    "draft", 640, 360, offsamples=0, shadowsize=1024, shadows=False, reflection=False,
+    numslices=12, numstacks=6, numquads=1,
+)  # fmt: skip
 #: 1280x720 with shadows (1024-square map) and reflection, no MSAA: about 20 ms a frame with the ghost.
 REVIEW = RenderPreset("review", 1280, 720, offsamples=0, shadowsize=1024, shadows=True, reflection=True)
 PRESETS = {p.name: p for p in (DRAFT, REVIEW)}

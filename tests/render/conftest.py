@@ -59,6 +59,9 @@ class ReferenceRender:
         self.model = load_model(robot)
         self.model.vis.quality.offsamples = preset.offsamples
         self.model.vis.quality.shadowsize = preset.shadowsize
+        self.model.vis.quality.numslices = preset.numslices
+        self.model.vis.quality.numstacks = preset.numstacks
+        self.model.vis.quality.numquads = preset.numquads
         bound_infinite_planes(self.model)
         previous = getattr(gl_context, "GLContext", None)
         gl_context.GLContext = mujoco.egl.GLContext  # MuJoCo chose its class at import, from MUJOCO_GL
