@@ -152,11 +152,13 @@ def run(args: argparse.Namespace) -> int:
             if end is None and animation is not None:
                 end = min(animation.duration, float(log.times[-1]))
         frames = FrameSource(log, args.fps, start=start, end=end)
+        # The HUD's timeline is the whole animation (or the whole logged run), also when a clip is rendered.
+        whole_end = animation.duration if animation is not None else float(log.times[-1])
         hud = Hud(
             preset.width,
             preset.height,
-            frames.start,
-            frames.end,
+            min(0.0, frames.start) if log.times[0] <= 0 else float(log.times[0]),
+            max(whole_end, frames.end),
             _key_times(animation),
             ghost=args.ghost,
             title=Path(args.log or args.animation).name,
@@ -184,7 +186,11 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _simulate(args: argparse.Namespace) -> tuple[RunLog, float, float, float]:
-    """Play the animation as `play --fast` does; return its log, the time it took and the video's span."""
+    """Play the whole animation as `play --fast` does; return its log, the time it took and the video's span.
+
+    The whole animation, whatever --start and --end say: a clip of it then shows the arm as it moves in the
+    full performance (with its lag and sag carried in), rather than a fresh soft start at --start.
+    """
     from player.backends.registry import create_backend
     from player.cli.playing import prepare, refuse_if_unsafe
     from player.render.simulated_run import simulate_run
@@ -194,8 +200,8 @@ def _simulate(args: argparse.Namespace) -> tuple[RunLog, float, float, float]:
         rate=args.rate,
         speed=1.0,
         loop=1,
-        start=0.0 if args.start is None else args.start,
-        end=args.end,
+        start=0.0,
+        end=None,
         lead=None,
         end_pose="hold",
         gravity_feedforward=False,
@@ -210,8 +216,19 @@ def _simulate(args: argparse.Namespace) -> tuple[RunLog, float, float, float]:
             prepared.motion, prepared.robot, backend, prepared.options, source=args.animation
         )
     duration = prepared.motion.duration
-    end = duration if prepared.options.end is None else min(prepared.options.end, duration)
-    return result.log, result.physics_s, prepared.options.start, end
+    start = 0.0 if args.start is None else args.start
+    end = duration if args.end is None else args.end
+    if not (0.0 <= start < duration):
+        raise InputError(
+            f"expected a time within the animation (0 to {duration:g} s), found {start:g}", field="--start"
+        )
+    if not start < end <= duration:
+        raise InputError(
+            f"expected a time after --start ({start:g} s) and within the animation (up to {duration:g} s), "
+            f"found {end:g}",
+            field="--end",
+        )
+    return result.log, result.physics_s, start, end
 
 
 def _key_times(animation: object) -> list[float]:

@@ -30,8 +30,8 @@ class Hud:
     Args:
         width: Frame width (pixels).
         height: Frame height (pixels).
-        start: Animation time of the first frame (s).
-        end: Animation time the video ends at (s): the timeline's right edge.
+        start: The timeline's left edge, animation time (s): the animation's start (a clip may start later).
+        end: The timeline's right edge (s): the animation's end.
         key_times: Animation times of the keys (s), marked on the timeline; empty when unknown (a log alone).
         ghost: Whether the frames show the ghost (adds a legend).
         title: Text at the top right (the animation or log's name), or empty.

@@ -52,7 +52,7 @@ def one_run(preset: RenderPreset, seconds: float) -> dict[str, float]:
     physics_per_frame_ms = 1e3 * run.physics_s / (animation.duration * FPS)
     frames = FrameSource(run.log, FPS, start=0.0, end=seconds)
     keys = [float(t) for track in animation.tracks.values() for t in track.curve.times]
-    hud = Hud(preset.width, preset.height, 0.0, seconds, keys, ghost=True, title="demo.yaml")
+    hud = Hud(preset.width, preset.height, 0.0, animation.duration, keys, ghost=True, title="demo.yaml")
     with tempfile.TemporaryDirectory() as folder:
         with OffscreenRenderer(load_model(robot), robot.joint_names, preset) as renderer:
             encoder = PyAVEncoder(Path(folder) / "bench.mp4", preset.width, preset.height, FPS)
@@ -96,7 +96,7 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument(
-        "--seconds", type=float, default=6.0, help="seconds of the demo to render (default 6)"
+        "--seconds", type=float, default=4.0, help="seconds of the demo to render (default 4)"
     )
     parser.add_argument(
         "--repeats", type=int, default=3, help="runs per preset; medians are printed (default 3)"
