@@ -112,7 +112,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
 def run(args: argparse.Namespace) -> int:
     """Run `player render`."""
     from player.kinematics import load_model
-    from player.render.encoders import open_encoder, wants_folder
+    from player.render.encoders import BackgroundEncoder, open_encoder, wants_folder
     from player.render.frame_source import FrameSource
     from player.render.hud import Hud
     from player.render.offscreen import OffscreenRenderer
@@ -163,16 +163,18 @@ def run(args: argparse.Namespace) -> int:
             ghost=args.ghost,
             title=Path(args.log or args.animation).name,
         )
-        encoder = open_encoder(args.out, preset.width, preset.height, args.fps, args.encoder)
+        encoder = BackgroundEncoder(
+            open_encoder(args.out, preset.width, preset.height, args.fps, args.encoder)
+        )
         with _progress(len(frames), enabled=not args.quiet) as progress:
             timings = render_video(frames, renderer, encoder, hud=hud, ghost=args.ghost, progress=progress)
         gl = renderer.gl_backend
     if not args.quiet:
         per_frame = timings.per_frame_ms()
         physics = 1e3 * physics_s / max(len(frames), 1)
-        total_ms = sum(per_frame.values()) + physics
         video_s = len(frames) / args.fps
-        speed = video_s / (total_ms * len(frames) / 1e3) if total_ms > 0 else math.inf
+        wall_s = timings.wall_s + physics_s
+        speed = video_s / wall_s if wall_s > 0 else math.inf
         kind = "PNG frames" if wants_folder(args.out) else f"H.264 ({encoder.name})"
         print(
             f"wrote {args.out}: {len(frames)} frames, {preset.width}x{preset.height} at {args.fps:g} fps, "
@@ -180,7 +182,7 @@ def run(args: argparse.Namespace) -> int:
         )
         print(
             f"ms per frame: render {per_frame['render']:.1f}, hud {per_frame['hud']:.1f}, "
-            f"encode {per_frame['encode']:.1f}, physics {physics:.1f}; {speed:.1f}x real time"
+            f"encode {per_frame['encode']:.1f} (alongside), physics {physics:.1f}; {speed:.2f}x real time"
         )
     return 0
 

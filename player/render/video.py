@@ -6,7 +6,7 @@ import time
 from collections.abc import Callable
 from typing import NamedTuple
 
-from player.render.encoders import Encoder
+from player.render.encoders import BackgroundEncoder, Encoder
 from player.render.frame_source import FrameSource
 from player.render.hud import Hud
 from player.render.offscreen import OffscreenRenderer
@@ -21,13 +21,16 @@ class RenderTimings(NamedTuple):
         frames: Frames written.
         render_s: Scene update, rasterisation and readback.
         hud_s: Drawing the overlay.
-        encode_s: Handing frames to the encoder, and finishing the file.
+        encode_s: Encoding, and finishing the file. With a :class:`BackgroundEncoder` this is the worker's
+            time, which overlaps with rendering: the stages then add up to more than ``wall_s``.
+        wall_s: The whole video, start to finished file.
     """
 
     frames: int
     render_s: float
     hud_s: float
     encode_s: float
+    wall_s: float
 
     def per_frame_ms(self) -> dict[str, float]:
         """Milliseconds per frame, per stage."""
@@ -62,6 +65,7 @@ def render_video(
     """
     render_s = hud_s = encode_s = 0.0
     clock = time.perf_counter
+    started = clock()
     with encoder:
         for frame in frames:
             t0 = clock()
@@ -80,4 +84,6 @@ def render_video(
         t4 = clock()
         encoder.close()
         encode_s += clock() - t4
-    return RenderTimings(len(frames), render_s, hud_s, encode_s)
+    if isinstance(encoder, BackgroundEncoder):
+        encode_s = encoder.busy_s
+    return RenderTimings(len(frames), render_s, hud_s, encode_s, clock() - started)

@@ -3,8 +3,9 @@
 Run: python tests/benchmarks/render.py [--seconds 4] [--repeats 3]
 
 Prints, measured in one run, for the demo animation (its first --seconds, 30 fps, ghost on, PyAV encoder):
-  1. per preset: render (scene update + rasterise + readback), HUD, encode (PyAV, x264 veryfast crf 23) and
-     physics (the simulated `play --fast` run), ms per frame; and the video seconds made per wall second.
+  1. per preset: render (scene update + rasterise + readback), HUD, encode (PyAV, x264 veryfast crf 23, on a
+     worker thread alongside rendering, as `player render` does) and physics (the simulated `play --fast` run of
+     the whole demo, per frame of it), ms per frame; total = wall time per frame; video seconds per wall second.
   2. beside each, the reference: MuJoCo's own `mujoco.Renderer` at the same frame size with the model's default
      quality (4x MSAA, 4096-square shadow map, shadows and reflection), as an app would get without presets,
      and the per-frame figures measured earlier on this kind of machine (shared/reference/preview.md 1.2, 1.5).
@@ -27,7 +28,7 @@ from player.backends.registry import create_backend
 from player.kinematics import load_model
 from player.playback.loop import PlaybackOptions
 from player.playback.motion import build_motion
-from player.render.encoders import PyAVEncoder
+from player.render.encoders import BackgroundEncoder, PyAVEncoder
 from player.render.frame_source import FrameSource
 from player.render.hud import Hud
 from player.render.offscreen import OffscreenRenderer
@@ -55,13 +56,16 @@ def one_run(preset: RenderPreset, seconds: float) -> dict[str, float]:
     hud = Hud(preset.width, preset.height, 0.0, animation.duration, keys, ghost=True, title="demo.yaml")
     with tempfile.TemporaryDirectory() as folder:
         with OffscreenRenderer(load_model(robot), robot.joint_names, preset) as renderer:
-            encoder = PyAVEncoder(Path(folder) / "bench.mp4", preset.width, preset.height, FPS)
+            encoder = BackgroundEncoder(
+                PyAVEncoder(Path(folder) / "bench.mp4", preset.width, preset.height, FPS)
+            )
             cpu = time.process_time()
             timings = render_video(frames, renderer, encoder, hud=hud, ghost=True)
             cpu = time.process_time() - cpu
     per_frame = timings.per_frame_ms()
     per_frame["physics"] = physics_per_frame_ms
-    per_frame["total"] = sum(per_frame.values())
+    # Encoding runs on a worker thread alongside rendering (as in `player render`): the total is the wall time.
+    per_frame["total"] = 1e3 * timings.wall_s / timings.frames + physics_per_frame_ms
     per_frame["cpu"] = 1e3 * cpu / len(frames)  # all threads (llvmpipe, x264): what the work costs unshared
     return per_frame
 

@@ -14,6 +14,8 @@ from PIL import Image
 
 from player.errors import InputError, RenderError
 from player.render.encoders import (
+    BackgroundEncoder,
+    Encoder,
     FfmpegPipeEncoder,
     PngFolderEncoder,
     PyAVEncoder,
@@ -144,3 +146,42 @@ def test_choice(tmp_path, monkeypatch):
     assert "no ffmpeg on PATH" in message and "--out DIR/" in message
     assert not any(p.suffix == ".mp4" for p in Path(tmp_path).iterdir())
     assert os.listdir(existing) == []
+
+
+class Recording(Encoder):
+    name = "recording"
+
+    def __init__(self, fail_at=None):
+        self.path = Path("unused")
+        self.frames, self.closed, self.aborted, self.fail_at = [], False, False, fail_at
+
+    def write(self, frame):
+        if len(self.frames) == self.fail_at:
+            raise OSError("disk full")
+        self.frames.append(int(frame[0, 0, 0]))
+
+    def close(self):
+        self.closed = True
+
+    def abort(self):
+        self.aborted = True
+
+
+def test_background_encoder_keeps_order_and_finishes_the_inner_one():
+    inner = Recording()
+    with BackgroundEncoder(inner, depth=2) as encoder:
+        for f in frames(30):
+            encoder.write(f)
+    assert inner.frames == [(10 + 8 * k) % 256 for k in range(30)]
+    assert inner.closed and not inner.aborted and encoder.busy_s >= 0
+
+
+def test_background_encoder_raises_the_inner_error_and_aborts():
+    inner = Recording(fail_at=3)
+    encoder = BackgroundEncoder(inner, depth=2)
+    with pytest.raises(OSError, match="disk full"):
+        for f in frames(40):
+            encoder.write(f)
+        encoder.close()
+    encoder.abort()
+    assert inner.aborted and not inner.closed and inner.frames == [10, 18, 26]

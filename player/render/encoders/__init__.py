@@ -1,5 +1,6 @@
 """Video encoders behind one interface: PyAV (in-process), a system ffmpeg (pipe), PNG frames (a folder)."""
 
+from player.render.encoders.background import BackgroundEncoder
 from player.render.encoders.choice import ENCODERS, open_encoder, wants_folder
 from player.render.encoders.encoder import Encoder
 from player.render.encoders.ffmpeg_pipe import FfmpegPipeEncoder, find_ffmpeg
@@ -8,6 +9,7 @@ from player.render.encoders.pyav_encoder import PyAVEncoder, pyav_available
 
 __all__ = [
     "ENCODERS",
+    "BackgroundEncoder",
     "FRAME_PATTERN",
     "Encoder",
     "FfmpegPipeEncoder",
