@@ -171,7 +171,9 @@ def run(args: argparse.Namespace) -> int:
         gl = renderer.gl_backend
     if not args.quiet:
         per_frame = timings.per_frame_ms()
-        physics = 1e3 * physics_s / max(len(frames), 1)
+        # The whole animation is simulated, also for a clip: per frame of the whole run.
+        run_frames = max((float(log.times[-1]) - float(log.times[0])) * args.fps, 1.0)
+        physics = 1e3 * physics_s / run_frames
         video_s = len(frames) / args.fps
         wall_s = timings.wall_s + physics_s
         speed = video_s / wall_s if wall_s > 0 else math.inf

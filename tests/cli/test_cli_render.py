@@ -187,3 +187,24 @@ def test_the_readme_command_on_the_demo(tmp_path, capsys):
     out = tmp_path / "demo.mp4"
     assert main(["render", str(ANIMATIONS / "demo.yaml"), "--out", str(out), "--ghost"]) == 0
     assert len(decode(out)[-1]) == 360
+
+
+def test_review_on_a_model_without_the_offscreen_buffer_is_one_line_exit_2(made, capsys):
+    # A robot whose scene is the shipped one minus the <global offwidth/offheight> attributes.
+    root = Path(__file__).resolve().parents[2]
+    scene = (root / "sim" / "scene.xml").read_text()
+    scene = scene.replace(' offwidth="1280" offheight="720"', "").replace(
+        'file="arm.xml"', f'file="{root / "sim" / "arm.xml"}"'
+    )
+    folder = made["folder"]
+    (folder / "scene_small.xml").write_text(scene)
+    robot = (
+        (root / "configs" / "robots" / "sim_arm.yaml")
+        .read_text()
+        .replace("model: ../../sim/scene.xml", f"model: {folder / 'scene_small.xml'}")
+    )
+    (folder / "robot_small.yaml").write_text(robot)
+    argv = ["render", str(made["anim"]), "--robot", str(folder / "robot_small.yaml"), "--preset", "review"]
+    assert main([*argv, "--out", str(folder / "r.mp4")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "640x480" in err and 'offwidth="1280"' in err and "scene_small.xml" in err
