@@ -133,6 +133,8 @@ def test_choice(tmp_path, monkeypatch):
         open_encoder(tmp_path / "a.avi", 64, 48, 30)
     with pytest.raises(InputError, match="is a folder"):
         open_encoder(existing, 64, 48, 30, kind="pyav")
+    with pytest.raises(InputError, match=r"expected a folder \(DIR/\) for PNG frames"):
+        open_encoder(tmp_path / "a.mp4", 64, 48, 30, kind="png")
     # Without PyAV, the ffmpeg on PATH; with neither, an error that says what to install or to use DIR/.
     monkeypatch.setattr(choice, "pyav_available", lambda: False)
     monkeypatch.setattr(choice, "find_ffmpeg", lambda: "/usr/bin/ffmpeg")

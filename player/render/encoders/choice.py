@@ -41,7 +41,9 @@ def open_encoder(
     if kind not in ENCODERS:
         raise UnknownNameError("encoder", kind, ENCODERS, field="--encoder")
     folder = wants_folder(out)
-    if kind == "png" or (kind == "auto" and folder):
+    if kind == "png" and not folder:
+        raise InputError("expected a folder (DIR/) for PNG frames", source=os.fspath(out), field="--out")
+    if folder and kind in ("png", "auto"):
         return PngFolderEncoder(out)
     if folder:
         raise InputError(
