@@ -2,7 +2,8 @@
 
 Costs measured with llvmpipe on 2 cores (``shared/reference/preview.md`` section 1.2): 4x MSAA triples the cost
 at 720p and the default 4096-square shadow map is the single most expensive item, so neither preset uses MSAA,
-and only ``review`` draws shadows, from a 1024-square map.
+and only ``review`` draws shadows, from a 1024-square map. Measured here (CPU time of a 720p frame with the
+ghost): shadows double it (79 to 177 ms), the floor's reflection adds a fifth more (217 ms).
 """
 
 from __future__ import annotations
@@ -49,8 +50,9 @@ DRAFT = RenderPreset(
     "draft", 640, 360, offsamples=0, shadowsize=1024, shadows=False, reflection=False,
     numslices=12, numstacks=6, numquads=1,
 )  # fmt: skip
-#: 1280x720 with shadows (1024-square map) and reflection, no MSAA: about 20 ms a frame with the ghost.
-REVIEW = RenderPreset("review", 1280, 720, offsamples=0, shadowsize=1024, shadows=True, reflection=True)
+#: 1280x720 with shadows (1024-square map), no MSAA, no reflection: the floor's mirror image is a second pass
+#: over the scene, a fifth of the CPU time of a 720p frame here, for a faint image in the floor.
+REVIEW = RenderPreset("review", 1280, 720, offsamples=0, shadowsize=1024, shadows=True, reflection=False)
 PRESETS = {p.name: p for p in (DRAFT, REVIEW)}
 
 
