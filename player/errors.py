@@ -9,6 +9,16 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
+#: The most characters of a value a message quotes.
+EXCERPT_CHARS = 80
+
+
+def excerpt(text: str, limit: int = EXCERPT_CHARS) -> str:
+    """``text`` cut to about ``limit`` characters, saying how much was left out (a message quotes, never dumps)."""
+    if len(text) <= limit:
+        return text
+    return f"{text[: limit - 20]}... ({len(text):,} characters)"
+
 
 class PlayerError(Exception):
     """Base class of every error raised by the player."""
@@ -35,6 +45,23 @@ class InputError(PlayerError):
         parts = [p for p in (source, field) if p]
         super().__init__(": ".join([*parts, problem]))
 
+    def with_field(self, field: str) -> InputError:
+        """The same error, naming ``field`` instead (the CLI names its flag where the library named a parameter)."""
+        renamed = type(self).__new__(type(self))  # the same fields, without re-running a subclass's __init__
+        renamed.__dict__.update(self.__dict__)
+        renamed.field = field
+        parts = [p for p in (self.source, field) if p]
+        renamed.args = (": ".join([*parts, self.problem]),)
+        return renamed
+
+
+class OptionError(InputError, ValueError):
+    """A parameter of a library call is out of range (``rate``, ``speed``, ...).
+
+    It is a ``ValueError``, as scipy raises for a bad argument, and an :class:`InputError`, so the command line
+    reports it as bad input (exit 2) under the name of its flag. ``field`` is the parameter's name.
+    """
+
 
 class AnimationError(InputError):
     """An animation file is malformed or inconsistent."""
@@ -60,7 +87,9 @@ class UnknownNameError(InputError):
         self.name = name
         self.valid = tuple(valid)
         super().__init__(
-            f"unknown {kind} {name!r}; expected one of: {', '.join(self.valid)}", source=source, field=field
+            f"unknown {kind} {excerpt(repr(name))}; expected one of: {excerpt(', '.join(self.valid), 400)}",
+            source=source,
+            field=field,
         )
 
 

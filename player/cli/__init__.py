@@ -14,7 +14,7 @@ import warnings
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from player.errors import InputError, PlayerError, PlayerWarning
 
@@ -41,6 +41,34 @@ Add --debug to any command to see the traceback behind an error.
 """
 
 
+#: Library parameter -> the flag that sets it: library errors name parameters, the CLI names its flags.
+FLAGS = {
+    "rate": "--rate",
+    "speed": "--speed",
+    "loops": "--loop",
+    "start": "--start",
+    "end": "--end",
+    "end_pose": "--end-pose",
+    "lead_s": "--lead",
+    "rate/speed/loops": "--rate/--speed/--loop",
+    "backend": "--backend",
+    "port": "--port",
+    "baud": "--baud",
+    "joints": "--joints",
+    "rate_hz": "--rate",
+    "duration_s": "--duration",
+    "spacing_s": "--spacing",
+    "tolerance_deg": "--tolerance",
+}
+
+
+def as_flags(error: PlayerError) -> PlayerError:
+    """The error as the command line says it: a library parameter (``rate``) becomes its flag (``--rate``)."""
+    if isinstance(error, InputError) and error.source is None and error.field in FLAGS:
+        return error.with_field(FLAGS[error.field])
+    return error
+
+
 def common_options() -> argparse.ArgumentParser:
     """A parent parser with the options every subcommand takes (pass as ``parents=[common_options()]``)."""
     common = argparse.ArgumentParser(add_help=False)
@@ -61,6 +89,45 @@ def check_writable(path: str, option: str) -> None:
         raise InputError("is a folder; expected a file name", source=path, field=option)
 
 
+def check_output(
+    path: str | None,
+    option: str,
+    reads: Sequence[str | os.PathLike[str] | None] = (),
+    force: bool | None = None,
+) -> None:
+    """Fail before anything moves when an output could not be written or would destroy something.
+
+    Args:
+        path: The output file (None: no output, nothing to check).
+        option: Its flag, for the message.
+        reads: Files this command reads: an output may never replace one of them.
+        force: None when the output may replace an earlier one (a log); False when an existing file is data the
+            user keeps (a take) and is refused; True when the user said ``--force``.
+
+    Raises:
+        InputError: Naming the flag and what is wrong.
+    """
+    if path is None:
+        return
+    check_writable(path, option)
+    for read in reads:
+        if read is not None and _same_file(path, read):
+            raise InputError(
+                f"is a file this command reads ({read}); choose another file", source=path, field=option
+            )
+    if force is False and Path(path).exists():
+        raise InputError(
+            "exists; choose another file, or pass --force to replace it", source=path, field=option
+        )
+
+
+def _same_file(a: str | os.PathLike[str], b: str | os.PathLike[str]) -> bool:
+    try:
+        return Path(a).resolve() == Path(b).resolve() or (Path(a).exists() and Path(a).samefile(b))
+    except OSError:
+        return False
+
+
 class _Parser(argparse.ArgumentParser):
     """An argument parser whose usage errors are one line, like every other bad-input error (exit 2).
 
@@ -77,16 +144,32 @@ PROGRESS_MIN_SAMPLES = 20_000
 
 
 @contextmanager
-def ik_progress(poses: int, duration: float, rate: float) -> Iterator[Callable[[int], None] | None]:
-    """A tqdm progress bar on stderr for compiling pose tracks, when on a terminal and the work is long."""
-    total = poses * (round(duration * rate) + 1)
-    if total < PROGRESS_MIN_SAMPLES or not sys.stderr.isatty():
-        yield None
-        return
-    from tqdm import tqdm
+def ik_progress() -> Iterator[Callable[[int, int], None]]:
+    """A progress callback ``(solved, total)`` for solving pose tracks.
 
-    with tqdm(total=total, unit="pose", desc="solving pose tracks (IK)", file=sys.stderr, leave=False) as bar:
-        yield bar.update
+    It shows a tqdm bar on stderr when on a terminal and the work is long (:data:`PROGRESS_MIN_SAMPLES`).
+    """
+    bar: Any = None
+
+    def update(solved: int, total: int) -> None:
+        nonlocal bar
+        if bar is None:
+            if total < PROGRESS_MIN_SAMPLES or not sys.stderr.isatty():
+                bar = False
+                return
+            from tqdm import tqdm
+
+            bar = tqdm(
+                total=total, unit="pose", desc="solving pose tracks (IK)", file=sys.stderr, leave=False
+            )
+        if bar:
+            bar.update(solved)
+
+    try:
+        yield update
+    finally:
+        if bar:
+            bar.close()
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -98,16 +181,54 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks instead of one-line errors")
-    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
         importlib.import_module(f"player.cli.{name}").register(subparsers)
     return parser
 
 
+def _subparser(parser: argparse.ArgumentParser, command: str) -> argparse.ArgumentParser:
+    for action in parser._subparsers._group_actions if parser._subparsers else ():
+        if isinstance(action, argparse._SubParsersAction) and command in action.choices:
+            chosen: argparse.ArgumentParser = action.choices[command]
+            return chosen
+    return parser
+
+
+#: The longest message the command line prints (a hostile file must not flood the terminal).
+MAX_MESSAGE_CHARS = 2000
+
+
+def printable(text: str) -> str:
+    """``text`` made safe for a terminal, on one line.
+
+    Control characters (newlines, escape sequences) are shown escaped, and the text is cut to
+    :data:`MAX_MESSAGE_CHARS`: names come from files, and files can hold anything.
+    """
+    safe = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+    if len(safe) > MAX_MESSAGE_CHARS:
+        safe = f"{safe[: MAX_MESSAGE_CHARS - 40]}... ({len(safe):,} characters in all)"
+    return safe
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("servo-player")
+    except PackageNotFoundError:  # running from a checkout that was never installed
+        return "unknown (not installed)"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit code."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # an argument the command does not take: say so in the command's own words
+        (_subparser(parser, args.command) if args.command else parser).error(
+            f"unrecognized arguments: {printable(' '.join(extra))}"
+        )
     if args.command is None:
         parser.print_help()
         return 2
@@ -120,9 +241,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         except PlayerError as exc:
             if debug:
                 raise
-            print(f"player {args.command}: error: {exc}", file=sys.stderr)
+            print(f"player {args.command}: error: {printable(str(as_flags(exc)))}", file=sys.stderr)
             return exc.exit_code
         except KeyboardInterrupt:
+            print(f"player {args.command}: interrupted", file=sys.stderr)
+            return 130
+        except ImportError as exc:
+            # Ctrl-C while a library loads (MuJoCo takes a while) surfaces as the library's ImportError.
+            if debug or not isinstance(exc.__context__ or exc.__cause__, KeyboardInterrupt):
+                raise
             print(f"player {args.command}: interrupted", file=sys.stderr)
             return 130
         except BrokenPipeError:
@@ -130,7 +257,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None):  # type: ignore[no-untyped-def]
-    print(f"warning: {message}", file=sys.stderr)
+    print(f"warning: {printable(str(message))}", file=sys.stderr)
 
 
 def entry_point() -> None:

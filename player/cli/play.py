@@ -21,7 +21,7 @@ Ctrl-C aborts at once (the servos are still left safe).
 """
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the `play` subcommand."""
     parser = subparsers.add_parser(
         "play",
@@ -39,4 +39,4 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run `player play`."""
-    return run_playback(args, prepare(args, args.animation))
+    return run_playback(args, prepare(args, args.animation), args.animation)

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+from types import ModuleType
 
 from player.animation import load_animation
 from player.cli import common_options
-from player.errors import InputError
+from player.errors import InputError, NotSupportedError
 
 EPILOG = """\
 The default figure has one row per joint track (two per pose track): position on the left, velocity on the
@@ -27,7 +28,7 @@ examples:
 """
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``plot`` subcommand."""
     parser = subparsers.add_parser(
         "plot",
@@ -54,6 +55,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     parser.set_defaults(run=run)
 
 
+def require_plotting() -> ModuleType:
+    """Import :mod:`player.plotting` (matplotlib is heavy, and optional: the ``plot`` extra).
+
+    Raises:
+        NotSupportedError: matplotlib is not installed; the message says how to install it.
+    """
+    try:
+        import matplotlib  # noqa: F401
+    except ModuleNotFoundError:
+        raise NotSupportedError(
+            "plotting needs matplotlib, which is not installed: pip install 'servo-player[plot]'"
+        ) from None
+    from player import plotting
+
+    return plotting
+
+
 def run(args: argparse.Namespace) -> int:
     """Load the animation (or the log) and draw the figure."""
     from player.cli.sample import refuse_overwriting_input
@@ -64,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("expected an animation file (ANIM), or --log RUN.csv to plot a recorded run")
     refuse_overwriting_input(args.out, args.animation)
     animation = load_animation(args.animation)
-    from player import plotting  # matplotlib is heavy: import only when plotting
+    plotting = require_plotting()
 
     if args.compare_rotations and not animation.poses:
         raise InputError(
@@ -94,8 +112,7 @@ def _run_log(args: argparse.Namespace) -> int:
             refuse_overwriting_input(args.out, given)
     log = read_run_log(args.log)
     animation = load_animation(args.animation) if args.animation is not None else None
-    from player import plotting
-
+    plotting = require_plotting()
     plotting.image_format(args.out)
     try:
         plotting.plot_run(log, args.out, animation)

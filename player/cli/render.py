@@ -7,13 +7,15 @@ import math
 import sys
 import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from player.cli import common_options
 from player.errors import InputError, PlayerWarning
 
 if TYPE_CHECKING:
+    from player.animation import Animation
     from player.render.run_log import RunLog
+    from player.robot import Robot
 
 EPILOG = """\
 examples:
@@ -145,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
         physics_s = 0.0
         if log is None:
             assert animation is not None
-            log, physics_s, start, end = _simulate(args)
+            log, physics_s, start, end = _simulate(args, animation, robot)
         else:
             start = args.start
             end = args.end
@@ -189,37 +191,28 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _simulate(args: argparse.Namespace) -> tuple[RunLog, float, float, float]:
+def _simulate(
+    args: argparse.Namespace, animation: Animation, robot: Robot
+) -> tuple[RunLog, float, float, float]:
     """Play the whole animation as `play --fast` does; return its log, the time it took and the video's span.
 
     The whole animation, whatever --start and --end say: a clip of it then shows the arm as it moves in the
     full performance (with its lag and sag carried in), rather than a fresh soft start at --start.
     """
-    from player.backends.registry import create_backend
-    from player.cli.playing import prepare, refuse_if_unsafe
+    from player.backends.registry import open_backend
+    from player.cli import ik_progress
+    from player.playback.options import PlaybackOptions
+    from player.playback.session import plan
     from player.render.simulated_run import simulate_run
 
-    options = argparse.Namespace(
-        robot=args.robot,
-        rate=args.rate,
-        speed=1.0,
-        loop=1,
-        start=0.0,
-        end=None,
-        lead=None,
-        end_pose="hold",
-        gravity_feedforward=False,
-    )
-    prepared = prepare(options, args.animation)
-    refuse_if_unsafe(prepared, args.clamp)
-    for moving in prepared.moving_at_end:
+    with ik_progress() as progress:
+        the_plan = plan(animation, robot, PlaybackOptions(rate=args.rate), progress)
+    the_plan.raise_if_unsafe(clamp=args.clamp)
+    for moving in the_plan.moving_at_end:
         warnings.warn(f"{args.animation}: {moving.describe()}", PlayerWarning, stacklevel=2)
-    backend = create_backend("sim", prepared.robot, dt=prepared.options.dt)
-    with backend:
-        result = simulate_run(
-            prepared.motion, prepared.robot, backend, prepared.options, source=args.animation
-        )
-    duration = prepared.motion.duration
+    with open_backend(robot, "sim", dt=the_plan.options.dt) as backend:
+        result = simulate_run(the_plan, backend, clamp=args.clamp)
+    duration = the_plan.motion.duration
     start = 0.0 if args.start is None else args.start
     end = duration if args.end is None else args.end
     if not (0.0 <= start < duration):
@@ -268,7 +261,7 @@ class _progress:
     def __init__(self, total: int, enabled: bool) -> None:
         self.total = total
         self.enabled = enabled and sys.stderr.isatty()
-        self._bar = None
+        self._bar: Any = None
 
     def __enter__(self):  # type: ignore[no-untyped-def]
         if not self.enabled:

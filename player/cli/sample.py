@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import io
 import math
 import sys
 from collections.abc import Callable, Iterator
@@ -19,7 +18,6 @@ from player.cli import common_options
 from player.errors import InputError
 
 #: Most rows `player sample` writes (about 11 days at 100 Hz): more is a typo in a key time or in --rate.
-MAX_ROWS = 100_000_000
 _CHUNK = 65_536
 
 EPILOG = """\
@@ -41,7 +39,7 @@ examples:
 """
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``sample`` subcommand."""
     parser = subparsers.add_parser(
         "sample",
@@ -84,12 +82,13 @@ def run(args: argparse.Namespace) -> int:
     if args.out is None:
         write(sys.stdout)
         return 0
-    buffer = io.StringIO()
-    write(buffer)
+    from player.files import atomic_write
+
     try:
-        Path(args.out).write_text(buffer.getvalue(), encoding="utf-8")
+        with atomic_write(args.out) as handle:  # streamed: memory stays bounded however long the CSV
+            write(handle)
     except OSError as exc:
-        raise InputError(f"cannot write: {exc}", source=args.out) from None
+        raise InputError(f"cannot write: {exc.strerror or exc}", source=args.out) from None
     return 0
 
 
@@ -100,8 +99,9 @@ def _joint_writer(animation: Animation, rate: float, robot_path: str | None) -> 
     from player.robot import load_robot
 
     robot = load_robot(robot_path)
-    with ik_progress(len(animation.poses), animation.duration, rate) as progress:
-        built = build_motion(animation, robot, rate, progress)
+    total = len(animation.poses) * (round(animation.duration * rate) + 1)
+    with ik_progress() as progress:
+        built = build_motion(animation, robot, rate, lambda solved: progress(solved, total))
     if built.ik_report is not None:
         for line in built.ik_report.lines():
             print(f"warning: {line}", file=sys.stderr)
@@ -159,15 +159,12 @@ def row_count(animation: Animation, rate: float) -> int:
     """Number of CSV rows, ``round(duration * rate) + 1``.
 
     Raises:
-        InputError: When that is more than :data:`MAX_ROWS` (a typo in a key time or in ``--rate``).
+        AnimationError: When that is more than ``check`` and ``play`` sample (the same bound, naming the key).
     """
-    product = animation.duration * rate
-    if not product < MAX_ROWS:
-        raise InputError(
-            f"{animation.duration:g} s at {rate:g} Hz would be more than {MAX_ROWS:.0e} rows; lower the rate",
-            field="--rate",
-        )
-    return round(product) + 1
+    from player.playback.schedule import check_length
+
+    check_length(animation, rate)
+    return round(animation.duration * rate) + 1
 
 
 def rows(animation: Animation, rate: float) -> Iterator[list[float]]:

@@ -63,7 +63,6 @@ def preflight(
     joints: Sequence[JointSpec],
     times: Sequence[float],
     dt: float,
-    start_pose: Sequence[float] | None = None,
 ) -> list[Violation]:
     """Sample a motion at the control rate and list every limit violation, grouped into intervals.
 
@@ -72,7 +71,6 @@ def preflight(
         joints: The joints, with their limits.
         times: The animation times of consecutive ticks (their wall-clock spacing is ``dt``).
         dt: The control period (s); velocity and acceleration are finite differences over it.
-        start_pose: Unused by the check itself; reserved for callers that ramp first.
 
     Returns:
         The violations, ordered by joint then time.
@@ -190,6 +188,8 @@ class SafetyFilter:
         self.velocities = [0.0] * len(self.joints)
         self.clamp_counts = [0] * len(self.joints)
         self._previous_goal = list(self.positions)
+        #: Why targets may jump this tick, for the warning (the loop sets it after missed ticks); empty otherwise.
+        self.cause = ""
 
     def reset(self, positions: Sequence[float], velocities: Sequence[float] | None = None) -> None:
         """Restart from a known state (e.g. after a ramp computed elsewhere)."""
@@ -278,8 +278,9 @@ class SafetyFilter:
         self.clamp_counts[j] += 1
         if self.clamp_counts[j] == 1:
             name = self.joints[j].name
+            cause = f" {self.cause}" if self.cause else ""
             warnings.warn(
-                f"{name}: setpoint limited by the safety filter (target {math.degrees(target):.2f} deg, "
+                f"{name}: setpoint limited by the safety filter{cause} (target {math.degrees(target):.2f} deg, "
                 f"sent {math.degrees(command):.2f} deg); further limits on {name} are counted, not shown",
                 PlayerWarning,
                 stacklevel=3,

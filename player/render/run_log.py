@@ -70,7 +70,8 @@ class RunLog:
     @property
     def errors(self) -> np.ndarray:
         """Tracking error, measured minus command (rad), shape ``(n, joints)``."""
-        return self.measured - self.commands
+        errors: np.ndarray = self.measured - self.commands
+        return errors
 
 
 def read_run_log(path: str | os.PathLike[str]) -> RunLog:

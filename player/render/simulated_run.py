@@ -11,11 +11,10 @@ from typing import NamedTuple
 
 from player.backends.base import Backend
 from player.playback.clock import FakeClock
-from player.playback.loop import Playback, PlaybackOptions, PlaybackSummary
-from player.playback.motion import Motion
+from player.playback.loop import PlaybackSummary
+from player.playback.session import Plan, play
 from player.playback.telemetry import Telemetry
 from player.render.run_log import RunLog
-from player.robot import Robot
 
 __all__ = ["SimulatedRun", "simulate_run"]
 
@@ -34,19 +33,28 @@ class SimulatedRun(NamedTuple):
     physics_s: float
 
 
-def simulate_run(
-    motion: Motion, robot: Robot, backend: Backend, options: PlaybackOptions, source: str = "<sim>"
-) -> SimulatedRun:
-    """Play ``motion`` on ``backend`` (open it first) on a fake clock and return the run's log.
+def simulate_run(the_plan: Plan, backend: Backend, *, clamp: bool = False) -> SimulatedRun:
+    """Play ``the_plan`` on ``backend`` (open it first) on a fake clock and return the run's log.
+
+    Args:
+        the_plan: From :func:`player.playback.session.plan`.
+        backend: The simulated arm, open.
+        clamp: Play a plan with limit violations anyway (clamped), as ``play --clamp`` does.
 
     Raises:
-        PlayerError: Whatever the playback loop raises (limits, backend errors).
+        PlayerError: Whatever playing raises (an unsafe plan without ``clamp``, backend errors).
     """
-    telemetry = Telemetry(robot.joint_names)
+    robot = the_plan.robot
+    telemetry = Telemetry(robot.joint_names, keep_rows=True)
     started = time.perf_counter()
-    summary = Playback(motion, robot, backend, FakeClock(), options, telemetry).run()
+    summary = play(the_plan, backend, clock=FakeClock(), telemetry=telemetry, clamp=clamp)
     physics_s = time.perf_counter() - started
     log = RunLog.from_rows(
-        robot.joint_names, telemetry.times, telemetry.lateness, telemetry.commands, telemetry.measured, source
+        robot.joint_names,
+        telemetry.times,
+        telemetry.lateness,
+        telemetry.commands,
+        telemetry.measured,
+        the_plan.animation.source,
     )
     return SimulatedRun(log, summary, physics_s)

@@ -23,17 +23,14 @@ from __future__ import annotations
 
 import math
 import os
-import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
-import yaml
-
-from player.animation import parse_animation
-from player.animation.schema import parse_yaml
+from player.animation import Animation, animation_text, parse_animation
 from player.backends.base import Backend
-from player.errors import AnimationError, BackendError, InputError, NotSupportedError, UnknownNameError
+from player.errors import AnimationError, BackendError, InputError, OptionError, UnknownNameError
+from player.playback.clock import Clock, MonotonicClock
 from player.robot import Robot
 from player.teach.journal import (
     JournalHeader,
@@ -131,7 +128,7 @@ def resolve_joints(robot: Robot, joints: Sequence[str] | None) -> tuple[str, ...
         return robot.joint_names
     for name in joints:
         if name not in robot.joint_names:
-            raise UnknownNameError("joint", name, robot.joint_names, source=robot.source, field="--joints")
+            raise UnknownNameError("joint", name, robot.joint_names, field="joints")
     return tuple(name for name in robot.joint_names if name in joints)
 
 
@@ -149,10 +146,8 @@ class TeachSession:
         spacing_s: Keyframe mode: key i at i * spacing_s.
         tolerance_deg: Reduction tolerance for a continuous take (degrees, against the raw samples).
         compliant: Use the backend's compliant (current-based) mode instead of switching torque off.
-        advance_simulation: Call ``backend.send`` each tick holding the start pose (a simulator only moves
-            when sent a setpoint; never set it for real servos).
-        clock: Monotonic clock (s). Injectable with ``sleep`` for deterministic tests.
-        sleep: Sleep (s) used when no keyboard is polled.
+        clock: The time source (:class:`~player.playback.clock.MonotonicClock` by default; a fake clock makes
+            a session deterministic in tests).
         on_status: Called once per tick with a :class:`TeachStatus` (the live display).
         sync_interval_s: Journal sync interval (s, <= 0.5).
     """
@@ -170,27 +165,25 @@ class TeachSession:
         spacing_s: float | None = None,
         tolerance_deg: float = DEFAULT_TOLERANCE_DEG,
         compliant: bool = False,
-        advance_simulation: bool = False,
-        clock: Callable[[], float] = time.monotonic,
-        sleep: Callable[[float], None] = time.sleep,
+        clock: Clock | None = None,
         on_status: Callable[[TeachStatus], None] | None = None,
         sync_interval_s: float = 0.25,
     ) -> None:
         if mode not in MODES:
             raise UnknownNameError("teach mode", mode, MODES)
         if not (math.isfinite(rate_hz) and rate_hz > 0):
-            raise InputError(f"expected a positive rate (Hz), found {rate_hz}", field="--rate")
+            raise OptionError(f"expected a positive rate (Hz), found {rate_hz}", field="rate_hz")
         if duration_s is not None and not duration_s > 0:
-            raise InputError(f"expected a positive duration (s), found {duration_s}", field="--duration")
+            raise OptionError(f"expected a positive duration (s), found {duration_s}", field="duration_s")
         if spacing_s is not None and not (math.isfinite(spacing_s) and spacing_s >= 10.0**-DECIMALS):
             # Key times are written to DECIMALS places: a finer spacing would repeat them (an unloadable take).
-            raise InputError(
+            raise OptionError(
                 f"expected a finite spacing of at least {10.0**-DECIMALS:g} s, found {spacing_s}",
-                field="--spacing",
+                field="spacing_s",
             )
         if not tolerance_deg > 10.0**-DECIMALS:
-            raise InputError(
-                f"expected a tolerance > 0.0001 degree, found {tolerance_deg}", field="--tolerance"
+            raise OptionError(
+                f"expected a tolerance > 0.0001 degree, found {tolerance_deg}", field="tolerance_deg"
             )
         self.backend = backend
         self.robot = robot
@@ -202,18 +195,27 @@ class TeachSession:
         self.spacing_s = spacing_s
         self.tolerance_deg = tolerance_deg
         self.compliant = compliant
-        self.advance_simulation = advance_simulation
-        self._clock = clock
-        self._sleep = sleep
+        self._time = MonotonicClock() if clock is None else clock
+        self._clock = self._time.now
         self._on_status = on_status
         self._sync_interval_s = sync_interval_s
         self._columns = [backend.joint_names.index(name) for name in self.joints]
         self._stop_reason: str | None = None
-        self._failed_ticks = 0.0
 
     def request_stop(self) -> None:
         """Ask the session to finish at the next tick (safe from a signal handler or another thread)."""
         self._stop_reason = "stop requested"
+
+    def check_ready(self, headless: bool) -> None:
+        """Raise now what :meth:`run` would refuse: a headless take needs a duration, and keys a spacing.
+
+        Raises:
+            OptionError: Naming the parameter that is missing.
+        """
+        if headless and self.duration_s is None:
+            raise OptionError("without a keyboard, give a duration so the take can end", field="duration_s")
+        if headless and self.mode == "keyframes" and self.spacing_s is None:
+            raise OptionError("keyframe capture without a keyboard needs a key spacing", field="spacing_s")
 
     def run(self, poll_key: KeyPoll | None = None) -> TeachResult:
         """Release the taught joints, capture until told to stop, and write the take.
@@ -225,17 +227,14 @@ class TeachSession:
             InputError: When a journal of an unfinished take is in the way, or headless without a duration.
             NotSupportedError: When the backend cannot release the joints.
         """
-        if poll_key is None and self.duration_s is None:
-            raise InputError("without a keyboard, give --duration S so the take can end", field="--duration")
-        if poll_key is None and self.mode == "keyframes" and self.spacing_s is None:
-            raise InputError("keyframe capture without a keyboard needs --spacing S", field="--spacing")
+        self.check_ready(headless=poll_key is None)
         journal = TakeJournal(
             journal_path_for(self.out_path),
             robot=self.robot.name,
             joints=self.joints,
             rate_hz=self.rate_hz,
             mode=self.mode,
-            clock=self._clock,
+            clock=self._time,
             sync_interval_s=self._sync_interval_s,
         )
         try:
@@ -259,12 +258,7 @@ class TeachSession:
 
     def _release(self) -> None:
         if self.compliant:
-            set_compliant = getattr(self.backend, "set_compliant", None)
-            if set_compliant is None:
-                raise NotSupportedError(
-                    f"{type(self.backend).__name__} has no compliant mode; drop --compliant"
-                )
-            set_compliant(True, list(self.joints))
+            self.backend.set_compliant(True, list(self.joints))
         else:
             self.backend.set_torque(False, list(self.joints))
 
@@ -285,7 +279,6 @@ class TeachSession:
         last_good = 0.0
         capture_pending = False  # Enter was pressed on a tick whose read failed: capture on the next good one
         present = (math.nan,) * len(self.joints)
-        self._failed_ticks = self.backend.stats().get("failed_ticks", 0.0)
         t0 = self._clock()
         k = 0
         while True:
@@ -305,7 +298,7 @@ class TeachSession:
             if positions is not None:
                 present = positions
                 last_good = t
-                if self.advance_simulation:
+                if self.backend.steps_when_sent:
                     self.backend.send(hold)
             elif t - last_good >= BUS_LOST_S:
                 return "bus lost"
@@ -353,8 +346,7 @@ class TeachSession:
         while True:
             remaining = deadline - self._clock()
             if poll_key is None:
-                if remaining > 0:
-                    self._sleep(remaining)
+                self._time.sleep_until(deadline)
                 return None
             key = poll_key(max(remaining, 0.0))
             if key is not None:
@@ -367,20 +359,25 @@ class TeachSession:
     def _read(self) -> tuple[float, ...] | None:
         """The taught joints' positions, or None when the read failed.
 
-        A backend may answer a failed tick with its last good state (the Dynamixel backend does, counting it in
-        ``stats()["failed_ticks"]``); such a stale answer counts as a failed read here.
+        A backend may answer a failed tick with its last good state (the Dynamixel backend does, marking it
+        ``stale``); such an answer counts as a failed read here.
         """
-        state = self.backend.read().positions
-        failed = self.backend.stats().get("failed_ticks", 0.0)
-        if failed > self._failed_ticks:
-            self._failed_ticks = failed
+        state = self.backend.read()
+        if state.stale:
             return None
-        return tuple(float(state[i]) for i in self._columns)
+        return tuple(float(state.positions[i]) for i in self._columns)
 
 
-def animation_text(tracks: dict[str, list[list[float]]], comment: Sequence[str] = ()) -> str:
-    """A version-1 animation document (units deg, hermite/monotone tracks) as YAML text, keys one per line."""
-    doc: dict[str, Any] = {
+def take_animation(tracks: dict[str, list[list[float]]], source: str) -> Animation:
+    """A take as an animation (units deg, hermite/monotone tracks), validated as ``player play`` will load it.
+
+    Journals edited by hand or damaged on disk (negative or repeated times) would otherwise give a take that
+    ``player play`` refuses; that is an error here, before anything is written or deleted.
+
+    Raises:
+        InputError: The keys do not make a valid animation.
+    """
+    doc = {
         "version": 1,
         "units": "deg",
         "tracks": {
@@ -388,8 +385,14 @@ def animation_text(tracks: dict[str, list[list[float]]], comment: Sequence[str] 
             for name, keys in tracks.items()
         },
     }
-    body = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=200)
-    return "".join(f"# {line}\n" for line in comment) + body
+    try:
+        return parse_animation(doc, source)
+    except AnimationError as exc:
+        where = f"{exc.field}: " if exc.field else ""
+        raise InputError(
+            f"the take would not be a valid animation ({where}{exc.problem}); the take is not written",
+            source=source,
+        ) from None
 
 
 def _same_file(a: Path, b: Path) -> bool:
@@ -405,23 +408,6 @@ def _write(path: Path, text: str) -> None:
         write_atomic(path, text)
     except OSError as exc:
         raise InputError(f"cannot write: {exc.strerror or exc}", source=str(path)) from None
-
-
-def _valid_animation(text: str, out: Path) -> str:
-    """``text`` if it loads as an animation; otherwise an error, before anything is written or deleted.
-
-    Journals edited by hand or damaged on disk (negative or repeated times) would otherwise give a take
-    that ``player play`` refuses.
-    """
-    try:
-        parse_animation(parse_yaml(text, str(out), AnimationError), str(out))
-    except AnimationError as exc:
-        where = f"{exc.field}: " if exc.field else ""
-        raise InputError(
-            f"the take would not be a valid animation ({where}{exc.problem}); the take is not written",
-            source=str(out),
-        ) from None
-    return text
 
 
 def write_take(
@@ -457,7 +443,7 @@ def write_take(
         comment = [
             f"Taught with `player teach` on {header.robot} ({header.start_wall_time}): {len(samples)} keys."
         ]
-        _write(out, _valid_animation(animation_text(tracks, comment), out))
+        _write(out, animation_text(take_animation(tracks, str(out)), comment))
         kept = sum(len(keys) for keys in tracks.values())
         return TakeFiles(out, None, kept, len(samples), 0, 0.0, duration)
     raw_path = raw_path_for(out)
@@ -478,7 +464,7 @@ def write_take(
         f"{len(samples)} samples ({dropped} dropped) reduced to {reduction.keys_kept} keys; worst deviation "
         f"{reduction.worst_deviation:.3f} deg from the raw take ({raw_path.name}), tolerance {tolerance_deg} deg.",
     ]
-    _write(out, _valid_animation(animation_text(tracks, comment), out))
+    _write(out, animation_text(take_animation(tracks, str(out)), comment))
     return TakeFiles(
         out, raw_path, reduction.keys_kept, len(samples), dropped, reduction.worst_deviation, duration
     )

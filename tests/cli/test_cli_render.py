@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import av
@@ -198,11 +199,12 @@ def test_review_on_a_model_without_the_offscreen_buffer_is_one_line_exit_2(made,
     )
     folder = made["folder"]
     (folder / "scene_small.xml").write_text(scene)
-    robot = (
-        (root / "configs" / "robots" / "sim_arm.yaml")
-        .read_text()
-        .replace("model: ../../sim/scene.xml", f"model: {folder / 'scene_small.xml'}")
+    robot = re.sub(
+        r"(?m)^model: .*$",
+        f"model: {folder / 'scene_small.xml'}",
+        (root / "configs" / "robots" / "sim_arm.yaml").read_text(),
     )
+    assert "scene_small.xml" in robot
     (folder / "robot_small.yaml").write_text(robot)
     argv = ["render", str(made["anim"]), "--robot", str(folder / "robot_small.yaml"), "--preset", "review"]
     assert main([*argv, "--out", str(folder / "r.mp4")]) == 2

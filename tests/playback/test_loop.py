@@ -4,8 +4,9 @@ import warnings
 
 import pytest
 
+from player.playback import Playback, PlaybackOptions
 from player.playback.clock import FakeClock
-from player.playback.loop import Playback, PlaybackOptions, animation_times
+from player.playback.schedule import animation_times
 from player.playback.telemetry import Telemetry, estimate_lag
 from tests.conftest import LagServo, make_robot
 
@@ -30,7 +31,7 @@ class SineMotion:
 
 def _play(robot, motion, options, initial, stop_at=None, log=None):
     backend = LagServo(robot, options.dt, initial)
-    telemetry = Telemetry(robot.joint_names, log)
+    telemetry = Telemetry(robot.joint_names, log, keep_rows=True)
     playback = Playback(motion, robot, backend, FakeClock(), options, telemetry)
     if stop_at is not None:
         playback.on_tick = lambda t, k: playback.request_stop() if t >= stop_at else None
@@ -227,13 +228,13 @@ def test_animation_times_land_on_the_end_when_the_span_is_not_a_whole_number_of_
 @pytest.mark.parametrize(
     ("options", "duration", "field"),
     [
-        (PlaybackOptions(start=20.0), 10.5, "--start"),
-        (PlaybackOptions(start=0.5), 0.0, "--start"),
-        (PlaybackOptions(rate=1e9), 10.5, "--rate/--speed/--loop"),
-        (PlaybackOptions(speed=1e-9), 10.5, "--rate/--speed/--loop"),
-        (PlaybackOptions(speed=1e-320), 10.5, "--rate/--speed/--loop"),
-        (PlaybackOptions(loops=10**9), 10.5, "--rate/--speed/--loop"),
-        (PlaybackOptions(loops=10**8), 0.0, "--rate/--speed/--loop"),
+        (PlaybackOptions(start=20.0), 10.5, "start"),
+        (PlaybackOptions(start=0.5), 0.0, "start"),
+        (PlaybackOptions(rate=1e9), 10.5, "rate/speed/loops"),
+        (PlaybackOptions(speed=1e-9), 10.5, "rate/speed/loops"),
+        (PlaybackOptions(speed=1e-320), 10.5, "rate/speed/loops"),
+        (PlaybackOptions(loops=10**9), 10.5, "rate/speed/loops"),
+        (PlaybackOptions(loops=10**8), 0.0, "rate/speed/loops"),
     ],
 )
 def test_a_start_past_the_end_or_an_endless_run_is_an_input_error(options, duration, field):
@@ -246,7 +247,7 @@ def test_a_start_past_the_end_or_an_endless_run_is_an_input_error(options, durat
 
 def test_a_control_rate_too_low_to_limit_a_servo_is_an_input_error(robot3):
     from player.errors import InputError
-    from player.playback.loop import MIN_RATE_HZ
+    from player.playback.options import MIN_RATE_HZ
 
     with pytest.raises(InputError, match="at least"):
         PlaybackOptions(rate=MIN_RATE_HZ / 2).validate()
@@ -376,3 +377,43 @@ def test_per_joint_leads_sample_each_joint_at_its_own_time(robot3):
         assert q[0] == tracks[0].curve.position(t + 0.05)
         assert q[2] == tracks[1].curve.position(t + 0.2)
         assert q[1] == other.positions(t + 0.1)[0]
+
+
+def test_a_limit_after_missed_ticks_says_the_host_fell_behind(robot3):
+    """A stall skips animation time; the jump the filter then limits is explained, not just reported."""
+
+    class StallingClock(FakeClock):
+        def sleep_until(self, deadline):
+            super().sleep_until(deadline)
+            if 0.6 < self.now() < 0.62:
+                self.advance(0.2)  # the host was descheduled for 20 ticks
+
+    motion = SineMotion(robot3.joint_names, duration=2.0)
+    opts = PlaybackOptions()
+    backend = LagServo(robot3, opts.dt, motion.positions(0.0))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        Playback(motion, robot3, backend, FakeClock(), opts, Telemetry(robot3.joint_names)).run()
+    assert not caught  # smooth on an idle host: nothing to limit
+    with pytest.warns(UserWarning, match="after 2[0-9] missed tick"):
+        Playback(motion, robot3, backend, StallingClock(), opts, Telemetry(robot3.joint_names)).run()
+
+
+def test_a_rate_the_host_cannot_keep_is_reported_as_it_starts_and_in_the_summary(robot3):
+    class SlowHost(FakeClock):
+        """Every tick's work takes 1.6 periods: more than half the deadlines are missed."""
+
+        def sleep_until(self, deadline):
+            super().sleep_until(deadline)
+            self.advance(0.016)
+
+    motion = SineMotion(robot3.joint_names, duration=6.0)
+    opts = PlaybackOptions()
+    backend = LagServo(robot3, opts.dt, motion.positions(0.0))
+    with pytest.warns(UserWarning, match="falling behind"):
+        summary = Playback(motion, robot3, backend, SlowHost(), opts, Telemetry(robot3.joint_names)).run()
+    assert summary.overrun_s >= 3 and summary.missed_ticks > 0.4 * (summary.ticks + summary.missed_ticks)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a host that keeps up: no word of it
+        summary = Playback(motion, robot3, backend, FakeClock(), opts, Telemetry(robot3.joint_names)).run()
+    assert summary.overrun_s == 0

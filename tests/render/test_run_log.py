@@ -26,8 +26,8 @@ def test_reads_what_telemetry_writes(tmp_path):
     telemetry.write()
     log = read_run_log(path)
     assert log.joint_names == ("a", "b") and log.source == str(path)
-    assert np.array_equal(log.times, [r[0] for r in rows])  # repr() round-trips floats exactly
-    assert np.array_equal(log.lateness_s, [r[1] for r in rows])
+    assert np.array_equal(log.times, [round(r[0], 6) for r in rows])  # times are logged to the microsecond
+    assert np.array_equal(log.lateness_s, [r[1] for r in rows])  # the rest round-trips exactly (repr)
     assert np.array_equal(log.commands, [r[2] for r in rows])
     assert np.array_equal(log.measured, [r[3] for r in rows])
     assert np.array_equal(log.errors, log.measured - log.commands)

@@ -280,8 +280,9 @@ class DynamixelBackend(Backend):
             if goal != present:
                 returning[plan.servo_id] = goal
                 warnings.warn(
-                    f"dynamixel: joint {plan.joint} is at {self._maps[i].rad(present):.3f} rad, outside its limits; "
-                    f"bringing it back to {self._maps[i].rad(goal):.3f} rad slowly before playing",
+                    f"dynamixel: joint {plan.joint} is at {math.degrees(self._maps[i].rad(present)):.1f} deg, outside "
+                    f"its limits; bringing it back to {math.degrees(self._maps[i].rad(goal)):.1f} deg slowly before "
+                    "playing",
                     PlayerWarning,
                     stacklevel=4,
                 )
@@ -422,7 +423,7 @@ class DynamixelBackend(Backend):
             self._stop(
                 diagnose_read_failure(self._require_bus(), self._plans, failure, self._consecutive_failures)
             )
-        return self._last
+        return self._last._replace(stale=True)
 
     def _note_clamp(self, index: int) -> None:
         self._counts["clamped_setpoints"] += 1
