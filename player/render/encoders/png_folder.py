@@ -9,7 +9,6 @@ import os
 from pathlib import Path
 
 import numpy as np
-from PIL import Image
 
 from player.errors import InputError
 from player.render.encoders.encoder import Encoder
@@ -37,13 +36,16 @@ class PngFolderEncoder(Encoder):
             raise InputError(
                 "already holds frame_*.png files; choose an empty folder", source=str(folder), field="--out"
             )
+        from PIL import Image  # here, not at import: every command's parser imports the encoder choices
+
+        self._image = Image
         self.path.mkdir(parents=True, exist_ok=True)
         self._count = 0
         self._done = False
 
     def write(self, frame: np.ndarray) -> None:
         """Write the next frame (fast zlib level: these are working files)."""
-        Image.fromarray(frame).save(self.path / FRAME_PATTERN.format(self._count), compress_level=1)
+        self._image.fromarray(frame).save(self.path / FRAME_PATTERN.format(self._count), compress_level=1)
         self._count += 1
 
     def close(self) -> None:
