@@ -240,19 +240,16 @@ def _key_times(animation: object) -> list[float]:
 
 
 def _check_out(args: argparse.Namespace) -> None:
-    from player.cli import check_writable
-    from player.cli.sample import refuse_overwriting_input
+    """Fail before anything is simulated when --out cannot be written or would replace an input."""
+    from player.cli import check_output
     from player.render.encoders import wants_folder
 
-    for given in (args.animation, args.log):
-        if given is not None:
-            refuse_overwriting_input(args.out, given)
     if wants_folder(args.out):
         parent = Path(args.out).resolve().parent
         if not parent.is_dir():
             raise InputError(f"folder {parent} does not exist", source=args.out, field="--out")
     else:
-        check_writable(args.out, "--out")
+        check_output(args.out, "--out", reads=(args.animation, args.log))
 
 
 class _progress:

@@ -67,7 +67,8 @@ def test_plot_log_from_a_teach_replay_with_soft_start_and_settle_shaded(tmp_path
     ]
     assert main(teach) == 0
     # The replay starts from home while the take starts where the limp elbow was: a soft start at t < 0.
-    assert main(["play", str(take), "--fast", "--quiet", "--log", str(log_path)]) == 0
+    # --clamp: on a busy machine the real-time take can hold a jerky sample; this test is about the log.
+    assert main(["play", str(take), "--fast", "--quiet", "--clamp", "--log", str(log_path)]) == 0
     log = read_run_log(log_path)
     assert log.times[0] < 0
     png = tmp_path / "replay.png"

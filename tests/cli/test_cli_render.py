@@ -154,7 +154,7 @@ def test_no_encoder_is_one_line_with_the_ways_out(made, capsys, monkeypatch):
             "unknown camera 'top'; expected one of: front, free",
         ),
         (["render", "{anim}", "--out", "x.mp4", "--start", "5"], "--start"),
-        (["render", "{anim}", "--out", "{anim}"], "is the animation being read"),
+        (["render", "{anim}", "--out", "{anim}"], "is a file this command reads"),
         (["render", "--log", "{anim}", "--out", "x.mp4"], "no 't' column"),
         (["render", "{anim}", "--out", "/nonexistent/x.mp4"], "does not exist"),
     ],
