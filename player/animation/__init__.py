@@ -15,7 +15,7 @@ from player.animation.model import (
 )
 from player.animation.pose_constraint import CONSTRAINT_MODES, PoseConstraint
 from player.animation.reader import load_animation, parse_animation
-from player.animation.writer import animation_document, save_animation
+from player.animation.writer import animation_document, animation_text, save_animation
 
 __all__ = [
     "CONSTRAINT_MODES",
@@ -28,6 +28,7 @@ __all__ = [
     "PoseConstraint",
     "PoseTrack",
     "animation_document",
+    "animation_text",
     "load_animation",
     "parse_animation",
     "sample_times",

@@ -5,22 +5,18 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import signal
+import shlex
 import sys
+import threading
 import time
 import warnings
-from collections.abc import Iterator
-from contextlib import contextmanager
-from dataclasses import dataclass
 from pathlib import Path
-from types import FrameType
 
-from player.cli import check_writable, ik_progress
+from player.cli import check_output, ik_progress
 from player.errors import InputError, LimitViolationError, PlayerWarning
-from player.kinematics.ik_report import IKReport
-from player.playback.loop import END_POSES, PlaybackOptions, PlaybackSummary, animation_times, command_sampler
-from player.playback.motion import Motion, build_motion
-from player.playback.safety import MovingEnd, Violation, moving_at_end, preflight
+from player.playback.loop import PlaybackSummary
+from player.playback.options import END_POSES, PlaybackOptions
+from player.playback.session import Plan, plan
 from player.robot import Robot, load_robot
 
 
@@ -43,7 +39,11 @@ def add_timing_arguments(parser: argparse.ArgumentParser) -> None:
         "--speed", type=float, default=1.0, help="time scale: 2 plays twice as fast (default: %(default)s)"
     )
     parser.add_argument(
-        "--loop", type=int, default=1, metavar="N", help="play N times (default: %(default)s)"
+        "--loop",
+        type=_loops,
+        default=1,
+        metavar="N|forever",
+        help="play N times, or forever (until Ctrl-C: an installation's show); memory stays constant (default: 1)",
     )
     parser.add_argument(
         "--start", type=float, default=0.0, metavar="S", help="start at this animation time, s (default: 0)"
@@ -68,6 +68,16 @@ def add_timing_arguments(parser: argparse.ArgumentParser) -> None:
         help="offset the animated joints by the sag a position servo shows under the arm's weight (g(q)/kp from "
         "the robot's MJCF model); with --lead auto the measured motion lines up with the animation in time and place",
     )
+
+
+def _loops(text: str) -> float:
+    """``--loop``: a whole number, or ``forever``."""
+    if text.strip().lower() in ("forever", "inf"):
+        return math.inf
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number or forever, found {text!r}") from None
 
 
 def add_play_arguments(parser: argparse.ArgumentParser, *, backend_choice: bool = True) -> None:
@@ -120,21 +130,8 @@ def add_play_arguments(parser: argparse.ArgumentParser, *, backend_choice: bool 
     parser.add_argument("--quiet", action="store_true", help="no live status line and no summary")
 
 
-@dataclass(frozen=True)
-class Prepared:
-    """Everything decided before anything moves."""
-
-    robot: Robot
-    animation_path: str
-    motion: Motion
-    options: PlaybackOptions
-    violations: list[Violation]
-    ik_report: IKReport | None
-    moving_at_end: list[MovingEnd]
-
-
-def prepare(args: argparse.Namespace, animation_path: str) -> Prepared:
-    """Load the robot and the animation, build the motion, and run the pre-flight check."""
+def prepare(args: argparse.Namespace, animation_path: str) -> Plan:
+    """Load the robot and the animation, and plan the run (pose tracks solved, pre-flight checked)."""
     from player.animation import load_animation
 
     robot = load_robot(args.robot)
@@ -149,27 +146,22 @@ def prepare(args: argparse.Namespace, animation_path: str) -> Prepared:
         end_pose=getattr(args, "end_pose", "hold"),
         gravity_feedforward=args.gravity_feedforward,
     )
-    options.validate()
-    times = animation_times(options, animation.duration)  # bad --start or a run too long: before any IK
-    # Pose tracks are compiled at the rate the animation clock is sampled: one table row per tick, and ticks are
-    # dt * speed apart on that clock, evened out to a whole number over the animation so that the last row lands
-    # on its end (a table stopping short of the end never reaches the last pose).
-    rate = options.rate / options.speed
-    if animation.duration > 0:
-        rate = max(1, round(animation.duration * rate)) / animation.duration
-    with ik_progress(len(animation.poses), animation.duration, rate) as progress:
-        built = build_motion(animation, robot, rate, progress)
-    frame = command_sampler(built.motion, robot, robot.home, options)
-    violations = preflight(frame, robot.joints, times, options.dt)
-    moving = moving_at_end(frame, robot.joints, times, options.dt)
-    return Prepared(robot, animation_path, built.motion, options, violations, built.ik_report, moving)
+    with ik_progress() as progress:
+        return plan(animation, robot, options, progress)
 
 
 def _lead(value: str | None, robot: Robot) -> tuple[float, ...] | None:
     if value is None:
         return None
     if value == "auto":
-        return tuple(j.lag_s for j in robot.joints)
+        if robot.uncalibrated:
+            raise InputError(
+                f"robot {robot.name} is not calibrated: no lag_s for {', '.join(robot.uncalibrated)} in "
+                f"{robot.source} (add each joint's measured lag, lag_s in seconds, to the robot file, or give "
+                "--lead SECONDS)",
+                field="--lead",
+            )
+        return tuple(j.lag_s or 0.0 for j in robot.joints)
     try:
         seconds = float(value)
     except ValueError:
@@ -179,46 +171,22 @@ def _lead(value: str | None, robot: Robot) -> tuple[float, ...] | None:
     return (seconds,) * len(robot.joints)
 
 
-def refuse_if_unsafe(prepared: Prepared, clamp: bool) -> None:
-    """Raise before anything moves when the motion breaks limits or IK failed, unless clamping was asked for."""
-    problems = len(prepared.violations)
-    ik_problems = 0 if prepared.ik_report is None else len(prepared.ik_report.lines())
-    if not (problems or ik_problems):
-        return
-    if clamp:
-        warnings.warn(
-            f"{problems} limit violation(s) and {ik_problems} IK problem(s): playing anyway with --clamp "
-            "(setpoints are limited before they are sent)",
-            PlayerWarning,
-            stacklevel=2,
-        )
-        return
-    first = prepared.violations[0].describe() if problems else prepared.ik_report.lines()[0]  # type: ignore[union-attr]
-    raise LimitViolationError(
-        f"{prepared.animation_path}: refusing to play: {problems} limit violation(s), {ik_problems} IK problem(s); "
-        f"first: {first}. Run `player check {prepared.animation_path}` for the list, or pass --clamp",
-        tuple(prepared.violations),
-    )
-
-
-@contextmanager
-def stop_on_signals(request_stop: object) -> Iterator[None]:
-    """Turn SIGINT and SIGTERM into a smooth stop; a second Ctrl-C aborts (the backend still closes safely)."""
-    count = 0
-
-    def handler(signum: int, frame: FrameType | None) -> None:
-        nonlocal count
-        count += 1
-        if count > 1:
-            raise KeyboardInterrupt
-        request_stop()  # type: ignore[operator]
-
-    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for sig, old in previous.items():
-            signal.signal(sig, old)
+def check_command(args: argparse.Namespace, animation_path: str) -> str:
+    """The `player check` command line that reports on exactly what this run would send."""
+    words = ["player", "check", animation_path]
+    if args.robot:
+        words += ["--robot", args.robot]
+    defaults = {"rate": 100.0, "speed": 1.0, "loop": 1, "start": 0.0, "end": None, "lead": None}
+    for name, default in defaults.items():
+        value = getattr(args, name)
+        if value != default:
+            shown = (
+                "forever" if value == math.inf else f"{value:g}" if isinstance(value, float) else str(value)
+            )
+            words += [f"--{name}", shown]
+    if args.gravity_feedforward:
+        words.append("--gravity-feedforward")
+    return " ".join(shlex.quote(w) for w in words)
 
 
 def set_realtime_priority(priority: int | None) -> None:
@@ -268,8 +236,8 @@ class StatusLine:
             sys.stderr.flush()
 
 
-def print_summary(summary: PlaybackSummary, log: str | None, lead: bool) -> None:
-    """Print the end-of-run summary (degrees and milliseconds, for people)."""
+def print_summary(summary: PlaybackSummary, log: str | None, lead: bool, robot: Robot | None = None) -> None:
+    """Print the end-of-run summary for people: each joint in its own unit (deg, or mm for a slide), ms."""
     out = sys.stdout
     state = "stopped early (safe stop)" if summary.stopped else "finished"
     print(
@@ -277,14 +245,15 @@ def print_summary(summary: PlaybackSummary, log: str | None, lead: bool) -> None
         f"worst lateness {summary.worst_lateness_s * 1e3:.3f} ms",
         file=out,
     )
-    header = f"{'joint':<14}{'rms err deg':>12}{'max err deg':>12}{'lag ms':>9}"  # measured vs command
+    header = f"{'joint':<14}{'unit':<6}{'rms err':>10}{'max err':>10}{'lag ms':>9}"  # measured vs command
     if lead:
-        header += f"{'rms vs anim deg':>17}"
+        header += f"{'rms vs anim':>13}"
     print(header, file=out)
     for tr in summary.tracking:
-        line = f"{tr.name:<14}{math.degrees(tr.rms_error):>12.3f}{math.degrees(tr.max_error):>12.3f}{tr.lag_s * 1e3:>9.1f}"
+        unit, per_unit = _display_unit(robot, tr.name)
+        line = f"{tr.name:<14}{unit:<6}{tr.rms_error / per_unit:>10.3f}{tr.max_error / per_unit:>10.3f}{tr.lag_s * 1e3:>9.1f}"
         if lead and tr.rms_error_vs_target is not None:
-            line += f"{math.degrees(tr.rms_error_vs_target):>17.3f}"
+            line += f"{tr.rms_error_vs_target / per_unit:>13.3f}"
         print(line, file=out)
     if summary.clamps:
         print(
@@ -298,20 +267,59 @@ def print_summary(summary: PlaybackSummary, log: str | None, lead: bool) -> None
         print(f"log written to {Path(log)}", file=out)
 
 
-def run_playback(args: argparse.Namespace, prepared: Prepared) -> int:
-    """Refuse unsafe motion, open the backend, play with signals turned into smooth stops, print the summary."""
-    from player.backends.registry import create_backend
-    from player.playback.clock import FakeClock, MonotonicClock
-    from player.playback.loop import Playback
-    from player.playback.telemetry import Telemetry
+def _display_unit(robot: Robot | None, joint: str) -> tuple[str, float]:
+    """A joint's unit for people and the SI amount in one of it (degrees for a hinge in radians: errors are small)."""
+    if robot is not None and joint in robot.joint_names:
+        spec = robot.joint(joint)
+        if spec.kind == "slide":
+            return "mm", 1e-3
+    return "deg", math.pi / 180.0
 
-    refuse_if_unsafe(prepared, args.clamp)
+
+def _check_bus_rate(the_plan: Plan, baud: int | None) -> None:
+    """Refuse a control rate the bus cannot carry for these servos at this baud, saying the highest that fits."""
+    from player.backends.dynamixel.wire_time import cycle_wire_time_s, highest_rate_hz
+
+    robot = the_plan.robot
+    baud = baud or robot.bus.baud
+    servos = len(robot.joints)
+    fast, delay = robot.bus.fast_sync_read, robot.bus.return_delay_us
+    highest = highest_rate_hz(servos, baud, fast=fast, return_delay_us=delay)
+    if the_plan.options.rate > highest:
+        wire_ms = cycle_wire_time_s(servos, baud, fast=fast, return_delay_us=delay) * 1e3
+        raise InputError(
+            f"at {baud} bit/s one cycle for {servos} servos takes {wire_ms:.1f} ms on the wire, so the highest "
+            f"rate that fits is {highest:.0f} Hz; lower --rate or raise the bus's baud rate",
+            field="--rate",
+        )
+
+
+def run_playback(
+    args: argparse.Namespace, the_plan: Plan, animation_path: str, announce: str | None = None
+) -> int:
+    """Refuse unsafe motion, open the backend, play with signals turned into smooth stops, print the summary.
+
+    ``announce`` is printed once the backend is open (so a refusal, or a viewer without a display, comes first).
+    """
+    from player.backends.registry import open_backend
+    from player.playback.clock import FakeClock, MonotonicClock
+    from player.playback.session import play
+    from player.playback.telemetry import Telemetry
+    from player.signals import smooth_stop
+
+    try:
+        the_plan.raise_if_unsafe(args.clamp)
+    except LimitViolationError as exc:
+        raise LimitViolationError(
+            f"{exc}. Run `{check_command(args, animation_path)}` for the list, or pass --clamp",
+            exc.violations,
+        ) from None
     if args.rt_priority is not None and not 1 <= args.rt_priority <= 99:  # with --fast too: bad input is bad
         raise InputError(f"expected a priority from 1 to 99, found {args.rt_priority}", field="--rt-priority")
-    if args.log is not None:
-        check_writable(args.log, "--log")
-    for moving in prepared.moving_at_end:
-        warnings.warn(f"{prepared.animation_path}: {moving.describe()}", PlayerWarning, stacklevel=2)
+    robot = the_plan.robot
+    check_output(args.log, "--log", reads=[animation_path, robot.source, robot.model_path])
+    for moving in the_plan.moving_at_end:
+        warnings.warn(f"{animation_path}: {moving.describe()}", PlayerWarning, stacklevel=2)
     backend_name = getattr(args, "backend", "sim")
     if args.fast and backend_name != "sim":
         raise InputError(
@@ -319,28 +327,50 @@ def run_playback(args: argparse.Namespace, prepared: Prepared) -> int:
         )
     if args.view and backend_name != "sim":
         raise InputError("--view shows the simulated arm only", field="--view")
-    options: dict[str, object] = {"dt": prepared.options.dt}
+    for flag in ("port", "baud"):
+        if backend_name == "sim" and getattr(args, flag, None) is not None:
+            raise InputError(
+                f"--{flag} is for --backend dynamixel; the simulated arm has no serial port",
+                field=f"--{flag}",
+            )
+    port, baud = (
+        (None, None) if backend_name == "sim" else (getattr(args, "port", None), getattr(args, "baud", None))
+    )
+    options: dict[str, object] = {"dt": the_plan.options.dt}
     if backend_name == "sim":
         options["view"] = args.view
-    else:
-        options["port"] = getattr(args, "port", None)
-        options["baud"] = getattr(args, "baud", None)
-    backend = create_backend(backend_name, prepared.robot, **options)
+    if backend_name == "dynamixel":
+        _check_bus_rate(the_plan, baud)
     clock = FakeClock() if args.fast else MonotonicClock()
-    if not args.fast:
-        set_realtime_priority(args.rt_priority)
-    telemetry = Telemetry(prepared.robot.joint_names, args.log)
-    status = StatusLine(prepared.motion.duration, enabled=not args.quiet and not args.fast)
-    with backend:
-        playback = Playback(
-            prepared.motion, prepared.robot, backend, clock, prepared.options, telemetry, on_tick=status
-        )
-        with stop_on_signals(playback.request_stop):
+    try:
+        telemetry = Telemetry(the_plan.robot.joint_names, args.log)  # opened now: before anything moves
+    except InputError as exc:
+        raise exc.with_field("--log") from None
+    status = StatusLine(the_plan.motion.duration, enabled=not args.quiet and not args.fast)
+    stop = threading.Event()
+    with open_backend(the_plan.robot, backend_name, port, baud, **options) as backend:
+        if announce:
+            print(announce, flush=True)
+        if not args.fast:
+            set_realtime_priority(args.rt_priority)
+        with smooth_stop(stop.set) as signals:
             try:
-                summary = playback.run()
+                summary = play(
+                    the_plan, backend, clock=clock, telemetry=telemetry, on_tick=status, clamp=True, stop=stop
+                )
             finally:
                 status.close()
     if not args.quiet:
-        compensating = prepared.options.lead_s is not None or prepared.options.gravity_feedforward
-        print_summary(summary, args.log, lead=compensating)
+        compensating = the_plan.options.lead_s is not None or the_plan.options.gravity_feedforward
+        print_summary(summary, args.log, lead=compensating, robot=the_plan.robot)
+    # Stopped by a signal: the shell's convention, 128 + its number (130 for Ctrl-C, 143 for SIGTERM).
+    if signals:
+        return 128 + signals[0]
+    if summary.overrun_s:
+        print(
+            f"player: error: the loop could not keep {the_plan.options.rate:g} Hz for {summary.overrun_s} s "
+            f"({summary.missed_ticks} ticks missed); lower --rate",
+            file=sys.stderr,
+        )
+        return 1
     return 0

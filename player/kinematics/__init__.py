@@ -19,6 +19,7 @@ from player.kinematics.ik_solver import (
 from player.kinematics.mjcf import load_mjcf, load_model, site_names
 from player.kinematics.path_tracker import MISS_REASONS, TrackedPath, classify_miss, track_path
 from player.kinematics.pose_compiler import CompiledPoses, compile_pose_tracks
+from player.kinematics.robot_model import ResolvedJoints, check_robot_model, resolve_joints
 
 __all__ = [
     "MISS_REASONS",
@@ -29,13 +30,16 @@ __all__ = [
     "IKReport",
     "IKResult",
     "IKSolver",
+    "ResolvedJoints",
     "TrackedPath",
     "UnreachableInterval",
     "chain_joint_names",
+    "check_robot_model",
     "classify_miss",
     "compile_pose_tracks",
     "load_mjcf",
     "load_model",
+    "resolve_joints",
     "site_names",
     "track_path",
 ]

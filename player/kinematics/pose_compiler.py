@@ -21,9 +21,8 @@ from player.kinematics.ik_solver import (
     ORIENTATION_TOLERANCE,
     POSITION_TOLERANCE,
     IKSolver,
-    load_model,
-    site_names,
 )
+from player.kinematics.mjcf import load_model, site_names
 from player.kinematics.path_tracker import TrackedPath, classify_miss, track_path
 from player.robot import Robot
 

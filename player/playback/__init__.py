@@ -7,9 +7,11 @@ run on one backend) and :mod:`~player.playback.telemetry` (the log and the summa
 """
 
 from player.playback.clock import Clock, FakeClock, MonotonicClock, Ticker
-from player.playback.loop import Playback, PlaybackOptions, PlaybackSummary
+from player.playback.loop import Playback, PlaybackSummary
 from player.playback.motion import Motion, build_motion
+from player.playback.options import PlaybackOptions
 from player.playback.safety import SafetyFilter, Violation, preflight
+from player.playback.session import Plan, plan, play
 from player.playback.telemetry import Telemetry
 
 __all__ = [
@@ -20,10 +22,13 @@ __all__ = [
     "Playback",
     "PlaybackOptions",
     "PlaybackSummary",
+    "Plan",
     "SafetyFilter",
     "Telemetry",
     "Ticker",
     "Violation",
     "build_motion",
+    "plan",
+    "play",
     "preflight",
 ]

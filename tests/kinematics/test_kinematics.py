@@ -8,6 +8,7 @@ exist and the IK's answer at the keys can be compared with the joints the keys c
 from __future__ import annotations
 
 import math
+import re
 
 import mujoco
 import numpy as np
@@ -327,10 +328,10 @@ def gripper_robot(tmp_path):
     lines = ["version: 1", "model: arm.xml", "joints:"]
     for i, name in enumerate(joints, start=1):
         lines.append(
-            f"  {name}: {{limits: {{lower: -110, upper: 110, velocity: 200, acceleration: 1000}}, servo: {{id: {i}}}}}"
+            f"  {name}: {{limits: {{lower: -110, upper: 110, velocity: 200, acceleration: 1000}}, servo: {{id: {i}, model: XM430-W350}}}}"
         )
     lines.append(
-        "  gripper: {limits: {lower: 0, upper: 1.5, velocity: 50, acceleration: 500}, servo: {id: 7}}"
+        "  gripper: {limits: {lower: 0, upper: 1.5, velocity: 50, acceleration: 500}, servo: {id: 7, model: XM430-W350}}"
     )
     (tmp_path / "robot.yaml").write_text("\n".join(lines) + "\n")
     return load_robot(tmp_path / "robot.yaml")
@@ -426,7 +427,7 @@ def test_two_pose_tracks_sharing_joints_is_an_error(gripper_robot):
 def _robot_with_model(tmp_path, mjcf: str):
     (tmp_path / "arm.xml").write_text(mjcf)
     text = (configs_dir() / "robots" / "sim_arm.yaml").read_text()
-    (tmp_path / "robot.yaml").write_text(text.replace("model: ../../sim/scene.xml", "model: arm.xml"))
+    (tmp_path / "robot.yaml").write_text(re.sub(r"^model: .*$", "model: arm.xml", text, count=1, flags=re.M))
     return load_robot(tmp_path / "robot.yaml")
 
 
