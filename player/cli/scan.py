@@ -53,7 +53,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
         "--latency-ms",
         type=parse_latency_ms,
         default=None,
-        help="reply latency allowed per ping (default: the adapter's latency timer, or 2 ms where there is none, e.g. a pseudo-terminal)",
+        help="reply latency allowed per ping (default: the adapter's latency timer; 10 ms on a pseudo-terminal, 2 ms on a native UART)",
     )
     parser.set_defaults(run=run)
 

@@ -87,9 +87,14 @@ class Bus:
             servo.tick(now)
 
     def handle(self, received: pk.Instruction | pk.CorruptPacket, now: float) -> list[Reply]:
-        """Execute one received packet and return the status packets to send, in order."""
-        self.tick(now)
+        """Execute one received packet and return the status packets to send, in order.
+
+        The packet feeds the Bus Watchdog of the servos it reaches *before* time is let pass on them: bytes that
+        waited in the pty while the emulator was descheduled were on the wire during that stall, so the stall is
+        not host silence (a servo awake on a real bus would have heard them when they were sent).
+        """
         if isinstance(received, pk.CorruptPacket):
+            self.tick(now)
             servo = self.servo(received.servo_id)
             if servo is None or not servo.replies_to(received.instruction):
                 return []
@@ -99,9 +104,11 @@ class Bus:
                 servo.note_packet(now)
         else:
             target = self.servo(received.servo_id)
-            if target is None:
-                return []
-            target.note_packet(now)
+            if target is not None:
+                target.note_packet(now)
+        self.tick(now)
+        if received.servo_id != pk.BROADCAST_ID and self.servo(received.servo_id) is None:
+            return []
         handler = self._handlers.get(received.instruction)
         if handler is None:
             return self._unicast_error(received, pk.INSTRUCTION_ERROR)

@@ -34,6 +34,8 @@ from sim.bus.faults import FaultInjector
 #: Wake this long before a reply deadline and spin for the rest (select oversleeps by up to ~0.1 ms when idle).
 SPIN_S = 0.0003
 BITS_PER_BYTE = 10
+#: A physics step this late means the emulator process was descheduled (counted in ``ServerStats.stalls``).
+STALL_S = 0.005
 
 
 @dataclass(order=True)
@@ -55,6 +57,7 @@ class ServerStats:
         bytes_in: Bytes read from the host.
         bytes_out: Bytes written to the host.
         late_replies: Replies written more than 1 ms after their deadline (the host CPU was busy).
+        stalls: Times the serve loop woke more than ``STALL_S`` late (the emulator was descheduled).
     """
 
     packets: int = 0
@@ -63,6 +66,7 @@ class ServerStats:
     bytes_in: int = 0
     bytes_out: int = 0
     late_replies: int = 0
+    stalls: int = 0
 
 
 class PtyServer:
@@ -147,6 +151,12 @@ class PtyServer:
             self._send_due()
             now = self.clock()
             if now >= next_physics:
+                if now - next_physics > STALL_S:
+                    # The emulator itself was descheduled: take in what the host sent meanwhile before the
+                    # watchdogs judge the silence (see Bus.handle).
+                    self.stats.stalls += 1
+                    self._receive()
+                    now = self.clock()
                 self.arm.step(now)
                 self.bus.tick(now)
                 next_physics += self.physics_period

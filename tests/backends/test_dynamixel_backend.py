@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import re
 import time
 import warnings
 from collections.abc import Iterator
@@ -179,15 +180,22 @@ def test_transient_drops_are_retried_and_counted(emu: EmulatorHandle, robot: Rob
 
 @pytest.mark.parametrize("policy", ["torque_off", "hold"])
 def test_persistent_failure_safe_stop_names_the_servo(emu: EmulatorHandle, robot: Robot, policy: str) -> None:
-    b = backend(with_bus(robot, on_fault=policy), emu, dt=0.01)
+    b = backend(with_bus(robot, on_fault=policy), emu, dt=0.01, give_up_s=0.2)
     b.open()
     b.read()
     emu.remove_servo(4)
+    ticks = []
     with pytest.raises(CommunicationError, match=r"not answering: servo 4 \(wrist_pitch\)") as info:
-        for _ in range(20):
+        for _ in range(1000):
+            start = time.monotonic()
             b.send(list(robot.home))
             b.read()
+            ticks.append(time.monotonic() - start)
     assert "servo 1" not in str(info.value).split("not answering")[1]
+    # The give-up rule is time without a good reply: every tick before the last one failed, and together they
+    # took at least the give-up time less the last one's (which pushed the run past it).
+    failing = float(re.search(r"no good reply for ([0-9.]+) s", str(info.value)).group(1))
+    assert failing >= 0.2 and sum(ticks) <= failing + 0.01
     with pytest.raises(BackendError, match="stopped after a fault"):
         b.send(list(robot.home))
     torque = [emu.register(i, "torque_enable") for i in (1, 2, 3, 5, 6)]
@@ -267,7 +275,7 @@ def test_torque_off_for_teaching_does_not_trip_the_watchdog(emu: EmulatorHandle,
             assert abs(regs["goal_position"] - regs["present_position"]) <= 20
 
 
-def test_pause_before_first_send_rearms_watchdog_but_pause_while_playing_is_a_fault(
+def test_a_host_that_was_silent_rearms_the_watchdogs_it_tripped_and_plays_on(
     emu: EmulatorHandle, robot: Robot
 ) -> None:
     b = backend(robot, emu, check_every=4)
@@ -276,12 +284,40 @@ def test_pause_before_first_send_rearms_watchdog_but_pause_while_playing_is_a_fa
         b.send(list(robot.home))
         assert b.stats()["watchdog_rearms"] == 6
         b.read()
-        time.sleep(0.3)  # the host stalls in the middle of playback
-        with pytest.raises(CommunicationError, match="bus watchdog expired"):
-            for _ in range(8):
-                b.send(list(robot.home))
-                b.read()
+        time.sleep(
+            0.3
+        )  # the host is descheduled in the middle of playback: the servos stopped, as they should
+        assert all(emu.servo_state(j.servo.id)["watchdog_tripped"] for j in robot.joints)
+        for _ in range(8):
+            b.send(list(robot.home))
+            b.read()
+        stats = b.stats()
+        assert stats["host_stalls"] == 1 and stats["watchdog_rearms"] == 12
+        assert not any(emu.servo_state(j.servo.id)["watchdog_tripped"] for j in robot.joints)
     assert not emu.servo_state(1)["watchdog_tripped"]  # close() cleared it (write 0)
+
+
+def test_a_watchdog_that_trips_while_the_host_kept_sending_is_a_fault_naming_the_gap(
+    emu: EmulatorHandle, robot: Robot
+) -> None:
+    # Servo 3 hears nothing for 0.25 s (a loose connector) while the host sends every tick: its watchdog trips
+    # although the host never went quiet. The reads fail meanwhile (under the give-up time), then recover.
+    b = backend(robot, emu, check_every=4, dt=0.01, give_up_s=5.0)
+    with b, pytest.raises(CommunicationError, match=r"bus watchdog expired on servo 3 \(elbow\)") as info:
+        b.send(list(robot.home))
+        b.read()
+        emu.remove_servo(3)
+        deadline = time.monotonic() + 0.25
+        while time.monotonic() < deadline:
+            b.send(list(robot.home))
+            b.read()
+        emu.restore_servo(3)
+        assert emu.servo_state(3)["watchdog_tripped"]
+        for _ in range(20):
+            b.send(list(robot.home))
+            b.read()
+    gap_ms = float(re.search(r"at least every ([0-9.]+) ms", str(info.value)).group(1))
+    assert gap_ms < 100  # measured, and below the watchdog period: not the host's silence
 
 
 @pytest.mark.parametrize("fast", [False, True])
@@ -512,7 +548,7 @@ def test_close_after_a_torque_off_fault_retries_a_servo_that_was_unreachable(
     b.read()
     emu.remove_servo(4)  # a loose cable: servo 4 misses the safe stop's torque off...
     with pytest.raises(CommunicationError, match=r"servo 4 \(wrist_pitch\)"):
-        for _ in range(20):
+        for _ in range(1000):
             b.send(list(robot.home))
             b.read()
     assert emu.register(4, "torque_enable") == 1
@@ -608,7 +644,7 @@ def test_persistent_crc_corruption_is_named_as_such_not_as_silent_servos(
         b.read()
         emu.set_faults("corrupt=1")  # every reply arrives with a bad CRC: noise on the line
         with pytest.raises(CommunicationError) as info:
-            for _ in range(20):
+            for _ in range(1000):
                 b.send(list(robot.home))
                 b.read()
         emu.set_faults("corrupt=0")
@@ -623,7 +659,7 @@ def test_reopening_after_a_fault_plays_again(emu: EmulatorHandle, robot: Robot) 
         b.read()
         emu.remove_servo(4)
         with pytest.raises(CommunicationError):
-            for _ in range(20):
+            for _ in range(1000):
                 b.send(list(robot.home))
                 b.read()
         emu.restore_servo(4)  # the cable is plugged back in

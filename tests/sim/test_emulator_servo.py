@@ -441,3 +441,18 @@ def test_an_xl330_cannot_be_emulated_at_4_5_mbps() -> None:
         EmulatedArm(robot, plant, now=0.0, baud=4_500_000)
     arm = EmulatedArm(robot, plant, now=0.0, baud=4_000_000)
     assert arm.servos[4].value("baud_rate") == 6
+
+
+def test_packets_that_waited_out_an_emulator_stall_feed_the_watchdog_first() -> None:
+    # The emulator process was descheduled for 150 ms while the host kept sending: the sync write that waited in
+    # the pty is handled at wake-up time. It was on the wire during the stall, so the watchdog must not trip.
+    bus = _bus(1, 2)
+    for servo in bus.servos:
+        servo.write(TORQUE_ENABLE, b"\x01", 0.0)
+        servo.write(98, bytes([5]), 0.0)  # 100 ms
+    goals = bytes((GOAL_POSITION, 0, 4, 0)) + b"".join(bytes((s.id,)) + _le(2048) for s in bus.servos)
+    bus.handle(pk.Instruction(pk.BROADCAST_ID, pk.SYNC_WRITE, goals, 24), 0.15)
+    assert not any(s.watchdog_tripped for s in bus.servos)
+    # A unicast packet feeds its own servo only; the other one's silence is judged as before.
+    bus.handle(pk.Instruction(1, pk.PING, b"", 10), 0.26)
+    assert [s.watchdog_tripped for s in bus.servos] == [False, True]

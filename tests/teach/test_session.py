@@ -481,6 +481,43 @@ def _lag_bounds(name, taught_t, taught_deg):
     return 2.0 * lag * speed.max() + 1.0, 2.0 * lag * np.sqrt(np.mean(speed**2)) + 0.5
 
 
+#: One encoder count of an X-series servo (360 / 4096 degrees).
+ENCODER_STEP_DEG = 360 / 4096
+
+
+def _hand_alignment(hand, raw, t):
+    """How well the raw take follows the hand: ``(clock offset s, worst excess deg)``.
+
+    Sample i was read at some moment between the reads of samples i-1 and i+1 (measured stamps, the midpoints of
+    each read), so its stamp is off by at most the larger gap to a neighbour, u_i; over that the hand moves at
+    most u_i times its peak speed nearby. The hand's clock and the take's start apart by one constant (the hand
+    starts at the first torque-off, the take a few ms later, more on a loaded machine): the offset that fits
+    best is found, and the excess over the per-sample bound is returned (it is at most the encoder step when the
+    take holds the hand's positions at their measured times).
+    """
+    gaps = np.diff(t)
+    u = np.maximum(np.r_[gaps[:1], gaps], np.r_[gaps, gaps[-1:]])
+    fine = np.arange(-0.1, t[-1] + 1.0, 0.0005)
+    best = (math.inf, 0.0)
+    curves = {}
+    for name in TAUGHT:
+        deg = np.degrees([hand.tracks[name].position_rad(x) for x in fine])
+        speed = np.abs(np.gradient(deg, fine))
+        window = int(round(0.05 / 0.0005))  # peak speed within 50 ms of each instant
+        peak = np.array([speed[max(0, k - window) : k + window + 1].max() for k in range(fine.size)])
+        curves[name] = (deg, peak)
+    for offset in np.arange(-0.2, 0.5, 0.001):
+        excess = 0.0
+        for name, (deg, peak) in curves.items():
+            ok = np.isfinite(raw[f"{name}_deg"])  # NaN: a failed read
+            at = t[ok] + offset
+            error = np.abs(raw[f"{name}_deg"][ok] - np.interp(at, fine, deg))
+            excess = max(excess, float(np.max(error - np.interp(at, fine, peak) * u[ok])))
+        if excess < best[0]:
+            best = (excess, float(offset))
+    return best[1], best[0]
+
+
 def test_continuous_teach_through_the_emulator_then_replay(tmp_path, capsys):
     hand, out = _teach_through_emulator(tmp_path, "--continuous", "--duration", "3")
     printed = capsys.readouterr().out
@@ -488,11 +525,13 @@ def test_continuous_teach_through_the_emulator_then_replay(tmp_path, capsys):
     take = load_animation(out)
     raw = np.genfromtxt(raw_path_for(out), delimiter=",", names=True)
     t = raw["t_s"]
-    assert raw["dropped"].sum() <= 0.1 * t.size and t[-1] >= 3.0  # late ticks happen on a loaded machine
+    assert t[-1] >= 3.0 and np.all(np.diff(t) > 0)  # the measured duration; late ticks are flagged, not lost
+    # 1. The take is the hand's motion, at the times the take says (checked against measured timestamps only).
+    offset, excess = _hand_alignment(hand, raw, t)
+    # The hand starts at the first torque-off, the take a few ms later; either process may be descheduled then.
+    assert -0.2 <= offset <= 0.5, offset
+    assert excess <= ENCODER_STEP_DEG + 0.01, (offset, excess)
     for name in TAUGHT:
-        # 1. The take is the hand's motion: within the encoder step (0.088 deg) plus a few ms of clock offset.
-        hand_deg = np.degrees([hand.tracks[name].position_rad(x) for x in t])
-        assert np.nanmax(np.abs(raw[f"{name}_deg"] - hand_deg)) < 0.5, name  # NaN: a failed read
         # 2. The reduced curve stays within the tolerance of the raw take, with far fewer keys (key times
         #    count from the first sample).
         curve_deg = np.degrees([take.tracks[name].position_rad(x - t[0]) for x in t])
@@ -585,6 +624,7 @@ def test_keys_on_a_terminal_and_the_terminal_is_restored(tmp_path):
 
 
 def test_pulled_cable_through_the_emulator_keeps_the_take(tmp_path, capsys):
+    import json
     import threading
 
     from player.cli import main
@@ -593,9 +633,27 @@ def test_pulled_cable_through_the_emulator_keeps_the_take(tmp_path, capsys):
     hand_path = tmp_path / "hand.yaml"
     hand_path.write_text(HAND)
     out = tmp_path / "take.yaml"
+    journal = journal_path_for(out)
+    seen: list[float] = []  # the last journaled sample time when the cable was pulled
+    stop = threading.Event()
+
+    def pull_after_one_second_of_take(emulator, ids):
+        # Decided on what the take measured (its journal on disk), not on a timer: on a loaded machine opening
+        # the bus alone may take longer than any fixed delay.
+        while not stop.wait(0.01):
+            try:
+                lines = journal.read_bytes().splitlines()[1:]
+                last = json.loads(lines[-2 if len(lines) > 1 else -1])  # the last line may be torn
+            except (OSError, ValueError, IndexError):
+                continue
+            if isinstance(last, list) and last[0] >= 1.0:
+                seen.append(last[0])
+                emulator.remove_servo(*ids)  # every servo goes silent: the cable is out
+                return
+
     with start_emulator(hand=hand_path) as emulator:
         ids = [j.servo.id for j in ROBOT.joints]
-        timer = threading.Timer(1.5, emulator.remove_servo, ids)  # every servo goes silent: the cable is out
+        puller = threading.Thread(target=pull_after_one_second_of_take, args=(emulator, ids))
         argv = [
             "teach",
             "--backend",
@@ -606,21 +664,29 @@ def test_pulled_cable_through_the_emulator_keeps_the_take(tmp_path, capsys):
             "--duration",
             "20",
         ]
-        timer.start()
+        puller.start()
         try:
             code = main([*argv, "--joints", ",".join(TAUGHT), "--out", str(out)])
         finally:
-            timer.cancel()
+            stop.set()
+            puller.join()
     captured = capsys.readouterr()
+    assert seen, "the take never reached 1 s"
     assert code == 1 and "stopped answering" in captured.err
     assert "stopped: bus lost" in captured.out
     take = load_animation(out)
-    assert (
-        1.0 <= take.duration <= 1.6
-    )  # everything up to the pull (the timer starts before the bus is opened)
     raw = np.genfromtxt(raw_path_for(out), delimiter=",", names=True)
-    assert raw["t_s"][-1] - take.duration == pytest.approx(1.0, abs=0.05)  # one second of failed reads
-    assert not journal_path_for(out).exists()
+    t = raw["t_s"]
+    good = np.isfinite(raw[f"{TAUGHT[0]}_deg"])
+    last_good = t[good][-1]
+    # Everything the take had journaled before the pull is kept; the take ends on its last good sample.
+    assert take.duration == pytest.approx(last_good - t[0], abs=1e-3)
+    assert last_good >= seen[0]
+    # After it, only failed reads, until the one that completed the bus-lost time (1 s; that one ends the take
+    # and is not recorded).
+    assert not np.any(good[t > last_good])
+    assert 0.5 <= t[-1] - last_good < 1.0
+    assert not journal.exists()
 
 
 def _journal_with(tmp_path, mode, rows):

@@ -8,13 +8,22 @@ switches torque on; each tick ``send()`` is ONE unacknowledged Sync Write of the
 Faults. A failed read is retried while a successful one still fits in the tick (``dt`` from the start of
 ``read()``); a tick whose read fails returns the last good state and is counted. The backend makes a safe stop
 per ``robot.bus.on_fault`` (``hold``: torque stays on at the last goal; ``torque_off``) and raises ONE error
-after ``robot.bus.max_consecutive_failures`` failed ticks in a row (:class:`~player.errors.CommunicationError`
-naming the servos that stopped answering, found by pinging each), or when a servo reports a hardware error
+once reads have failed for ``give_up_s`` of time in a row (and for at least ``robot.bus.max_consecutive_failures``
+ticks): :class:`~player.errors.CommunicationError` naming the servos that stopped answering, found by pinging
+each. Time, not a count of ticks: a host or emulator descheduled for a few ticks' worth must not end a play,
+while a cut cable still stops it within ``give_up_s``. Or when a servo reports a hardware error
 (:class:`~player.errors.ServoHardwareError` with servo, joint and decoded bits). Hardware errors are seen
 through the Alert bit of any status packet, a poll of Hardware Error Status every ``check_every`` ticks and on
 the first good tick after a failed one, and a read of it from every servo still answering once failures
-persist. A tripped bus watchdog (the host was silent too long while playing) is a fault too: the servo has
-stopped and would ignore further goals.
+persist.
+
+Bus watchdog. The servos stop when no packet reaches them for ``robot.bus.watchdog_s``. The port measures the gap
+between the broadcast packets it writes (every tick's Sync Write and Sync Read reach every servo). When that gap
+exceeded the watchdog period, the host itself was silent (descheduled, or a pause before playback): the trip is
+the watchdog doing its job and says nothing about the bus, so the tripped servos are re-armed before the next
+goal and the play goes on (counted in ``host_stalls`` and ``watchdog_rearms``; the goals the loop missed meanwhile
+are the loop's to report). A trip while the host kept sending (every measured gap shorter than the period) means
+packets were lost on the way: a fault, whose message gives the longest gap measured.
 """
 
 from __future__ import annotations
@@ -76,6 +85,12 @@ RETURN_SPEED_FRACTION = 0.2
 RETURN_TIMEOUT_S = 10.0
 #: "Back" means within this many pulses of its goal (a few encoder counts of settling).
 RETURN_TOLERANCE_PULSES = 5
+#: Give up after reads have failed for this long (s) when the robot file does not say (``bus.give_up_ms``). Long
+#: enough for a host or an emulator descheduled for a quarter of a second on a loaded machine (seen: 0.1-0.24 s);
+#: meanwhile the servos keep following the goals, and the bus watchdog still guards against a dead host.
+DEFAULT_GIVE_UP_S = 0.5
+#: A broadcast gap this close to the watchdog period may have tripped it (the servo sees a packet a wire time later).
+WATCHDOG_MARGIN_S = 0.005
 
 
 class DynamixelBackend(Backend):
@@ -86,9 +101,11 @@ class DynamixelBackend(Backend):
         port: Serial device; default ``robot.bus.port``.
         baud: Baud rate; default ``robot.bus.baud``.
         dt: Control period (s): the budget for retrying a failed read within one tick.
-        latency_ms: Reply latency allowed in timeouts (None = the adapter's latency timer, or 2 ms where there is
-            none, e.g. a pty; see :mod:`player.backends.dynamixel.port`).
+        latency_ms: Reply latency allowed in timeouts (None = the adapter's latency timer, 10 ms on a pty, 2 ms on
+            a native UART; see :mod:`player.backends.dynamixel.port`).
         check_every: Ticks between polls of Hardware Error Status (and, offset by half, of the watchdog).
+        give_up_s: Time (s) of failed reads in a row before the safe stop; None = ``robot.bus.give_up_s`` when
+            the robot description has it, else :data:`DEFAULT_GIVE_UP_S`.
     """
 
     def __init__(
@@ -100,6 +117,7 @@ class DynamixelBackend(Backend):
         dt: float = 0.01,
         latency_ms: float | None = None,
         check_every: int = 50,
+        give_up_s: float | None = None,
     ) -> None:
         self.robot = robot
         self.joint_names = robot.joint_names
@@ -108,6 +126,11 @@ class DynamixelBackend(Backend):
         self.dt = dt
         self.latency_ms = latency_ms
         self.check_every = max(2, check_every)
+        if give_up_s is None:
+            give_up_s = getattr(robot.bus, "give_up_s", DEFAULT_GIVE_UP_S)
+        if not (math.isfinite(give_up_s) and give_up_s >= 0.0):
+            raise ValueError(f"give_up_s must be a finite number of seconds >= 0, got {give_up_s}")
+        self.give_up_s = float(give_up_s)
         self._ids = tuple(j.servo.id for j in robot.joints)
         self._models = tuple(MODELS[j.servo.model] for j in robot.joints)
         self._maps = tuple(PositionMapping(j.servo.offset_rad, j.servo.direction) for j in robot.joints)
@@ -135,11 +158,13 @@ class DynamixelBackend(Backend):
         self._check_after_failure = False
         self._clamp_warned: set[str] = set()
         self._consecutive_failures = 0
+        #: perf_counter() when the first read of the current run of failed ticks started.
+        self._failing_since = 0.0
         #: Running mean duration of a successful read (s), for the retry budget.
         self._read_s = 0.002
         self._counts = dict.fromkeys(
             ("ticks", "sends", "read_retries", "failed_ticks", "clamped_setpoints", "hardware_checks",
-             "check_failures", "watchdog_rearms"),
+             "check_failures", "watchdog_rearms", "host_stalls"),
             0,
         )  # fmt: skip
 
@@ -362,6 +387,9 @@ class DynamixelBackend(Backend):
         if self._first_send:
             self._rearm_watchdog_if_tripped()
             self._first_send = False
+        elif self._host_was_silent():
+            self._counts["host_stalls"] += 1
+            self._rearm_watchdog_if_tripped()
         writer = self._writer
         assert writer is not None
         writer.send(pulses)
@@ -391,7 +419,7 @@ class DynamixelBackend(Backend):
                 if time.perf_counter() + self._read_s <= start + self.dt:
                     counts["read_retries"] += 1
                     continue
-                return self._failed_tick(exc)
+                return self._failed_tick(exc, start)
         self._read_s += 0.1 * (time.perf_counter() - attempt - self._read_s)
         self._consecutive_failures = 0
         self._last = state
@@ -414,13 +442,21 @@ class DynamixelBackend(Backend):
             positions.append(mapping.rad(position))
         return JointState(tuple(positions), tuple(velocities))
 
-    def _failed_tick(self, failure: SyncReadFailure) -> JointState:
+    def _failed_tick(self, failure: SyncReadFailure, start: float) -> JointState:
         self._counts["failed_ticks"] += 1
         self._check_after_failure = True  # poll Hardware Error Status on the next tick that reads
         self._consecutive_failures += 1
-        if self._consecutive_failures >= self.robot.bus.max_consecutive_failures:
+        if self._consecutive_failures == 1:
+            self._failing_since = start
+        failing_s = time.perf_counter() - self._failing_since
+        if (
+            self._consecutive_failures >= self.robot.bus.max_consecutive_failures
+            and failing_s >= self.give_up_s
+        ):
             self._stop(
-                diagnose_read_failure(self._require_bus(), self._plans, failure, self._consecutive_failures)
+                diagnose_read_failure(
+                    self._require_bus(), self._plans, failure, self._consecutive_failures, failing_s
+                )
             )
         return self._last
 
@@ -452,11 +488,19 @@ class DynamixelBackend(Backend):
                     self._stop(self._hardware_error(servo_id, status))
         else:
             tripped = [i for i, v in zip(self._ids, values, strict=True) if v == WATCHDOG_TRIPPED]
-            if tripped:
+            if not tripped:
+                bus.port.reset_broadcast_gap()
+            elif self._host_was_silent(bus.port.longest_broadcast_gap_ms / 1000.0):
+                self._counts["host_stalls"] += 1  # the host stalled between two ticks: not the bus's fault
+                self._rearm(tripped)
+            else:
+                watchdog_ms = self.robot.bus.watchdog_s * 1000
                 self._stop(
                     CommunicationError(
-                        f"bus watchdog expired on {', '.join(bus.describe(i) for i in tripped)}: the host sent "
-                        f"nothing for more than {self.robot.bus.watchdog_s * 1000:g} ms and the servos stopped"
+                        f"bus watchdog expired on {', '.join(bus.describe(i) for i in tripped)} "
+                        f"(watchdog {watchdog_ms:g} ms), although the host sent a broadcast packet at least every "
+                        f"{bus.port.longest_broadcast_gap_ms:.1f} ms (longest gap measured): the servos missed "
+                        "packets the host sent (check cabling, power and termination) and stopped"
                     )
                 )
 
@@ -498,18 +542,35 @@ class DynamixelBackend(Backend):
                     pass  # a silent servo cannot be switched off; its watchdog stops it
         raise error
 
+    def _host_was_silent(self, gap_s: float | None = None) -> bool:
+        """Whether the host itself sent no broadcast for about a watchdog period (``gap_s``; default: until now)."""
+        if not self._watchdog:
+            return False
+        port = self._require_bus().port
+        if gap_s is None:
+            if not port.last_broadcast_ms:
+                return False
+            gap_s = port.getCurrentTime() / 1000.0 - port.last_broadcast_ms / 1000.0
+        return gap_s >= self.robot.bus.watchdog_s - WATCHDOG_MARGIN_S
+
     def _rearm_watchdog_if_tripped(self) -> None:
-        """Before the first goal: a pause between open() and playback may have tripped the watchdog; re-arm it."""
-        bus = self._require_bus()
+        """Re-arm watchdogs the host's own silence tripped: a pause between open() and playback, a stalled host."""
         try:
             values = self._polls[BUS_WATCHDOG].read()
         except SyncReadFailure:
-            return
-        for servo_id, data in zip(self._ids, values, strict=True):
-            if BUS_WATCHDOG.decode(data) == WATCHDOG_TRIPPED:
-                bus.write(servo_id, BUS_WATCHDOG, 0)
-                bus.write(servo_id, BUS_WATCHDOG, self._watchdog)
-                self._counts["watchdog_rearms"] += 1
+            return  # the watchdog poll of the next ticks looks again
+        self._rearm(
+            [i for i, d in zip(self._ids, values, strict=True) if BUS_WATCHDOG.decode(d) == WATCHDOG_TRIPPED]
+        )
+
+    def _rearm(self, servo_ids: Sequence[int]) -> None:
+        """Clear and re-arm the watchdog of ``servo_ids`` (acknowledged); the gap measurement starts afresh."""
+        bus = self._require_bus()
+        for servo_id in servo_ids:
+            bus.write(servo_id, BUS_WATCHDOG, 0)
+            bus.write(servo_id, BUS_WATCHDOG, self._watchdog)
+            self._counts["watchdog_rearms"] += 1
+        bus.port.reset_broadcast_gap()
 
     def _check_usable(self) -> None:
         if self._fault is not None:

@@ -1,6 +1,6 @@
 """What a persistent bus failure means: which servos went silent, or which one reports a hardware error.
 
-Run once, after ``max_consecutive_failures`` failed ticks, so it may spend a few pings: a sync read failure only
+Run once, when reads have failed for the backend's ``give_up_s``, so it may spend a few pings: a sync read failure only
 says that *some* reply was lost, while the message must name the servo (and the joint) to look at.
 """
 
@@ -20,7 +20,7 @@ def hardware_error(plan: ServoPlan, status: int) -> ServoHardwareError:
 
 
 def diagnose_read_failure(
-    bus: ServoBus, plans: Sequence[ServoPlan], failure: SyncReadFailure, ticks: int
+    bus: ServoBus, plans: Sequence[ServoPlan], failure: SyncReadFailure, ticks: int, failing_s: float = 0.0
 ) -> PlayerError:
     """Ping every servo; prefer a hardware error of one that answers, else name the silent ones.
 
@@ -29,7 +29,9 @@ def diagnose_read_failure(
         plans: The servos.
         failure: The last failed sync read.
         ticks: How many ticks failed in a row (for the message).
+        failing_s: For how long (s) they failed (for the message).
     """
+    what = f"no good reply for {failing_s:.2f} s ({ticks} failed reads in a row, {failure.reason})"
     silent: list[ServoPlan] = []
     # They answer, but every reply arrives corrupt (bad CRC): noise on the line, not a cut cable.
     garbled: list[ServoPlan] = []
@@ -54,9 +56,9 @@ def diagnose_read_failure(
                 "replies corrupt (bad CRC: check cabling, power and termination): "
                 + ", ".join(bus.describe(p.servo_id) for p in garbled)
             )
-        return CommunicationError(f"{ticks} consecutive failed reads ({failure.reason}); {'; '.join(parts)}")
+        return CommunicationError(f"{what}; {'; '.join(parts)}")
     who = ", ".join(bus.describe(i) for i in failure.missing)
     return CommunicationError(
-        f"{ticks} consecutive failed reads ({failure.reason}) for {who}; every servo still answers pings "
+        f"{what} for {who}; every servo still answers pings "
         "(replies lost or corrupt: check cabling, power and termination)"
     )

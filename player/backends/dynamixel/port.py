@@ -9,9 +9,10 @@ changes only the port:
 - ``latency_ms`` per port replaces the module constant (patching ``dynamixel_sdk.port_handler.LATENCY_TIMER``
   would change every port in the process). Default: the adapter's own FTDI latency timer when Linux exposes it
   (``/sys/bus/usb-serial/devices/<tty>/latency_timer``) -- a reply can be held that long in the adapter -- else
-  :data:`DEFAULT_LATENCY_MS` (a pseudo-terminal has no adapter buffer, but the emulator behind it is a process
-  the OS may schedule late). With the recommended 1 ms adapter setting a lost reply costs ``wire time + 4 ms``,
-  so a retry still fits in a 10 ms tick.
+  :data:`PTY_LATENCY_MS` on a pseudo-terminal (no adapter buffer, but the emulator behind it is a process the OS
+  may deschedule for a few milliseconds on a loaded machine: the 2 ms of a USB adapter is too tight there), else
+  :data:`DEFAULT_LATENCY_MS` (a native UART). With the recommended 1 ms adapter setting a lost reply costs
+  ``wire time + 4 ms``, so a retry still fits in a 10 ms tick.
 - ``readPort`` sleeps until the reply can be complete (request + reply wire time), polls for at most
   :data:`SPIN_MS`, then waits in ``select()`` until bytes arrive or the packet deadline passes, instead of
   spinning for the whole wait (benchmark: about half the SDK's CPU per cycle at 4 Mbps, a sixth at 1 Mbps).
@@ -29,6 +30,10 @@ from pathlib import Path
 from dynamixel_sdk import PortHandler
 
 DEFAULT_LATENCY_MS = 2.0
+#: Reply latency allowed on a pseudo-terminal: the emulator behind it is a process that a loaded 2-core machine
+#: deschedules for several milliseconds at a time (a CFS slice with four runnable tasks is ~6 ms); a lost reply then
+#: costs ``wire time + 22 ms``, and the backend's give-up rule is time without a good reply, not a count of ticks.
+PTY_LATENCY_MS = 10.0
 #: Slack on top of wire time and twice the latency (the SDK's own figure).
 TIMEOUT_SLACK_MS = 2.0
 #: Wake this long before the earliest possible end of a reply (sleep overshoots by ~0.05-0.1 ms).
@@ -39,11 +44,27 @@ SPIN_MS = 0.3
 #: 1 Mbps where it only costs CPU; tests/benchmarks/dynamixel_rate.py).
 SPIN_FOR_REPLIES_WITHIN_MS = 1.0
 SYSFS_USB_SERIAL = Path("/sys/bus/usb-serial/devices")
+#: Where a Protocol 2.0 packet holds its ID, and the broadcast ID (reference section 1.2).
+_PKT_ID = 4
+_BROADCAST_ID = 0xFE
 
 
 def latency_timer_path(port: str) -> Path:
     """Where Linux exposes the USB-serial adapter's latency timer for ``port`` (may not exist)."""
     return SYSFS_USB_SERIAL / Path(os.path.realpath(port)).name / "latency_timer"
+
+
+def is_pseudo_terminal(port: str) -> bool:
+    """Whether ``port`` is the slave side of a pseudo-terminal (``/dev/pts/N``), e.g. the bus emulator."""
+    return os.path.realpath(port).startswith("/dev/pts/")
+
+
+def default_latency_ms(port: str) -> float:
+    """The reply latency to allow on ``port``: the adapter's latency timer, else the pty or native-UART default."""
+    adapter = adapter_latency_ms(port)
+    if adapter is not None:
+        return float(adapter)
+    return PTY_LATENCY_MS if is_pseudo_terminal(port) else DEFAULT_LATENCY_MS
 
 
 def adapter_latency_ms(port: str) -> int | None:
@@ -59,16 +80,19 @@ class BusPort(PortHandler):  # type: ignore[misc]
 
     Args:
         port_name: Serial device path.
-        latency_ms: Reply latency allowed twice in every timeout; None = the adapter's latency timer, else
-            :data:`DEFAULT_LATENCY_MS`.
+        latency_ms: Reply latency allowed twice in every timeout; None = :func:`default_latency_ms`.
     """
 
     def __init__(self, port_name: str, latency_ms: float | None = None) -> None:
         super().__init__(port_name)
         if latency_ms is None:
-            adapter = adapter_latency_ms(port_name)
-            latency_ms = float(adapter) if adapter is not None else DEFAULT_LATENCY_MS
+            latency_ms = default_latency_ms(port_name)
         self.latency_ms = latency_ms
+        #: When (monotonic ms) the last broadcast packet (Sync Write / Sync Read: heard by every servo) was written,
+        #: and the longest gap between two of them since :meth:`reset_broadcast_gap` -- what the servos' bus
+        #: watchdogs measure while playing.
+        self.last_broadcast_ms = 0.0
+        self.longest_broadcast_gap_ms = 0.0
         #: Extra milliseconds added to the next timeout only (e.g. Return Delay Time x replies).
         self.extra_timeout_ms = 0.0
         #: Reply bytes the next request expects when the SDK's count is wrong (Fast Sync Read); None = SDK's.
@@ -91,6 +115,10 @@ class BusPort(PortHandler):  # type: ignore[misc]
         """
         now = self.getCurrentTime()
         self._tx_done_ms = max(now, self._tx_done_ms) + len(packet) * self.tx_time_per_byte
+        if packet[_PKT_ID] == _BROADCAST_ID:
+            if self.last_broadcast_ms and now - self.last_broadcast_ms > self.longest_broadcast_gap_ms:
+                self.longest_broadcast_gap_ms = now - self.last_broadcast_ms
+            self.last_broadcast_ms = now
         data = bytes(packet)
         fd = self.ser.fileno()
         written = 0
@@ -100,6 +128,10 @@ class BusPort(PortHandler):  # type: ignore[misc]
             except BlockingIOError:
                 select.select([], [fd], [], 0.01)
         return written
+
+    def reset_broadcast_gap(self) -> None:
+        """Start measuring the longest gap between broadcast packets afresh (from the last one sent)."""
+        self.longest_broadcast_gap_ms = 0.0
 
     def setPacketTimeout(self, packet_length: int) -> None:  # noqa: N802 (SDK name)
         """Start a reply deadline for ``packet_length`` expected bytes.
