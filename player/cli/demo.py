@@ -16,7 +16,7 @@ examples:
 """
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the `demo` subcommand."""
     parser = subparsers.add_parser(
         "demo",
@@ -36,4 +36,4 @@ def run(args: argparse.Namespace) -> int:
     path = str(configs_dir() / "animations" / "demo.yaml")
     if not args.quiet:
         print(f"playing {path} on the simulated arm (Ctrl-C stops smoothly)")
-    return run_playback(args, prepare(args, path))
+    return run_playback(args, prepare(args, path), path)

@@ -458,7 +458,7 @@ class DynamixelBackend(Backend):
                     self._require_bus(), self._plans, failure, self._consecutive_failures, failing_s
                 )
             )
-        return self._last
+        return self._last._replace(stale=True)
 
     def _note_clamp(self, index: int) -> None:
         self._counts["clamped_setpoints"] += 1
