@@ -16,12 +16,15 @@ if TYPE_CHECKING:
 
 EPILOG = """\
 Checks, in order: the USB adapter's latency timer (Linux FTDI default 16 ms: every reply waits for it), that
-every servo of the robot answers at the baud rate with the right model, the servos' Return Delay Time (factory
-500 us, paid once per servo per sync read; the player sets it to bus.return_delay_us on connect), the baud rate,
+every servo of the robot answers at the baud rate with the right model (and in time: a servo whose reply comes
+after the allowance is reported as answering late, with the delay measured), the servos' Return Delay Time (factory
+500 us, paid once per servo per sync read; the player sets it to bus.return_delay_us on connect), a tripped bus
+watchdog (a player that was killed while torque was on: the servo stopped, safe, and ignores goals until the
+watchdog is cleared; the next play or teach clears it on connect), the baud rate,
 the firmware needed for Fast Sync Read (X430/X540 >= 45, X330 >= 46), and the measured round trip of one
 control cycle (Sync Write + Sync Read, and + Fast Sync Read where supported) beside the wire-time limit.
 The measurement writes each servo's own Profile Velocity back to it (same size as a goal): nothing moves.
-Exit status 1 when a check fails (warnings do not fail).
+Exit status 1 when a check fails (warnings do not fail), 2 for bad input (e.g. --port naming no serial device).
 
 examples:
   player doctor --port /dev/ttyUSB0
@@ -92,20 +95,32 @@ class Report:
 
     def __init__(self) -> None:
         self.failed = False
+        self.warnings = 0
 
     def line(self, status: str, check: str, text: str) -> None:
         """Print one check result."""
         self.failed |= status == FAIL
+        self.warnings += status == WARN
         print(f"[{status:>4}] {check:<14} {text}", flush=True)
+
+    def result(self) -> str:
+        """The closing line."""
+        if self.failed:
+            return "result: FAILED"
+        if self.warnings:
+            return f"result: passed with {self.warnings} warning(s)"
+        return "result: all checks passed"
 
 
 def run(args: argparse.Namespace) -> int:
     """Run every check; exit 1 if any failed."""
     from player.backends.dynamixel.bus import ServoBus
     from player.backends.dynamixel.control_table import (
+        BUS_WATCHDOG,
         MODELS,
         RETURN_DELAY_TIME,
         RETURN_DELAY_UNIT_US,
+        WATCHDOG_TRIPPED,
         model_name,
     )
     from player.backends.dynamixel.lock import PortLock
@@ -137,9 +152,13 @@ def run(args: argparse.Namespace) -> int:
             f"echo 1 | sudo tee {sysfs}; for good: the udev rule in README.md (U2D2 section)",
         )
 
-    bus = ServoBus(args.port, baud, names={j.servo.id: j.name for j in robot.joints})  # checks the baud
     lock = PortLock(args.port)
-    lock.acquire()
+    lock.acquire()  # refuses a path that is no serial device (exit 2) before anything is created
+    try:
+        bus = ServoBus(args.port, baud, names={j.servo.id: j.name for j in robot.joints})  # checks the baud
+    except BaseException:
+        lock.release()
+        raise
     try:
         bus.open()
         present: list[int] = []
@@ -150,9 +169,20 @@ def run(args: argparse.Namespace) -> int:
             ping = bus.ping(servo_id)
             label = bus.describe(servo_id)
             if ping is None:
-                report.line(
-                    FAIL, "servo", f"{label} does not answer at {baud} baud (try `player scan --all-bauds`)"
-                )
+                if bus.late_reply_ms is not None:
+                    report.line(
+                        FAIL,
+                        "servo",
+                        f"{label} answers late: its reply came {bus.late_reply_ms:.1f} ms after the request, "
+                        f"{bus.reply_allowance_ms:.1f} ms are allowed (adapter latency timer, a slow host, or a "
+                        "long Return Delay Time)",
+                    )
+                else:
+                    report.line(
+                        FAIL,
+                        "servo",
+                        f"{label} does not answer at {baud} baud (try `player scan --all-bauds`)",
+                    )
                 continue
             if ping.model_number != model.model_number:
                 report.line(
@@ -171,6 +201,18 @@ def run(args: argparse.Namespace) -> int:
                 )
                 continue
             present.append(servo_id)
+            try:
+                tripped = bus.read(servo_id, BUS_WATCHDOG) == WATCHDOG_TRIPPED
+            except CommunicationError:
+                tripped = False
+            if tripped:
+                report.line(
+                    WARN,
+                    "watchdog",
+                    f"{label}: bus watchdog tripped (reads 255): a player stopped talking while torque was on "
+                    "(killed or crashed); the servo stopped where it was and ignores goals until 0 is written to "
+                    "Bus Watchdog (98). `player play` and `player teach` clear it on connect",
+                )
             fast = model.supports_fast_sync_read(ping.firmware)
             firmware_ok &= fast
             notes = []
@@ -197,7 +239,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         bus.close()
         lock.release()
-    print("result: " + ("FAILED" if report.failed else "all checks passed"))
+    print(report.result())
     return 1 if report.failed else 0
 
 

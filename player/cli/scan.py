@@ -65,6 +65,10 @@ def parse_ids(text: str) -> tuple[int, ...]:
         for part in text.split(","):
             low, _, high = part.strip().partition("-")
             first, last = int(low), int(high) if high else int(low)
+            if last < first:
+                raise argparse.ArgumentTypeError(
+                    f"the range {part.strip()!r} is reversed; expected low-high, e.g. {last}-{first}"
+                )
             ids.extend(range(first, last + 1))
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected IDs like 1-6,10, found {text!r}") from None
@@ -110,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
                 continue
             print(f"{baud:>8} baud: pinging {len(args.ids)} ID(s) ...", flush=True)
             for servo_id in args.ids:
-                ping = bus.ping(servo_id, attempts=1)
+                ping = bus.ping(servo_id, attempts=1, late_wait_ms=0.0)  # an absent ID costs one timeout only
                 if ping is not None:
                     found += 1
                     print(

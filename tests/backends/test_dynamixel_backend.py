@@ -63,14 +63,17 @@ def test_open_configures_and_close_leaves_bus_safe(emu: EmulatorHandle, robot: R
     b = backend(robot, emu)
     with b:
         for i, joint in enumerate(robot.joints):
-            regs = emu.registers(joint.servo.id)
+            state = emu.servo_state(joint.servo.id)
+            regs = state["registers"]
             assert regs["torque_enable"] == 1
             assert regs["operating_mode"] == 3
             assert regs["return_delay_time"] == 0
             assert regs["drive_mode"] == 0
             assert regs["profile_velocity"] == 0 and regs["profile_acceleration"] == 0
             assert (regs["min_position_limit"], regs["max_position_limit"]) == expected_limits(robot, i)
-            assert regs["bus_watchdog"] == 5  # 100 ms in 20 ms units
+            # 100 ms in 20 ms units; nothing is sent while the test looks, so on a slow machine the watchdog may
+            # already have done its job (only an armed one trips).
+            assert regs["bus_watchdog"] == 5 or state["watchdog_tripped"]
         assert b.fast_sync_read  # emulated firmware 48 >= 45
     for joint in robot.joints:
         state = emu.servo_state(joint.servo.id)
@@ -346,10 +349,12 @@ def test_compliant_joints_use_current_based_position(emu: EmulatorHandle, robot:
     with backend(robot, emu) as b:
         b.read()
         b.set_compliant(True, ["elbow"], current_fraction=0.25)
-        regs = emu.registers(3)
+        state = emu.servo_state(3)
+        regs = state["registers"]
         assert regs["operating_mode"] == 5
         assert regs["goal_current"] == round(regs["current_limit"] * 0.25)
-        assert regs["torque_enable"] == 1 and regs["bus_watchdog"] == 5
+        assert regs["torque_enable"] == 1
+        assert regs["bus_watchdog"] == 5 or state["watchdog_tripped"]  # armed (nothing is sent meanwhile)
         assert emu.register(2, "operating_mode") == 3
         b.send(list(b.read().positions))
         b.set_compliant(False, ["elbow"])
@@ -388,8 +393,8 @@ def test_port_lock_names_another_process_and_dies_with_it(tmp_path: Path) -> Non
 
     from player.backends.dynamixel.lock import PortLock
 
-    device = tmp_path / "ttyFAKE"
-    device.touch()
+    master, slave = os.openpty()  # a real terminal device: a lock is only ever taken on one
+    device = os.ttyname(slave)
     holder = subprocess.Popen(
         [
             sys.executable,
@@ -413,6 +418,8 @@ def test_port_lock_names_another_process_and_dies_with_it(tmp_path: Path) -> Non
     assert lock.held
     lock.release()
     lock.release()  # idempotent
+    os.close(slave)
+    os.close(master)
 
 
 def test_a_missing_servo_costs_milliseconds_not_the_sdk_35(emu: EmulatorHandle) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -13,6 +14,9 @@ from player.backends.dynamixel.backend import DynamixelBackend
 from player.cli import main
 from player.robot import load_robot
 from sim.bus.testing import EmulatorHandle, start_emulator
+
+#: Tests of other checks ask for a rate any loaded machine reaches: the round trip is measured, not assumed.
+ANY_RATE = ("--rate", "1")
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +74,7 @@ def test_scan_refuses_a_port_in_use(emu: EmulatorHandle, capsys: pytest.CaptureF
 
 
 def test_doctor_on_the_emulator(emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["doctor", "--port", emu.port, "--cycles", "30"]) == 0
+    assert main(["doctor", "--port", emu.port, "--cycles", "30", *ANY_RATE]) == 0
     out = capsys.readouterr().out
     assert "latency timer  none: a pseudo-terminal" in out
     assert out.count("XM430-W350 firmware 48") == 6
@@ -111,7 +115,7 @@ def test_doctor_reads_the_adapter_latency_timer(
     device.mkdir()
     (device / "latency_timer").write_text(latency + "\n")
     monkeypatch.setattr(bus_port, "SYSFS_USB_SERIAL", tmp_path)
-    assert main(["doctor", "--port", emu.port, "--cycles", "10"]) == code
+    assert main(["doctor", "--port", emu.port, "--cycles", "10", *ANY_RATE]) == code
     out = capsys.readouterr().out
     assert status in out
     if code:
@@ -172,7 +176,7 @@ def test_doctor_reports_a_servo_that_answers_ping_only_and_checks_the_rest(
 ) -> None:
     _set_status_return_level(emu, 3, 0)  # answers Ping only
     try:
-        assert main(["doctor", "--port", emu.port, "--cycles", "10"]) == 0
+        assert main(["doctor", "--port", emu.port, "--cycles", "10", *ANY_RATE]) == 0
     finally:
         _set_status_return_level(emu, 3, 2)
     captured = capsys.readouterr()
@@ -188,3 +192,107 @@ def test_doctor_at_a_bad_baud_leaves_the_port_free(
     assert main(["doctor", "--port", emu.port, "--baud", "123"]) == 2
     assert "baud 123 is not supported" in capsys.readouterr().err
     assert main(["scan", "--port", emu.port, "--ids", "1"]) == 0  # the lock was not left behind
+
+
+@pytest.mark.parametrize(
+    ("port", "message"),
+    [
+        ("/dev/ttyUSB-none-such", "no such device (is the adapter plugged in?"),
+        ("/dev/null", "is a device but not a serial port (not a terminal"),
+        ("configs/robots/sim_arm.yaml", "is a regular file, not a serial port"),
+    ],
+)
+@pytest.mark.parametrize("command", [["scan", "--ids", "1"], ["doctor", "--cycles", "5"]])
+def test_a_port_that_is_no_serial_device_is_bad_input_and_leaves_no_lock_file(
+    capsys: pytest.CaptureFixture[str], port: str, message: str, command: list[str]
+) -> None:
+    from player.backends.dynamixel.lock import lock_path
+
+    lock = lock_path(port)
+    existed = lock.exists()
+    assert main([command[0], "--port", port, *command[1:]]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{port}: {message}" in err
+    assert "Errno" not in err and "ioctl" not in err  # our words, not pyserial's
+    assert lock.exists() == existed  # nothing created in /tmp
+
+
+def test_the_lock_file_of_a_port_goes_away_with_its_holder(emu: EmulatorHandle) -> None:
+    from player.backends.dynamixel.lock import PortLock, lock_path
+
+    assert main(["scan", "--port", emu.port, "--ids", "1"]) == 0
+    assert not lock_path(emu.port).exists()  # emulator ptys come and go: their locks must not pile up
+    first, second = PortLock(emu.port), PortLock(emu.port)
+    first.acquire()
+    first.release()
+    second.acquire()  # a new holder after an unlink gets a fresh file, held
+    assert lock_path(emu.port).exists()
+    second.release()
+
+
+def test_scan_says_a_reversed_id_range_is_reversed(
+    emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as info:
+        main(["scan", "--port", emu.port, "--ids", "5-1"])
+    assert info.value.code == 2
+    assert "the range '5-1' is reversed; expected low-high, e.g. 1-5" in capsys.readouterr().err
+
+
+KILLED_PLAYER = """
+import sys, time
+from player.backends.dynamixel.backend import DynamixelBackend
+from player.robot import load_robot
+DynamixelBackend(load_robot(), port=sys.argv[1]).open()
+print("open", flush=True)
+time.sleep(60)
+"""
+
+
+def test_doctor_reports_the_watchdogs_a_killed_player_tripped(
+    emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    player = subprocess.Popen([sys.executable, "-c", KILLED_PLAYER, emu.port], stdout=subprocess.PIPE)
+    try:
+        assert player.stdout is not None and player.stdout.readline() == b"open\n"
+    finally:
+        player.send_signal(signal.SIGKILL)
+        player.wait()
+    deadline = time.monotonic() + 10.0
+    while not all(emu.servo_state(i)["watchdog_tripped"] for i in range(1, 7)):
+        assert time.monotonic() < deadline, "the servos' watchdogs never tripped"
+        time.sleep(0.02)
+    assert (
+        main(["doctor", "--port", emu.port, "--cycles", "5", *ANY_RATE]) == 0
+    )  # safe: a warning, not a failure
+    out = capsys.readouterr().out
+    assert out.count("bus watchdog tripped (reads 255)") == 6
+    assert "ignores goals until 0 is written to Bus Watchdog (98)" in out and "clear it on connect" in out
+    assert "result: passed with" in out and "all checks passed" not in out
+    # What it says clears it does: the next player connects and plays.
+    with DynamixelBackend(load_robot(), port=emu.port) as backend:
+        backend.send(list(backend.read().positions))
+        backend.read()
+    assert not any(emu.servo_state(i)["watchdog_tripped"] for i in range(1, 7))
+
+
+def test_a_servo_that_answers_late_is_named_as_late_with_the_delay_measured(emu: EmulatorHandle) -> None:
+    from player.errors import CommunicationError
+
+    emu.set_faults("latency_ms=6")
+    try:
+        # Allow 0.5 ms of latency (a reply timeout of about 3.3 ms): the 6 ms the emulator adds is beyond it.
+        with pytest.raises(CommunicationError, match=r"servo 1 \(base\) answers late") as info:
+            DynamixelBackend(load_robot(), port=emu.port, latency_ms=0.5).open()
+    finally:
+        emu.set_faults("latency_ms=0")
+    late, allowed = map(
+        float, re.search(r"reply ([0-9.]+) ms after the request, ([0-9.]+) ms", str(info.value)).groups()
+    )
+    assert late >= 6.0 > allowed
+    assert "does not answer" not in str(info.value)

@@ -74,6 +74,9 @@ REPLY_CORRUPT = _RESULTS[COMM_RX_CORRUPT]
 UNACKNOWLEDGED_SETTLE_MS = 2.0
 #: Bytes on the wire of a write (12 + its data) and of its status reply (11).
 _WRITE_AND_STATUS_BYTES = 12 + 11
+#: After a ping timed out, listen this much longer for its reply: a servo that answers late is not a missing one.
+LATE_REPLY_WAIT_MS = 100.0
+_STATUS_HEADER = bytes((0xFF, 0xFF, 0xFD, 0x00))
 
 
 def describe_result(result: int) -> str:
@@ -129,6 +132,10 @@ class ServoBus:
         self.alerts: set[int] = set()
         #: Why the last :meth:`ping` that failed got no answer, e.g. ``no reply (timeout)`` or ``corrupt reply``.
         self.last_ping_failure = ""
+        #: When the last failed ping's reply did come, but after the allowance: how long after the request (ms),
+        #: and the allowance it missed (ms). None when no late reply came either.
+        self.late_reply_ms: float | None = None
+        self.reply_allowance_ms = 0.0
         if self.port.getCFlagBaud(baud) <= 0:
             raise InputError(
                 f"baud {baud} is not supported by dynamixel-sdk (it accepts 9600 ... 4000000; 4.5 Mbps is not)",
@@ -203,10 +210,17 @@ class ServoBus:
 
     # -- acknowledged single-servo access ----------------------------------------------------------------
 
-    def ping(self, servo_id: int, attempts: int = 2) -> Ping | None:
-        """Ping one servo; None when no valid reply came back after ``attempts`` tries (why: ``last_ping_failure``)."""
+    def ping(self, servo_id: int, attempts: int = 2, late_wait_ms: float = LATE_REPLY_WAIT_MS) -> Ping | None:
+        """Ping one servo; None when no valid reply came back after ``attempts`` tries (why: ``last_ping_failure``).
+
+        After the first try timed out, the port is watched ``late_wait_ms`` longer (0: not at all; a scan of many
+        absent IDs cannot afford it): a reply arriving then sets :attr:`late_reply_ms` and ends the tries (the
+        servo is there but answers later than the allowance; a retry would only take the late reply to the first
+        try for its own).
+        """
         self.last_ping_failure = "no reply"
-        for _ in range(attempts):
+        self.late_reply_ms = None
+        for attempt in range(attempts):
             packet = [0] * 10
             packet[PKT_ID] = servo_id
             packet[PKT_LENGTH_L] = 3
@@ -222,7 +236,29 @@ class ServoBus:
                 self._note_error(servo_id, error)
                 p = PKT_PARAMETER0
                 return Ping(rx[p + 1] | rx[p + 2] << 8, rx[p + 3])
+            if result == COMM_RX_TIMEOUT and attempt == 0 and late_wait_ms > 0:
+                self._listen_for_late_reply(servo_id, late_wait_ms)
+                if self.late_reply_ms is not None:
+                    break
         return None
+
+    def _listen_for_late_reply(self, servo_id: int, wait_ms: float) -> None:
+        """After a timed-out request to ``servo_id``, note whether (and when) its status packet came after all."""
+        port = self.port
+        sent_ms, allowance_ms = port.packet_start_time, port.allowance_ms
+        deadline = port.getCurrentTime() + wait_ms
+        port.setPacketTimeoutMillis(wait_ms)
+        header = _STATUS_HEADER + bytes((servo_id,))
+        data = b""
+        try:
+            while port.getCurrentTime() < deadline and header not in data:
+                data += port.readPort(64)
+        except PORT_ERRORS:
+            return
+        if header in data:
+            self.late_reply_ms = port.getCurrentTime() - sent_ms
+            self.reply_allowance_ms = allowance_ms
+            self.last_ping_failure = f"answers late (reply {self.late_reply_ms:.1f} ms after the request, {allowance_ms:.1f} ms allowed)"
 
     def read(self, servo_id: int, register: Register, attempts: int = 3) -> int:
         """Read one register of one servo (acknowledged), decoded per the register's signedness.

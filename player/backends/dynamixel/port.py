@@ -92,6 +92,7 @@ class BusPort(PortHandler):  # type: ignore[misc]
         #: and the longest gap between two of them since :meth:`reset_broadcast_gap` -- what the servos' bus
         #: watchdogs measure while playing.
         self.last_broadcast_ms = 0.0
+        self.allowance_ms = 0.0
         self.longest_broadcast_gap_ms = 0.0
         #: Extra milliseconds added to the next timeout only (e.g. Return Delay Time x replies).
         self.extra_timeout_ms = 0.0
@@ -154,6 +155,8 @@ class BusPort(PortHandler):  # type: ignore[misc]
             + TIMEOUT_SLACK_MS
             + self.extra_timeout_ms
         )
+        #: The last reply allowance (ms); the SDK zeroes ``packet_timeout`` once it has fired.
+        self.allowance_ms = self.packet_timeout
 
     def setPacketTimeoutMillis(self, msec: float) -> None:  # noqa: N802 (SDK name)
         """Start a plain deadline of ``msec`` ms (broadcast ping)."""
