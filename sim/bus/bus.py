@@ -12,6 +12,10 @@ reply but Ping. Emulator choices where the e-manual is silent:
 - Status Return Level is checked after the instruction executed (a write that lowers it gets no reply).
 - A Fast read reply pays the Return Delay Time of the first servo only.
 - Control Table Backup (0x20) is not emulated (Instruction Error), like the Python SDK which lacks it.
+- Two servos with the same ID both execute what is addressed to that ID and answer at the same moment: their
+  status packets garble each other (the host gets one packet with a broken CRC), as on a real bus.
+- A servo hears the host only when its Baud Rate register matches the line speed the host set (``line_baud``,
+  read by the pty server from the pty's termios; None = not emulated).
 """
 
 from __future__ import annotations
@@ -51,6 +55,9 @@ class Bus:
         self.servos: tuple[Servo, ...] = tuple(servos)
         #: IDs whose cable is "cut": they neither hear nor answer (fault injection).
         self.detached: set[int] = set()
+        #: The line speed the host talks at (bit/s); servos at another Baud Rate hear only noise. None: any.
+        self.line_baud: int | None = None
+        self._only: Servo | None = None  # while one of several servos sharing an ID executes a packet
         self._handlers: dict[int, Callable[[pk.Instruction, float], list[Reply]]] = {
             pk.PING: self._ping,
             pk.READ: self._read,
@@ -69,17 +76,28 @@ class Bus:
         }
 
     def servo(self, servo_id: int) -> Servo | None:
-        """The attached servo answering to ``servo_id``, or None."""
+        """The attached servo answering to ``servo_id`` (the first, when several share it), or None."""
+        found = self.all_with(servo_id)
+        return found[0] if found else None
+
+    def all_with(self, servo_id: int) -> list[Servo]:
+        """Every attached servo that hears ``servo_id`` at the current line speed (more than one: an ID clash)."""
         if servo_id in self.detached:
-            return None
-        for servo in self.servos:
-            if servo.id == servo_id:
-                return servo
-        return None
+            return []
+        if self._only is not None:
+            return [self._only] if self._only.id == servo_id else []
+        return [s for s in self.servos if s.id == servo_id and self._hears(s)]
 
     def attached(self) -> list[Servo]:
-        """Attached servos in ascending ID order."""
-        return sorted((s for s in self.servos if s.id not in self.detached), key=lambda s: s.id)
+        """Attached servos that hear the line, in ascending ID order."""
+        if self._only is not None:
+            return [self._only]
+        return sorted(
+            (s for s in self.servos if s.id not in self.detached and self._hears(s)), key=lambda s: s.id
+        )
+
+    def _hears(self, servo: Servo) -> bool:
+        return self.line_baud is None or servo.baud == self.line_baud
 
     def tick(self, now: float) -> None:
         """Let time pass on every servo (watchdogs)."""
@@ -103,13 +121,34 @@ class Bus:
             for servo in self.attached():
                 servo.note_packet(now)
         else:
-            target = self.servo(received.servo_id)
-            if target is not None:
-                target.note_packet(now)
+            for servo in self.all_with(received.servo_id):
+                servo.note_packet(now)
         self.tick(now)
-        if received.servo_id != pk.BROADCAST_ID and self.servo(received.servo_id) is None:
-            return []
         handler = self._handlers.get(received.instruction)
+        if received.servo_id != pk.BROADCAST_ID:
+            clash = self.all_with(received.servo_id)
+            if not clash:
+                return []
+            if len(clash) > 1:  # each executes it; their replies start together and garble each other
+                replies = []
+                for servo in clash:
+                    self._only = servo
+                    try:
+                        replies += self._dispatch(handler, received, now)
+                    finally:
+                        self._only = None
+                return [garble(replies)] if replies else []
+        replies = self._dispatch(handler, received, now)
+        if received.servo_id == pk.BROADCAST_ID and received.instruction == pk.PING:
+            return _garble_clashes(replies)
+        return replies
+
+    def _dispatch(
+        self,
+        handler: Callable[[pk.Instruction, float], list[Reply]] | None,
+        received: pk.Instruction,
+        now: float,
+    ) -> list[Reply]:
         if handler is None:
             return self._unicast_error(received, pk.INSTRUCTION_ERROR)
         return handler(received, now)
@@ -241,18 +280,21 @@ class Bus:
         if not fast:
             replies = []
             for servo_id, address, length in requests:
-                servo = self.servo(servo_id)
-                if servo is None or not servo.replies_to(instruction):
-                    continue
-                error, data = servo.read(address, length, now)
-                replies.append(self._status(servo, error, data))
+                answers = []
+                for servo in self.all_with(servo_id):
+                    if servo.replies_to(instruction):
+                        error, data = servo.read(address, length, now)
+                        answers.append(self._status(servo, error, data))
+                if answers:
+                    replies.append(garble(answers) if len(answers) > 1 else answers[0])
             return replies
         blocks: list[pk.FastBlock] = []
         first_delay = 0.0
         for servo_id, address, length in requests:
-            servo = self.servo(servo_id)
-            if servo is None or not servo.replies_to(instruction):
+            chained = self.servo(servo_id)
+            if chained is None or not chained.replies_to(instruction):
                 break
+            servo = chained
             error, data = servo.read(address, length, now)
             if not blocks:
                 first_delay = servo.return_delay_s
@@ -260,7 +302,10 @@ class Bus:
         if not blocks:
             return []
         total = pk.fast_status_length([length for _, _, length in requests])
-        return [Reply(pk.BROADCAST_ID, pk.build_fast_status(blocks, total), first_delay)]
+        reply = Reply(pk.BROADCAST_ID, pk.build_fast_status(blocks, total), first_delay)
+        if any(len(self.all_with(servo_id)) > 1 for servo_id, _, _ in requests[: len(blocks)]):
+            return [garble([reply])]  # two servos fill the same block at once
+        return [reply]
 
     def _sync_write(self, received: pk.Instruction, now: float) -> list[Reply]:
         params = received.params
@@ -299,6 +344,33 @@ class Bus:
             if servo is not None:
                 servo.write(address, data, now)
         return []
+
+
+def garble(replies: Sequence[Reply]) -> Reply:
+    """Status packets sent at the same moment, as the host receives them: one packet that fails its CRC check.
+
+    The bits of each byte mix (a low bit wins on the line), and the CRC bytes are inverted so that even two
+    identical packets (never exactly in step on a real bus) do not pass.
+    """
+    length = max(len(r.data) for r in replies)
+    mixed = bytearray(b"\xff" * length)
+    for reply in replies:
+        for i, byte in enumerate(reply.data):
+            mixed[i] &= byte
+    mixed[-2] ^= 0xFF
+    mixed[-1] ^= 0xFF
+    return Reply(replies[0].servo_id, bytes(mixed), max(r.delay_s for r in replies))
+
+
+def _garble_clashes(replies: list[Reply]) -> list[Reply]:
+    """Broadcast ping replies in ID order, those of servos sharing an ID garbled into one."""
+    out: list[Reply] = []
+    for reply in replies:
+        if out and out[-1].servo_id == reply.servo_id:
+            out[-1] = garble([out[-1], reply])
+        else:
+            out.append(reply)
+    return out
 
 
 def _u16(data: bytes, offset: int) -> int:

@@ -6,7 +6,7 @@ import time
 
 from player.animation import Animation
 from player.robot import Robot
-from sim.bus.arm import EmulatedArm, Plant
+from sim.bus.arm import EmulatedArm, Plant, baud_code
 from sim.bus.bus import Bus
 from sim.bus.faults import FaultInjector, FaultSpec
 from sim.bus.hand import ScriptedHand
@@ -43,4 +43,11 @@ def create_emulator(
     arm = EmulatedArm(robot, plant, time.perf_counter(), baud=baud, hand=scripted)
     bus = Bus(arm.servos)
     injector = FaultInjector(bus, faults)
-    return PtyServer(arm, bus, injector, baud=baud, physics_period=physics_period)
+    return PtyServer(
+        arm,
+        bus,
+        injector,
+        baud=baud,
+        physics_period=physics_period,
+        match_line_speed=baud_code(baud) is not None,  # else the servos keep the factory 57600 (arm.py)
+    )

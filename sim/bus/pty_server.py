@@ -9,8 +9,14 @@ Timing (8N1 = 10 bit times per byte, reference section 1.1): an instruction of `
 servo's Return Delay Time (plus any injected latency). The replies to one instruction are written to the master
 together, at the moment the last byte of the last one would have arrived (a host cannot finish reading any earlier;
 pty writes are expensive system calls). Deadlines are absolute (``time.perf_counter``): the loop sleeps in ``select`` until
-shortly before a deadline, then spins. A pty has no baud rate, so a host opening the port at the wrong speed still
-talks to the emulator (a real bus would see garbage); that mismatch is not emulated.
+shortly before a deadline, then spins.
+
+Line speed: a pty moves bytes at no baud rate, but it keeps the speed the host set (pyserial sets it through termios,
+and the pty's two sides share one termios). The server reads it for every chunk it receives: servos whose Baud Rate
+register names another speed do not hear the host (a real servo would see framing garbage), and wire time is
+counted at the host's speed. A Baud Rate write thus takes effect as on hardware (the reply still goes out at the
+old speed); ``scan --all-bauds`` finds each servo once, at its own speed. When the emulated baud has no X-series
+code (``match_line_speed=False``) or the speed is not a standard one, every servo hears the host.
 
 The simulated arm advances in wall-clock time: to "now" before every packet is executed and every
 ``physics_period`` seconds in between.
@@ -21,6 +27,7 @@ from __future__ import annotations
 import heapq
 import os
 import select
+import termios
 import time
 import tty
 from collections.abc import Callable
@@ -34,6 +41,13 @@ from sim.bus.faults import FaultInjector
 #: Wake this long before a reply deadline and spin for the rest (select oversleeps by up to ~0.1 ms when idle).
 SPIN_S = 0.0003
 BITS_PER_BYTE = 10
+#: termios speed constant -> bit/s (the pty keeps the speed the host's pyserial set).
+_TERMIOS_BAUDS = {
+    getattr(termios, f"B{rate}"): rate
+    for rate in (9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 576000, 921600, 1_000_000,
+                 1_152_000, 1_500_000, 2_000_000, 2_500_000, 3_000_000, 3_500_000, 4_000_000)
+    if hasattr(termios, f"B{rate}")
+}  # fmt: skip
 #: A physics step this late means the emulator process was descheduled (counted in ``ServerStats.stalls``).
 STALL_S = 0.005
 
@@ -79,6 +93,7 @@ class PtyServer:
         baud: Emulated baud rate (bit/s) for wire time.
         physics_period: Wall-clock period of the physics steps between packets (s).
         clock: Monotonic clock (s); ``time.perf_counter`` by default.
+        match_line_speed: Let only servos whose Baud Rate matches the host's line speed hear it (see the module doc).
     """
 
     def __init__(
@@ -89,6 +104,7 @@ class PtyServer:
         baud: int = 1_000_000,
         physics_period: float = 0.002,
         clock: Callable[[], float] = time.perf_counter,
+        match_line_speed: bool = True,
     ) -> None:
         self.arm = arm
         self.bus = bus
@@ -97,6 +113,7 @@ class PtyServer:
         self.byte_time = BITS_PER_BYTE / baud
         self.physics_period = physics_period
         self.clock = clock
+        self.match_line_speed = match_line_speed
         self.stats = ServerStats()
         self._parser = pk.InstructionParser()
         self._pending: list[_Pending] = []
@@ -172,9 +189,14 @@ class PtyServer:
             return
         now = self.clock()
         self.stats.bytes_in += len(data)
+        byte_time = self.byte_time
+        line = self._line_baud() if self.match_line_speed else None
+        if line is not None:
+            byte_time = BITS_PER_BYTE / line
+        self.bus.line_baud = line
         for received in self._parser.feed(data, now):
             start = max(now, self._bus_free)
-            end = start + received.wire_size * self.byte_time
+            end = start + received.wire_size * byte_time
             self.arm.step(now)
             if isinstance(received, pk.CorruptPacket):
                 self.stats.corrupt_packets += 1
@@ -185,7 +207,7 @@ class PtyServer:
             for reply in replies:
                 start = end + reply.delay_s + extra
                 extra = 0.0
-                end = start + len(reply.data) * self.byte_time
+                end = start + len(reply.data) * byte_time
             if replies:
                 # One write per instruction, when its last reply would be complete: a pty write is a costly
                 # system call (~0.1 ms in a sandboxed VM), and the host cannot finish its read any earlier.
@@ -193,6 +215,14 @@ class PtyServer:
                 data = b"".join(reply.data for reply in replies)
                 heapq.heappush(self._pending, _Pending(end, self._seq, data, len(replies)))
             self._bus_free = end
+
+    def _line_baud(self) -> int | None:
+        """The speed the host set on the pty (bit/s), or None when it is not a standard one."""
+        try:
+            speed = termios.tcgetattr(self._slave)[5]
+        except termios.error:
+            return None
+        return _TERMIOS_BAUDS.get(speed)
 
     def _send_due(self) -> None:
         while self._pending and self._pending[0].deadline - SPIN_S <= self.clock():

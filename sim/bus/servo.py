@@ -27,6 +27,7 @@ import math
 from sim.bus import packet as pk
 from sim.bus.profile import TrapezoidProfile
 from sim.bus.registers import (
+    BAUD_RATES,
     HW_INPUT_VOLTAGE,
     HW_OVERHEATING,
     MEMORY_SIZE,
@@ -129,6 +130,11 @@ class Servo:
     def watchdog_tripped(self) -> bool:
         """True after the Bus Watchdog expired, until 0 is written to it."""
         return self._watchdog_tripped
+
+    @property
+    def baud(self) -> int | None:
+        """The line speed (bit/s) of the Baud Rate register, or None for a value without one."""
+        return BAUD_RATES.get(self.value("baud_rate"))
 
     @property
     def return_delay_s(self) -> float:

@@ -53,11 +53,14 @@ def test_scan_skips_missing_ids_and_fails_when_empty(
 
 
 def test_scan_all_bauds(emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["scan", "--port", emu.port, "--ids", "1", "--all-bauds"]) == 0
+    assert main(["scan", "--port", emu.port, "--ids", "1-6", "--all-bauds"]) == 0
     out = capsys.readouterr().out
-    for baud in (9600, 57600, 115200, 1_000_000, 2_000_000, 3_000_000, 4_000_000):
-        assert f"{baud:>8} baud: ID   1" in out  # a pty has no baud rate: the emulator answers at every one
-    assert "4500000 baud: skipped" in out
+    found = [line for line in out.splitlines() if " ID " in line]
+    # Each servo once, at the speed its Baud Rate register says (the emulator's 1 Mbps), as on a real bus.
+    assert len(found) == 6 and all(line.startswith(" 1000000 baud: ID") for line in found)
+    for baud in (9600, 57600, 115200, 2_000_000, 3_000_000, 4_000_000):
+        assert f"{baud:>8} baud: pinging 6 ID(s)" in out
+    assert "4500000 baud: skipped" in out and "6 servo(s) found" in out
 
 
 def test_scan_rejects_bad_ids(emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]) -> None:

@@ -24,6 +24,7 @@ from dynamixel_sdk import (
 from sim.bus.testing import EmulatorHandle, start_emulator
 
 IDS = (1, 2, 3, 4, 5, 6)
+BAUD_RATE = 8
 RETURN_DELAY_TIME = 9
 TORQUE_ENABLE = 64
 HARDWARE_ERROR_STATUS = 70
@@ -178,8 +179,8 @@ def test_eeprom_write_refused_with_torque_on(bus) -> None:
 
 def test_port_close_and_reopen_keeps_working(bus) -> None:
     port, packets, emu = bus
-    for baud in (57600, 1_000_000, 4_000_000):
-        assert port.setBaudRate(baud)  # closes and reopens the pty slave
+    for _ in range(3):
+        assert port.setBaudRate(1_000_000)  # closes and reopens the pty slave
         assert packets.ping(port, 1)[1:] == (COMM_SUCCESS, 0)
     port.closePort()
     again = PortHandler(emu.port)
@@ -276,3 +277,23 @@ def test_scripted_hand_moves_limp_joints(tmp_path: Path) -> None:
         present = _signed32(_ok(packets.read4ByteTxRx(port, 3, PRESENT_POSITION), packets))
         assert (present - 2048) * 2 * math.pi / 4096 == pytest.approx(math.radians(80), abs=math.radians(0.2))
         port.closePort()
+
+
+def test_servos_hear_only_their_own_baud_rate_and_a_baud_rate_write_takes_effect(bus) -> None:
+    port, packets, emu = bus
+    assert port.setBaudRate(57600)  # the servos run at the emulator's 1 Mbps: at 57600 nobody hears the host
+    assert packets.ping(port, 1)[1] == COMM_RX_TIMEOUT
+    assert port.setBaudRate(1_000_000)
+    _ok(packets.write1ByteTxRx(port, 2, TORQUE_ENABLE, 0), packets)
+    _ok(packets.write1ByteTxRx(port, 2, BAUD_RATE, 1), packets)  # answered at the old speed, then 57600
+    try:
+        assert packets.ping(port, 2)[1] == COMM_RX_TIMEOUT
+        assert packets.ping(port, 1)[1:] == (COMM_SUCCESS, 0)
+        assert port.setBaudRate(57600)
+        assert packets.ping(port, 2)[1:] == (COMM_SUCCESS, 0)
+        assert packets.ping(port, 1)[1] == COMM_RX_TIMEOUT
+    finally:
+        assert port.setBaudRate(57600)
+        packets.write1ByteTxRx(port, 2, BAUD_RATE, 3)
+        assert port.setBaudRate(1_000_000)
+    assert packets.ping(port, 2)[1:] == (COMM_SUCCESS, 0)

@@ -456,3 +456,22 @@ def test_packets_that_waited_out_an_emulator_stall_feed_the_watchdog_first() -> 
     # A unicast packet feeds its own servo only; the other one's silence is judged as before.
     bus.handle(pk.Instruction(1, pk.PING, b"", 10), 0.26)
     assert [s.watchdog_tripped for s in bus.servos] == [False, True]
+
+
+def test_two_servos_with_the_same_id_garble_each_other() -> None:
+    bus = _bus(1, 2, 2)
+    read = pk.Instruction(2, pk.READ, bytes((PRESENT_POSITION, 0, 4, 0)), 14)
+    (reply,) = bus.handle(read, 0.0)  # both answer at once: one packet the host cannot accept
+    clean = pk.build_status(2, 0, _le(bus.servos[1].value("present_position")))
+    assert len(reply.data) == len(clean) and reply.data != clean
+    assert pk.crc16(reply.data[:-2]) != reply.data[-2] | reply.data[-1] << 8
+    write = pk.Instruction(2, pk.WRITE, bytes((65, 0, 1)), 13)
+    assert len(bus.handle(write, 0.0)) == 1 and all(s.value("led") == 1 for s in bus.servos[1:])
+    pings = bus.handle(pk.Instruction(pk.BROADCAST_ID, pk.PING, b"", 10), 0.0)
+    assert [r.servo_id for r in pings] == [1, 2]  # servo 1 clean, the two ID 2 replies garbled into one
+    assert pings[0].data == pk.build_status(1, 0, bytes((0xFC, 0x03, 48)))
+    assert pk.crc16(pings[1].data[:-2]) != pings[1].data[-2] | pings[1].data[-1] << 8
+    sync = pk.Instruction(pk.BROADCAST_ID, pk.SYNC_READ, bytes((PRESENT_POSITION, 0, 4, 0, 1, 2)), 16)
+    first, second = bus.handle(sync, 0.0)
+    assert pk.crc16(first.data[:-2]) == first.data[-2] | first.data[-1] << 8
+    assert pk.crc16(second.data[:-2]) != second.data[-2] | second.data[-1] << 8
