@@ -3,6 +3,12 @@
 Joint ``i`` of the robot file is servo ``joints[i].servo``. The mapping is the exact inverse of how the player reads a
 real servo: ``joint_rad = direction * (pulses - 2048) * 2*pi/4096 + offset_rad`` with Drive Mode 0 and Homing
 Offset 0, so the servo's shaft angle is ``(joint_rad - offset_rad) * direction``.
+
+Mechanical stops. The simulation clamps an actuator's setpoint to its joint's range, so a goal beyond a stop would
+cost no effort there; a real servo pushes towards the goal it was given. Where the stops are known (``stops``),
+the effort a servo reports is the simulation's plus its position controller's push beyond the stop, ``K (goal -
+stop)`` with ``K`` from its Position P Gain (``arm.xml``: P = 800 is 18.9 N m/rad), saturated at the stall torque;
+the servo turns that into Present Current, heat and, when it lasts, an Overload shutdown (:mod:`sim.bus.servo`).
 """
 
 from __future__ import annotations
@@ -17,6 +23,8 @@ from sim.bus.servo import Servo
 
 #: The longest physics step taken at once; a stalled emulator slows simulated time instead of jumping.
 MAX_STEP_S = 0.05
+#: Position controller stiffness per unit of KPP = Position P Gain / 128 (arm.xml: P 800 -> kp 18.9 N m/rad).
+NM_PER_RAD_PER_KPP = 18.9 / (800 / 128)
 
 
 class Plant(Protocol):
@@ -68,10 +76,18 @@ class EmulatedArm:
         now: Monotonic time (s) of power-on.
         baud: The emulated bus baud rate (sets each servo's Baud Rate register when it has a code for it).
         hand: Optional scripted hand moving limp joints.
+        stops: Each joint's mechanical range ``(lower, upper)`` in rad (the simulation's joint range), or None
+            when unknown (a goal beyond a stop then costs no effort).
     """
 
     def __init__(
-        self, robot: Robot, plant: Plant, now: float, baud: int = 1_000_000, hand: Hand | None = None
+        self,
+        robot: Robot,
+        plant: Plant,
+        now: float,
+        baud: int = 1_000_000,
+        hand: Hand | None = None,
+        stops: Sequence[tuple[float, float]] | None = None,
     ):
         self.robot = robot
         self.plant = plant
@@ -84,10 +100,12 @@ class EmulatedArm:
                     f"servo {joint.servo.id} ({joint.name}) is an {spec.name}, which cannot run at {baud} bit/s",
                     source="--baud",
                 )
+        self._stops = tuple(stops) if stops is not None else None
         self._offsets = [j.servo.offset_rad for j in robot.joints]
         self._directions = [j.servo.direction for j in robot.joints]
         self.servos = tuple(Servo(j.servo.id, j.servo.model, now, code) for j in robot.joints)
         self._limp = [True] * len(self.servos)
+        self._targets: list[float | None] = [None] * len(self.servos)  # joint rad, as commanded (unclamped)
         for index in range(len(self.servos)):
             plant.set_limp(index, True)
         self._last = now
@@ -110,6 +128,7 @@ class EmulatedArm:
                 self._limp[index] = limp
             if shaft is not None:
                 targets[index] = self._directions[index] * shaft + self._offsets[index]
+            self._targets[index] = None if limp else targets[index]
         self.plant.set_targets(targets)
         if dt > 0:
             self.plant.step(dt)
@@ -132,6 +151,20 @@ class EmulatedArm:
             servo.update(
                 (positions[index] - self._offsets[index]) * direction,
                 velocities[index] * direction,
-                efforts[index] * direction,
+                self._effort(index, efforts[index]) * direction,
                 dt,
             )
+
+    def _effort(self, index: int, simulated: float) -> float:
+        """The joint effort (N m) of servo ``index``: the simulation's, plus its push against a mechanical stop."""
+        target = self._targets[index] if index < len(self._targets) else None
+        if self._stops is None or target is None:
+            return simulated
+        lower, upper = self._stops[index]
+        beyond = target - min(max(target, lower), upper)
+        if beyond == 0.0:
+            return simulated
+        servo = self.servos[index]
+        gain = servo.value("position_p_gain") / 128 * NM_PER_RAD_PER_KPP
+        stall = servo.spec.stall_torque_nm
+        return max(-stall, min(stall, simulated + gain * beyond))

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
+from typing import Any
 
 from player.animation import Animation
 from player.robot import Robot
@@ -35,12 +37,15 @@ def create_emulator(
     Returns:
         The server; its ``port`` is the device path for the host. Call ``serve()``, then ``close()``.
     """
+    stops = None
     if plant is None:
         from sim.simulation import ArmSimulation
 
-        plant = ArmSimulation(robot.model_path, robot.joint_names, robot.home)
+        simulation = ArmSimulation(robot.model_path, robot.joint_names, robot.home)
+        stops = _joint_ranges(simulation, robot.joint_names)
+        plant = simulation
     scripted = ScriptedHand(hand, robot.joint_names) if hand is not None else None
-    arm = EmulatedArm(robot, plant, time.perf_counter(), baud=baud, hand=scripted)
+    arm = EmulatedArm(robot, plant, time.perf_counter(), baud=baud, hand=scripted, stops=stops)
     bus = Bus(arm.servos)
     injector = FaultInjector(bus, faults)
     return PtyServer(
@@ -51,3 +56,18 @@ def create_emulator(
         physics_period=physics_period,
         match_line_speed=baud_code(baud) is not None,  # else the servos keep the factory 57600 (arm.py)
     )
+
+
+def _joint_ranges(simulation: Any, names: Sequence[str]) -> list[tuple[float, float]] | None:
+    """The MJCF joint ranges (rad) of ``names``: the mechanical stops. None when a joint has no range."""
+    import mujoco
+
+    model = simulation.model
+    ranges = []
+    for name in names:
+        joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if joint < 0 or not model.jnt_limited[joint]:
+            return None
+        lower, upper = model.jnt_range[joint]
+        ranges.append((float(lower), float(upper)))
+    return ranges

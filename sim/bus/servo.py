@@ -30,6 +30,7 @@ from sim.bus.registers import (
     BAUD_RATES,
     HW_INPUT_VOLTAGE,
     HW_OVERHEATING,
+    HW_OVERLOAD,
     MEMORY_SIZE,
     MODELS,
     Item,
@@ -52,6 +53,11 @@ WATCHDOG_UNIT_S = 0.020
 THERMAL_TAU_S = 120.0
 THERMAL_RISE_AT_STALL_C = 40.0
 AMBIENT_C = 25.0
+#: Overload (Hardware Error Status bit 5): the servo trips when it has pushed at this fraction of its stall torque
+#: for this long without a break (an emulator choice: the e-manual gives no figure, only "persistent load that
+#: exceeds the maximum output"); time below it lets the count run down as fast.
+OVERLOAD_FRACTION = 0.95
+OVERLOAD_TRIP_S = 2.0
 #: |Goal - Present| below this sets Moving Status bit 0 (in position).
 IN_POSITION_PULSES = 20
 
@@ -102,6 +108,7 @@ class Servo:
         self.shaft_velocity = 0.0
         self.effort_nm = 0.0
         self.temperature_c = AMBIENT_C
+        self._overload_s = 0.0
         self._hardware_error = 0
         self._watchdog_tripped = False
         self._last_packet = now
@@ -243,6 +250,13 @@ class Servo:
             self.temperature_c += (AMBIENT_C + rise - self.temperature_c) * alpha
         self._advance_profile(dt)
         self._stale = True
+        if self.torque_enabled and abs(effort_nm) >= OVERLOAD_FRACTION * spec.stall_torque_nm:
+            self._overload_s += dt
+        else:
+            self._overload_s = max(0.0, self._overload_s - dt)
+        if self._overload_s >= OVERLOAD_TRIP_S:
+            self._overload_s = 0.0
+            self.raise_hardware_error(HW_OVERLOAD)
         if self.temperature_c > self.value("temperature_limit"):
             self.raise_hardware_error(HW_OVERHEATING)
         volts = self._values["present_input_voltage"]

@@ -475,3 +475,44 @@ def test_two_servos_with_the_same_id_garble_each_other() -> None:
     first, second = bus.handle(sync, 0.0)
     assert pk.crc16(first.data[:-2]) == first.data[-2] | first.data[-1] << 8
     assert pk.crc16(second.data[:-2]) != second.data[-2] | second.data[-1] << 8
+
+
+class StopPlant(FakePlant):
+    """Joints go to their targets but no further than a mechanical stop at +-0.5 rad (no effort reported)."""
+
+    def step(self, duration: float) -> None:
+        self.q = [
+            q if limp else max(-0.5, min(0.5, t))
+            for q, t, limp in zip(self.q, self.targets, self.limp, strict=True)
+        ]
+
+
+def test_a_goal_beyond_a_mechanical_stop_draws_stall_current_then_trips_overload() -> None:
+    robot = load_robot()
+    plant = StopPlant(robot.home)
+    stops = [(-0.5, 0.5)] * len(robot.joints)
+    arm = EmulatedArm(robot, plant, now=0.0, stops=stops)
+    servo = arm.servos[0]  # base: joint = (pulses - 2048) * 2 pi / 4096, offset 0, direction 1 in sim_arm
+    assert servo.write(TORQUE_ENABLE, b"\x01", 0.0) == 0
+    inside = 2048 + round(0.3 / (2 * math.pi / 4096))
+    assert servo.write(GOAL_POSITION, _le(inside), 0.0) == 0
+    for k in range(1, 301):  # 3 s inside the range: no push, no trip
+        arm.step(0.01 * k)
+    assert abs(servo.value("present_current")) <= 1 and servo.hardware_error == 0
+    beyond = 2048 + round(1.0 / (2 * math.pi / 4096))  # 0.5 rad past the stop, inside the 0..4095 limits
+    assert servo.write(GOAL_POSITION, _le(beyond), 3.0) == 0
+    arm.step(3.01)
+    spec = MODELS["XM430-W350"]
+    stall_units = round(spec.stall_current_a / spec.current_unit_a)
+    assert servo.value("present_current") == pytest.approx(stall_units, abs=2)  # pushing at stall current
+    assert servo.torque_enabled and servo.hardware_error == 0
+    t = 3.01
+    while servo.torque_enabled and t < 10.0:
+        t += 0.01
+        arm.step(t)
+    # Overload after about two seconds of stall: torque off (in the default Shutdown mask), Alert bit, limp.
+    assert t == pytest.approx(3.01 + 2.0, abs=0.05)
+    assert servo.hardware_error == HW_OVERLOAD and servo.status_error(0) == pk.ALERT
+    arm.step(t + 0.01)
+    assert servo.target_shaft_rad() is None and plant.limp[0]
+    assert servo.write(TORQUE_ENABLE, b"\x01", t) == 0 and not servo.torque_enabled  # only a reboot clears it
