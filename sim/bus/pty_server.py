@@ -5,8 +5,12 @@ keeps its own slave descriptor open for its whole life, so the master never sees
 reopens the port (``PortHandler.setBaudRate`` does exactly that).
 
 Timing (8N1 = 10 bit times per byte, reference section 1.1): an instruction of ``n`` bytes occupies the wire for
-``10 n / baud`` seconds from when it is seen; each reply starts after the previous transmission plus the replying
-servo's Return Delay Time (plus any injected latency). The replies to one instruction are written to the master
+``10 n / baud`` seconds from when it is seen (the packets of one host write back to back); each reply starts after
+its instruction plus the replying servo's Return Delay Time (plus any injected latency), the replies to one
+instruction one after another. The line is half-duplex: when the host sends while a reply is on the wire (requests
+pipelined in one write, or a retry after a timeout while the late reply is still coming), or when the replies to
+two pipelined requests overlap, what is on the wire then is garbled -- the replies reach the host as noise and the
+servos do not hear the host's packet (``ServerStats.collisions``). The replies to one instruction are written to the master
 together, at the moment the last byte of the last one would have arrived (a host cannot finish reading any earlier;
 pty writes are expensive system calls). Deadlines are absolute (``time.perf_counter``): the loop sleeps in ``select`` until
 shortly before a deadline, then spins.
@@ -54,10 +58,11 @@ STALL_S = 0.005
 
 @dataclass(order=True)
 class _Pending:
-    deadline: float
+    deadline: float  # when its last byte is on the wire (it is written to the pty then)
     seq: int
     data: bytes = field(compare=False)
     count: int = field(default=1, compare=False)
+    start: float = field(default=0.0, compare=False)  # when its first byte goes on the wire
 
 
 @dataclass
@@ -71,6 +76,7 @@ class ServerStats:
         bytes_in: Bytes read from the host.
         bytes_out: Bytes written to the host.
         late_replies: Replies written more than 1 ms after their deadline (the host CPU was busy).
+        collisions: Transmissions that overlapped on the half-duplex wire (each garbled; see the module doc).
         stalls: Times the serve loop woke more than ``STALL_S`` late (the emulator was descheduled).
     """
 
@@ -80,6 +86,7 @@ class ServerStats:
     bytes_in: int = 0
     bytes_out: int = 0
     late_replies: int = 0
+    collisions: int = 0
     stalls: int = 0
 
 
@@ -118,7 +125,7 @@ class PtyServer:
         self._parser = pk.InstructionParser()
         self._pending: list[_Pending] = []
         self._seq = 0
-        self._bus_free = 0.0
+        self._host_free = 0.0
         self._extra_fds: dict[int, Callable[[], None]] = {}
         self._stop_requested = False
         self._master, self._slave = os.openpty()
@@ -195,8 +202,14 @@ class PtyServer:
             byte_time = BITS_PER_BYTE / line
         self.bus.line_baud = line
         for received in self._parser.feed(data, now):
-            start = max(now, self._bus_free)
+            # The host sends the packets of one write back to back.
+            start = max(now, self._host_free)
             end = start + received.wire_size * byte_time
+            self._host_free = end
+            struck = self._overlapping(start, end)
+            if struck:  # the host talked over a reply: both garbled, and no servo heard this packet
+                self._collide(struck)
+                continue
             self.arm.step(now)
             if isinstance(received, pk.CorruptPacket):
                 self.stats.corrupt_packets += 1
@@ -204,17 +217,32 @@ class PtyServer:
                 self.stats.packets += 1
             replies = self.faults.filter(self.bus.handle(received, now))
             extra = self.faults.latency_s
-            for reply in replies:
+            first = None
+            for reply in replies:  # the servos of one instruction take turns (each waits for the one before)
                 start = end + reply.delay_s + extra
                 extra = 0.0
+                first = start if first is None else first
                 end = start + len(reply.data) * byte_time
             if replies:
                 # One write per instruction, when its last reply would be complete: a pty write is a costly
                 # system call (~0.1 ms in a sandboxed VM), and the host cannot finish its read any earlier.
                 self._seq += 1
                 data = b"".join(reply.data for reply in replies)
-                heapq.heappush(self._pending, _Pending(end, self._seq, data, len(replies)))
-            self._bus_free = end
+                item = _Pending(end, self._seq, data, len(replies), start=end if first is None else first)
+                struck = self._overlapping(item.start, item.deadline)
+                heapq.heappush(self._pending, item)
+                if struck:  # answers to two pipelined requests on the wire at once
+                    self._collide([*struck, item])
+
+    def _overlapping(self, start: float, end: float) -> list[_Pending]:
+        """Pending replies on the wire at some moment of ``[start, end)``."""
+        return [p for p in self._pending if p.start < end and p.deadline > start]
+
+    def _collide(self, items: list[_Pending]) -> None:
+        """Two transmissions at once on a half-duplex line: what the host receives of these replies is noise."""
+        self.stats.collisions += 1
+        for item in items:
+            item.data = bytes(byte ^ 0x55 for byte in item.data)  # no header survives: the host times out
 
     def _line_baud(self) -> int | None:
         """The speed the host set on the pty (bit/s), or None when it is not a standard one."""

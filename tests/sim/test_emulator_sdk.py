@@ -242,8 +242,12 @@ def _ping_times(port: PortHandler, packets: PacketHandler, count: int) -> list[f
     return times
 
 
-def test_wire_time_is_emulated() -> None:
+def test_wire_time_is_emulated(monkeypatch: pytest.MonkeyPatch) -> None:
+    import dynamixel_sdk.port_handler
+
     # At 9600 bit/s a ping (10 bytes) and its status (14 bytes) take 25 ms on the wire: far above host noise.
+    # The SDK's 2 x 16 + 2 ms of slack on top is short for an emulator descheduled on a loaded machine: allow 100.
+    monkeypatch.setattr(dynamixel_sdk.port_handler, "LATENCY_TIMER", 50)
     with start_emulator(baud=9600) as emu:
         port = PortHandler(emu.port)
         assert port.openPort() and port.setBaudRate(9600)
@@ -297,3 +301,26 @@ def test_servos_hear_only_their_own_baud_rate_and_a_baud_rate_write_takes_effect
         packets.write1ByteTxRx(port, 2, BAUD_RATE, 3)
         assert port.setBaudRate(1_000_000)
     assert packets.ping(port, 2)[1:] == (COMM_SUCCESS, 0)
+
+
+@pytest.mark.parametrize("return_delay", [0, 250])
+def test_unicast_requests_pipelined_in_one_write_collide_on_the_half_duplex_bus(bus, return_delay) -> None:
+    from sim.bus import packet as pk
+
+    port, packets, emu = bus
+    for servo_id in (1, 2):
+        _ok(packets.write1ByteTxRx(port, servo_id, RETURN_DELAY_TIME, return_delay), packets)
+    before = emu.stats()["collisions"]
+    # RDT 0: servo 1 answers while the host still sends the second ping (which servo 2 then never hears);
+    # RDT 500 us: both hear their ping and their replies overlap. Either way the host gets noise.
+    port.clearPort()
+    port.ser.write(pk.build_instruction(1, pk.PING) + pk.build_instruction(2, pk.PING))
+    deadline = time.monotonic() + 0.1
+    received = b""
+    while time.monotonic() < deadline:
+        received += port.ser.read(64)
+    assert b"\xff\xff\xfd\x00" not in received  # not one status packet came through
+    assert emu.stats()["collisions"] > before
+    for servo_id in (1, 2):  # one at a time, each waiting for its reply, both answer
+        assert packets.ping(port, servo_id)[1:] == (COMM_SUCCESS, 0)
+        _ok(packets.write1ByteTxRx(port, servo_id, RETURN_DELAY_TIME, 250), packets)
