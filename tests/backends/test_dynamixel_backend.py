@@ -163,7 +163,7 @@ def test_missing_ids_and_wrong_model_reported_in_one_error(emu: EmulatorHandle, 
 
 
 def test_transient_drops_are_retried_and_counted(emu: EmulatorHandle, robot: Robot) -> None:
-    with backend(robot, emu, latency_ms=1.0, dt=0.05) as b:
+    with backend(robot, emu, dt=0.05) as b:  # a lost reply costs ~13 ms: a retry fits in the tick
         b.read()
         emu.drop_next(1)
         state = b.read()
