@@ -4,6 +4,10 @@ Joint ``i`` of the robot file is servo ``joints[i].servo``. The mapping is the e
 real servo: ``joint_rad = direction * (pulses - 2048) * 2*pi/4096 + offset_rad`` with Drive Mode 0 and Homing
 Offset 0, so the servo's shaft angle is ``(joint_rad - offset_rad) * direction``.
 
+Operating modes. Position-type modes (3, 4, 5) and velocity mode (1) give the servo's target angle; current (0)
+and PWM (16) modes give a torque, applied through the simulation's position actuator as the setpoint ``q + tau /
+kp`` (``kp`` of ``arm.xml``), so the joint accelerates under that torque (plus gravity and the stops).
+
 Mechanical stops. The simulation clamps an actuator's setpoint to its joint's range, so a goal beyond a stop would
 cost no effort there; a real servo pushes towards the goal it was given. Where the stops are known (``stops``),
 the effort a servo reports is the simulation's plus its position controller's push beyond the stop, ``K (goal -
@@ -25,6 +29,8 @@ from sim.bus.servo import Servo
 MAX_STEP_S = 0.05
 #: Position controller stiffness per unit of KPP = Position P Gain / 128 (arm.xml: P 800 -> kp 18.9 N m/rad).
 NM_PER_RAD_PER_KPP = 18.9 / (800 / 128)
+#: The simulation's position actuators (arm.xml kp): a torque tau is applied through them as setpoint q + tau/kp.
+PLANT_KP_NM_PER_RAD = 18.9
 
 
 class Plant(Protocol):
@@ -126,7 +132,10 @@ class EmulatedArm:
             if limp != self._limp[index]:
                 self.plant.set_limp(index, limp)
                 self._limp[index] = limp
-            if shaft is not None:
+            torque = servo.commanded_torque_nm()
+            if torque is not None:  # current / PWM mode: the torque through the position actuator
+                targets[index] = positions[index] + self._directions[index] * torque / PLANT_KP_NM_PER_RAD
+            elif shaft is not None:
                 targets[index] = self._directions[index] * shaft + self._offsets[index]
             self._targets[index] = None if limp else targets[index]
         self.plant.set_targets(targets)

@@ -15,7 +15,11 @@ e-manual is silent the emulator chooses, and says so here:
   Error; only writing 0 clears it (other values give Data Range Error while tripped).
 - Operating modes 3 (position), 4 (extended position) and 5 (current-based position) all drive the joint to the
   goal position (mode 5 like mode 3 with the wider goal range; the Current Limit does not bound the simulated
-  effort). Modes 0, 1 and 16 are accepted as writes but also behave as position control.
+  effort). Mode 1 (velocity) drives a target that runs at Goal Velocity (bounded by Velocity Limit), kept within
+  :data:`VELOCITY_LEAD_RAD` of the shaft so that a blocked wheel pushes at stall torque, not harder. Modes 0
+  (current) and 16 (PWM) command a torque (:meth:`Servo.commanded_torque_nm`): Goal Current times the torque
+  constant (stall torque / stall current), or the Goal PWM share of the stall torque less the back-EMF share of
+  the speed (no-load speed = the model's factory Velocity Limit); the arm applies it (:mod:`sim.bus.arm`).
 - The profile honours Profile Velocity and Profile Acceleration (velocity-based trapezoid); the time-based
   profile (Drive Mode bit 2) is not emulated.
 """
@@ -58,6 +62,9 @@ AMBIENT_C = 25.0
 #: exceeds the maximum output"); time below it lets the count run down as fast.
 OVERLOAD_FRACTION = 0.95
 OVERLOAD_TRIP_S = 2.0
+#: Velocity mode: how far the running target may lead the shaft (rad); beyond a stall-torque push it only winds up.
+VELOCITY_LEAD_RAD = 0.5
+MODE_CURRENT, MODE_VELOCITY, MODE_PWM = 0, 1, 16
 #: |Goal - Present| below this sets Moving Status bit 0 (in position).
 IN_POSITION_PULSES = 20
 
@@ -280,9 +287,36 @@ class Servo:
         raw = self._sign() * (value - CENTER_PULSES - self.value("homing_offset") - self._turn_offset)
         return raw * RAD_PER_PULSE
 
+    def commanded_torque_nm(self) -> float | None:
+        """The shaft torque (N m) of current (0) and PWM (16) modes; None in the position and velocity modes."""
+        mode = self._values["operating_mode"]
+        spec = self.spec
+        if not self.torque_enabled or mode not in (MODE_CURRENT, MODE_PWM):
+            return None
+        if mode == MODE_CURRENT:
+            limit = self._values.get("current_limit", 0)
+            amps = max(-limit, min(limit, self._values.get("goal_current", 0))) * spec.current_unit_a
+            return self._sign() * amps * spec.stall_torque_nm / spec.stall_current_a
+        no_load = spec.velocity_limit * RAD_S_PER_VELOCITY_UNIT
+        pwm = max(-1.0, min(1.0, self._values["goal_pwm"] / 885))
+        torque = spec.stall_torque_nm * (self._sign() * pwm - self.shaft_velocity / no_load)
+        return max(-spec.stall_torque_nm, min(spec.stall_torque_nm, torque))
+
     def _advance_profile(self, dt: float) -> None:
         if not self.torque_enabled:
             self._profile.reset(float(self._values["goal_position"]))
+            return
+        mode = self._values["operating_mode"]
+        if mode in (MODE_CURRENT, MODE_PWM):
+            self._profile.reset(self._register_from_shaft(self.shaft_rad))
+            return
+        if mode == MODE_VELOCITY:
+            limit = self._values["velocity_limit"]
+            speed = max(-limit, min(limit, self._values["goal_velocity"])) * RAD_S_PER_VELOCITY_UNIT
+            lead = VELOCITY_LEAD_RAD / RAD_PER_PULSE
+            here = self._register_from_shaft(self.shaft_rad)
+            ahead = self._profile.position + self._sign() * speed / RAD_PER_PULSE * dt
+            self._profile.reset(max(here - lead, min(here + lead, ahead)))
             return
         self._profile.advance(
             float(self._values["goal_position"]),

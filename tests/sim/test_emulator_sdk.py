@@ -324,3 +324,63 @@ def test_unicast_requests_pipelined_in_one_write_collide_on_the_half_duplex_bus(
     for servo_id in (1, 2):  # one at a time, each waiting for its reply, both answer
         assert packets.ping(port, servo_id)[1:] == (COMM_SUCCESS, 0)
         _ok(packets.write1ByteTxRx(port, servo_id, RETURN_DELAY_TIME, 250), packets)
+
+
+OPERATING_MODE = 11
+GOAL_PWM, GOAL_CURRENT, GOAL_VELOCITY = 100, 102, 104
+PRESENT_VELOCITY = 128
+RAD_PER_PULSE = 2 * math.pi / 4096
+RAD_S_PER_VELOCITY_UNIT = 0.229 * 2 * math.pi / 60
+
+
+def _base_motion(port, packets, seconds: float) -> tuple[float, float]:
+    """Mean speed of the base joint (rad/s) over ``seconds`` from measured positions and timestamps, and the
+    Present Velocity at the end (rad/s)."""
+    t0 = time.monotonic()
+    p0 = _signed32(_ok(packets.read4ByteTxRx(port, 1, PRESENT_POSITION), packets))
+    time.sleep(seconds)
+    p1 = _signed32(_ok(packets.read4ByteTxRx(port, 1, PRESENT_POSITION), packets))
+    t1 = time.monotonic()
+    velocity = _signed32(_ok(packets.read4ByteTxRx(port, 1, PRESENT_VELOCITY), packets))
+    return (p1 - p0) * RAD_PER_PULSE / (t1 - t0), velocity * RAD_S_PER_VELOCITY_UNIT
+
+
+def _mode(port, packets, mode: int) -> None:
+    _ok(packets.write1ByteTxRx(port, 1, TORQUE_ENABLE, 0), packets)
+    _ok(packets.write1ByteTxRx(port, 1, OPERATING_MODE, mode), packets)
+    _ok(packets.write1ByteTxRx(port, 1, TORQUE_ENABLE, 1), packets)
+
+
+def test_velocity_current_and_pwm_modes_move_the_simulated_arm(bus) -> None:
+    # The base turns about the vertical axis: no gravity, so what moves it is the mode's command alone.
+    port, packets, emu = bus
+    try:
+        _mode(port, packets, 1)  # velocity: a wheel at Goal Velocity
+        _ok(packets.write4ByteTxRx(port, 1, GOAL_VELOCITY, 40), packets)  # 40 x 0.229 rpm = 0.96 rad/s
+        time.sleep(0.2)
+        speed, present = _base_motion(port, packets, 0.4)
+        assert speed == pytest.approx(40 * RAD_S_PER_VELOCITY_UNIT, rel=0.15)
+        assert present == pytest.approx(40 * RAD_S_PER_VELOCITY_UNIT, rel=0.15)
+        _ok(packets.write4ByteTxRx(port, 1, GOAL_VELOCITY, 0), packets)
+        time.sleep(0.3)
+        assert abs(_base_motion(port, packets, 0.2)[0]) < 0.05  # stopped
+
+        _mode(port, packets, 0)  # current: a torque, so the joint accelerates one way, then the other
+        _ok(packets.write2ByteTxRx(port, 1, GOAL_CURRENT, 60), packets)
+        first, _ = _base_motion(port, packets, 0.15)
+        second, _ = _base_motion(port, packets, 0.15)
+        assert 0 < first < second  # speeding up under a constant positive torque
+        _ok(packets.write2ByteTxRx(port, 1, GOAL_CURRENT, (-60) % 65536), packets)
+        time.sleep(0.4)
+        third, _ = _base_motion(port, packets, 0.15)
+        assert third < second  # the reversed torque brakes it
+
+        _mode(port, packets, 16)  # PWM: a voltage, so the speed settles where back-EMF balances it
+        _ok(packets.write2ByteTxRx(port, 1, GOAL_PWM, 177), packets)  # 20 %
+        time.sleep(0.5)
+        speed, _ = _base_motion(port, packets, 0.3)
+        no_load = 200 * RAD_S_PER_VELOCITY_UNIT  # XM430-W350: ~46 rpm at 12 V
+        assert 0.3 * 0.2 * no_load < speed <= 0.2 * no_load * 1.1
+    finally:
+        _mode(port, packets, 3)
+        _ok(packets.write1ByteTxRx(port, 1, TORQUE_ENABLE, 0), packets)
