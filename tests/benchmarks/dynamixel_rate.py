@@ -9,13 +9,16 @@ reply 8+N*(8+4) bytes), and the ratio. Beside it, the stock SDK path measured in
 ``PortHandler`` (busy-wait) + ``GroupSyncWrite.txPacket`` + ``GroupSyncRead.txRxPacket`` / ``fastSyncRead``.
 
 Run: ``.venv/bin/python tests/benchmarks/dynamixel_rate.py [--cycles N]``. The machine is shared: the emulator
-is a Python process that the OS may schedule late, so figures vary; ratios printed in one run are comparable.
+is a Python process that the OS may schedule late, so figures vary; ratios printed in one run are comparable. The
+load average is printed before and after: figures taken with a load above the core count say little about the
+wire-time ratio (both loops then wait for the CPU, not for the wire).
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import time
 from collections.abc import Callable
 
@@ -98,6 +101,13 @@ def stock_sdk(robot: Robot, port_name: str, baud: int, fast: bool, cycles: int) 
         port.closePort()
 
 
+def _load() -> str:
+    try:
+        return " ".join(open("/proc/loadavg").read().split()[:3])
+    except OSError:
+        return "unknown"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -108,6 +118,7 @@ def main() -> None:
     args = parser.parse_args()
     robot = load_robot()
     n = len(robot.joints)
+    print(f"load average before: {_load()} on {os.cpu_count()} cores")
     print(f"{n} servos, goal 4 B, present velocity+position 8 B, return delay 0, {args.cycles} cycles each\n")
     header = (
         f"{'baud':>9} {'read':>5} {'bytes':>6} {'wire limit':>11} | {'ours Hz':>8} {'ratio':>6} {'cpu ms':>7} "
@@ -130,6 +141,7 @@ def main() -> None:
                 )
             late = emu.stats().get("late_replies", 0)
             print(f"{'':>9} emulator replies written > 1 ms late (host CPU busy): {late}")
+    print(f"load average after: {_load()}")
     print(
         "\nratio = achieved rate / wire-time limit (target >= 90%); cpu ms = host CPU per cycle in this process;"
         "\nfail = failed or retried reads. Stock SDK = PortHandler busy-wait + Group* classes, same bus, same run."
