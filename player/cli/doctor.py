@@ -17,7 +17,7 @@ if TYPE_CHECKING:
 EPILOG = """\
 Checks, in order: the USB adapter's latency timer (Linux FTDI default 16 ms: every reply waits for it), that
 every servo of the robot answers at the baud rate with the right model (and in time: a servo whose reply comes
-after the allowance is reported as answering late, with the delay measured), the servos' Return Delay Time (factory
+after the allowance is reported as answering late, with the delay measured, and the allowance grows to cover it), the servos' Return Delay Time (factory
 500 us, paid once per servo per sync read; the player sets it to bus.return_delay_us on connect), a tripped bus
 watchdog (a player that was killed while torque was on: the servo stopped, safe, and ignores goals until the
 watchdog is cleared; the next play or teach clears it on connect), the baud rate,
@@ -169,21 +169,18 @@ def run(args: argparse.Namespace) -> int:
             ping = bus.ping(servo_id)
             label = bus.describe(servo_id)
             if ping is None:
-                if bus.late_reply_ms is not None:
-                    report.line(
-                        FAIL,
-                        "servo",
-                        f"{label} answers late: its reply came {bus.late_reply_ms:.1f} ms after the request, "
-                        f"{bus.reply_allowance_ms:.1f} ms are allowed (adapter latency timer, a slow host, or a "
-                        "long Return Delay Time)",
-                    )
-                else:
-                    report.line(
-                        FAIL,
-                        "servo",
-                        f"{label} does not answer at {baud} baud (try `player scan --all-bauds`)",
-                    )
+                report.line(
+                    FAIL, "servo", f"{label} does not answer at {baud} baud (try `player scan --all-bauds`)"
+                )
                 continue
+            if bus.late_reply_ms is not None:
+                report.line(
+                    WARN,
+                    "servo",
+                    f"{label} answers late: its reply came {bus.late_reply_ms:.1f} ms after the request, "
+                    f"{bus.reply_allowance_ms:.1f} ms were allowed; allowing {bus.port.latency_ms:g} ms of latency "
+                    "from now on (an adapter latency timer above 1 ms, a loaded host, or a long Return Delay Time)",
+                )
             if ping.model_number != model.model_number:
                 report.line(
                     FAIL, "servo", f"{label} is a {model_name(ping.model_number)}, expected {model.name}"

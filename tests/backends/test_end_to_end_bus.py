@@ -20,22 +20,33 @@ LATE_S = 0.001
 SETTLE_S = 0.1
 
 
-def _tracking(path, punctual_only=False):
+def _read(path):
     with open(path) as f:
         rows = list(csv.reader(f))
-    header, data = rows[0], np.array(rows[1:], dtype=float)
-    keep = data[:, 0] >= 0
-    if punctual_only:
-        t, late = data[:, 0], data[:, header.index("lateness_s")] > LATE_S
-        late_times = t[late]
-        disturbed = np.array([np.any((late_times <= x) & (late_times > x - SETTLE_S)) for x in t], dtype=bool)
-        keep &= ~disturbed
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+def _punctual_times(header, data):
+    """Tick times (rounded to the us) of the ticks with no late tick within SETTLE_S either side.
+
+    A tick after a late one is disturbed (the servo catches up), and so is a tick before one (its read was what
+    made the next tick late, so the state it logged is older than its time says).
+    """
+    t, late = data[:, 0], data[:, header.index("lateness_s")] > LATE_S
+    late_times = t[late]
+    disturbed = np.array([np.any(np.abs(late_times - x) < SETTLE_S) for x in t], dtype=bool)
+    return set(np.round(t[(t >= 0) & ~disturbed], 6))
+
+
+def _tracking(header, data, times):
+    """RMS and worst |measured - command| per joint over the ticks at ``times``."""
+    keep = np.isin(np.round(data[:, 0], 6), list(times))
     out = {}
     for name in load_robot().joint_names:
         cmd = data[keep, header.index(f"{name}.command")]
         meas = data[keep, header.index(f"{name}.measured")]
         out[name] = (float(np.sqrt(np.mean((meas - cmd) ** 2))), float(np.max(np.abs(meas - cmd))))
-    return out, data, int(keep.sum())
+    return out
 
 
 def test_demo_over_the_emulated_bus_tracks_like_the_sim_backend(tmp_path, capsys):
@@ -51,11 +62,18 @@ def test_demo_over_the_emulated_bus_tracks_like_the_sim_backend(tmp_path, capsys
     assert code == 0, out
     assert torque == [1] * 6, "a normal exit leaves the servos holding (torque_off_on_close: false)"
     assert watchdog == [0] * 6, "the watchdog is disarmed on close"
-    sim, _, _ = _tracking(sim_log)
-    bus, data, punctual = _tracking(bus_log, punctual_only=True)
-    assert np.all(np.isfinite(data))
+    sim_header, sim_data = _read(sim_log)
+    bus_header, bus_data = _read(bus_log)
+    assert np.all(np.isfinite(bus_data))
+    # Compared on the same ticks: those the bus run kept on schedule (its log's measured lateness).
+    times = _punctual_times(bus_header, bus_data) & set(np.round(sim_data[:, 0], 6))
+    punctual = len(times)
     if punctual < 50:  # a machine so loaded that no stretch of the run kept its schedule: nothing to compare
-        pytest.skip(f"only {punctual} of {len(data)} ticks were punctual (lateness <= {LATE_S * 1000:g} ms)")
+        pytest.skip(
+            f"only {punctual} of {len(bus_data)} ticks were punctual (lateness <= {LATE_S * 1000:g} ms)"
+        )
+    sim = _tracking(sim_header, sim_data, times)
+    bus = _tracking(bus_header, bus_data, times)
     # Tolerance from measurement: the emulated servos are the same MuJoCo arm stepped on the wall clock, read
     # through 4096-count encoders; on the ticks that kept their schedule (the log's measured lateness), RMS
     # agrees within 0.3 deg and the worst error within 1 deg of the sim run.

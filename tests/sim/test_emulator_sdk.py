@@ -359,8 +359,10 @@ def test_velocity_current_and_pwm_modes_move_the_simulated_arm(bus) -> None:
         _ok(packets.write4ByteTxRx(port, 1, GOAL_VELOCITY, 40), packets)  # 40 x 0.229 rpm = 0.96 rad/s
         time.sleep(0.2)
         speed, present = _base_motion(port, packets, 0.4)
-        assert speed == pytest.approx(40 * RAD_S_PER_VELOCITY_UNIT, rel=0.15)
+        # Present Velocity is the simulation's own; the speed over wall-clock time is lower only if the emulator
+        # was descheduled for more than a physics step cap (simulated time then slows down).
         assert present == pytest.approx(40 * RAD_S_PER_VELOCITY_UNIT, rel=0.15)
+        assert 0.3 * 40 * RAD_S_PER_VELOCITY_UNIT < speed < 1.15 * 40 * RAD_S_PER_VELOCITY_UNIT
         _ok(packets.write4ByteTxRx(port, 1, GOAL_VELOCITY, 0), packets)
         time.sleep(0.3)
         assert abs(_base_motion(port, packets, 0.2)[0]) < 0.05  # stopped

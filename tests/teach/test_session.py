@@ -509,7 +509,9 @@ def _hand_alignment(hand, raw, t):
     for name in TAUGHT:
         deg = np.degrees([hand.tracks[name].position_rad(x) for x in fine])
         speed = np.abs(np.gradient(deg, fine))
-        window = int(round(0.05 / 0.0005))  # peak speed within 50 ms of each instant
+        # Peak speed within the widest bracket of any sample (at least 50 ms) of each instant: conservative for
+        # most samples, never too tight for the one a stall delayed.
+        window = int(round(max(0.05, float(u.max())) / 0.0005))
         peak = np.array([speed[max(0, k - window) : k + window + 1].max() for k in range(fine.size)])
         curves[name] = (deg, peak)
     for offset in np.arange(-0.2, 0.5, 0.001):

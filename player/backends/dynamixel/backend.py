@@ -198,6 +198,7 @@ class DynamixelBackend(Backend):
                 self._check_hardware(self._ids)
                 self._configure()
                 self._last = self._read_once_at_open()
+                self._warn_late_replies()
                 if self._bus.alerts:  # a servo that failed while being configured is refused now
                     self._check_hardware(sorted(self._bus.alerts))
             except BaseException:
@@ -265,6 +266,23 @@ class DynamixelBackend(Backend):
                     self._torque[i] = False
         finally:
             self._release()
+
+    def _warn_late_replies(self) -> None:
+        """Say once that servos answered after the allowance while connecting (and what it is now)."""
+        bus = self._require_bus()
+        if not bus.late_replies:
+            return
+        worst = bus.late_replies[0]  # the first: measured against the allowance as configured
+        count = len(bus.late_replies)
+        warnings.warn(
+            f"dynamixel: {count} repl{'y' if count == 1 else 'ies'} came late while connecting "
+            f"({bus.describe(worst[0])} answered {worst[1]:.1f} ms after the request, {worst[2]:.1f} ms were "
+            f"allowed); now allowing {bus.port.latency_ms:g} ms of latency (an adapter latency timer above 1 ms, "
+            "or a loaded host)",
+            PlayerWarning,
+            stacklevel=4,
+        )
+        bus.late_replies.clear()
 
     def _release(self) -> None:
         if self._bus is not None:

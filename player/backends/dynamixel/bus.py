@@ -74,9 +74,12 @@ REPLY_CORRUPT = _RESULTS[COMM_RX_CORRUPT]
 UNACKNOWLEDGED_SETTLE_MS = 2.0
 #: Bytes on the wire of a write (12 + its data) and of its status reply (11).
 _WRITE_AND_STATUS_BYTES = 12 + 11
-#: After a ping timed out, listen this much longer for its reply: a servo that answers late is not a missing one.
+#: After an acknowledged request timed out, listen this much longer for its reply: a servo that answers late is not
+#: a missing one, and its late reply must not be taken for the answer to the next request.
 LATE_REPLY_WAIT_MS = 100.0
-_STATUS_HEADER = bytes((0xFF, 0xFF, 0xFD, 0x00))
+#: A late reply widens the port's latency allowance to cover it, up to this (ms): a host or an emulator descheduled
+#: on a loaded machine, an adapter latency timer above 1 ms.
+MAX_LATENCY_MS = 50.0
 
 
 def describe_result(result: int) -> str:
@@ -132,10 +135,12 @@ class ServoBus:
         self.alerts: set[int] = set()
         #: Why the last :meth:`ping` that failed got no answer, e.g. ``no reply (timeout)`` or ``corrupt reply``.
         self.last_ping_failure = ""
-        #: When the last failed ping's reply did come, but after the allowance: how long after the request (ms),
-        #: and the allowance it missed (ms). None when no late reply came either.
+        #: When the last request's reply came after the allowance: how long after the request (ms), and the
+        #: allowance it missed (ms). None when it came in time (or not at all).
         self.late_reply_ms: float | None = None
         self.reply_allowance_ms = 0.0
+        #: Every late reply so far: (servo ID, ms after the request, allowance ms), for the caller to report.
+        self.late_replies: list[tuple[int, float, float]] = []
         if self.port.getCFlagBaud(baud) <= 0:
             raise InputError(
                 f"baud {baud} is not supported by dynamixel-sdk (it accepts 9600 ... 4000000; 4.5 Mbps is not)",
@@ -214,9 +219,8 @@ class ServoBus:
         """Ping one servo; None when no valid reply came back after ``attempts`` tries (why: ``last_ping_failure``).
 
         After the first try timed out, the port is watched ``late_wait_ms`` longer (0: not at all; a scan of many
-        absent IDs cannot afford it): a reply arriving then sets :attr:`late_reply_ms` and ends the tries (the
-        servo is there but answers later than the allowance; a retry would only take the late reply to the first
-        try for its own).
+        absent IDs cannot afford it): a reply arriving then is the answer, noted in :attr:`late_reply_ms` (see
+        :meth:`_late_reply`).
         """
         self.last_ping_failure = "no reply"
         self.late_reply_ms = None
@@ -229,6 +233,8 @@ class ServoBus:
             if reply is None:
                 self.last_ping_failure = "short reply"
                 continue
+            if reply[1] == COMM_RX_TIMEOUT and attempt == 0 and late_wait_ms > 0:
+                reply = self._late_reply(servo_id, None, late_wait_ms) or reply
             rx, result, error = reply
             self.last_ping_failure = describe_result(result) if result != COMM_SUCCESS else "malformed reply"
             # Reply params after the error byte: model number L, H, firmware version (EM protocol2 Ping).
@@ -236,29 +242,40 @@ class ServoBus:
                 self._note_error(servo_id, error)
                 p = PKT_PARAMETER0
                 return Ping(rx[p + 1] | rx[p + 2] << 8, rx[p + 3])
-            if result == COMM_RX_TIMEOUT and attempt == 0 and late_wait_ms > 0:
-                self._listen_for_late_reply(servo_id, late_wait_ms)
-                if self.late_reply_ms is not None:
-                    break
         return None
 
-    def _listen_for_late_reply(self, servo_id: int, wait_ms: float) -> None:
-        """After a timed-out request to ``servo_id``, note whether (and when) its status packet came after all."""
+    def _late_reply(self, servo_id: int, length: int | None, wait_ms: float = LATE_REPLY_WAIT_MS) -> Any:
+        """After a timed-out request to ``servo_id``: wait ``wait_ms`` more for its status packet.
+
+        A reply that comes then is the answer to that request (taken here, it cannot pass for the answer to the
+        next one): returned as the SDK call would have (``(packet, result, error)``, or ``(data, result, error)``
+        for a read of ``length`` bytes), noted in :attr:`late_replies`, and the port's latency allowance grows to
+        cover it (up to :data:`MAX_LATENCY_MS`). None when nothing came.
+        """
         port = self.port
         sent_ms, allowance_ms = port.packet_start_time, port.allowance_ms
-        deadline = port.getCurrentTime() + wait_ms
         port.setPacketTimeoutMillis(wait_ms)
-        header = _STATUS_HEADER + bytes((servo_id,))
-        data = b""
-        try:
-            while port.getCurrentTime() < deadline and header not in data:
-                data += port.readPort(64)
-        except PORT_ERRORS:
-            return
-        if header in data:
-            self.late_reply_ms = port.getCurrentTime() - sent_ms
-            self.reply_allowance_ms = allowance_ms
-            self.last_ping_failure = f"answers late (reply {self.late_reply_ms:.1f} ms after the request, {allowance_ms:.1f} ms allowed)"
+        if length is not None:
+            reply = self._sdk(self.packet_handler.readRx, port, servo_id, length)
+            ok = reply is not None and reply[1] == COMM_SUCCESS
+        else:
+            reply = None
+            while True:
+                got = self._sdk(self.packet_handler.rxPacket, port, False)
+                if got is None or got[1] != COMM_SUCCESS:
+                    break
+                if got[0][PKT_ID] == servo_id:
+                    reply = (got[0], got[1], got[0][PKT_ERROR])
+                    break
+            ok = reply is not None
+        if not ok:
+            return None
+        late = port.getCurrentTime() - sent_ms
+        self.late_reply_ms, self.reply_allowance_ms = late, allowance_ms
+        self.late_replies.append((servo_id, late, allowance_ms))
+        # allowance = wire + 2 x latency + slack: make it cover this reply, with the same again as margin
+        port.latency_ms = min(MAX_LATENCY_MS, max(port.latency_ms, late))
+        return reply
 
     def read(self, servo_id: int, register: Register, attempts: int = 3) -> int:
         """Read one register of one servo (acknowledged), decoded per the register's signedness.
@@ -274,6 +291,8 @@ class ServoBus:
             if reply is None:
                 reason = "short reply"
                 continue
+            if reply[1] == COMM_RX_TIMEOUT:
+                reply = self._late_reply(servo_id, register.size) or reply
             data, result, error = reply
             if result != COMM_SUCCESS:
                 reason = describe_result(result)
@@ -304,6 +323,9 @@ class ServoBus:
             if reply is None:
                 reason = "short reply"
                 continue
+            if reply[0] == COMM_RX_TIMEOUT:
+                late = self._late_reply(servo_id, None)
+                reply = (late[1], late[2]) if late is not None else reply
             result, error = reply
             if result != COMM_SUCCESS:
                 reason = describe_result(result)

@@ -64,8 +64,7 @@ def find_servos(bus: ServoBus, plans: Sequence[ServoPlan]) -> dict[int, int]:
         ping = bus.ping(plan.servo_id)
         label = f"servo {plan.servo_id} ({plan.joint})"
         if ping is None:
-            late = bus.last_ping_failure if bus.late_reply_ms is not None else ""
-            problems.append(f"{label} {late or 'does not answer'}")
+            problems.append(f"{label} does not answer")
         elif ping.model_number != plan.model.model_number:
             problems.append(f"{label} is a {model_name(ping.model_number)}, expected {plan.model.name}")
         else:
