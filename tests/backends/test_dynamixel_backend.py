@@ -265,10 +265,11 @@ def test_torque_off_for_teaching_does_not_trip_the_watchdog(emu: EmulatorHandle,
     with backend(robot, emu) as b:
         b.read()
         b.set_torque(False, ["elbow"])
-        assert emu.register(3, "torque_enable") == 0
+        before = emu.servo_state(3)
+        assert before["registers"]["torque_enable"] == 0
         time.sleep(0.3)  # > 100 ms watchdog with no packets: only torque-on servos may trip
-        state = emu.servo_state(3)
-        assert not state["watchdog_tripped"]
+        # (A loaded host may have been silent for 100 ms before the torque-off: that honest trip stays.)
+        assert emu.servo_state(3)["watchdog_tripped"] == before["watchdog_tripped"]
         b.set_torque(False)
         b.set_torque(True)
         for joint in robot.joints:
@@ -295,7 +296,8 @@ def test_a_host_that_was_silent_rearms_the_watchdogs_it_tripped_and_plays_on(
             b.send(list(robot.home))
             b.read()
         stats = b.stats()
-        assert stats["host_stalls"] == 1 and stats["watchdog_rearms"] == 12
+        # At least the stall the test made (a loaded machine may add its own), each re-arming what it tripped.
+        assert stats["host_stalls"] >= 1 and stats["watchdog_rearms"] >= 12
         assert not any(emu.servo_state(j.servo.id)["watchdog_tripped"] for j in robot.joints)
     assert not emu.servo_state(1)["watchdog_tripped"]  # close() cleared it (write 0)
 

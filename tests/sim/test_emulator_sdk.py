@@ -36,6 +36,15 @@ ERRNUM_ACCESS = 7
 ERRBIT_ALERT = 0x80
 
 
+@pytest.fixture(autouse=True)
+def sdk_allows_a_descheduled_emulator(monkeypatch: pytest.MonkeyPatch) -> None:
+    """These tests check the emulator's answers, not the stock SDK's timing: its 2 x 16 + 2 ms of slack is short
+    for an emulator process descheduled on a loaded machine (seen: 20-40 ms), so allow 2 x 100 + 2 ms."""
+    import dynamixel_sdk.port_handler
+
+    monkeypatch.setattr(dynamixel_sdk.port_handler, "LATENCY_TIMER", 100)
+
+
 @pytest.fixture(scope="module")
 def emulator() -> Iterator[EmulatorHandle]:
     with start_emulator() as emu:
@@ -242,12 +251,8 @@ def _ping_times(port: PortHandler, packets: PacketHandler, count: int) -> list[f
     return times
 
 
-def test_wire_time_is_emulated(monkeypatch: pytest.MonkeyPatch) -> None:
-    import dynamixel_sdk.port_handler
-
+def test_wire_time_is_emulated() -> None:
     # At 9600 bit/s a ping (10 bytes) and its status (14 bytes) take 25 ms on the wire: far above host noise.
-    # The SDK's 2 x 16 + 2 ms of slack on top is short for an emulator descheduled on a loaded machine: allow 100.
-    monkeypatch.setattr(dynamixel_sdk.port_handler, "LATENCY_TIMER", 50)
     with start_emulator(baud=9600) as emu:
         port = PortHandler(emu.port)
         assert port.openPort() and port.setBaudRate(9600)

@@ -642,7 +642,7 @@ def test_pulled_cable_through_the_emulator_keeps_the_take(tmp_path, capsys):
     hand_path.write_text(HAND)
     out = tmp_path / "take.yaml"
     journal = journal_path_for(out)
-    seen: list[float] = []  # the last journaled sample time when the cable was pulled
+    seen: list[list] = []  # the journal's samples when the cable was pulled
     stop = threading.Event()
 
     def pull_after_one_second_of_take(emulator, ids):
@@ -655,7 +655,7 @@ def test_pulled_cable_through_the_emulator_keeps_the_take(tmp_path, capsys):
             except (OSError, ValueError, IndexError):
                 continue
             if isinstance(last, list) and last[0] >= 1.0:
-                seen.append(last[0])
+                seen.extend(json.loads(line) for line in lines[:-1])  # every complete line
                 emulator.remove_servo(*ids)  # every servo goes silent: the cable is out
                 return
 
@@ -687,9 +687,15 @@ def test_pulled_cable_through_the_emulator_keeps_the_take(tmp_path, capsys):
     t = raw["t_s"]
     good = np.isfinite(raw[f"{TAUGHT[0]}_deg"])
     last_good = t[good][-1]
-    # Everything the take had journaled before the pull is kept; the take ends on its last good sample.
+    # Everything the take had journaled before the pull is kept (a loaded machine may have failed some reads
+    # before it: those were journaled as failed); the take ends on its last good sample.
     assert take.duration == pytest.approx(last_good - t[0], abs=1e-3)
-    assert last_good >= seen[0]
+    kept = {round(float(x), 9): row for x, row in zip(t, raw, strict=True)}
+    for sample in seen:
+        row = kept[round(sample[0], 9)]
+        values = [row[f"{name}_deg"] for name in TAUGHT]
+        journaled = [math.degrees(p) if p is not None else math.nan for p in sample[1 : 1 + len(TAUGHT)]]
+        assert np.allclose(values, journaled, equal_nan=True), (sample, values)
     # After it, only failed reads, until the one that completed the bus-lost time (1 s; that one ends the take
     # and is not recorded).
     assert not np.any(good[t > last_good])
