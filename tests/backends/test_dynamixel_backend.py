@@ -364,6 +364,21 @@ def test_compliant_joints_use_current_based_position(emu: EmulatorHandle, robot:
         assert emu.register(3, "torque_enable") == 1
 
 
+def test_compliant_after_a_tripped_watchdog_still_sets_its_goal_current(
+    emu: EmulatorHandle, robot: Robot
+) -> None:
+    with backend(robot, emu) as b:
+        b.read()
+        time.sleep(
+            0.3
+        )  # the host is quiet for longer than the watchdog: goals are read-only until it is cleared
+        assert emu.servo_state(3)["watchdog_tripped"]
+        b.set_compliant(True, ["elbow"], current_fraction=0.25)  # used to fail: Goal Current refused
+        regs = emu.registers(3)
+        assert regs["operating_mode"] == 5 and regs["goal_current"] == round(regs["current_limit"] * 0.25)
+        b.set_compliant(False, ["elbow"])
+
+
 def test_compliant_refused_on_models_without_current_control(robot: Robot) -> None:
     # Checked before any bus access: an XL430-W250 has no current sensing (no operating mode 5).
     joint = robot.joints[0]

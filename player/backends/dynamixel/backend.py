@@ -666,6 +666,9 @@ class DynamixelBackend(Backend):
             self._torque[i] = False
             ensure_eeprom(bus, plan.servo_id, OPERATING_MODE, mode)
             if enabled:
+                # A watchdog the host's own silence tripped makes goals read-only (Data Range Error); torque off
+                # does not clear it. _torque_on below re-arms it.
+                bus.write(plan.servo_id, BUS_WATCHDOG, 0)
                 limit = bus.read(plan.servo_id, CURRENT_LIMIT)
                 bus.write(plan.servo_id, GOAL_CURRENT, max(1, round(limit * current_fraction)))
             self._torque_on([i])
