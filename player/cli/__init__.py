@@ -19,7 +19,20 @@ from typing import Any, NoReturn
 from player.errors import InputError, PlayerError, PlayerWarning
 
 #: Subcommand modules, in the order ``--help`` lists them.
-COMMANDS = ("demo", "play", "check", "sample", "plot", "info", "teach", "emulate", "scan", "doctor")
+COMMANDS = (
+    "demo",
+    "play",
+    "check",
+    "render",
+    "sample",
+    "plot",
+    "info",
+    "teach",
+    "puppet",
+    "emulate",
+    "scan",
+    "doctor",
+)
 
 DESCRIPTION = """\
 Play keyframe animations on Dynamixel servos or on a simulated MuJoCo arm.
@@ -89,6 +102,45 @@ def check_writable(path: str, option: str) -> None:
         raise InputError("is a folder; expected a file name", source=path, field=option)
 
 
+def check_output(
+    path: str | None,
+    option: str,
+    reads: Sequence[str | os.PathLike[str] | None] = (),
+    force: bool | None = None,
+) -> None:
+    """Fail before anything moves when an output could not be written or would destroy something.
+
+    Args:
+        path: The output file (None: no output, nothing to check).
+        option: Its flag, for the message.
+        reads: Files this command reads: an output may never replace one of them.
+        force: None when the output may replace an earlier one (a log); False when an existing file is data the
+            user keeps (a take) and is refused; True when the user said ``--force``.
+
+    Raises:
+        InputError: Naming the flag and what is wrong.
+    """
+    if path is None:
+        return
+    check_writable(path, option)
+    for read in reads:
+        if read is not None and _same_file(path, read):
+            raise InputError(
+                f"is a file this command reads ({read}); choose another file", source=path, field=option
+            )
+    if force is False and Path(path).exists():
+        raise InputError(
+            "exists; choose another file, or pass --force to replace it", source=path, field=option
+        )
+
+
+def _same_file(a: str | os.PathLike[str], b: str | os.PathLike[str]) -> bool:
+    try:
+        return Path(a).resolve() == Path(b).resolve() or (Path(a).exists() and Path(a).samefile(b))
+    except OSError:
+        return False
+
+
 class _Parser(argparse.ArgumentParser):
     """An argument parser whose usage errors are one line, like every other bad-input error (exit 2).
 
@@ -143,10 +195,34 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks instead of one-line errors")
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
-    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
         importlib.import_module(f"player.cli.{name}").register(subparsers)
     return parser
+
+
+def _subparser(parser: argparse.ArgumentParser, command: str) -> argparse.ArgumentParser:
+    for action in parser._subparsers._group_actions if parser._subparsers else ():
+        if isinstance(action, argparse._SubParsersAction) and command in action.choices:
+            chosen: argparse.ArgumentParser = action.choices[command]
+            return chosen
+    return parser
+
+
+#: The longest message the command line prints (a hostile file must not flood the terminal).
+MAX_MESSAGE_CHARS = 2000
+
+
+def printable(text: str) -> str:
+    """``text`` made safe for a terminal, on one line.
+
+    Control characters (newlines, escape sequences) are shown escaped, and the text is cut to
+    :data:`MAX_MESSAGE_CHARS`: names come from files, and files can hold anything.
+    """
+    safe = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+    if len(safe) > MAX_MESSAGE_CHARS:
+        safe = f"{safe[: MAX_MESSAGE_CHARS - 40]}... ({len(safe):,} characters in all)"
+    return safe
 
 
 def _version() -> str:
@@ -161,7 +237,11 @@ def _version() -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit code."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # an argument the command does not take: say so in the command's own words
+        (_subparser(parser, args.command) if args.command else parser).error(
+            f"unrecognized arguments: {printable(' '.join(extra))}"
+        )
     if args.command is None:
         parser.print_help()
         return 2
@@ -174,9 +254,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         except PlayerError as exc:
             if debug:
                 raise
-            print(f"player {args.command}: error: {as_flags(exc)}", file=sys.stderr)
+            print(f"player {args.command}: error: {printable(str(as_flags(exc)))}", file=sys.stderr)
             return exc.exit_code
         except KeyboardInterrupt:
+            print(f"player {args.command}: interrupted", file=sys.stderr)
+            return 130
+        except ImportError as exc:
+            # Ctrl-C while a library loads (MuJoCo takes a while) surfaces as the library's ImportError.
+            if debug or not isinstance(exc.__context__ or exc.__cause__, KeyboardInterrupt):
+                raise
             print(f"player {args.command}: interrupted", file=sys.stderr)
             return 130
         except BrokenPipeError:
@@ -184,7 +270,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None):  # type: ignore[no-untyped-def]
-    print(f"warning: {message}", file=sys.stderr)
+    print(f"warning: {printable(str(message))}", file=sys.stderr)
 
 
 def entry_point() -> None:

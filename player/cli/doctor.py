@@ -155,7 +155,9 @@ def run(args: argparse.Namespace) -> int:
     lock = PortLock(args.port)
     lock.acquire()  # refuses a path that is no serial device (exit 2) before anything is created
     try:
-        bus = ServoBus(args.port, baud, names={j.servo.id: j.name for j in robot.joints})  # checks the baud
+        bus = ServoBus(
+            args.port, baud, names={j.require_servo().id: j.name for j in robot.joints}
+        )  # checks the baud
     except BaseException:
         lock.release()
         raise
@@ -165,7 +167,7 @@ def run(args: argparse.Namespace) -> int:
         wanted = robot.bus.return_delay_us
         firmware_ok = True
         for joint in robot.joints:
-            servo_id, model = joint.servo.id, MODELS[joint.servo.model]
+            servo_id, model = joint.require_servo().id, MODELS[joint.require_servo().model]
             ping = bus.ping(servo_id)
             label = bus.describe(servo_id)
             if ping is None:

@@ -12,7 +12,7 @@ import time
 import warnings
 from pathlib import Path
 
-from player.cli import check_writable, ik_progress
+from player.cli import check_output, ik_progress
 from player.errors import InputError, LimitViolationError, PlayerWarning
 from player.playback.loop import PlaybackSummary
 from player.playback.options import END_POSES, PlaybackOptions
@@ -39,7 +39,11 @@ def add_timing_arguments(parser: argparse.ArgumentParser) -> None:
         "--speed", type=float, default=1.0, help="time scale: 2 plays twice as fast (default: %(default)s)"
     )
     parser.add_argument(
-        "--loop", type=int, default=1, metavar="N", help="play N times (default: %(default)s)"
+        "--loop",
+        type=_loops,
+        default=1,
+        metavar="N|forever",
+        help="play N times, or forever (until Ctrl-C: an installation's show); memory stays constant (default: 1)",
     )
     parser.add_argument(
         "--start", type=float, default=0.0, metavar="S", help="start at this animation time, s (default: 0)"
@@ -64,6 +68,16 @@ def add_timing_arguments(parser: argparse.ArgumentParser) -> None:
         help="offset the animated joints by the sag a position servo shows under the arm's weight (g(q)/kp from "
         "the robot's MJCF model); with --lead auto the measured motion lines up with the animation in time and place",
     )
+
+
+def _loops(text: str) -> float:
+    """``--loop``: a whole number, or ``forever``."""
+    if text.strip().lower() in ("forever", "inf"):
+        return math.inf
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number or forever, found {text!r}") from None
 
 
 def add_play_arguments(parser: argparse.ArgumentParser, *, backend_choice: bool = True) -> None:
@@ -140,7 +154,14 @@ def _lead(value: str | None, robot: Robot) -> tuple[float, ...] | None:
     if value is None:
         return None
     if value == "auto":
-        return tuple(j.lag_s for j in robot.joints)
+        if robot.uncalibrated:
+            raise InputError(
+                f"robot {robot.name} is not calibrated: no lag_s for {', '.join(robot.uncalibrated)} in "
+                f"{robot.source} (add each joint's measured lag, lag_s in seconds, to the robot file, or give "
+                "--lead SECONDS)",
+                field="--lead",
+            )
+        return tuple(j.lag_s or 0.0 for j in robot.joints)
     try:
         seconds = float(value)
     except ValueError:
@@ -159,7 +180,10 @@ def check_command(args: argparse.Namespace, animation_path: str) -> str:
     for name, default in defaults.items():
         value = getattr(args, name)
         if value != default:
-            words += [f"--{name}", f"{value:g}" if isinstance(value, float) else str(value)]
+            shown = (
+                "forever" if value == math.inf else f"{value:g}" if isinstance(value, float) else str(value)
+            )
+            words += [f"--{name}", shown]
     if args.gravity_feedforward:
         words.append("--gravity-feedforward")
     return " ".join(shlex.quote(w) for w in words)
@@ -212,8 +236,8 @@ class StatusLine:
             sys.stderr.flush()
 
 
-def print_summary(summary: PlaybackSummary, log: str | None, lead: bool) -> None:
-    """Print the end-of-run summary (degrees and milliseconds, for people)."""
+def print_summary(summary: PlaybackSummary, log: str | None, lead: bool, robot: Robot | None = None) -> None:
+    """Print the end-of-run summary for people: each joint in its own unit (deg, or mm for a slide), ms."""
     out = sys.stdout
     state = "stopped early (safe stop)" if summary.stopped else "finished"
     print(
@@ -221,14 +245,15 @@ def print_summary(summary: PlaybackSummary, log: str | None, lead: bool) -> None
         f"worst lateness {summary.worst_lateness_s * 1e3:.3f} ms",
         file=out,
     )
-    header = f"{'joint':<14}{'rms err deg':>12}{'max err deg':>12}{'lag ms':>9}"  # measured vs command
+    header = f"{'joint':<14}{'unit':<6}{'rms err':>10}{'max err':>10}{'lag ms':>9}"  # measured vs command
     if lead:
-        header += f"{'rms vs anim deg':>17}"
+        header += f"{'rms vs anim':>13}"
     print(header, file=out)
     for tr in summary.tracking:
-        line = f"{tr.name:<14}{math.degrees(tr.rms_error):>12.3f}{math.degrees(tr.max_error):>12.3f}{tr.lag_s * 1e3:>9.1f}"
+        unit, per_unit = _display_unit(robot, tr.name)
+        line = f"{tr.name:<14}{unit:<6}{tr.rms_error / per_unit:>10.3f}{tr.max_error / per_unit:>10.3f}{tr.lag_s * 1e3:>9.1f}"
         if lead and tr.rms_error_vs_target is not None:
-            line += f"{math.degrees(tr.rms_error_vs_target):>17.3f}"
+            line += f"{tr.rms_error_vs_target / per_unit:>13.3f}"
         print(line, file=out)
     if summary.clamps:
         print(
@@ -242,8 +267,40 @@ def print_summary(summary: PlaybackSummary, log: str | None, lead: bool) -> None
         print(f"log written to {Path(log)}", file=out)
 
 
-def run_playback(args: argparse.Namespace, the_plan: Plan, animation_path: str) -> int:
-    """Refuse unsafe motion, open the backend, play with signals turned into smooth stops, print the summary."""
+def _display_unit(robot: Robot | None, joint: str) -> tuple[str, float]:
+    """A joint's unit for people and the SI amount in one of it (degrees for a hinge in radians: errors are small)."""
+    if robot is not None and joint in robot.joint_names:
+        spec = robot.joint(joint)
+        if spec.kind == "slide":
+            return "mm", 1e-3
+    return "deg", math.pi / 180.0
+
+
+def _check_bus_rate(the_plan: Plan, baud: int | None) -> None:
+    """Refuse a control rate the bus cannot carry for these servos at this baud, saying the highest that fits."""
+    from player.backends.dynamixel.wire_time import cycle_wire_time_s, highest_rate_hz
+
+    robot = the_plan.robot
+    baud = baud or robot.bus.baud
+    servos = len(robot.joints)
+    fast, delay = robot.bus.fast_sync_read, robot.bus.return_delay_us
+    highest = highest_rate_hz(servos, baud, fast=fast, return_delay_us=delay)
+    if the_plan.options.rate > highest:
+        wire_ms = cycle_wire_time_s(servos, baud, fast=fast, return_delay_us=delay) * 1e3
+        raise InputError(
+            f"at {baud} bit/s one cycle for {servos} servos takes {wire_ms:.1f} ms on the wire, so the highest "
+            f"rate that fits is {highest:.0f} Hz; lower --rate or raise the bus's baud rate",
+            field="--rate",
+        )
+
+
+def run_playback(
+    args: argparse.Namespace, the_plan: Plan, animation_path: str, announce: str | None = None
+) -> int:
+    """Refuse unsafe motion, open the backend, play with signals turned into smooth stops, print the summary.
+
+    ``announce`` is printed once the backend is open (so a refusal, or a viewer without a display, comes first).
+    """
     from player.backends.registry import open_backend
     from player.playback.clock import FakeClock, MonotonicClock
     from player.playback.session import play
@@ -259,8 +316,8 @@ def run_playback(args: argparse.Namespace, the_plan: Plan, animation_path: str) 
         ) from None
     if args.rt_priority is not None and not 1 <= args.rt_priority <= 99:  # with --fast too: bad input is bad
         raise InputError(f"expected a priority from 1 to 99, found {args.rt_priority}", field="--rt-priority")
-    if args.log is not None:
-        check_writable(args.log, "--log")
+    robot = the_plan.robot
+    check_output(args.log, "--log", reads=[animation_path, robot.source, robot.model_path])
     for moving in the_plan.moving_at_end:
         warnings.warn(f"{animation_path}: {moving.describe()}", PlayerWarning, stacklevel=2)
     backend_name = getattr(args, "backend", "sim")
@@ -270,20 +327,33 @@ def run_playback(args: argparse.Namespace, the_plan: Plan, animation_path: str) 
         )
     if args.view and backend_name != "sim":
         raise InputError("--view shows the simulated arm only", field="--view")
+    for flag in ("port", "baud"):
+        if backend_name == "sim" and getattr(args, flag, None) is not None:
+            raise InputError(
+                f"--{flag} is for --backend dynamixel; the simulated arm has no serial port",
+                field=f"--{flag}",
+            )
     port, baud = (
         (None, None) if backend_name == "sim" else (getattr(args, "port", None), getattr(args, "baud", None))
     )
     options: dict[str, object] = {"dt": the_plan.options.dt}
     if backend_name == "sim":
         options["view"] = args.view
+    if backend_name == "dynamixel":
+        _check_bus_rate(the_plan, baud)
     clock = FakeClock() if args.fast else MonotonicClock()
-    telemetry = Telemetry(the_plan.robot.joint_names, args.log)
+    try:
+        telemetry = Telemetry(the_plan.robot.joint_names, args.log)  # opened now: before anything moves
+    except InputError as exc:
+        raise exc.with_field("--log") from None
     status = StatusLine(the_plan.motion.duration, enabled=not args.quiet and not args.fast)
     stop = threading.Event()
     with open_backend(the_plan.robot, backend_name, port, baud, **options) as backend:
+        if announce:
+            print(announce, flush=True)
         if not args.fast:
             set_realtime_priority(args.rt_priority)
-        with smooth_stop(stop.set):
+        with smooth_stop(stop.set) as signals:
             try:
                 summary = play(
                     the_plan, backend, clock=clock, telemetry=telemetry, on_tick=status, clamp=True, stop=stop
@@ -292,5 +362,15 @@ def run_playback(args: argparse.Namespace, the_plan: Plan, animation_path: str) 
                 status.close()
     if not args.quiet:
         compensating = the_plan.options.lead_s is not None or the_plan.options.gravity_feedforward
-        print_summary(summary, args.log, lead=compensating)
+        print_summary(summary, args.log, lead=compensating, robot=the_plan.robot)
+    # Stopped by a signal: the shell's convention, 128 + its number (130 for Ctrl-C, 143 for SIGTERM).
+    if signals:
+        return 128 + signals[0]
+    if summary.overrun_s:
+        print(
+            f"player: error: the loop could not keep {the_plan.options.rate:g} Hz for {summary.overrun_s} s "
+            f"({summary.missed_ticks} ticks missed); lower --rate",
+            file=sys.stderr,
+        )
+        return 1
     return 0

@@ -11,6 +11,9 @@ END_POSES = ("hold", "home")
 #: The lowest control rate (Hz): below it one tick's step is a jump that a servo makes at its own full speed,
 #: whatever the per-tick speed limit says.
 MIN_RATE_HZ = 10.0
+#: The highest control rate (Hz): what the clock holds on a busy 2-core host (see the playback benchmark) and
+#: more than a Dynamixel bus carries for one servo at 4.5 Mbps; beyond it a run only misses ticks.
+MAX_RATE_HZ = 2000.0
 #: The most animation ticks one run may have (about 28 hours at 100 Hz); more is a typo in the rate, the speed or
 #: the loop count, and would only be found out of memory or after hours of pre-flight.
 MAX_TICKS = 10_000_000
@@ -23,7 +26,8 @@ class PlaybackOptions:
     Attributes:
         rate: Control rate (Hz).
         speed: Time scale: 2 plays twice as fast.
-        loops: How many times to play the [start, end] span.
+        loops: How many times to play the [start, end] span; ``math.inf`` loops until stopped (an installation's
+            show). Memory stays constant however long the run.
         start: Animation time to start from (s).
         end: Animation time to end at (s); None means the animation's duration.
         lead_s: Per-joint lead (s of wall-clock time, robot order): each joint's setpoint is sampled that much
@@ -35,7 +39,7 @@ class PlaybackOptions:
 
     rate: float = 100.0
     speed: float = 1.0
-    loops: int = 1
+    loops: float = 1
     start: float = 0.0
     end: float | None = None
     lead_s: tuple[float, ...] | None = None
@@ -55,10 +59,16 @@ class PlaybackOptions:
             raise OptionError(
                 f"expected a control rate of at least {MIN_RATE_HZ:g} Hz, found {self.rate:g}", field="rate"
             )
+        if self.rate > MAX_RATE_HZ:
+            raise OptionError(
+                f"expected a control rate of at most {MAX_RATE_HZ:g} Hz, found {self.rate:g}", field="rate"
+            )
         if not (math.isfinite(self.speed) and self.speed > 0):
             raise OptionError(f"expected a positive time scale, found {self.speed}", field="speed")
-        if self.loops < 1:
-            raise OptionError(f"expected at least 1 loop, found {self.loops}", field="loops")
+        if not (self.loops >= 1 and (math.isinf(self.loops) or float(self.loops).is_integer())):
+            raise OptionError(
+                f"expected a whole number of loops, at least 1, or inf, found {self.loops}", field="loops"
+            )
         if not (math.isfinite(self.start) and self.start >= 0):
             raise OptionError(f"expected a time >= 0 s, found {self.start}", field="start")
         if self.end is not None and not (math.isfinite(self.end) and self.end > self.start):

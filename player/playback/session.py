@@ -25,7 +25,7 @@ from player.playback.loop import Playback, PlaybackSummary
 from player.playback.motion import Motion, build_motion
 from player.playback.options import PlaybackOptions
 from player.playback.safety import MovingEnd, Violation, moving_at_end, preflight
-from player.playback.schedule import animation_times, command_sampler
+from player.playback.schedule import animation_times, check_length, command_sampler
 from player.playback.telemetry import Telemetry
 from player.robot import Robot
 
@@ -123,11 +123,18 @@ def plan(
     Raises:
         OptionError: An option is out of range (a ``ValueError``; its ``field`` names the parameter).
         UnknownNameError: A track names a joint or site the robot does not have.
+        RobotConfigError: The robot's model does not load, or lacks a joint or actuator the robot file names.
         PlayerError: Other bad input (the animation and the robot do not fit together).
     """
     options = PlaybackOptions() if options is None else options
     options.validate()
-    times = animation_times(options, animation.duration)  # a bad start or a run too long: before any IK
+    from player.kinematics.robot_model import check_robot_model
+
+    check_robot_model(robot)  # joints, actuators, meshes: what the sim and IK will need, whatever plays it
+    check_length(animation, options.rate / options.speed)  # a typo in a key time, named as such
+    # A bad start or a run too long fails before any IK. One loop and its seam with the next are every step a
+    # run sends, however many loops it plays (forever included).
+    times = animation_times(options, animation.duration, loops=2 if options.loops > 1 else 1)
     rate = ik_rate(animation, options)
     total = len(animation.poses) * (round(animation.duration * rate) + 1)
     solved = None if progress is None else (lambda n: progress(n, total))

@@ -25,12 +25,9 @@ import math
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
-import yaml
-
-from player.animation import parse_animation
-from player.animation.schema import parse_yaml
+from player.animation import Animation, animation_text, parse_animation
 from player.backends.base import Backend
 from player.errors import AnimationError, BackendError, InputError, OptionError, UnknownNameError
 from player.playback.clock import Clock, MonotonicClock
@@ -209,6 +206,17 @@ class TeachSession:
         """Ask the session to finish at the next tick (safe from a signal handler or another thread)."""
         self._stop_reason = "stop requested"
 
+    def check_ready(self, headless: bool) -> None:
+        """Raise now what :meth:`run` would refuse: a headless take needs a duration, and keys a spacing.
+
+        Raises:
+            OptionError: Naming the parameter that is missing.
+        """
+        if headless and self.duration_s is None:
+            raise OptionError("without a keyboard, give a duration so the take can end", field="duration_s")
+        if headless and self.mode == "keyframes" and self.spacing_s is None:
+            raise OptionError("keyframe capture without a keyboard needs a key spacing", field="spacing_s")
+
     def run(self, poll_key: KeyPoll | None = None) -> TeachResult:
         """Release the taught joints, capture until told to stop, and write the take.
 
@@ -219,17 +227,14 @@ class TeachSession:
             InputError: When a journal of an unfinished take is in the way, or headless without a duration.
             NotSupportedError: When the backend cannot release the joints.
         """
-        if poll_key is None and self.duration_s is None:
-            raise OptionError("without a keyboard, give a duration so the take can end", field="duration_s")
-        if poll_key is None and self.mode == "keyframes" and self.spacing_s is None:
-            raise OptionError("keyframe capture without a keyboard needs a key spacing", field="spacing_s")
+        self.check_ready(headless=poll_key is None)
         journal = TakeJournal(
             journal_path_for(self.out_path),
             robot=self.robot.name,
             joints=self.joints,
             rate_hz=self.rate_hz,
             mode=self.mode,
-            clock=self._clock,
+            clock=self._time,
             sync_interval_s=self._sync_interval_s,
         )
         try:
@@ -363,9 +368,16 @@ class TeachSession:
         return tuple(float(state.positions[i]) for i in self._columns)
 
 
-def animation_text(tracks: dict[str, list[list[float]]], comment: Sequence[str] = ()) -> str:
-    """A version-1 animation document (units deg, hermite/monotone tracks) as YAML text, keys one per line."""
-    doc: dict[str, Any] = {
+def take_animation(tracks: dict[str, list[list[float]]], source: str) -> Animation:
+    """A take as an animation (units deg, hermite/monotone tracks), validated as ``player play`` will load it.
+
+    Journals edited by hand or damaged on disk (negative or repeated times) would otherwise give a take that
+    ``player play`` refuses; that is an error here, before anything is written or deleted.
+
+    Raises:
+        InputError: The keys do not make a valid animation.
+    """
+    doc = {
         "version": 1,
         "units": "deg",
         "tracks": {
@@ -373,8 +385,14 @@ def animation_text(tracks: dict[str, list[list[float]]], comment: Sequence[str] 
             for name, keys in tracks.items()
         },
     }
-    body = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=200)
-    return "".join(f"# {line}\n" for line in comment) + body
+    try:
+        return parse_animation(doc, source)
+    except AnimationError as exc:
+        where = f"{exc.field}: " if exc.field else ""
+        raise InputError(
+            f"the take would not be a valid animation ({where}{exc.problem}); the take is not written",
+            source=source,
+        ) from None
 
 
 def _same_file(a: Path, b: Path) -> bool:
@@ -390,23 +408,6 @@ def _write(path: Path, text: str) -> None:
         write_atomic(path, text)
     except OSError as exc:
         raise InputError(f"cannot write: {exc.strerror or exc}", source=str(path)) from None
-
-
-def _valid_animation(text: str, out: Path) -> str:
-    """``text`` if it loads as an animation; otherwise an error, before anything is written or deleted.
-
-    Journals edited by hand or damaged on disk (negative or repeated times) would otherwise give a take
-    that ``player play`` refuses.
-    """
-    try:
-        parse_animation(parse_yaml(text, str(out), AnimationError), str(out))
-    except AnimationError as exc:
-        where = f"{exc.field}: " if exc.field else ""
-        raise InputError(
-            f"the take would not be a valid animation ({where}{exc.problem}); the take is not written",
-            source=str(out),
-        ) from None
-    return text
 
 
 def write_take(
@@ -442,7 +443,7 @@ def write_take(
         comment = [
             f"Taught with `player teach` on {header.robot} ({header.start_wall_time}): {len(samples)} keys."
         ]
-        _write(out, _valid_animation(animation_text(tracks, comment), out))
+        _write(out, animation_text(take_animation(tracks, str(out)), comment))
         kept = sum(len(keys) for keys in tracks.values())
         return TakeFiles(out, None, kept, len(samples), 0, 0.0, duration)
     raw_path = raw_path_for(out)
@@ -463,7 +464,7 @@ def write_take(
         f"{len(samples)} samples ({dropped} dropped) reduced to {reduction.keys_kept} keys; worst deviation "
         f"{reduction.worst_deviation:.3f} deg from the raw take ({raw_path.name}), tolerance {tolerance_deg} deg.",
     ]
-    _write(out, _valid_animation(animation_text(tracks, comment), out))
+    _write(out, animation_text(take_animation(tracks, str(out)), comment))
     return TakeFiles(
         out, raw_path, reduction.keys_kept, len(samples), dropped, reduction.worst_deviation, duration
     )

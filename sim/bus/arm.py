@@ -100,16 +100,21 @@ class EmulatedArm:
         self.hand = hand
         code = baud_code(baud)
         for joint in robot.joints:
-            spec = MODELS[joint.servo.model]
+            spec = MODELS[joint.require_servo().model]
             if code is not None and code > spec.baud_max:  # XL330: no 4.5 Mbps (Baud Rate 7)
                 raise InputError(
-                    f"servo {joint.servo.id} ({joint.name}) is an {spec.name}, which cannot run at {baud} bit/s",
+                    f"servo {joint.require_servo().id} ({joint.name}) is an {spec.name}, which cannot run at {baud} bit/s",
                     source="--baud",
                 )
         self._stops = tuple(stops) if stops is not None else None
-        self._offsets = [j.servo.offset_rad for j in robot.joints]
-        self._directions = [j.servo.direction for j in robot.joints]
-        self.servos = tuple(Servo(j.servo.id, j.servo.model, now, code) for j in robot.joints)
+        self._offsets = [j.require_servo().offset_rad for j in robot.joints]
+        self._directions = [j.require_servo().direction for j in robot.joints]
+        self._scales = [
+            j.require_servo().scale for j in robot.joints
+        ]  # servo rad per joint unit (gear, screw)
+        self.servos = tuple(
+            Servo(j.require_servo().id, j.require_servo().model, now, code) for j in robot.joints
+        )
         self._limp = [True] * len(self.servos)
         self._targets: list[float | None] = [None] * len(self.servos)  # joint rad, as commanded (unclamped)
         for index in range(len(self.servos)):
@@ -134,9 +139,10 @@ class EmulatedArm:
                 self._limp[index] = limp
             torque = servo.commanded_torque_nm()
             if torque is not None:  # current / PWM mode: the torque through the position actuator
-                targets[index] = positions[index] + self._directions[index] * torque / PLANT_KP_NM_PER_RAD
+                joint_torque = self._directions[index] * torque * self._scales[index]
+                targets[index] = positions[index] + joint_torque / PLANT_KP_NM_PER_RAD
             elif shaft is not None:
-                targets[index] = self._directions[index] * shaft + self._offsets[index]
+                targets[index] = self._directions[index] * shaft / self._scales[index] + self._offsets[index]
             self._targets[index] = None if limp else targets[index]
         self.plant.set_targets(targets)
         if dt > 0:
@@ -156,11 +162,11 @@ class EmulatedArm:
         velocities = self.plant.velocities()
         efforts = self.plant.efforts()
         for index, servo in enumerate(self.servos):
-            direction = self._directions[index]
+            direction, scale = self._directions[index], self._scales[index]
             servo.update(
-                (positions[index] - self._offsets[index]) * direction,
-                velocities[index] * direction,
-                self._effort(index, efforts[index]) * direction,
+                (positions[index] - self._offsets[index]) * direction * scale,
+                velocities[index] * direction * scale,
+                self._effort(index, efforts[index]) * direction / scale,
                 dt,
             )
 

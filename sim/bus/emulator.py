@@ -41,7 +41,9 @@ def create_emulator(
     if plant is None:
         from sim.simulation import ArmSimulation
 
-        simulation = ArmSimulation(robot.model_path, robot.joint_names, robot.home)
+        simulation = ArmSimulation(
+            robot.model_path, robot.joint_names, robot.home, actuator_names=[j.actuator for j in robot.joints]
+        )
         stops = _joint_ranges(simulation, robot.joint_names)
         plant = simulation
     scripted = ScriptedHand(hand, robot.joint_names) if hand is not None else None

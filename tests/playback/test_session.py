@@ -99,7 +99,7 @@ def test_a_stop_event_brings_the_run_to_a_bounded_stop():
         if t > 1.0:
             stop.set()
 
-    telemetry = Telemetry(ROBOT.joint_names)
+    telemetry = Telemetry(ROBOT.joint_names, keep_rows=True)
     with open_backend(ROBOT) as backend:
         summary = play(the_plan, backend, clock=FakeClock(), on_tick=on_tick, stop=stop, telemetry=telemetry)
     assert summary.stopped
@@ -129,7 +129,7 @@ def test_the_cli_names_its_flags_for_the_same_errors(capsys):
         "--rate:", ""
     )
     assert main(["check", str(WAVE), "--loop", "0"]) == 2
-    assert "--loop: expected at least 1 loop" in capsys.readouterr().err
+    assert "--loop: expected a whole number of loops, at least 1" in capsys.readouterr().err
 
 
 def test_the_refusal_repeats_the_options_that_caused_it(capsys, tmp_path):
@@ -143,3 +143,16 @@ def test_the_refusal_repeats_the_options_that_caused_it(capsys, tmp_path):
     hint = re.search(r"Run `(player check [^`]*)`", err).group(1)
     assert "--speed 8" in hint and "--rate 200" in hint
     assert main(hint.split()[1:]) == 1  # the hinted command finds what play refused
+
+
+def test_a_typo_in_a_key_time_is_named_in_check_play_and_sample_alike(tmp_path, capsys):
+    from player.cli import main
+
+    anim = tmp_path / "typo.yaml"
+    anim.write_text("version: 1\ntracks:\n  base: {keys: [[0, 0], [1, 10], [100000000, 20]]}\n")
+    errors = []
+    for command in (["check"], ["play", "--fast"], ["sample"]):
+        assert main([*command, str(anim)]) == 2
+        errors.append(capsys.readouterr().err.split("error: ", 1)[1])
+    assert all("tracks.base.keys[2].t" in e and "typo" in e and "--rate" not in e for e in errors)
+    assert len({e for e in errors}) == 1  # the same words from every command

@@ -76,7 +76,7 @@ from player.errors import (
     ServoHardwareError,
     UnknownNameError,
 )
-from player.robot import Robot
+from player.robot import JointSpec, Robot
 from player.signals import signals_deferred, sigterm_raises
 
 #: A joint found outside its limits at torque-on comes back at this fraction of its speed limit...
@@ -119,6 +119,7 @@ class DynamixelBackend(Backend):
         check_every: int = 50,
         give_up_s: float | None = None,
     ) -> None:
+        robot.require_servos()  # a joint without a servo is refused, named, before the port is touched
         self.robot = robot
         self.joint_names = robot.joint_names
         self.port_name = port or robot.bus.port
@@ -131,15 +132,15 @@ class DynamixelBackend(Backend):
         if not (math.isfinite(give_up_s) and give_up_s >= 0.0):
             raise ValueError(f"give_up_s must be a finite number of seconds >= 0, got {give_up_s}")
         self.give_up_s = float(give_up_s)
-        self._ids = tuple(j.servo.id for j in robot.joints)
-        self._models = tuple(MODELS[j.servo.model] for j in robot.joints)
-        self._maps = tuple(PositionMapping(j.servo.offset_rad, j.servo.direction) for j in robot.joints)
+        self._ids = tuple(j.require_servo().id for j in robot.joints)
+        self._models = tuple(MODELS[j.require_servo().model] for j in robot.joints)
+        self._maps = tuple(_mapping(j) for j in robot.joints)
         # Validated now, so that a bad robot file fails before the port is touched.
         self._limits = tuple(
             m.pulse_limits(j.lower, j.upper, j.name) for m, j in zip(self._maps, robot.joints, strict=True)
         )
         self._plans = tuple(
-            ServoPlan(j.servo.id, j.name, model, low, high)
+            ServoPlan(j.require_servo().id, j.name, model, low, high)
             for j, model, (low, high) in zip(robot.joints, self._models, self._limits, strict=True)
         )
         self._watchdog = watchdog_units(robot.bus.watchdog_s)
@@ -187,7 +188,7 @@ class DynamixelBackend(Backend):
             self._first_send = True
             self._consecutive_failures = 0
             self._check_after_failure = False
-            names = {j.servo.id: j.name for j in self.robot.joints}
+            names = {j.require_servo().id: j.name for j in self.robot.joints}
             try:
                 self._bus = ServoBus(self.port_name, self.baud, names=names, latency_ms=self.latency_ms)
                 self._bus.open()
@@ -323,8 +324,9 @@ class DynamixelBackend(Backend):
             if goal != present:
                 returning[plan.servo_id] = goal
                 warnings.warn(
-                    f"dynamixel: joint {plan.joint} is at {self._maps[i].rad(present):.3f} rad, outside its limits; "
-                    f"bringing it back to {self._maps[i].rad(goal):.3f} rad slowly before playing",
+                    f"dynamixel: joint {plan.joint} is at {math.degrees(self._maps[i].rad(present)):.1f} deg, outside "
+                    f"its limits; bringing it back to {math.degrees(self._maps[i].rad(goal)):.1f} deg slowly before "
+                    "playing",
                     PlayerWarning,
                     stacklevel=4,
                 )
@@ -688,3 +690,9 @@ class DynamixelBackend(Backend):
         out = {k: float(v) for k, v in self._counts.items()}
         out["fast_sync_read"] = float(self._fast)
         return out
+
+
+def _mapping(joint: JointSpec) -> PositionMapping:
+    """How the joint's position maps to its servo's pulses (offset, direction, scale from the robot file)."""
+    servo = joint.require_servo()
+    return PositionMapping(servo.offset_rad, servo.direction, servo.scale)
