@@ -3,6 +3,16 @@
 Joint ``i`` of the robot file is servo ``joints[i].servo``. The mapping is the exact inverse of how the player reads a
 real servo: ``joint_rad = direction * (pulses - 2048) * 2*pi/4096 + offset_rad`` with Drive Mode 0 and Homing
 Offset 0, so the servo's shaft angle is ``(joint_rad - offset_rad) * direction``.
+
+Operating modes. Position-type modes (3, 4, 5) and velocity mode (1) give the servo's target angle; current (0)
+and PWM (16) modes give a torque, applied through the simulation's position actuator as the setpoint ``q + tau /
+kp`` (``kp`` of ``arm.xml``), so the joint accelerates under that torque (plus gravity and the stops).
+
+Mechanical stops. The simulation clamps an actuator's setpoint to its joint's range, so a goal beyond a stop would
+cost no effort there; a real servo pushes towards the goal it was given. Where the stops are known (``stops``),
+the effort a servo reports is the simulation's plus its position controller's push beyond the stop, ``K (goal -
+stop)`` with ``K`` from its Position P Gain (``arm.xml``: P = 800 is 18.9 N m/rad), saturated at the stall torque;
+the servo turns that into Present Current, heat and, when it lasts, an Overload shutdown (:mod:`sim.bus.servo`).
 """
 
 from __future__ import annotations
@@ -17,6 +27,10 @@ from sim.bus.servo import Servo
 
 #: The longest physics step taken at once; a stalled emulator slows simulated time instead of jumping.
 MAX_STEP_S = 0.05
+#: Position controller stiffness per unit of KPP = Position P Gain / 128 (arm.xml: P 800 -> kp 18.9 N m/rad).
+NM_PER_RAD_PER_KPP = 18.9 / (800 / 128)
+#: The simulation's position actuators (arm.xml kp): a torque tau is applied through them as setpoint q + tau/kp.
+PLANT_KP_NM_PER_RAD = 18.9
 
 
 class Plant(Protocol):
@@ -68,10 +82,18 @@ class EmulatedArm:
         now: Monotonic time (s) of power-on.
         baud: The emulated bus baud rate (sets each servo's Baud Rate register when it has a code for it).
         hand: Optional scripted hand moving limp joints.
+        stops: Each joint's mechanical range ``(lower, upper)`` in rad (the simulation's joint range), or None
+            when unknown (a goal beyond a stop then costs no effort).
     """
 
     def __init__(
-        self, robot: Robot, plant: Plant, now: float, baud: int = 1_000_000, hand: Hand | None = None
+        self,
+        robot: Robot,
+        plant: Plant,
+        now: float,
+        baud: int = 1_000_000,
+        hand: Hand | None = None,
+        stops: Sequence[tuple[float, float]] | None = None,
     ):
         self.robot = robot
         self.plant = plant
@@ -84,6 +106,7 @@ class EmulatedArm:
                     f"servo {joint.require_servo().id} ({joint.name}) is an {spec.name}, which cannot run at {baud} bit/s",
                     source="--baud",
                 )
+        self._stops = tuple(stops) if stops is not None else None
         self._offsets = [j.require_servo().offset_rad for j in robot.joints]
         self._directions = [j.require_servo().direction for j in robot.joints]
         self._scales = [
@@ -93,6 +116,7 @@ class EmulatedArm:
             Servo(j.require_servo().id, j.require_servo().model, now, code) for j in robot.joints
         )
         self._limp = [True] * len(self.servos)
+        self._targets: list[float | None] = [None] * len(self.servos)  # joint rad, as commanded (unclamped)
         for index in range(len(self.servos)):
             plant.set_limp(index, True)
         self._last = now
@@ -113,8 +137,13 @@ class EmulatedArm:
             if limp != self._limp[index]:
                 self.plant.set_limp(index, limp)
                 self._limp[index] = limp
-            if shaft is not None:
+            torque = servo.commanded_torque_nm()
+            if torque is not None:  # current / PWM mode: the torque through the position actuator
+                joint_torque = self._directions[index] * torque * self._scales[index]
+                targets[index] = positions[index] + joint_torque / PLANT_KP_NM_PER_RAD
+            elif shaft is not None:
                 targets[index] = self._directions[index] * shaft / self._scales[index] + self._offsets[index]
+            self._targets[index] = None if limp else targets[index]
         self.plant.set_targets(targets)
         if dt > 0:
             self.plant.step(dt)
@@ -137,6 +166,20 @@ class EmulatedArm:
             servo.update(
                 (positions[index] - self._offsets[index]) * direction * scale,
                 velocities[index] * direction * scale,
-                efforts[index] * direction / scale,
+                self._effort(index, efforts[index]) * direction / scale,
                 dt,
             )
+
+    def _effort(self, index: int, simulated: float) -> float:
+        """The joint effort (N m) of servo ``index``: the simulation's, plus its push against a mechanical stop."""
+        target = self._targets[index] if index < len(self._targets) else None
+        if self._stops is None or target is None:
+            return simulated
+        lower, upper = self._stops[index]
+        beyond = target - min(max(target, lower), upper)
+        if beyond == 0.0:
+            return simulated
+        servo = self.servos[index]
+        gain = servo.value("position_p_gain") / 128 * NM_PER_RAD_PER_KPP
+        stall = servo.spec.stall_torque_nm
+        return max(-stall, min(stall, simulated + gain * beyond))

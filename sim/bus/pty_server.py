@@ -5,12 +5,22 @@ keeps its own slave descriptor open for its whole life, so the master never sees
 reopens the port (``PortHandler.setBaudRate`` does exactly that).
 
 Timing (8N1 = 10 bit times per byte, reference section 1.1): an instruction of ``n`` bytes occupies the wire for
-``10 n / baud`` seconds from when it is seen; each reply starts after the previous transmission plus the replying
-servo's Return Delay Time (plus any injected latency). The replies to one instruction are written to the master
+``10 n / baud`` seconds from when it is seen (the packets of one host write back to back); each reply starts after
+its instruction plus the replying servo's Return Delay Time (plus any injected latency), the replies to one
+instruction one after another. The line is half-duplex: when the host sends while a reply is on the wire (requests
+pipelined in one write, or a retry after a timeout while the late reply is still coming), or when the replies to
+two pipelined requests overlap, what is on the wire then is garbled -- the replies reach the host as noise and the
+servos do not hear the host's packet (``ServerStats.collisions``). The replies to one instruction are written to the master
 together, at the moment the last byte of the last one would have arrived (a host cannot finish reading any earlier;
 pty writes are expensive system calls). Deadlines are absolute (``time.perf_counter``): the loop sleeps in ``select`` until
-shortly before a deadline, then spins. A pty has no baud rate, so a host opening the port at the wrong speed still
-talks to the emulator (a real bus would see garbage); that mismatch is not emulated.
+shortly before a deadline, then spins.
+
+Line speed: a pty moves bytes at no baud rate, but it keeps the speed the host set (pyserial sets it through termios,
+and the pty's two sides share one termios). The server reads it for every chunk it receives: servos whose Baud Rate
+register names another speed do not hear the host (a real servo would see framing garbage), and wire time is
+counted at the host's speed. A Baud Rate write thus takes effect as on hardware (the reply still goes out at the
+old speed); ``scan --all-bauds`` finds each servo once, at its own speed. When the emulated baud has no X-series
+code (``match_line_speed=False``) or the speed is not a standard one, every servo hears the host.
 
 The simulated arm advances in wall-clock time: to "now" before every packet is executed and every
 ``physics_period`` seconds in between.
@@ -21,6 +31,7 @@ from __future__ import annotations
 import heapq
 import os
 import select
+import termios
 import time
 import tty
 from collections.abc import Callable
@@ -34,14 +45,24 @@ from sim.bus.faults import FaultInjector
 #: Wake this long before a reply deadline and spin for the rest (select oversleeps by up to ~0.1 ms when idle).
 SPIN_S = 0.0003
 BITS_PER_BYTE = 10
+#: termios speed constant -> bit/s (the pty keeps the speed the host's pyserial set).
+_TERMIOS_BAUDS = {
+    getattr(termios, f"B{rate}"): rate
+    for rate in (9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 576000, 921600, 1_000_000,
+                 1_152_000, 1_500_000, 2_000_000, 2_500_000, 3_000_000, 3_500_000, 4_000_000)
+    if hasattr(termios, f"B{rate}")
+}  # fmt: skip
+#: A physics step this late means the emulator process was descheduled (counted in ``ServerStats.stalls``).
+STALL_S = 0.005
 
 
 @dataclass(order=True)
 class _Pending:
-    deadline: float
+    deadline: float  # when its last byte is on the wire (it is written to the pty then)
     seq: int
     data: bytes = field(compare=False)
     count: int = field(default=1, compare=False)
+    start: float = field(default=0.0, compare=False)  # when its first byte goes on the wire
 
 
 @dataclass
@@ -55,6 +76,8 @@ class ServerStats:
         bytes_in: Bytes read from the host.
         bytes_out: Bytes written to the host.
         late_replies: Replies written more than 1 ms after their deadline (the host CPU was busy).
+        collisions: Transmissions that overlapped on the half-duplex wire (each garbled; see the module doc).
+        stalls: Times the serve loop woke more than ``STALL_S`` late (the emulator was descheduled).
     """
 
     packets: int = 0
@@ -63,6 +86,8 @@ class ServerStats:
     bytes_in: int = 0
     bytes_out: int = 0
     late_replies: int = 0
+    collisions: int = 0
+    stalls: int = 0
 
 
 class PtyServer:
@@ -75,6 +100,7 @@ class PtyServer:
         baud: Emulated baud rate (bit/s) for wire time.
         physics_period: Wall-clock period of the physics steps between packets (s).
         clock: Monotonic clock (s); ``time.perf_counter`` by default.
+        match_line_speed: Let only servos whose Baud Rate matches the host's line speed hear it (see the module doc).
     """
 
     def __init__(
@@ -85,6 +111,7 @@ class PtyServer:
         baud: int = 1_000_000,
         physics_period: float = 0.002,
         clock: Callable[[], float] = time.perf_counter,
+        match_line_speed: bool = True,
     ) -> None:
         self.arm = arm
         self.bus = bus
@@ -93,11 +120,12 @@ class PtyServer:
         self.byte_time = BITS_PER_BYTE / baud
         self.physics_period = physics_period
         self.clock = clock
+        self.match_line_speed = match_line_speed
         self.stats = ServerStats()
         self._parser = pk.InstructionParser()
         self._pending: list[_Pending] = []
         self._seq = 0
-        self._bus_free = 0.0
+        self._host_free = 0.0
         self._extra_fds: dict[int, Callable[[], None]] = {}
         self._stop_requested = False
         self._master, self._slave = os.openpty()
@@ -147,6 +175,12 @@ class PtyServer:
             self._send_due()
             now = self.clock()
             if now >= next_physics:
+                if now - next_physics > STALL_S:
+                    # The emulator itself was descheduled: take in what the host sent meanwhile before the
+                    # watchdogs judge the silence (see Bus.handle).
+                    self.stats.stalls += 1
+                    self._receive()
+                    now = self.clock()
                 self.arm.step(now)
                 self.bus.tick(now)
                 next_physics += self.physics_period
@@ -162,9 +196,20 @@ class PtyServer:
             return
         now = self.clock()
         self.stats.bytes_in += len(data)
+        byte_time = self.byte_time
+        line = self._line_baud() if self.match_line_speed else None
+        if line is not None:
+            byte_time = BITS_PER_BYTE / line
+        self.bus.line_baud = line
         for received in self._parser.feed(data, now):
-            start = max(now, self._bus_free)
-            end = start + received.wire_size * self.byte_time
+            # The host sends the packets of one write back to back.
+            start = max(now, self._host_free)
+            end = start + received.wire_size * byte_time
+            self._host_free = end
+            struck = self._overlapping(start, end)
+            if struck:  # the host talked over a reply: both garbled, and no servo heard this packet
+                self._collide(struck)
+                continue
             self.arm.step(now)
             if isinstance(received, pk.CorruptPacket):
                 self.stats.corrupt_packets += 1
@@ -172,17 +217,40 @@ class PtyServer:
                 self.stats.packets += 1
             replies = self.faults.filter(self.bus.handle(received, now))
             extra = self.faults.latency_s
-            for reply in replies:
+            first = None
+            for reply in replies:  # the servos of one instruction take turns (each waits for the one before)
                 start = end + reply.delay_s + extra
                 extra = 0.0
-                end = start + len(reply.data) * self.byte_time
+                first = start if first is None else first
+                end = start + len(reply.data) * byte_time
             if replies:
                 # One write per instruction, when its last reply would be complete: a pty write is a costly
                 # system call (~0.1 ms in a sandboxed VM), and the host cannot finish its read any earlier.
                 self._seq += 1
                 data = b"".join(reply.data for reply in replies)
-                heapq.heappush(self._pending, _Pending(end, self._seq, data, len(replies)))
-            self._bus_free = end
+                item = _Pending(end, self._seq, data, len(replies), start=end if first is None else first)
+                struck = self._overlapping(item.start, item.deadline)
+                heapq.heappush(self._pending, item)
+                if struck:  # answers to two pipelined requests on the wire at once
+                    self._collide([*struck, item])
+
+    def _overlapping(self, start: float, end: float) -> list[_Pending]:
+        """Pending replies on the wire at some moment of ``[start, end)``."""
+        return [p for p in self._pending if p.start < end and p.deadline > start]
+
+    def _collide(self, items: list[_Pending]) -> None:
+        """Two transmissions at once on a half-duplex line: what the host receives of these replies is noise."""
+        self.stats.collisions += 1
+        for item in items:
+            item.data = bytes(byte ^ 0x55 for byte in item.data)  # no header survives: the host times out
+
+    def _line_baud(self) -> int | None:
+        """The speed the host set on the pty (bit/s), or None when it is not a standard one."""
+        try:
+            speed = termios.tcgetattr(self._slave)[5]
+        except termios.error:
+            return None
+        return _TERMIOS_BAUDS.get(speed)
 
     def _send_due(self) -> None:
         while self._pending and self._pending[0].deadline - SPIN_S <= self.clock():

@@ -15,7 +15,11 @@ e-manual is silent the emulator chooses, and says so here:
   Error; only writing 0 clears it (other values give Data Range Error while tripped).
 - Operating modes 3 (position), 4 (extended position) and 5 (current-based position) all drive the joint to the
   goal position (mode 5 like mode 3 with the wider goal range; the Current Limit does not bound the simulated
-  effort). Modes 0, 1 and 16 are accepted as writes but also behave as position control.
+  effort). Mode 1 (velocity) drives a target that runs at Goal Velocity (bounded by Velocity Limit), kept within
+  :data:`VELOCITY_LEAD_RAD` of the shaft so that a blocked wheel pushes at stall torque, not harder. Modes 0
+  (current) and 16 (PWM) command a torque (:meth:`Servo.commanded_torque_nm`): Goal Current times the torque
+  constant (stall torque / stall current), or the Goal PWM share of the stall torque less the back-EMF share of
+  the speed (no-load speed = the model's factory Velocity Limit); the arm applies it (:mod:`sim.bus.arm`).
 - The profile honours Profile Velocity and Profile Acceleration (velocity-based trapezoid); the time-based
   profile (Drive Mode bit 2) is not emulated.
 """
@@ -27,8 +31,10 @@ import math
 from sim.bus import packet as pk
 from sim.bus.profile import TrapezoidProfile
 from sim.bus.registers import (
+    BAUD_RATES,
     HW_INPUT_VOLTAGE,
     HW_OVERHEATING,
+    HW_OVERLOAD,
     MEMORY_SIZE,
     MODELS,
     Item,
@@ -51,6 +57,14 @@ WATCHDOG_UNIT_S = 0.020
 THERMAL_TAU_S = 120.0
 THERMAL_RISE_AT_STALL_C = 40.0
 AMBIENT_C = 25.0
+#: Overload (Hardware Error Status bit 5): the servo trips when it has pushed at this fraction of its stall torque
+#: for this long without a break (an emulator choice: the e-manual gives no figure, only "persistent load that
+#: exceeds the maximum output"); time below it lets the count run down as fast.
+OVERLOAD_FRACTION = 0.95
+OVERLOAD_TRIP_S = 2.0
+#: Velocity mode: how far the running target may lead the shaft (rad); beyond a stall-torque push it only winds up.
+VELOCITY_LEAD_RAD = 0.5
+MODE_CURRENT, MODE_VELOCITY, MODE_PWM = 0, 1, 16
 #: |Goal - Present| below this sets Moving Status bit 0 (in position).
 IN_POSITION_PULSES = 20
 
@@ -101,6 +115,7 @@ class Servo:
         self.shaft_velocity = 0.0
         self.effort_nm = 0.0
         self.temperature_c = AMBIENT_C
+        self._overload_s = 0.0
         self._hardware_error = 0
         self._watchdog_tripped = False
         self._last_packet = now
@@ -129,6 +144,11 @@ class Servo:
     def watchdog_tripped(self) -> bool:
         """True after the Bus Watchdog expired, until 0 is written to it."""
         return self._watchdog_tripped
+
+    @property
+    def baud(self) -> int | None:
+        """The line speed (bit/s) of the Baud Rate register, or None for a value without one."""
+        return BAUD_RATES.get(self.value("baud_rate"))
 
     @property
     def return_delay_s(self) -> float:
@@ -237,6 +257,13 @@ class Servo:
             self.temperature_c += (AMBIENT_C + rise - self.temperature_c) * alpha
         self._advance_profile(dt)
         self._stale = True
+        if self.torque_enabled and abs(effort_nm) >= OVERLOAD_FRACTION * spec.stall_torque_nm:
+            self._overload_s += dt
+        else:
+            self._overload_s = max(0.0, self._overload_s - dt)
+        if self._overload_s >= OVERLOAD_TRIP_S:
+            self._overload_s = 0.0
+            self.raise_hardware_error(HW_OVERLOAD)
         if self.temperature_c > self.value("temperature_limit"):
             self.raise_hardware_error(HW_OVERHEATING)
         volts = self._values["present_input_voltage"]
@@ -260,9 +287,36 @@ class Servo:
         raw = self._sign() * (value - CENTER_PULSES - self.value("homing_offset") - self._turn_offset)
         return raw * RAD_PER_PULSE
 
+    def commanded_torque_nm(self) -> float | None:
+        """The shaft torque (N m) of current (0) and PWM (16) modes; None in the position and velocity modes."""
+        mode = self._values["operating_mode"]
+        spec = self.spec
+        if not self.torque_enabled or mode not in (MODE_CURRENT, MODE_PWM):
+            return None
+        if mode == MODE_CURRENT:
+            limit = self._values.get("current_limit", 0)
+            amps = max(-limit, min(limit, self._values.get("goal_current", 0))) * spec.current_unit_a
+            return self._sign() * amps * spec.stall_torque_nm / spec.stall_current_a
+        no_load = spec.velocity_limit * RAD_S_PER_VELOCITY_UNIT
+        pwm = max(-1.0, min(1.0, self._values["goal_pwm"] / 885))
+        torque = spec.stall_torque_nm * (self._sign() * pwm - self.shaft_velocity / no_load)
+        return max(-spec.stall_torque_nm, min(spec.stall_torque_nm, torque))
+
     def _advance_profile(self, dt: float) -> None:
         if not self.torque_enabled:
             self._profile.reset(float(self._values["goal_position"]))
+            return
+        mode = self._values["operating_mode"]
+        if mode in (MODE_CURRENT, MODE_PWM):
+            self._profile.reset(self._register_from_shaft(self.shaft_rad))
+            return
+        if mode == MODE_VELOCITY:
+            limit = self._values["velocity_limit"]
+            speed = max(-limit, min(limit, self._values["goal_velocity"])) * RAD_S_PER_VELOCITY_UNIT
+            lead = VELOCITY_LEAD_RAD / RAD_PER_PULSE
+            here = self._register_from_shaft(self.shaft_rad)
+            ahead = self._profile.position + self._sign() * speed / RAD_PER_PULSE * dt
+            self._profile.reset(max(here - lead, min(here + lead, ahead)))
             return
         self._profile.advance(
             float(self._values["goal_position"]),

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import re
 import time
 import warnings
 from collections.abc import Iterator
@@ -62,14 +63,17 @@ def test_open_configures_and_close_leaves_bus_safe(emu: EmulatorHandle, robot: R
     b = backend(robot, emu)
     with b:
         for i, joint in enumerate(robot.joints):
-            regs = emu.registers(joint.servo.id)
+            state = emu.servo_state(joint.servo.id)
+            regs = state["registers"]
             assert regs["torque_enable"] == 1
             assert regs["operating_mode"] == 3
             assert regs["return_delay_time"] == 0
             assert regs["drive_mode"] == 0
             assert regs["profile_velocity"] == 0 and regs["profile_acceleration"] == 0
             assert (regs["min_position_limit"], regs["max_position_limit"]) == expected_limits(robot, i)
-            assert regs["bus_watchdog"] == 5  # 100 ms in 20 ms units
+            # 100 ms in 20 ms units; nothing is sent while the test looks, so on a slow machine the watchdog may
+            # already have done its job (only an armed one trips).
+            assert regs["bus_watchdog"] == 5 or state["watchdog_tripped"]
         assert b.fast_sync_read  # emulated firmware 48 >= 45
     for joint in robot.joints:
         state = emu.servo_state(joint.servo.id)
@@ -159,7 +163,7 @@ def test_missing_ids_and_wrong_model_reported_in_one_error(emu: EmulatorHandle, 
 
 
 def test_transient_drops_are_retried_and_counted(emu: EmulatorHandle, robot: Robot) -> None:
-    with backend(robot, emu, latency_ms=1.0, dt=0.05) as b:
+    with backend(robot, emu, dt=0.05) as b:  # a lost reply costs ~13 ms: a retry fits in the tick
         b.read()
         emu.drop_next(1)
         state = b.read()
@@ -180,15 +184,22 @@ def test_transient_drops_are_retried_and_counted(emu: EmulatorHandle, robot: Rob
 
 @pytest.mark.parametrize("policy", ["torque_off", "hold"])
 def test_persistent_failure_safe_stop_names_the_servo(emu: EmulatorHandle, robot: Robot, policy: str) -> None:
-    b = backend(with_bus(robot, on_fault=policy), emu, dt=0.01)
+    b = backend(with_bus(robot, on_fault=policy), emu, dt=0.01, give_up_s=0.2)
     b.open()
     b.read()
     emu.remove_servo(4)
+    ticks = []
     with pytest.raises(CommunicationError, match=r"not answering: servo 4 \(wrist_pitch\)") as info:
-        for _ in range(20):
+        for _ in range(1000):
+            start = time.monotonic()
             b.send(list(robot.home))
             b.read()
+            ticks.append(time.monotonic() - start)
     assert "servo 1" not in str(info.value).split("not answering")[1]
+    # The give-up rule is time without a good reply: every tick before the last one failed, and together they
+    # took at least the give-up time less the last one's (which pushed the run past it).
+    failing = float(re.search(r"no good reply for ([0-9.]+) s", str(info.value)).group(1))
+    assert failing >= 0.2 and sum(ticks) <= failing + 0.01
     with pytest.raises(BackendError, match="stopped after a fault"):
         b.send(list(robot.home))
     torque = [emu.register(i, "torque_enable") for i in (1, 2, 3, 5, 6)]
@@ -255,10 +266,11 @@ def test_torque_off_for_teaching_does_not_trip_the_watchdog(emu: EmulatorHandle,
     with backend(robot, emu) as b:
         b.read()
         b.set_torque(False, ["elbow"])
-        assert emu.register(3, "torque_enable") == 0
+        before = emu.servo_state(3)
+        assert before["registers"]["torque_enable"] == 0
         time.sleep(0.3)  # > 100 ms watchdog with no packets: only torque-on servos may trip
-        state = emu.servo_state(3)
-        assert not state["watchdog_tripped"]
+        # (A loaded host may have been silent for 100 ms before the torque-off: that honest trip stays.)
+        assert emu.servo_state(3)["watchdog_tripped"] == before["watchdog_tripped"]
         b.set_torque(False)
         b.set_torque(True)
         for joint in robot.joints:
@@ -268,7 +280,7 @@ def test_torque_off_for_teaching_does_not_trip_the_watchdog(emu: EmulatorHandle,
             assert abs(regs["goal_position"] - regs["present_position"]) <= 20
 
 
-def test_pause_before_first_send_rearms_watchdog_but_pause_while_playing_is_a_fault(
+def test_a_host_that_was_silent_rearms_the_watchdogs_it_tripped_and_plays_on(
     emu: EmulatorHandle, robot: Robot
 ) -> None:
     b = backend(robot, emu, check_every=4)
@@ -277,12 +289,41 @@ def test_pause_before_first_send_rearms_watchdog_but_pause_while_playing_is_a_fa
         b.send(list(robot.home))
         assert b.stats()["watchdog_rearms"] == 6
         b.read()
-        time.sleep(0.3)  # the host stalls in the middle of playback
-        with pytest.raises(CommunicationError, match="bus watchdog expired"):
-            for _ in range(8):
-                b.send(list(robot.home))
-                b.read()
+        time.sleep(
+            0.3
+        )  # the host is descheduled in the middle of playback: the servos stopped, as they should
+        assert all(emu.servo_state(j.servo.id)["watchdog_tripped"] for j in robot.joints)
+        for _ in range(8):
+            b.send(list(robot.home))
+            b.read()
+        stats = b.stats()
+        # At least the stall the test made (a loaded machine may add its own), each re-arming what it tripped.
+        assert stats["host_stalls"] >= 1 and stats["watchdog_rearms"] >= 12
+        assert not any(emu.servo_state(j.servo.id)["watchdog_tripped"] for j in robot.joints)
     assert not emu.servo_state(1)["watchdog_tripped"]  # close() cleared it (write 0)
+
+
+def test_a_watchdog_that_trips_while_the_host_kept_sending_is_a_fault_naming_the_gap(
+    emu: EmulatorHandle, robot: Robot
+) -> None:
+    # Servo 3 hears nothing for 0.25 s (a loose connector) while the host sends every tick: its watchdog trips
+    # although the host never went quiet. The reads fail meanwhile (under the give-up time), then recover.
+    b = backend(robot, emu, check_every=4, dt=0.01, give_up_s=5.0)
+    with b, pytest.raises(CommunicationError, match=r"bus watchdog expired on servo 3 \(elbow\)") as info:
+        b.send(list(robot.home))
+        b.read()
+        emu.remove_servo(3)
+        deadline = time.monotonic() + 0.25
+        while time.monotonic() < deadline:
+            b.send(list(robot.home))
+            b.read()
+        emu.restore_servo(3)
+        assert emu.servo_state(3)["watchdog_tripped"]
+        for _ in range(20):
+            b.send(list(robot.home))
+            b.read()
+    gap_ms = float(re.search(r"at least every ([0-9.]+) ms", str(info.value)).group(1))
+    assert gap_ms < 100  # measured, and below the watchdog period: not the host's silence
 
 
 @pytest.mark.parametrize("fast", [False, True])
@@ -311,15 +352,32 @@ def test_compliant_joints_use_current_based_position(emu: EmulatorHandle, robot:
     with backend(robot, emu) as b:
         b.read()
         b.set_compliant(True, ["elbow"], current_fraction=0.25)
-        regs = emu.registers(3)
+        state = emu.servo_state(3)
+        regs = state["registers"]
         assert regs["operating_mode"] == 5
         assert regs["goal_current"] == round(regs["current_limit"] * 0.25)
-        assert regs["torque_enable"] == 1 and regs["bus_watchdog"] == 5
+        assert regs["torque_enable"] == 1
+        assert regs["bus_watchdog"] == 5 or state["watchdog_tripped"]  # armed (nothing is sent meanwhile)
         assert emu.register(2, "operating_mode") == 3
         b.send(list(b.read().positions))
         b.set_compliant(False, ["elbow"])
         assert emu.register(3, "operating_mode") == 3
         assert emu.register(3, "torque_enable") == 1
+
+
+def test_compliant_after_a_tripped_watchdog_still_sets_its_goal_current(
+    emu: EmulatorHandle, robot: Robot
+) -> None:
+    with backend(robot, emu) as b:
+        b.read()
+        time.sleep(
+            0.3
+        )  # the host is quiet for longer than the watchdog: goals are read-only until it is cleared
+        assert emu.servo_state(3)["watchdog_tripped"]
+        b.set_compliant(True, ["elbow"], current_fraction=0.25)  # used to fail: Goal Current refused
+        regs = emu.registers(3)
+        assert regs["operating_mode"] == 5 and regs["goal_current"] == round(regs["current_limit"] * 0.25)
+        b.set_compliant(False, ["elbow"])
 
 
 def test_compliant_refused_on_models_without_current_control(robot: Robot) -> None:
@@ -353,8 +411,8 @@ def test_port_lock_names_another_process_and_dies_with_it(tmp_path: Path) -> Non
 
     from player.backends.dynamixel.lock import PortLock
 
-    device = tmp_path / "ttyFAKE"
-    device.touch()
+    master, slave = os.openpty()  # a real terminal device: a lock is only ever taken on one
+    device = os.ttyname(slave)
     holder = subprocess.Popen(
         [
             sys.executable,
@@ -378,6 +436,8 @@ def test_port_lock_names_another_process_and_dies_with_it(tmp_path: Path) -> Non
     assert lock.held
     lock.release()
     lock.release()  # idempotent
+    os.close(slave)
+    os.close(master)
 
 
 def test_a_missing_servo_costs_milliseconds_not_the_sdk_35(emu: EmulatorHandle) -> None:
@@ -513,7 +573,7 @@ def test_close_after_a_torque_off_fault_retries_a_servo_that_was_unreachable(
     b.read()
     emu.remove_servo(4)  # a loose cable: servo 4 misses the safe stop's torque off...
     with pytest.raises(CommunicationError, match=r"servo 4 \(wrist_pitch\)"):
-        for _ in range(20):
+        for _ in range(1000):
             b.send(list(robot.home))
             b.read()
     assert emu.register(4, "torque_enable") == 1
@@ -609,7 +669,7 @@ def test_persistent_crc_corruption_is_named_as_such_not_as_silent_servos(
         b.read()
         emu.set_faults("corrupt=1")  # every reply arrives with a bad CRC: noise on the line
         with pytest.raises(CommunicationError) as info:
-            for _ in range(20):
+            for _ in range(1000):
                 b.send(list(robot.home))
                 b.read()
         emu.set_faults("corrupt=0")
@@ -624,7 +684,7 @@ def test_reopening_after_a_fault_plays_again(emu: EmulatorHandle, robot: Robot) 
         b.read()
         emu.remove_servo(4)
         with pytest.raises(CommunicationError):
-            for _ in range(20):
+            for _ in range(1000):
                 b.send(list(robot.home))
                 b.read()
         emu.restore_servo(4)  # the cable is plugged back in

@@ -24,6 +24,7 @@ from dynamixel_sdk import (
 from sim.bus.testing import EmulatorHandle, start_emulator
 
 IDS = (1, 2, 3, 4, 5, 6)
+BAUD_RATE = 8
 RETURN_DELAY_TIME = 9
 TORQUE_ENABLE = 64
 HARDWARE_ERROR_STATUS = 70
@@ -33,6 +34,15 @@ PRESENT_POSITION = 132
 ERRNUM_DATA_RANGE = 4
 ERRNUM_ACCESS = 7
 ERRBIT_ALERT = 0x80
+
+
+@pytest.fixture(autouse=True)
+def sdk_allows_a_descheduled_emulator(monkeypatch: pytest.MonkeyPatch) -> None:
+    """These tests check the emulator's answers, not the stock SDK's timing: its 2 x 16 + 2 ms of slack is short
+    for an emulator process descheduled on a loaded machine (seen: 20-40 ms), so allow 2 x 100 + 2 ms."""
+    import dynamixel_sdk.port_handler
+
+    monkeypatch.setattr(dynamixel_sdk.port_handler, "LATENCY_TIMER", 100)
 
 
 @pytest.fixture(scope="module")
@@ -178,8 +188,8 @@ def test_eeprom_write_refused_with_torque_on(bus) -> None:
 
 def test_port_close_and_reopen_keeps_working(bus) -> None:
     port, packets, emu = bus
-    for baud in (57600, 1_000_000, 4_000_000):
-        assert port.setBaudRate(baud)  # closes and reopens the pty slave
+    for _ in range(3):
+        assert port.setBaudRate(1_000_000)  # closes and reopens the pty slave
         assert packets.ping(port, 1)[1:] == (COMM_SUCCESS, 0)
     port.closePort()
     again = PortHandler(emu.port)
@@ -276,3 +286,108 @@ def test_scripted_hand_moves_limp_joints(tmp_path: Path) -> None:
         present = _signed32(_ok(packets.read4ByteTxRx(port, 3, PRESENT_POSITION), packets))
         assert (present - 2048) * 2 * math.pi / 4096 == pytest.approx(math.radians(80), abs=math.radians(0.2))
         port.closePort()
+
+
+def test_servos_hear_only_their_own_baud_rate_and_a_baud_rate_write_takes_effect(bus) -> None:
+    port, packets, emu = bus
+    assert port.setBaudRate(57600)  # the servos run at the emulator's 1 Mbps: at 57600 nobody hears the host
+    assert packets.ping(port, 1)[1] == COMM_RX_TIMEOUT
+    assert port.setBaudRate(1_000_000)
+    _ok(packets.write1ByteTxRx(port, 2, TORQUE_ENABLE, 0), packets)
+    _ok(packets.write1ByteTxRx(port, 2, BAUD_RATE, 1), packets)  # answered at the old speed, then 57600
+    try:
+        assert packets.ping(port, 2)[1] == COMM_RX_TIMEOUT
+        assert packets.ping(port, 1)[1:] == (COMM_SUCCESS, 0)
+        assert port.setBaudRate(57600)
+        assert packets.ping(port, 2)[1:] == (COMM_SUCCESS, 0)
+        assert packets.ping(port, 1)[1] == COMM_RX_TIMEOUT
+    finally:
+        assert port.setBaudRate(57600)
+        packets.write1ByteTxRx(port, 2, BAUD_RATE, 3)
+        assert port.setBaudRate(1_000_000)
+    assert packets.ping(port, 2)[1:] == (COMM_SUCCESS, 0)
+
+
+@pytest.mark.parametrize("return_delay", [0, 250])
+def test_unicast_requests_pipelined_in_one_write_collide_on_the_half_duplex_bus(bus, return_delay) -> None:
+    from sim.bus import packet as pk
+
+    port, packets, emu = bus
+    for servo_id in (1, 2):
+        _ok(packets.write1ByteTxRx(port, servo_id, RETURN_DELAY_TIME, return_delay), packets)
+    before = emu.stats()["collisions"]
+    # RDT 0: servo 1 answers while the host still sends the second ping (which servo 2 then never hears);
+    # RDT 500 us: both hear their ping and their replies overlap. Either way the host gets noise.
+    port.clearPort()
+    port.ser.write(pk.build_instruction(1, pk.PING) + pk.build_instruction(2, pk.PING))
+    deadline = time.monotonic() + 0.1
+    received = b""
+    while time.monotonic() < deadline:
+        received += port.ser.read(64)
+    assert b"\xff\xff\xfd\x00" not in received  # not one status packet came through
+    assert emu.stats()["collisions"] > before
+    for servo_id in (1, 2):  # one at a time, each waiting for its reply, both answer
+        assert packets.ping(port, servo_id)[1:] == (COMM_SUCCESS, 0)
+        _ok(packets.write1ByteTxRx(port, servo_id, RETURN_DELAY_TIME, 250), packets)
+
+
+OPERATING_MODE = 11
+GOAL_PWM, GOAL_CURRENT, GOAL_VELOCITY = 100, 102, 104
+PRESENT_VELOCITY = 128
+RAD_PER_PULSE = 2 * math.pi / 4096
+RAD_S_PER_VELOCITY_UNIT = 0.229 * 2 * math.pi / 60
+
+
+def _base_motion(port, packets, seconds: float) -> tuple[float, float]:
+    """Mean speed of the base joint (rad/s) over ``seconds`` from measured positions and timestamps, and the
+    Present Velocity at the end (rad/s)."""
+    t0 = time.monotonic()
+    p0 = _signed32(_ok(packets.read4ByteTxRx(port, 1, PRESENT_POSITION), packets))
+    time.sleep(seconds)
+    p1 = _signed32(_ok(packets.read4ByteTxRx(port, 1, PRESENT_POSITION), packets))
+    t1 = time.monotonic()
+    velocity = _signed32(_ok(packets.read4ByteTxRx(port, 1, PRESENT_VELOCITY), packets))
+    return (p1 - p0) * RAD_PER_PULSE / (t1 - t0), velocity * RAD_S_PER_VELOCITY_UNIT
+
+
+def _mode(port, packets, mode: int) -> None:
+    _ok(packets.write1ByteTxRx(port, 1, TORQUE_ENABLE, 0), packets)
+    _ok(packets.write1ByteTxRx(port, 1, OPERATING_MODE, mode), packets)
+    _ok(packets.write1ByteTxRx(port, 1, TORQUE_ENABLE, 1), packets)
+
+
+def test_velocity_current_and_pwm_modes_move_the_simulated_arm(bus) -> None:
+    # The base turns about the vertical axis: no gravity, so what moves it is the mode's command alone.
+    port, packets, emu = bus
+    try:
+        _mode(port, packets, 1)  # velocity: a wheel at Goal Velocity
+        _ok(packets.write4ByteTxRx(port, 1, GOAL_VELOCITY, 40), packets)  # 40 x 0.229 rpm = 0.96 rad/s
+        time.sleep(0.2)
+        speed, present = _base_motion(port, packets, 0.4)
+        # Present Velocity is the simulation's own; the speed over wall-clock time is lower only if the emulator
+        # was descheduled for more than a physics step cap (simulated time then slows down).
+        assert present == pytest.approx(40 * RAD_S_PER_VELOCITY_UNIT, rel=0.15)
+        assert 0.3 * 40 * RAD_S_PER_VELOCITY_UNIT < speed < 1.15 * 40 * RAD_S_PER_VELOCITY_UNIT
+        _ok(packets.write4ByteTxRx(port, 1, GOAL_VELOCITY, 0), packets)
+        time.sleep(0.3)
+        assert abs(_base_motion(port, packets, 0.2)[0]) < 0.05  # stopped
+
+        _mode(port, packets, 0)  # current: a torque, so the joint accelerates one way, then the other
+        _ok(packets.write2ByteTxRx(port, 1, GOAL_CURRENT, 60), packets)
+        first, _ = _base_motion(port, packets, 0.15)
+        second, _ = _base_motion(port, packets, 0.15)
+        assert 0 < first < second  # speeding up under a constant positive torque
+        _ok(packets.write2ByteTxRx(port, 1, GOAL_CURRENT, (-60) % 65536), packets)
+        time.sleep(0.4)
+        third, _ = _base_motion(port, packets, 0.15)
+        assert third < second  # the reversed torque brakes it
+
+        _mode(port, packets, 16)  # PWM: a voltage, so the speed settles where back-EMF balances it
+        _ok(packets.write2ByteTxRx(port, 1, GOAL_PWM, 177), packets)  # 20 %
+        time.sleep(0.5)
+        speed, _ = _base_motion(port, packets, 0.3)
+        no_load = 200 * RAD_S_PER_VELOCITY_UNIT  # XM430-W350: ~46 rpm at 12 V
+        assert 0.3 * 0.2 * no_load < speed <= 0.2 * no_load * 1.1
+    finally:
+        _mode(port, packets, 3)
+        _ok(packets.write1ByteTxRx(port, 1, TORQUE_ENABLE, 0), packets)

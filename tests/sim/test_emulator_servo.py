@@ -441,3 +441,78 @@ def test_an_xl330_cannot_be_emulated_at_4_5_mbps() -> None:
         EmulatedArm(robot, plant, now=0.0, baud=4_500_000)
     arm = EmulatedArm(robot, plant, now=0.0, baud=4_000_000)
     assert arm.servos[4].value("baud_rate") == 6
+
+
+def test_packets_that_waited_out_an_emulator_stall_feed_the_watchdog_first() -> None:
+    # The emulator process was descheduled for 150 ms while the host kept sending: the sync write that waited in
+    # the pty is handled at wake-up time. It was on the wire during the stall, so the watchdog must not trip.
+    bus = _bus(1, 2)
+    for servo in bus.servos:
+        servo.write(TORQUE_ENABLE, b"\x01", 0.0)
+        servo.write(98, bytes([5]), 0.0)  # 100 ms
+    goals = bytes((GOAL_POSITION, 0, 4, 0)) + b"".join(bytes((s.id,)) + _le(2048) for s in bus.servos)
+    bus.handle(pk.Instruction(pk.BROADCAST_ID, pk.SYNC_WRITE, goals, 24), 0.15)
+    assert not any(s.watchdog_tripped for s in bus.servos)
+    # A unicast packet feeds its own servo only; the other one's silence is judged as before.
+    bus.handle(pk.Instruction(1, pk.PING, b"", 10), 0.26)
+    assert [s.watchdog_tripped for s in bus.servos] == [False, True]
+
+
+def test_two_servos_with_the_same_id_garble_each_other() -> None:
+    bus = _bus(1, 2, 2)
+    read = pk.Instruction(2, pk.READ, bytes((PRESENT_POSITION, 0, 4, 0)), 14)
+    (reply,) = bus.handle(read, 0.0)  # both answer at once: one packet the host cannot accept
+    clean = pk.build_status(2, 0, _le(bus.servos[1].value("present_position")))
+    assert len(reply.data) == len(clean) and reply.data != clean
+    assert pk.crc16(reply.data[:-2]) != reply.data[-2] | reply.data[-1] << 8
+    write = pk.Instruction(2, pk.WRITE, bytes((65, 0, 1)), 13)
+    assert len(bus.handle(write, 0.0)) == 1 and all(s.value("led") == 1 for s in bus.servos[1:])
+    pings = bus.handle(pk.Instruction(pk.BROADCAST_ID, pk.PING, b"", 10), 0.0)
+    assert [r.servo_id for r in pings] == [1, 2]  # servo 1 clean, the two ID 2 replies garbled into one
+    assert pings[0].data == pk.build_status(1, 0, bytes((0xFC, 0x03, 48)))
+    assert pk.crc16(pings[1].data[:-2]) != pings[1].data[-2] | pings[1].data[-1] << 8
+    sync = pk.Instruction(pk.BROADCAST_ID, pk.SYNC_READ, bytes((PRESENT_POSITION, 0, 4, 0, 1, 2)), 16)
+    first, second = bus.handle(sync, 0.0)
+    assert pk.crc16(first.data[:-2]) == first.data[-2] | first.data[-1] << 8
+    assert pk.crc16(second.data[:-2]) != second.data[-2] | second.data[-1] << 8
+
+
+class StopPlant(FakePlant):
+    """Joints go to their targets but no further than a mechanical stop at +-0.5 rad (no effort reported)."""
+
+    def step(self, duration: float) -> None:
+        self.q = [
+            q if limp else max(-0.5, min(0.5, t))
+            for q, t, limp in zip(self.q, self.targets, self.limp, strict=True)
+        ]
+
+
+def test_a_goal_beyond_a_mechanical_stop_draws_stall_current_then_trips_overload() -> None:
+    robot = load_robot()
+    plant = StopPlant(robot.home)
+    stops = [(-0.5, 0.5)] * len(robot.joints)
+    arm = EmulatedArm(robot, plant, now=0.0, stops=stops)
+    servo = arm.servos[0]  # base: joint = (pulses - 2048) * 2 pi / 4096, offset 0, direction 1 in sim_arm
+    assert servo.write(TORQUE_ENABLE, b"\x01", 0.0) == 0
+    inside = 2048 + round(0.3 / (2 * math.pi / 4096))
+    assert servo.write(GOAL_POSITION, _le(inside), 0.0) == 0
+    for k in range(1, 301):  # 3 s inside the range: no push, no trip
+        arm.step(0.01 * k)
+    assert abs(servo.value("present_current")) <= 1 and servo.hardware_error == 0
+    beyond = 2048 + round(1.0 / (2 * math.pi / 4096))  # 0.5 rad past the stop, inside the 0..4095 limits
+    assert servo.write(GOAL_POSITION, _le(beyond), 3.0) == 0
+    arm.step(3.01)
+    spec = MODELS["XM430-W350"]
+    stall_units = round(spec.stall_current_a / spec.current_unit_a)
+    assert servo.value("present_current") == pytest.approx(stall_units, abs=2)  # pushing at stall current
+    assert servo.torque_enabled and servo.hardware_error == 0
+    t = 3.01
+    while servo.torque_enabled and t < 10.0:
+        t += 0.01
+        arm.step(t)
+    # Overload after about two seconds of stall: torque off (in the default Shutdown mask), Alert bit, limp.
+    assert t == pytest.approx(3.01 + 2.0, abs=0.05)
+    assert servo.hardware_error == HW_OVERLOAD and servo.status_error(0) == pk.ALERT
+    arm.step(t + 0.01)
+    assert servo.target_shaft_rad() is None and plant.limp[0]
+    assert servo.write(TORQUE_ENABLE, b"\x01", t) == 0 and not servo.torque_enabled  # only a reboot clears it
