@@ -115,7 +115,10 @@ class BusConfig:
         baud: Baud rate (bit/s).
         watchdog_s: Bus watchdog period (s); servos stop when no packet arrives for this long. 0 disables it.
         on_fault: What a persistent fault does: ``hold`` (torque stays on, servos hold) or ``torque_off``.
-        max_consecutive_failures: Failed ticks in a row before a safe stop.
+        max_consecutive_failures: Failed ticks in a row before a safe stop (and :attr:`give_up_s` must have
+            passed too).
+        give_up_s: Time without a good reply (s) before a safe stop: a briefly descheduled host misses ticks
+            without losing the bus.
         return_delay_us: Return Delay Time to configure (microseconds, multiple of 2).
         fast_sync_read: Use Fast Sync Read when every servo's firmware supports it.
         torque_off_on_close: Switch torque off when the player exits normally (otherwise servos hold).
@@ -126,6 +129,7 @@ class BusConfig:
     watchdog_s: float = 0.1
     on_fault: str = "hold"
     max_consecutive_failures: int = 3
+    give_up_s: float = 0.5  # see player.backends.dynamixel.backend.DEFAULT_GIVE_UP_S
     return_delay_us: int = 0
     fast_sync_read: bool = True
     torque_off_on_close: bool = False
@@ -241,6 +245,7 @@ _BUS_KEYS = (
     "watchdog_ms",
     "on_fault",
     "max_consecutive_failures",
+    "give_up_ms",
     "return_delay_us",
     "fast_sync_read",
     "torque_off_on_close",
@@ -372,6 +377,10 @@ def _parse_bus(r: FieldReader, value: Any) -> BusConfig:
             lower=1,
             upper=1000,
         ),
+        give_up_s=r.number(
+            doc.get("give_up_ms", default.give_up_s * 1000), "bus.give_up_ms", non_negative=True
+        )
+        / 1000.0,
         return_delay_us=rdt,
         fast_sync_read=_boolean(r, doc.get("fast_sync_read", default.fast_sync_read), "bus.fast_sync_read"),
         torque_off_on_close=_boolean(

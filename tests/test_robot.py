@@ -138,3 +138,13 @@ def test_a_scaled_servo_maps_joint_units_to_pulses_and_back():
         assert lead_screw.rad(lead_screw.pulses(metres)) == pytest.approx(metres, abs=1.5e-3 / 200)
     assert lead_screw.pulses(0.01) == 2048
     assert lead_screw.pulses(0.01 + 2 * math.pi / 200) == 2048 - 4096  # one servo turn the other way
+
+
+def test_the_bus_gives_up_after_the_time_the_robot_file_says(tmp_path):
+    path = tmp_path / "r.yaml"
+    path.write_text(SHIPPED.replace("  watchdog_ms: 100\n", "  watchdog_ms: 100\n  give_up_ms: 1500\n"))
+    assert load_robot(path).bus.give_up_s == pytest.approx(1.5)
+    assert load_robot().bus.give_up_s == pytest.approx(0.5)
+    path.write_text(SHIPPED.replace("  watchdog_ms: 100\n", "  watchdog_ms: 100\n  give_up_ms: -1\n"))
+    with pytest.raises(RobotConfigError, match="bus.give_up_ms"):
+        load_robot(path)

@@ -640,6 +640,9 @@ def test_ctrl_c_during_close_waits_until_every_servo_is_safe(
 
     from player.backends.dynamixel.bus import ServoBus
 
+    # Ctrl-C as a terminal delivers it, whatever this test runner inherited (a shell's background job starts
+    # with SIGINT ignored, and Python then never installs KeyboardInterrupt).
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     b = backend(with_bus(robot, torque_off_on_close=True), emu)
     b.open()
     b.read()
@@ -653,8 +656,11 @@ def test_ctrl_c_during_close_waits_until_every_servo_is_safe(
         original(self, servo_id, register, value, attempts)  # type: ignore[arg-type]
 
     monkeypatch.setattr(ServoBus, "write", hammered)
-    with pytest.raises(KeyboardInterrupt):
-        b.close()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            b.close()
+    finally:
+        signal.signal(signal.SIGINT, previous)
     monkeypatch.undo()
     assert [emu.register(j.servo.id, "bus_watchdog") for j in robot.joints] == [0] * 6
     assert [emu.register(j.servo.id, "torque_enable") for j in robot.joints] == [0] * 6

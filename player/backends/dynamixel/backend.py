@@ -104,8 +104,8 @@ class DynamixelBackend(Backend):
         latency_ms: Reply latency allowed in timeouts (None = the adapter's latency timer, 10 ms on a pty, 2 ms on
             a native UART; see :mod:`player.backends.dynamixel.port`).
         check_every: Ticks between polls of Hardware Error Status (and, offset by half, of the watchdog).
-        give_up_s: Time (s) of failed reads in a row before the safe stop; None = ``robot.bus.give_up_s`` when
-            the robot description has it, else :data:`DEFAULT_GIVE_UP_S`.
+        give_up_s: Time (s) of failed reads in a row before the safe stop; None = ``robot.bus.give_up_s`` (the
+            robot file's ``bus.give_up_ms``, by default :data:`DEFAULT_GIVE_UP_S`).
     """
 
     def __init__(
@@ -128,7 +128,7 @@ class DynamixelBackend(Backend):
         self.latency_ms = latency_ms
         self.check_every = max(2, check_every)
         if give_up_s is None:
-            give_up_s = getattr(robot.bus, "give_up_s", DEFAULT_GIVE_UP_S)
+            give_up_s = robot.bus.give_up_s
         if not (math.isfinite(give_up_s) and give_up_s >= 0.0):
             raise ValueError(f"give_up_s must be a finite number of seconds >= 0, got {give_up_s}")
         self.give_up_s = float(give_up_s)
