@@ -65,9 +65,7 @@ def run(args: argparse.Namespace) -> int:
     """Run `player emulate`."""
     from player.errors import InputError
     from player.robot import load_robot
-    from player.signals import handled
-    from sim.bus.control import ControlServer
-    from sim.bus.emulator import create_emulator
+    from sim.bus.emulator import serve
     from sim.bus.faults import parse_fault_spec
 
     robot = load_robot(args.robot)
@@ -91,24 +89,16 @@ def run(args: argparse.Namespace) -> int:
                 PlayerWarning,
                 stacklevel=1,
             )
-    server = create_emulator(robot, baud=baud, faults=faults, hand=hand)
-    try:
-        control = ControlServer(args.control, server) if args.control else None
-    except BaseException:
-        server.close()
-        raise
-    with handled(lambda signum: server.stop()):
-        try:
-            print(f"port: {server.port}", flush=True)
-            print(
-                f"player emulate: {len(robot.joints)} servos (IDs {', '.join(str(j.require_servo().id) for j in robot.joints)}) "
-                f"at {baud} bit/s" + (f", control {args.control}" if args.control else ""),
-                file=sys.stderr,
-                flush=True,
-            )
-            server.serve()
-        finally:
-            if control is not None:
-                control.close()
-            server.close()
+
+    def announce(port: str) -> None:
+        print(f"port: {port}", flush=True)
+        ids = ", ".join(str(j.require_servo().id) for j in robot.joints)
+        print(
+            f"player emulate: {len(robot.joints)} servos (IDs {ids}) at {baud} bit/s"
+            + (f", control {args.control}" if args.control else ""),
+            file=sys.stderr,
+            flush=True,
+        )
+
+    serve(robot, baud=baud, faults=faults, hand=hand, control=args.control, on_ready=announce)
     return 0

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from player.animation import Animation
@@ -58,6 +58,47 @@ def create_emulator(
         physics_period=physics_period,
         match_line_speed=baud_code(baud) is not None,  # else the servos keep the factory 57600 (arm.py)
     )
+
+
+def serve(
+    robot: Robot,
+    *,
+    baud: int,
+    faults: FaultSpec | None = None,
+    hand: Animation | None = None,
+    control: str | None = None,
+    on_ready: Callable[[str], None] | None = None,
+) -> None:
+    """Serve an emulated bus for ``robot`` until SIGINT or SIGTERM (or a control ``stop``), then close it.
+
+    Shared by ``player emulate`` and the test harness (``python -m sim.bus``), which does not start the CLI.
+
+    Args:
+        robot: The robot to emulate.
+        baud: Emulated baud rate (bit/s).
+        faults: Faults to inject from the start.
+        hand: The scripted hand's animation.
+        control: A UNIX socket path for run-time control and state queries (see :mod:`sim.bus.control`).
+        on_ready: Called with the pseudo-terminal's path once the bus answers.
+    """
+    from player.signals import handled
+    from sim.bus.control import ControlServer
+
+    server = create_emulator(robot, baud=baud, faults=faults, hand=hand)
+    try:
+        controller = ControlServer(control, server) if control else None
+    except BaseException:
+        server.close()
+        raise
+    with handled(lambda signum: server.stop()):
+        try:
+            if on_ready is not None:
+                on_ready(server.port)
+            server.serve()
+        finally:
+            if controller is not None:
+                controller.close()
+            server.close()
 
 
 def _joint_ranges(simulation: Any, names: Sequence[str]) -> list[tuple[float, float]] | None:

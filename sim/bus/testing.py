@@ -157,7 +157,7 @@ def start_emulator(
     faults: str | None = None,
     hand: str | os.PathLike[str] | None = None,
 ) -> Iterator[EmulatorHandle]:
-    """Run ``python -m player emulate`` in a subprocess for the duration of the ``with`` block.
+    """Run the emulator (``python -m sim.bus``, not the player's CLI) in a subprocess for the ``with`` block.
 
     Args:
         robot_path: Robot description (default: the shipped sim arm).
@@ -174,7 +174,7 @@ def start_emulator(
     with tempfile.TemporaryDirectory(prefix="emu-") as tmp:
         control = str(Path(tmp) / "control.sock")
         stderr_path = Path(tmp) / "stderr.txt"
-        command = [sys.executable, "-m", "player", "emulate", "--baud", str(baud), "--control", control]
+        command = [sys.executable, "-m", "sim.bus", "--baud", str(baud), "--control", control]
         if robot_path is not None:
             command += ["--robot", str(robot_path)]
         if faults:
