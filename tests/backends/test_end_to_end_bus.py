@@ -70,7 +70,7 @@ def test_demo_over_the_emulated_bus_tracks_like_the_sim_backend(tmp_path, capsys
     punctual = len(times)
     if punctual < 50:  # a machine so loaded that no stretch of the run kept its schedule: nothing to compare
         pytest.skip(
-            f"only {punctual} of {len(bus_data)} ticks were punctual (lateness <= {LATE_S * 1000:g} ms)"
+            reason=f"only {punctual} of {len(bus_data)} ticks were punctual (lateness <= {LATE_S * 1000:g} ms)"
         )
     sim = _tracking(sim_header, sim_data, times)
     bus = _tracking(bus_header, bus_data, times)
