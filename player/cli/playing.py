@@ -120,14 +120,20 @@ def add_play_arguments(parser: argparse.ArgumentParser, *, backend_choice: bool 
     parser.add_argument(
         "--view", action="store_true", help="sim only: open MuJoCo's interactive viewer (needs a display)"
     )
+    add_rt_priority_argument(parser)
+    parser.add_argument("--quiet", action="store_true", help="no live status line and no summary")
+
+
+def add_rt_priority_argument(parser: argparse.ArgumentParser) -> None:
+    """Add ``--rt-priority`` (see :func:`set_realtime_priority`)."""
     parser.add_argument(
         "--rt-priority",
         type=int,
         metavar="N",
         default=None,
-        help="opt-in real-time scheduling (SCHED_FIFO priority N, 1-99; needs root or CAP_SYS_NICE) for lower jitter",
+        help="opt-in real-time scheduling (SCHED_FIFO priority N, 1-99; needs root or CAP_SYS_NICE): lower "
+        "timing jitter when the machine is busy",
     )
-    parser.add_argument("--quiet", action="store_true", help="no live status line and no summary")
 
 
 def prepare(args: argparse.Namespace, animation_path: str) -> Plan:

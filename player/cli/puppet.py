@@ -40,7 +40,7 @@ stem), /player/fade SECONDS (transition time). Unknown addresses are ignored and
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the `puppet` subcommand."""
-    from player.cli.playing import add_robot_argument
+    from player.cli.playing import add_robot_argument, add_rt_priority_argument
 
     parser = subparsers.add_parser(
         "puppet",
@@ -103,14 +103,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     parser.add_argument(
         "--view", action="store_true", help="sim only: open MuJoCo's viewer (needs a display)"
     )
-    parser.add_argument(
-        "--rt-priority",
-        type=int,
-        metavar="N",
-        default=None,
-        help="opt-in real-time scheduling (SCHED_FIFO priority N, 1-99; needs root or CAP_SYS_NICE): lower "
-        "latency jitter when the machine is busy",
-    )
+    add_rt_priority_argument(parser)
     parser.add_argument("--quiet", action="store_true", help="no live status line and no summary")
     parser.set_defaults(run=run)
 

@@ -51,6 +51,21 @@ class JointTracking:
     rms_error_vs_target: float | None = None
 
 
+def open_log(path: Path, header: Sequence[str]) -> TextIO:
+    """Create a CSV log and write its header line now, so an unwritable path fails before anything moves.
+
+    Raises:
+        InputError: The file cannot be created.
+    """
+    try:
+        handle = path.open("w", encoding="utf-8", newline="")
+    except OSError as exc:
+        raise InputError(f"cannot write the log: {exc.strerror or exc}", source=str(path)) from None
+    handle.write(",".join(header) + "\n")
+    handle.flush()
+    return handle
+
+
 class Telemetry:
     """Streams one row per tick to the CSV log and keeps running statistics for the summary.
 
@@ -85,16 +100,10 @@ class Telemetry:
         self.begin(0.01, 0.0)
 
     def _open(self, path: Path) -> TextIO:
-        try:
-            handle = path.open("w", encoding="utf-8", newline="")
-        except OSError as exc:
-            raise InputError(f"cannot write the log: {exc.strerror or exc}", source=str(path)) from None
         header = ["t", "lateness_s"]
         for name in self.joint_names:
             header += [f"{name}.command", f"{name}.measured"]
-        handle.write(",".join(header) + "\n")
-        handle.flush()
-        return handle
+        return open_log(path, header)
 
     def begin(self, dt: float, start: float) -> None:
         """Start the summary's statistics for a run with tick ``dt`` whose animation begins at ``start``."""

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import TextIO
 
 from player.errors import InputError
-from player.playback.telemetry import FLUSH_S, Telemetry
+from player.playback.telemetry import FLUSH_S, Telemetry, open_log
 
 
 class PuppetLog:
@@ -52,17 +52,10 @@ class PuppetLog:
         self._next_flush = time.monotonic() + FLUSH_S
         self._file: TextIO | None = None
         if self.path is not None:
-            try:
-                self._file = self.path.open("w", encoding="utf-8", newline="")
-            except OSError as exc:
-                raise InputError(
-                    f"cannot write the log: {exc.strerror or exc}", source=str(self.path)
-                ) from None
             header = ["t", "wall_s", "lateness_s"]
             for name in self.joint_names:
                 header += [f"{name}.input", f"{name}.command", f"{name}.measured"]
-            self._file.write(",".join(header) + "\n")
-            self._file.flush()
+            self._file = open_log(self.path, header)
 
     def begin(self, dt: float) -> None:
         """Start the statistics for a run with tick ``dt`` (the live part, t >= 0)."""

@@ -69,9 +69,8 @@ def test_demo_over_the_emulated_bus_tracks_like_the_sim_backend(tmp_path, capsys
     times = _punctual_times(bus_header, bus_data) & set(np.round(sim_data[:, 0], 6))
     punctual = len(times)
     if punctual < 50:  # a machine so loaded that no stretch of the run kept its schedule: nothing to compare
-        pytest.skip(
-            reason=f"only {punctual} of {len(bus_data)} ticks were punctual (lateness <= {LATE_S * 1000:g} ms)"
-        )
+        why = f"only {punctual} of {len(bus_data)} ticks were punctual (lateness <= {LATE_S * 1000:g} ms)"
+        pytest.skip(reason=why)
     sim = _tracking(sim_header, sim_data, times)
     bus = _tracking(bus_header, bus_data, times)
     # Tolerance from measurement: the emulated servos are the same MuJoCo arm stepped on the wall clock, read
