@@ -21,6 +21,10 @@ from player.errors import RobotConfigError
 #: Servo models the Dynamixel backend knows (see ``player.backends.dynamixel.control_table``).
 SERVO_MODELS = ("XM430-W350", "XL430-W250", "XL330-M288", "XM540-W270", "XH430-W350")
 FAULT_POLICIES = ("hold", "torque_off")
+#: What a joint that stays too far from its command does during play (the tracking watch).
+TRACKING_POLICIES = ("warn", "stop")
+#: How a model's free joint (a floating base) is simulated: it floats, or is held at its home pose.
+BASE_MODES = ("floating", "fixed")
 UNITS = {"deg": math.pi / 180.0, "rad": 1.0}
 #: Units of a slide (prismatic) joint: an angle unit never applies to one.
 SLIDE_UNITS = {"m": 1.0, "mm": 1e-3}
@@ -49,6 +53,21 @@ class ServoSpec:
 
 
 @dataclass(frozen=True)
+class PdGains:
+    """The PD the simulator closes around a ``<motor>`` or ``<general>`` actuator (a torque or force input).
+
+    force = kp * (target - position) - kd * velocity, clamped by the actuator's ``ctrlrange``/``forcerange``.
+
+    Attributes:
+        kp: Stiffness (N m/rad for a hinge, N/m for a slide).
+        kd: Damping (N m s/rad, N s/m).
+    """
+
+    kp: float
+    kd: float
+
+
+@dataclass(frozen=True)
 class JointSpec:
     """One joint of the robot.
 
@@ -65,6 +84,9 @@ class JointSpec:
         kind: ``hinge`` (angles) or ``slide`` (lengths): the MJCF joint's type.
         actuator: The MJCF actuator that drives it (by default the actuator named like the joint).
         unit: The unit people read this joint in (``deg``, ``rad``, ``m`` or ``mm``).
+        gains: The PD the sim closes around a ``<motor>``/``<general>`` actuator; None for a position actuator.
+        tracking_tolerance: How far (rad; m) the measured position may stay from the command before the tracking
+            watch reports it; None: a default from ``lag_s`` times the joint's speed plus a margin.
     """
 
     name: str
@@ -78,6 +100,8 @@ class JointSpec:
     kind: str = "hinge"
     actuator: str = ""
     unit: str = "deg"
+    gains: PdGains | None = None
+    tracking_tolerance: float | None = None
 
     def __post_init__(self) -> None:
         if not self.actuator:
@@ -145,6 +169,11 @@ class Robot:
         model_path: Absolute path of the MJCF scene (resolved relative to the robot file).
         joints: Joints in bus and column order.
         bus: Dynamixel bus settings.
+        base: ``floating`` (a free joint moves with the physics) or ``fixed`` (the sim holds the floating base at
+            its home pose); models without a free joint ignore it.
+        on_tracking_error: What a joint that stays beyond its ``tracking_tolerance`` does: ``warn`` (report it and
+            go on) or ``stop`` (report it, the usual smooth stop, exit 1).
+        tracking_time_s: How long (s) a joint must stay beyond its tolerance before it is reported.
     """
 
     name: str
@@ -152,6 +181,9 @@ class Robot:
     model_path: Path
     joints: tuple[JointSpec, ...]
     bus: BusConfig
+    base: str = "floating"
+    on_tracking_error: str = "warn"
+    tracking_time_s: float = 0.25
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -235,8 +267,19 @@ def load_robot(path: str | os.PathLike[str] | None = None) -> Robot:
     return parse_robot(data, str(path), base_dir=path.resolve().parent)
 
 
-_TOP_KEYS = ("version", "name", "model", "units", "bus", "joints")
-_JOINT_KEYS = ("type", "units", "actuator", "limits", "home", "lag_s", "servo")
+_TOP_KEYS = (
+    "version",
+    "name",
+    "model",
+    "units",
+    "base",
+    "on_tracking_error",
+    "tracking_time_ms",
+    "bus",
+    "joints",
+)
+_JOINT_KEYS = ("type", "units", "actuator", "limits", "home", "lag_s", "gains", "tracking_tolerance", "servo")
+_GAIN_KEYS = ("kp", "kd")
 _LIMIT_KEYS = ("lower", "upper", "velocity", "acceleration")
 _SERVO_KEYS = ("id", "model", "offset", "direction", "scale")
 _BUS_KEYS = (
@@ -266,6 +309,13 @@ def parse_robot(data: Any, source: str, base_dir: Path) -> Robot:
     model_path = resolve_model_path(model_rel, base_dir)
     if not model_path.is_file():
         raise r.fail("model", f"MJCF file not found: {model_path}")
+    base = r.choice(doc.get("base", "floating"), "base", BASE_MODES, "base")
+    on_tracking_error = r.choice(
+        doc.get("on_tracking_error", "warn"), "on_tracking_error", TRACKING_POLICIES, "tracking policy"
+    )
+    tracking_time_s = (
+        r.number(doc.get("tracking_time_ms", 250), "tracking_time_ms", non_negative=True) / 1000.0
+    )
     bus = _parse_bus(r, doc.get("bus", {}))
     joints_doc = r.mapping(r.required(doc, "joints", None), "joints")
     if not joints_doc:
@@ -277,7 +327,16 @@ def parse_robot(data: Any, source: str, base_dir: Path) -> Robot:
             raise r.fail(
                 f"joints.{joint.name}.servo.id", f"servo ID {joint.servo.id} is used by more than one joint"
             )
-    return Robot(name=name, source=source, model_path=model_path, joints=joints, bus=bus)
+    return Robot(
+        name=name,
+        source=source,
+        model_path=model_path,
+        joints=joints,
+        bus=bus,
+        base=base,
+        on_tracking_error=on_tracking_error,
+        tracking_time_s=tracking_time_s,
+    )
 
 
 def _parse_joint(r: FieldReader, name: str, spec: Any, file_units: str) -> JointSpec:
@@ -312,6 +371,12 @@ def _parse_joint(r: FieldReader, name: str, spec: Any, file_units: str) -> Joint
     lag = (
         r.number(doc["lag_s"], f"{field}.lag_s", non_negative=True) if doc.get("lag_s") is not None else None
     )
+    gains = _parse_gains(r, doc["gains"], f"{field}.gains") if doc.get("gains") is not None else None
+    tolerance = (
+        r.number(doc["tracking_tolerance"], f"{field}.tracking_tolerance", positive=True) * scale
+        if doc.get("tracking_tolerance") is not None
+        else None
+    )
     servo = None
     if doc.get("servo") is not None:
         # A hinge's scale is a ratio (servo turns per joint turn); a slide's is servo radians per its length unit.
@@ -329,6 +394,18 @@ def _parse_joint(r: FieldReader, name: str, spec: Any, file_units: str) -> Joint
         kind=kind,
         actuator=actuator,
         unit=unit,
+        gains=gains,
+        tracking_tolerance=tolerance,
+    )
+
+
+def _parse_gains(r: FieldReader, value: Any, field: str) -> PdGains:
+    # SI whatever the file's units: kp in N m/rad (N/m), kd in N m s/rad (N s/m), as MuJoCo's own gains.
+    doc = r.mapping(value, field)
+    r.unknown_keys(doc, _GAIN_KEYS, field)
+    return PdGains(
+        kp=r.number(r.required(doc, "kp", field), f"{field}.kp", positive=True),
+        kd=r.number(doc.get("kd", 0.0), f"{field}.kd", non_negative=True),
     )
 
 

@@ -8,7 +8,7 @@ import re
 import pytest
 
 from player.cli import main
-from player.errors import RobotConfigError
+from player.errors import InputError, RobotConfigError
 from player.robot import configs_dir, load_robot
 
 SHIPPED = (configs_dir() / "robots" / "sim_arm.yaml").read_text()
@@ -147,4 +147,53 @@ def test_the_bus_gives_up_after_the_time_the_robot_file_says(tmp_path):
     assert load_robot().bus.give_up_s == pytest.approx(0.5)
     path.write_text(SHIPPED.replace("  watchdog_ms: 100\n", "  watchdog_ms: 100\n  give_up_ms: -1\n"))
     with pytest.raises(RobotConfigError, match="bus.give_up_ms"):
+        load_robot(path)
+
+
+def test_gains_tolerances_base_and_tracking_policy_are_read_in_si(tmp_path):
+    joints = JOINTS.replace(
+        "    home: 10\n", "    home: 10\n    tracking_tolerance: 2\n    gains: {kp: 300, kd: 4}\n"
+    ).replace("  turn:\n", "  turn:\n    tracking_tolerance: 3\n")
+    path = _robot(tmp_path, joints)
+    text = path.read_text().replace(
+        "joints:\n", "base: fixed\non_tracking_error: stop\ntracking_time_ms: 400\njoints:\n"
+    )
+    path.write_text(text)
+    robot = load_robot(path)
+    assert (robot.base, robot.on_tracking_error, robot.tracking_time_s) == (
+        "fixed",
+        "stop",
+        pytest.approx(0.4),
+    )
+    gripper, turn = robot.joint("gripper"), robot.joint("turn")
+    assert gripper.tracking_tolerance == pytest.approx(0.002)  # 2 mm
+    assert turn.tracking_tolerance == pytest.approx(math.radians(3))
+    assert gripper.gains is not None and (gripper.gains.kp, gripper.gains.kd) == (300.0, 4.0)
+    assert turn.gains is None
+
+
+def test_the_defaults_of_the_new_fields_keep_version_1_files_as_they_were():
+    robot = load_robot()
+    assert (robot.base, robot.on_tracking_error, robot.tracking_time_s) == ("floating", "warn", 0.25)
+    assert all(j.gains is None and j.tracking_tolerance is None for j in robot.joints)
+
+
+@pytest.mark.parametrize(
+    ("top", "field"),
+    [
+        ("base: welded\n", "base"),
+        ("on_tracking_error: ignore\n", "on_tracking_error"),
+        ("tracking_time_ms: -1\n", "tracking_time_ms"),
+    ],
+)
+def test_a_bad_top_level_tracking_or_base_field_is_named(tmp_path, top, field):
+    path = _robot(tmp_path, JOINTS)
+    path.write_text(path.read_text().replace("joints:\n", top + "joints:\n"))
+    with pytest.raises(InputError, match=re.escape(f"robot.yaml: {field}: ")):
+        load_robot(path)
+
+
+def test_gains_need_a_positive_kp(tmp_path):
+    path = _robot(tmp_path, JOINTS.replace("    home: 10\n", "    home: 10\n    gains: {kd: 1}\n"))
+    with pytest.raises(RobotConfigError, match=r"joints\.gripper\.gains"):
         load_robot(path)
