@@ -112,6 +112,15 @@ class JointSpec:
         """SI units per display unit (``math.degrees`` is ``value / scale`` for a hinge in degrees)."""
         return SLIDE_UNITS[self.unit] if self.kind == "slide" else UNITS[self.unit]
 
+    @property
+    def readable(self) -> tuple[str, float]:
+        """The unit messages use for this joint, and its SI size.
+
+        ``("deg", pi/180)`` for a hinge (even one keyed in radians: errors and excesses read best in degrees),
+        ``("mm", 0.001)`` for a slide.
+        """
+        return ("mm", 1e-3) if self.kind == "slide" else ("deg", math.pi / 180.0)
+
     def display(self, value: float) -> float:
         """``value`` (SI) in this joint's display unit."""
         return value / self.scale

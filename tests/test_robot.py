@@ -197,3 +197,74 @@ def test_gains_need_a_positive_kp(tmp_path):
     path = _robot(tmp_path, JOINTS.replace("    home: 10\n", "    home: 10\n    gains: {kd: 1}\n"))
     with pytest.raises(RobotConfigError, match=r"joints\.gripper\.gains"):
         load_robot(path)
+
+
+def _last_row(log):
+    rows = log.read_text().splitlines()
+    return dict(zip(rows[0].split(","), map(float, rows[-1].split(",")), strict=True))
+
+
+@pytest.mark.parametrize(
+    ("track", "metres"),
+    [
+        ("{keys: [[0, 10], [1, 30]]}", 0.030),  # no units of its own: the robot file's unit for it (mm)
+        ("{units: m, keys: [[0, 0.01], [1, 0.025]]}", 0.025),
+        ("{units: mm, keys: [[0, 10], [1, 20]]}", 0.020),
+    ],
+)
+def test_a_slide_track_is_never_read_in_the_files_angle_unit(tmp_path, track, metres):
+    path = _robot(tmp_path, JOINTS)
+    anim = tmp_path / "grip.yaml"
+    anim.write_text(f"version: 1\nunits: deg\ntracks:\n  gripper: {track}\n")
+    log = tmp_path / "r.csv"
+    assert main(["play", str(anim), "--robot", str(path), "--fast", "--quiet", "--log", str(log)]) == 0
+    last = _last_row(log)
+    assert last["gripper.command"] == pytest.approx(metres)
+    assert last["gripper.measured"] == pytest.approx(metres, abs=0.002)  # the position actuator got there
+
+
+@pytest.mark.parametrize(
+    ("joint", "track", "expected"),
+    [
+        ("gripper", "{units: deg, keys: [[0, 10]]}", "length unit"),
+        ("turn", "{units: mm, keys: [[0, 1]]}", "angle"),
+    ],
+)
+def test_a_track_unit_of_the_wrong_kind_is_refused_by_check_and_play_alike(
+    tmp_path, capsys, joint, track, expected
+):
+    path = _robot(tmp_path, JOINTS)
+    anim = tmp_path / "bad.yaml"
+    anim.write_text(f"version: 1\ntracks:\n  {joint}: {track}\n")
+    messages = []
+    for command in (["check", str(anim)], ["play", str(anim), "--fast", "--quiet"]):
+        capsys.readouterr()
+        assert main([*command, "--robot", str(path)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert f"tracks.{joint}.units" in err and expected in err and len(err.splitlines()) == 1
+        messages.append(err.split(": error: ", 1)[1])
+    assert messages[0] == messages[1]
+
+
+def test_a_slide_joints_violation_is_told_in_millimetres(tmp_path, capsys):
+    path = _robot(tmp_path, JOINTS)
+    anim = tmp_path / "far.yaml"
+    anim.write_text("version: 1\ntracks:\n  gripper: {units: mm, keys: [[0, 10], [1, 45]]}\n")
+    assert main(["check", str(anim), "--robot", str(path)]) == 1
+    out = capsys.readouterr().out
+    line = next(line for line in out.splitlines() if "gripper: position" in line)
+    assert re.search(r"position 45\.00 mm .* exceeds the limit 38\.00 mm", line), line
+
+
+def test_a_tracks_own_unit_is_written_back():
+    from player.animation import animation_text, parse_animation
+
+    doc = {
+        "version": 1,
+        "tracks": {"gripper": {"units": "mm", "keys": [[0, 1], [1, 2]]}, "turn": {"keys": [[0, 5]]}},
+    }
+    again = parse_animation(
+        __import__("yaml").safe_load(animation_text(parse_animation(doc, "a.yaml"))), "b.yaml"
+    )
+    assert again.tracks["gripper"].units == "mm" and again.tracks["gripper"].scale == pytest.approx(1e-3)
+    assert again.tracks["turn"].units is None

@@ -25,7 +25,9 @@ from player.interpolation.orientation_curve import OrientationCurve
 __all__ = [
     "DEFAULT_ORIENTATION",
     "FORMAT_VERSION",
+    "LENGTH_UNITS",
     "POSE_ORIENTATIONS",
+    "TRACK_UNITS",
     "UNITS",
     "Animation",
     "JointTrack",
@@ -37,6 +39,10 @@ __all__ = [
 FORMAT_VERSION = 1
 #: Joint value units a file may use, and the factor that turns them into radians.
 UNITS = {"deg": math.pi / 180.0, "rad": 1.0}
+#: The units of a slide (prismatic) joint's track, and the factor that turns them into metres.
+LENGTH_UNITS = {"m": 1.0, "mm": 1e-3}
+#: Every unit a track may state for itself (``units:`` on the track).
+TRACK_UNITS = {**UNITS, **LENGTH_UNITS}
 #: A pose track's ``orientation:`` choices: the curve methods, and ``none`` (position only).
 POSE_ORIENTATIONS = ("slerp", "squad", "nlerp", "none")
 #: The orientation interpolation of a pose track that does not choose: squad is C1 (slerp steps the angular
@@ -50,13 +56,18 @@ class JointTrack:
 
     Attributes:
         name: The joint name (a joint of the robot the animation is played on).
-        curve: The curve in the file's units (degrees or radians; tangents in those units per second).
-        scale: Multiply curve values by this to get radians.
+        curve: The curve in the file's units (degrees or radians; tangents in those units per second), or in the
+            track's own ``units`` (``m``/``mm`` for a slide joint).
+        scale: Multiply curve values by this to get radians (metres for a slide joint).
+        units: The unit the track states for itself (``units:`` on the track), None when it takes the file's: a
+            slide joint's track without one is read in the robot file's unit for that joint (an angle unit never
+            applies to a slide), see :func:`player.playback.motion.build_motion`.
     """
 
     name: str
     curve: JointCurve
     scale: float
+    units: str | None = None
 
     def position_rad(self, t: float) -> float:
         """Position at animation time ``t`` (s), in radians (held before the first and after the last key)."""

@@ -20,6 +20,7 @@ from player.animation.model import (
     DEFAULT_ORIENTATION,
     FORMAT_VERSION,
     POSE_ORIENTATIONS,
+    TRACK_UNITS,
     UNITS,
     Animation,
     JointTrack,
@@ -39,7 +40,7 @@ _TOP_FIELDS = ("version", "units", "tracks", "poses")
 #: the work a hostile file can ask for before it is refused.
 MAX_TRACKS = 1024
 MAX_POSE_TRACKS = 64
-_TRACK_FIELDS = ("interpolation", "tangents", "tension", "continuity", "bias", "keys")
+_TRACK_FIELDS = ("interpolation", "tangents", "tension", "continuity", "bias", "keys", "units")
 _POSE_FIELDS = (
     "orientation",
     "weights",
@@ -125,6 +126,9 @@ def _parse_track(r: FieldReader, name: str, spec: Any, scale: float) -> JointTra
     field = f"tracks.{name}"
     doc = r.mapping(spec, field)
     r.unknown_keys(doc, _TRACK_FIELDS, field)
+    units = r.choice(doc["units"], f"{field}.units", TRACK_UNITS, "unit") if "units" in doc else None
+    if units is not None:
+        scale = TRACK_UNITS[units]
     interpolation = r.choice(
         doc.get("interpolation", "hermite"), f"{field}.interpolation", INTERPOLATIONS, "interpolation"
     )
@@ -154,7 +158,7 @@ def _parse_track(r: FieldReader, name: str, spec: Any, scale: float) -> JointTra
                     "tangents: explicit needs 'tangent' (or 'tangent_in' and 'tangent_out') on every key",
                 )
     curve = _joint_curve(r, field, keys, interpolation=interpolation, tangents=rule, **shape)
-    return JointTrack(name=name, curve=curve, scale=scale)
+    return JointTrack(name=name, curve=curve, scale=scale, units=units)
 
 
 def _parse_rule(r: FieldReader, doc: Mapping[str, Any], field: str) -> tuple[str, dict[str, float]]:

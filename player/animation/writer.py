@@ -16,7 +16,7 @@ from player.errors import AnimationError
 from player.files import write_text_atomic
 
 if TYPE_CHECKING:
-    from player.animation.model import Animation, PoseTrack
+    from player.animation.model import Animation, JointTrack, PoseTrack
     from player.interpolation.joint_curve import JointCurve, Key
 
 __all__ = ["animation_document", "animation_text", "save_animation"]
@@ -36,14 +36,16 @@ def animation_document(animation: Animation) -> dict[str, Any]:
     """Return the version-1 document of ``animation`` (plain dicts, lists and floats; loads back identically)."""
     doc: dict[str, Any] = {"version": FORMAT_VERSION, "units": animation.units}
     if animation.tracks:
-        doc["tracks"] = {name: _track_document(track.curve) for name, track in animation.tracks.items()}
+        doc["tracks"] = {name: _track_document(track) for name, track in animation.tracks.items()}
     if animation.poses:
         doc["poses"] = {site: _pose_document(pose, animation.scale) for site, pose in animation.poses.items()}
     return doc
 
 
-def _track_document(curve: JointCurve) -> dict[str, Any]:
-    doc: dict[str, Any] = {"interpolation": curve.interpolation}
+def _track_document(track: JointTrack) -> dict[str, Any]:
+    curve = track.curve
+    doc: dict[str, Any] = {} if track.units is None else {"units": track.units}
+    doc["interpolation"] = curve.interpolation
     if curve.interpolation == "hermite":
         doc.update(_rule_document(curve))
     keys: list[Any] = []

@@ -34,6 +34,8 @@ class Violation(NamedTuple):
         time: Animation time of the worst value (s).
         value: The worst value (rad, rad/s or rad/s^2).
         limit: The limit it breaks (same unit, signed: the bound that was crossed).
+        unit: The unit :meth:`describe` speaks (``deg``, or ``mm`` for a slide joint).
+        per_unit: The SI size of one ``unit`` (rad or m).
     """
 
     joint: str
@@ -43,18 +45,20 @@ class Violation(NamedTuple):
     time: float
     value: float
     limit: float
+    unit: str = "deg"
+    per_unit: float = math.pi / 180.0
 
     def describe(self) -> str:
-        """One line for people, in degrees."""
-        unit = {"position": "deg", "velocity": "deg/s", "acceleration": "deg/s^2"}[self.kind]
+        """One line for people, in degrees (millimetres for a slide joint)."""
+        unit = self.unit + {"position": "", "velocity": "/s", "acceleration": "/s^2"}[self.kind]
         span = (
             f"t={self.time:.3f} s"
             if self.end - self.start < 1e-9
             else f"t={self.time:.3f} s (in {self.start:.3f}-{self.end:.3f} s)"
         )
         return (
-            f"{self.joint}: {self.kind} {math.degrees(self.value):.2f} {unit} at {span} "
-            f"exceeds the limit {math.degrees(self.limit):.2f} {unit}"
+            f"{self.joint}: {self.kind} {self.value / self.per_unit:.2f} {unit} at {span} "
+            f"exceeds the limit {self.limit / self.per_unit:.2f} {unit}"
         )
 
 
@@ -85,15 +89,15 @@ def preflight(
         a = [(v[j] - prev_v[j]) / dt for j in range(n)] if (v is not None and prev_v is not None) else None
         for j, spec in enumerate(joints):
             if q[j] > spec.upper + _EPS or q[j] != q[j]:  # NaN is no position at all
-                _add(found[j], spec.name, "position", t, q[j], spec.upper, dt)
+                _add(found[j], spec, "position", t, q[j], spec.upper, dt)
             elif q[j] < spec.lower - _EPS:
-                _add(found[j], spec.name, "position", t, q[j], spec.lower, dt)
+                _add(found[j], spec, "position", t, q[j], spec.lower, dt)
             if v is not None and abs(v[j]) > spec.velocity_limit * (1 + 1e-6) + _EPS:
-                _add(found[j], spec.name, "velocity", t, v[j], math.copysign(spec.velocity_limit, v[j]), dt)
+                _add(found[j], spec, "velocity", t, v[j], math.copysign(spec.velocity_limit, v[j]), dt)
             if a is not None and abs(a[j]) > spec.acceleration_limit * (1 + 1e-6) + _EPS:
                 _add(
                     found[j],
-                    spec.name,
+                    spec,
                     "acceleration",
                     t,
                     a[j],
@@ -112,18 +116,22 @@ class MovingEnd(NamedTuple):
         speed: Its speed at the last tick (rad/s).
         overshoot: How far past the last frame the safety filter's stop at the acceleration limit carries it
             before it returns (rad): about v^2 / 2a.
+        unit: The unit :meth:`describe` speaks (``deg``, or ``mm`` for a slide joint).
+        per_unit: The SI size of one ``unit``.
     """
 
     joint: str
     speed: float
     overshoot: float
+    unit: str = "deg"
+    per_unit: float = math.pi / 180.0
 
     def describe(self) -> str:
-        """One line for people, in degrees."""
+        """One line for people, in degrees (millimetres for a slide joint)."""
         return (
-            f"{self.joint} is still moving at {math.degrees(abs(self.speed)):.1f} deg/s when the animation ends: "
-            f"it is stopped at its acceleration limit and may pass the last key by up to "
-            f"{math.degrees(self.overshoot):.2f} deg (to end at rest, repeat the last key a little later)"
+            f"{self.joint} is still moving at {abs(self.speed) / self.per_unit:.1f} {self.unit}/s when the "
+            f"animation ends: it is stopped at its acceleration limit and may pass the last key by up to "
+            f"{self.overshoot / self.per_unit:.2f} {self.unit} (to end at rest, repeat the last key a little later)"
         )
 
 
@@ -139,12 +147,14 @@ def moving_at_end(
         speed = (last[j] - before[j]) / dt
         # Faster than the speed limit is a violation that preflight() lists already.
         if spec.acceleration_limit * dt * (1 + 1e-6) < abs(speed) <= spec.velocity_limit:
-            found.append(MovingEnd(spec.name, speed, speed * speed / (2 * spec.acceleration_limit)))
+            found.append(
+                MovingEnd(spec.name, speed, speed * speed / (2 * spec.acceleration_limit), *spec.readable)
+            )
     return found
 
 
 def _add(
-    found: list[Violation], joint: str, kind: str, t: float, value: float, limit: float, dt: float
+    found: list[Violation], joint: JointSpec, kind: str, t: float, value: float, limit: float, dt: float
 ) -> None:
     """Append a violation, merging it with the previous one of the same kind when they are adjacent ticks."""
     for i in range(len(found) - 1, -1, -1):
@@ -158,7 +168,8 @@ def _add(
             )
             return
         break
-    found.append(Violation(joint, kind, t, t, t, value, limit))
+    unit, per_unit = joint.readable
+    found.append(Violation(joint.name, kind, t, t, t, value, limit, unit, per_unit))
 
 
 class SafetyFilter:
@@ -278,10 +289,11 @@ class SafetyFilter:
         self.clamp_counts[j] += 1
         if self.clamp_counts[j] == 1:
             name = self.joints[j].name
+            unit, per_unit = self.joints[j].readable
             cause = f" {self.cause}" if self.cause else ""
             warnings.warn(
-                f"{name}: setpoint limited by the safety filter{cause} (target {math.degrees(target):.2f} deg, "
-                f"sent {math.degrees(command):.2f} deg); further limits on {name} are counted, not shown",
+                f"{name}: setpoint limited by the safety filter{cause} (target {target / per_unit:.2f} {unit}, "
+                f"sent {command / per_unit:.2f} {unit}); further limits on {name} are counted, not shown",
                 PlayerWarning,
                 stacklevel=3,
             )
