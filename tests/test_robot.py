@@ -268,3 +268,28 @@ def test_a_tracks_own_unit_is_written_back():
     )
     assert again.tracks["gripper"].units == "mm" and again.tracks["gripper"].scale == pytest.approx(1e-3)
     assert again.tracks["turn"].units is None
+
+
+@pytest.mark.parametrize("mode", ["continuous", "keyframes"])
+def test_a_take_writes_a_slide_joint_in_millimetres_and_plays_back_in_metres(tmp_path, mode):
+    from player.animation import load_animation
+    from player.playback.session import plan
+    from player.teach.journal import JournalHeader, Sample
+    from player.teach.session import take_units, write_take
+
+    robot = load_robot(_robot(tmp_path, JOINTS))
+    header = JournalHeader(
+        mode, robot.name, robot.joint_names, "", 0.0, 50.0, tuple(take_units(robot, robot.joint_names))
+    )
+    assert header.take_units == ("deg", "mm")
+    samples = [Sample(k * 0.02, (math.radians(20) * k / 50, 0.004 + 0.03 * k / 50), False) for k in range(51)]
+    files = write_take(header, samples, tmp_path / "take.yaml", 0.05)
+    text = (tmp_path / "take.yaml").read_text()
+    assert "units: mm" in text
+    if files.raw_path is not None:
+        assert files.raw_path.read_text().splitlines()[0] == "t_s,turn_deg,gripper_mm,dropped"
+    take = load_animation(tmp_path / "take.yaml")
+    assert take.tracks["gripper"].units == "mm" and take.tracks["turn"].units is None
+    motion = plan(take, robot).motion
+    end = motion.positions(take.duration)
+    assert end == pytest.approx([math.radians(20), 0.034], abs=1e-5)  # metres: not 34 degrees read as radians

@@ -16,6 +16,7 @@ from contextlib import AbstractContextManager, contextmanager
 from typing import Any
 
 from player.errors import InputError
+from player.robot import Robot
 
 DESCRIPTION = """\
 Switch torque off on the taught joints, move the arm by hand, and save a take as a version-1 animation.
@@ -93,7 +94,8 @@ def register(subparsers: Any) -> None:
         metavar="DEG",
         type=float,
         default=0.3,
-        help="continuous: largest deviation of the reduced curve from the raw take, degrees (default: %(default)s)",
+        help="continuous: largest deviation of the reduced curve from the raw take, degrees (mm for a slide joint) "
+        "(default: %(default)s)",
     )
     parser.add_argument(
         "--compliant",
@@ -145,7 +147,7 @@ def _teach(args: argparse.Namespace) -> int:
     if args.backend == "dynamixel":
         options.update(port=args.port, baud=args.baud)
     live = sys.stdout.isatty()
-    display = _Display(live)
+    display = _Display(live, robot)
 
     def on_status(status: TeachStatus) -> None:
         display.show(status)
@@ -208,10 +210,11 @@ def _print_files(files: Any) -> None:
 
 
 class _Display:
-    """The live status line (degrees) on a terminal; on a pipe only key events are printed."""
+    """The live status line (degrees; mm for a slide joint) on a terminal; on a pipe only key events are printed."""
 
-    def __init__(self, live: bool) -> None:
+    def __init__(self, live: bool, robot: Robot) -> None:
         self.live = live
+        self._robot = robot
         self._last = -math.inf
         self._shown = False
 
@@ -223,7 +226,8 @@ class _Display:
             return
         self._last = now
         angles = "  ".join(
-            f"{name} {'   ---' if math.isnan(p) else f'{math.degrees(p):7.2f}'}"
+            f"{name} {'   ---' if math.isnan(p) else f'{p / self._robot.joint(name).readable[1]:7.2f}'}"
+            f"{' mm' if self._robot.joint(name).kind == 'slide' else ''}"
             for name, p in zip(status.joints, status.positions, strict=True)
         )
         count = (

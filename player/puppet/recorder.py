@@ -27,7 +27,7 @@ from player.playback.motion import RobotFrame, build_motion
 from player.playback.safety import preflight
 from player.robot import Robot
 from player.teach.journal import JournalHeader, Sample, TakeJournal, journal_path_for, read_journal
-from player.teach.session import DEFAULT_TOLERANCE_DEG, TakeFiles, write_take
+from player.teach.session import DEFAULT_TOLERANCE_DEG, TakeFiles, take_units, write_take
 
 #: Tolerances tried, as fractions of the one asked for, until the take is within the robot's limits.
 TOLERANCE_STEPS = (1.0, 0.3, 0.1)
@@ -76,7 +76,12 @@ class TakeRecorder:
         self.joints = tuple(n for n in names if n in joints)
         self._columns = [names.index(n) for n in self.joints]
         self.journal = TakeJournal(
-            journal_path_for(out_path), robot=robot.name, joints=self.joints, rate_hz=rate_hz, clock=clock
+            journal_path_for(out_path),
+            robot=robot.name,
+            joints=self.joints,
+            rate_hz=rate_hz,
+            take_units=take_units(robot, self.joints),
+            clock=clock,
         )
 
     def append(self, t: float, command: Sequence[float]) -> None:

@@ -43,6 +43,8 @@ JOURNAL_FORMAT = "servo-player take journal"
 JOURNAL_VERSION = 1
 JOURNAL_SUFFIX = ".journal"
 MODES = ("continuous", "keyframes")
+#: The units a take may write a joint's track in, and their SI size (rad, or m for a slide joint).
+TAKE_UNITS = {"deg": math.pi / 180.0, "rad": 1.0, "mm": 1e-3, "m": 1.0}
 
 #: Longest time between two syncs the journal promises (the issue's durability bound).
 MAX_SYNC_INTERVAL_S = 0.5
@@ -58,6 +60,8 @@ class JournalHeader(NamedTuple):
         start_wall_time: ISO 8601 wall-clock time (UTC) when the take started.
         start_unix_s: The same as Unix seconds.
         rate_hz: Sampling rate asked for (Hz).
+        take_units: The unit each joint's track of the take is written in (``deg`` for a hinge, ``mm`` or ``m``
+            for a slide joint), in :attr:`joints` order; empty (journals written before it) means degrees.
     """
 
     mode: str
@@ -66,6 +70,12 @@ class JournalHeader(NamedTuple):
     start_wall_time: str
     start_unix_s: float
     rate_hz: float
+    take_units: tuple[str, ...] = ()
+
+    def unit_of(self, index: int) -> tuple[str, float]:
+        """The unit the take writes joint ``index`` in, and its SI size (rad or m)."""
+        unit = self.take_units[index] if self.take_units else "deg"
+        return unit, TAKE_UNITS[unit]
 
 
 class Sample(NamedTuple):
@@ -111,6 +121,7 @@ class TakeJournal:
         joints: Joint names (column order).
         rate_hz: Sampling rate for the header.
         mode: ``continuous`` or ``keyframes``.
+        take_units: The unit of each joint's track in the take (``deg``, ``mm`` or ``m``); default degrees.
         clock: The time source deciding when to sync (:class:`~player.playback.clock.MonotonicClock` by
             default; a fake clock in tests).
         sync_interval_s: Sync when this much clock time has passed since the last sync (<= 0.5 s).
@@ -127,11 +138,15 @@ class TakeJournal:
         joints: Sequence[str],
         rate_hz: float,
         mode: str = "continuous",
+        take_units: Sequence[str] | None = None,
         clock: Clock | None = None,
         sync_interval_s: float = 0.25,
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        units = ["deg"] * len(joints) if take_units is None else list(take_units)
+        if len(units) != len(joints) or any(u not in TAKE_UNITS for u in units):
+            raise ValueError(f"take_units must be one of {tuple(TAKE_UNITS)} per joint, got {units!r}")
         if not 0 < sync_interval_s <= MAX_SYNC_INTERVAL_S:
             raise ValueError(f"sync_interval_s must be in (0, {MAX_SYNC_INTERVAL_S}], got {sync_interval_s}")
         self.path = Path(path)
@@ -162,6 +177,7 @@ class TakeJournal:
             "start_wall_time": now.isoformat(timespec="milliseconds"),
             "start_unix_s": now.timestamp(),
             "rate_hz": float(rate_hz),
+            "take_units": units,
         }
         self._file.write(json.dumps(header) + "\n")
         self.sync()
@@ -330,6 +346,15 @@ def _parse_header(raw: bytes, source: str) -> JournalHeader:
         raise InputError("header: expected a list of joint names", source=source, field="line 1")
     if len(set(joints)) != len(joints):  # the take would keep one of the columns and silently drop the other
         raise InputError(f"header: a joint name repeats in {joints!r}", source=source, field="line 1")
+    take_units = doc.get("take_units", [])
+    if not isinstance(take_units, list) or (
+        take_units and (len(take_units) != len(joints) or any(u not in TAKE_UNITS for u in take_units))
+    ):
+        raise InputError(
+            f"header: expected take_units, one of {', '.join(TAKE_UNITS)} per joint, found {take_units!r}",
+            source=source,
+            field="line 1",
+        )
     for name in ("start_unix_s", "rate_hz"):
         if name in doc and not _is_number(doc[name]):
             raise InputError(
@@ -342,15 +367,20 @@ def _parse_header(raw: bytes, source: str) -> JournalHeader:
         start_wall_time=str(doc.get("start_wall_time", "")),
         start_unix_s=float(doc.get("start_unix_s", 0.0)),
         rate_hz=float(doc.get("rate_hz", 0.0)),
+        take_units=tuple(take_units),
     )
 
 
 def raw_take_csv(header: JournalHeader, samples: Sequence[Sample]) -> str:
-    """The raw take as CSV text: ``t_s,<joint>_deg...,dropped``, full float precision, empty cells for failed reads."""
-    lines = [",".join(["t_s", *(f"{name}_deg" for name in header.joints), "dropped"])]
+    """The raw take as CSV text: ``t_s,<joint>_<unit>...,dropped``.
+
+    Units are degrees (mm or m for a slide joint); full float precision; empty cells for failed reads.
+    """
+    units = [header.unit_of(j) for j in range(len(header.joints))]
+    lines = [",".join(["t_s", *(f"{name}_{units[j][0]}" for j, name in enumerate(header.joints)), "dropped"])]
     for sample in samples:
         cells = [repr(sample.t)]
-        cells += ["" if math.isnan(p) else repr(math.degrees(p)) for p in sample.positions]
+        cells += ["" if math.isnan(p) else repr(p / units[j][1]) for j, p in enumerate(sample.positions)]
         cells.append("1" if sample.dropped else "0")
         lines.append(",".join(cells))
     return "\n".join(lines) + "\n"

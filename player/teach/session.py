@@ -234,6 +234,7 @@ class TeachSession:
             joints=self.joints,
             rate_hz=self.rate_hz,
             mode=self.mode,
+            take_units=take_units(self.robot, self.joints),
             clock=self._time,
             sync_interval_s=self._sync_interval_s,
         )
@@ -368,8 +369,24 @@ class TeachSession:
         return tuple(float(state.positions[i]) for i in self._columns)
 
 
-def take_animation(tracks: dict[str, list[list[float]]], source: str) -> Animation:
+def take_units(robot: Robot, joints: Sequence[str]) -> list[str]:
+    """The unit a take writes each joint's track in: degrees for a hinge, millimetres for a slide joint."""
+    return ["mm" if robot.joint(name).kind == "slide" else "deg" for name in joints]
+
+
+def _track_units(header: JournalHeader) -> dict[str, str]:
+    """The joints whose take track is not in degrees, with their unit (a slide joint's mm)."""
+    return {
+        name: header.unit_of(j)[0] for j, name in enumerate(header.joints) if header.unit_of(j)[0] != "deg"
+    }
+
+
+def take_animation(
+    tracks: dict[str, list[list[float]]], source: str, units: dict[str, str] | None = None
+) -> Animation:
     """A take as an animation (units deg, hermite/monotone tracks), validated as ``player play`` will load it.
+
+    ``units`` gives the tracks that are in another unit (a slide joint's ``mm``) their own ``units:``.
 
     Journals edited by hand or damaged on disk (negative or repeated times) would otherwise give a take that
     ``player play`` refuses; that is an error here, before anything is written or deleted.
@@ -381,7 +398,12 @@ def take_animation(tracks: dict[str, list[list[float]]], source: str) -> Animati
         "version": 1,
         "units": "deg",
         "tracks": {
-            name: {"interpolation": "hermite", "tangents": "monotone", "keys": keys}
+            name: {
+                **({"units": units[name]} if units and name in units else {}),
+                "interpolation": "hermite",
+                "tangents": "monotone",
+                "keys": keys,
+            }
             for name, keys in tracks.items()
         },
     }
@@ -431,8 +453,9 @@ def write_take(
         for j, name in enumerate(header.joints):
             # A key without a position for this joint (a failed read) is left out of its track: a NaN key
             # would make the whole take unloadable.
+            per_unit = header.unit_of(j)[1]
             tracks[name] = [
-                [round(s.t, DECIMALS), round(math.degrees(s.positions[j]), DECIMALS)]
+                [round(s.t, DECIMALS), round(s.positions[j] / per_unit, DECIMALS)]
                 for s in samples
                 if math.isfinite(s.positions[j])
             ]
@@ -443,7 +466,7 @@ def write_take(
         comment = [
             f"Taught with `player teach` on {header.robot} ({header.start_wall_time}): {len(samples)} keys."
         ]
-        _write(out, animation_text(take_animation(tracks, str(out)), comment))
+        _write(out, animation_text(take_animation(tracks, str(out), _track_units(header)), comment))
         kept = sum(len(keys) for keys in tracks.values())
         return TakeFiles(out, None, kept, len(samples), 0, 0.0, duration)
     raw_path = raw_path_for(out)
@@ -451,7 +474,10 @@ def write_take(
     # Key times count from the first sample: a take starts at t = 0 where its first pose was read. (Measured
     # stamps start a few ms after the session clock; a gap there would read as a hold, then a sudden start.)
     times = [s.t - samples[0].t for s in samples]
-    columns = {name: [math.degrees(s.positions[j]) for s in samples] for j, name in enumerate(header.joints)}
+    # Each column in its track's unit (deg; mm for a slide joint): the tolerance applies in that unit.
+    columns = {
+        name: [s.positions[j] / header.unit_of(j)[1] for s in samples] for j, name in enumerate(header.joints)
+    }
     for name, column in columns.items():
         if not any(math.isfinite(v) for v in column):
             raise InputError(
@@ -462,9 +488,10 @@ def write_take(
     comment = [
         f"Taught with `player teach --continuous` on {header.robot} ({header.start_wall_time}).",
         f"{len(samples)} samples ({dropped} dropped) reduced to {reduction.keys_kept} keys; worst deviation "
-        f"{reduction.worst_deviation:.3f} deg from the raw take ({raw_path.name}), tolerance {tolerance_deg} deg.",
+        f"{reduction.worst_deviation:.3f} deg from the raw take ({raw_path.name}), tolerance {tolerance_deg} deg"
+        + (" (mm for slide joints)." if _track_units(header) else "."),
     ]
-    _write(out, animation_text(take_animation(tracks, str(out)), comment))
+    _write(out, animation_text(take_animation(tracks, str(out), _track_units(header)), comment))
     return TakeFiles(
         out, raw_path, reduction.keys_kept, len(samples), dropped, reduction.worst_deviation, duration
     )
