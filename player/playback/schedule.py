@@ -150,7 +150,8 @@ class Schedule:
         motion: What to play.
         robot: The robot (joint order, limits, home).
         present: The pose the robot stands in when the run starts (rad): where the ramp starts, and what joints
-            the motion does not drive hold.
+            the motion does not drive hold. A joint found outside its limits starts from the nearest limit (where
+            the backend brings it back to, and where the safety filter's first command is).
         options: How to play.
     """
 
@@ -160,6 +161,7 @@ class Schedule:
         self.robot = robot
         self.options = options
         self.dt = options.dt
+        present = [min(max(q, j.lower), j.upper) for q, j in zip(present, robot.joints, strict=True)]
         self.frame = command_sampler(motion, robot, present, options)
         compensating = options.lead_s is not None or options.gravity_feedforward
         self.animation_frame = RobotFrame(motion, robot, hold=present) if compensating else None

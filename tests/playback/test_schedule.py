@@ -79,3 +79,14 @@ def test_missed_ticks_skip_animation_time_instead_of_stalling(robot3):
     anim = [s.t for s in steps if s.phase == "animation"]
     planned = animation_times(options, 2.0)
     assert len(anim) < len(planned) and set(anim) <= set(planned)
+
+
+def test_a_joint_found_beyond_its_limit_starts_from_the_limit_and_the_filter_never_acts(robot3, recwarn):
+    """The backend brings such a joint back to its nearest limit before playing; the ramp starts there."""
+    upper = robot3.joints[0].upper
+    present = [upper + 0.05, 0.5, 0.1]  # 2.9 deg beyond the limit, as a slumped, freshly powered arm
+    options = PlaybackOptions(rate=100.0)
+    _, safety, steps = _run(robot3, options, present=present)
+    assert steps[0].phase == "ramp" and steps[0].target[0] <= upper
+    assert all(step.target[0] <= upper + 1e-12 for step in steps)
+    assert safety.clamp_counts == [0, 0, 0]  # every target was within the limits as planned: nothing clipped
