@@ -221,7 +221,7 @@ class Robot:
         if missing:
             raise RobotConfigError(
                 f"joints without a servo cannot be driven on a bus: {', '.join(missing)} (add `servo: {{id: ..., "
-                "model: ...}}` to each, or play them on the simulated arm)",
+                "model: ...}` to each, or play them on the simulated arm)",
                 source=self.source,
             )
 

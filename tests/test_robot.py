@@ -293,3 +293,30 @@ def test_a_take_writes_a_slide_joint_in_millimetres_and_plays_back_in_metres(tmp
     motion = plan(take, robot).motion
     end = motion.positions(take.duration)
     assert end == pytest.approx([math.radians(20), 0.034], abs=1e-5)  # metres: not 34 degrees read as radians
+
+
+def test_check_with_the_dynamixel_backend_refuses_what_play_refuses_before_the_port(tmp_path, capsys):
+    path = _robot(tmp_path, JOINTS)  # `turn` has no servo
+    anim = tmp_path / "grip.yaml"
+    anim.write_text("version: 1\ntracks:\n  gripper: {keys: [[0, 10], [1, 20], [1.5, 20]]}\n")
+    assert main(["check", str(anim), "--robot", str(path)]) == 0  # the sim needs no servo
+    capsys.readouterr()
+    errors = []
+    for command in (
+        ["check", str(anim), "--backend", "dynamixel"],
+        ["play", str(anim), "--backend", "dynamixel", "--port", "/dev/null-nonexistent"],
+    ):
+        assert main([*command, "--robot", str(path)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert "without a servo cannot be driven on a bus: turn (add `servo: {id: ..., model: ...}` " in err
+        assert len(err.splitlines()) == 1
+        errors.append(err.split(": error: ", 1)[1])
+    assert errors[0] == errors[1]
+
+
+def test_check_with_the_dynamixel_backend_says_a_rate_the_bus_cannot_carry(capsys):
+    assert main(["check", NOD, "--backend", "dynamixel", "--baud", "57600", "--rate", "200"]) == 2
+    err = capsys.readouterr().err
+    assert "--rate" in err and "highest rate that fits is 32 Hz" in err
+    assert main(["check", NOD, "--baud", "57600"]) == 2
+    assert "--baud is for --backend dynamixel" in capsys.readouterr().err

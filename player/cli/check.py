@@ -5,17 +5,22 @@ from __future__ import annotations
 import argparse
 
 from player.cli import common_options, printable
-from player.cli.playing import add_timing_arguments, prepare
+from player.cli.playing import add_timing_arguments, check_bus, prepare
+from player.errors import InputError
 
 EPILOG = """\
 examples:
   player check configs/animations/wave.yaml
   player check my_anim.yaml --robot my_robot.yaml --rate 500 --speed 1.5
+  player check my_anim.yaml --robot my_robot.yaml --backend dynamixel    also what a servo bus refuses
 
 The animation is sampled at the control rate exactly as `play` would send it (same --speed, --loop,
 --start, --end, --lead) and every stretch that breaks a position, velocity or acceleration limit is listed
 with the joint, the time, the worst value and the limit (degrees). Pose tracks are solved by inverse
-kinematics first; unreachable targets and branch flips are listed too.
+kinematics first; unreachable targets and branch flips are listed too. The robot file is checked against
+its MJCF model (joints, actuators, meshes) for every animation; with --backend dynamixel also every joint's
+servo, its position mapping and whether the rate fits on the bus at --baud (default: the robot file's): every
+refusal `play` can give before anything moves, in the same words.
 exit status: 0 when clean, 1 when anything is listed, 2 for bad input.
 """
 
@@ -32,12 +37,28 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     parser.add_argument("animation", metavar="ANIM", help="animation file (YAML or JSON, version 1)")
     add_timing_arguments(parser)
+    parser.add_argument(
+        "--backend",
+        choices=("sim", "dynamixel"),
+        default="sim",
+        help="check for this backend as well: dynamixel adds the servo bus's refusals (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--baud",
+        metavar="B",
+        type=int,
+        help="with --backend dynamixel: bus baud rate, bit/s (default: the robot file's)",
+    )
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run `player check`."""
+    if args.baud is not None and args.backend != "dynamixel":
+        raise InputError("--baud is for --backend dynamixel", field="--baud")
     prepared = prepare(args, args.animation)
+    if args.backend == "dynamixel":
+        check_bus(prepared, args.baud)
     lines = [v.describe() for v in prepared.violations] + list(prepared.ik_problems)
     robot = prepared.robot
     print(f"{args.animation} on {robot.name} at {prepared.options.rate:g} Hz: ", end="")

@@ -192,6 +192,10 @@ def check_command(args: argparse.Namespace, animation_path: str) -> str:
             words += [f"--{name}", shown]
     if args.gravity_feedforward:
         words.append("--gravity-feedforward")
+    if getattr(args, "backend", "sim") == "dynamixel":
+        words += ["--backend", "dynamixel"]
+        if getattr(args, "baud", None):
+            words += ["--baud", str(args.baud)]
     return " ".join(shlex.quote(w) for w in words)
 
 
@@ -282,6 +286,22 @@ def _display_unit(robot: Robot | None, joint: str) -> tuple[str, float]:
     return "deg", math.pi / 180.0
 
 
+def check_bus(the_plan: Plan, baud: int | None) -> None:
+    """Refuse what a Dynamixel bus refuses before its port is touched (`play` and `check` alike).
+
+    That is a joint without a servo, a servo mapping whose limits fall outside the servo's range, and a control
+    rate the wire cannot carry.
+
+    Raises:
+        RobotConfigError: The robot file's servos cannot drive these joints (naming the joint and field).
+        InputError: The rate does not fit on the bus at this baud.
+    """
+    from player.backends.dynamixel import DynamixelBackend
+
+    DynamixelBackend(the_plan.robot, baud=baud, dt=the_plan.options.dt)  # validates; opens nothing
+    _check_bus_rate(the_plan, baud)
+
+
 def _check_bus_rate(the_plan: Plan, baud: int | None) -> None:
     """Refuse a control rate the bus cannot carry for these servos at this baud, saying the highest that fits."""
     from player.backends.dynamixel.wire_time import cycle_wire_time_s, highest_rate_hz
@@ -346,7 +366,7 @@ def run_playback(
     if backend_name == "sim":
         options["view"] = args.view
     if backend_name == "dynamixel":
-        _check_bus_rate(the_plan, baud)
+        check_bus(the_plan, baud)
     clock = FakeClock() if args.fast else MonotonicClock()
     try:
         telemetry = Telemetry(the_plan.robot.joint_names, args.log)  # opened now: before anything moves
