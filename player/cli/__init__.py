@@ -23,6 +23,7 @@ COMMANDS = (
     "demo",
     "play",
     "check",
+    "calibrate",
     "render",
     "sample",
     "plot",

@@ -163,8 +163,8 @@ def _lead(value: str | None, robot: Robot) -> tuple[float, ...] | None:
         if robot.uncalibrated:
             raise InputError(
                 f"robot {robot.name} is not calibrated: no lag_s for {', '.join(robot.uncalibrated)} in "
-                f"{robot.source} (add each joint's measured lag, lag_s in seconds, to the robot file, or give "
-                "--lead SECONDS)",
+                f"{robot.source}; run `player calibrate --robot {robot.source}` to measure and write them (or add "
+                "each joint's lag_s, in seconds, by hand, or give --lead SECONDS)",
                 field="--lead",
             )
         return tuple(j.lag_s or 0.0 for j in robot.joints)
