@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import os
 import shlex
@@ -17,7 +18,7 @@ from player.errors import InputError, LimitViolationError, PlayerWarning
 from player.playback.loop import PlaybackSummary
 from player.playback.options import END_POSES, PlaybackOptions
 from player.playback.session import Plan, plan
-from player.robot import Robot, load_robot
+from player.robot import TRACKING_POLICIES, Robot, load_robot
 
 
 def add_robot_argument(parser: argparse.ArgumentParser) -> None:
@@ -120,6 +121,13 @@ def add_play_arguments(parser: argparse.ArgumentParser, *, backend_choice: bool 
     parser.add_argument(
         "--view", action="store_true", help="sim only: open MuJoCo's interactive viewer (needs a display)"
     )
+    parser.add_argument(
+        "--on-tracking-error",
+        choices=TRACKING_POLICIES,
+        default=None,
+        help="a joint that stays further from its command than its tracking_tolerance for tracking_time_ms: warn "
+        "and go on, or stop smoothly and exit 1 (default: the robot file's on_tracking_error, else warn)",
+    )
     add_rt_priority_argument(parser)
     parser.add_argument("--quiet", action="store_true", help="no live status line and no summary")
 
@@ -141,6 +149,8 @@ def prepare(args: argparse.Namespace, animation_path: str) -> Plan:
     from player.animation import load_animation
 
     robot = load_robot(args.robot)
+    if getattr(args, "on_tracking_error", None) is not None:  # the flag overrides the robot file
+        robot = dataclasses.replace(robot, on_tracking_error=args.on_tracking_error)
     animation = load_animation(animation_path)
     options = PlaybackOptions(
         rate=args.rate,
@@ -245,7 +255,13 @@ class StatusLine:
 def print_summary(summary: PlaybackSummary, log: str | None, lead: bool, robot: Robot | None = None) -> None:
     """Print the end-of-run summary for people: each joint in its own unit (deg, or mm for a slide), ms."""
     out = sys.stdout
-    state = "stopped early (safe stop)" if summary.stopped else "finished"
+    state = (
+        "stopped early by the tracking watch (safe stop)"
+        if summary.tracking_stop
+        else "stopped early (safe stop)"
+        if summary.stopped
+        else "finished"
+    )
     print(
         f"{state}: {summary.ticks} ticks, {summary.late_ticks} late, {summary.missed_ticks} missed, "
         f"worst lateness {summary.worst_lateness_s * 1e3:.3f} ms",
@@ -267,6 +283,8 @@ def print_summary(summary: PlaybackSummary, log: str | None, lead: bool, robot: 
             + ", ".join(f"{k} ({v} ticks)" for k, v in summary.clamps.items()),
             file=out,
         )
+    for event in summary.tracking_events:
+        print(event.describe(), file=out)
     if summary.backend_stats:
         print("backend: " + ", ".join(f"{k} {v:g}" for k, v in summary.backend_stats.items()), file=out)
     if log:
@@ -372,6 +390,9 @@ def run_playback(
     # Stopped by a signal: the shell's convention, 128 + its number (130 for Ctrl-C, 143 for SIGTERM).
     if signals:
         return 128 + signals[0]
+    if summary.tracking_stop:
+        print(f"player: error: {summary.tracking_events[0].describe()}", file=sys.stderr)
+        return 1
     if summary.overrun_s:
         print(
             f"player: error: the loop could not keep {the_plan.options.rate:g} Hz for {summary.overrun_s} s "

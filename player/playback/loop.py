@@ -20,6 +20,7 @@ from player.playback.options import PlaybackOptions
 from player.playback.safety import SafetyFilter
 from player.playback.schedule import Schedule
 from player.playback.telemetry import JointTracking, Telemetry
+from player.playback.tracking import TrackingEvent, TrackingWarning, TrackingWatch
 from player.robot import Robot
 
 #: A tick is counted late when it starts more than this fraction of a period after its deadline.
@@ -45,6 +46,9 @@ class PlaybackSummary:
         backend_stats: Counters from the backend (retries...).
         overrun_s: Seconds of the run spent in a sustained overrun (see :data:`OVERRUN_SHARE`): the rate was
             more than the host or the bus could keep. 0 when the loop kept up.
+        tracking_events: Joints that stayed beyond their tracking tolerance (see
+            :mod:`player.playback.tracking`), in the order reported.
+        tracking_stop: True when such a joint stopped the run (``on_tracking_error: stop``).
     """
 
     ticks: int
@@ -56,6 +60,8 @@ class PlaybackSummary:
     tracking: list[JointTracking]
     backend_stats: dict[str, float] = field(default_factory=dict)
     overrun_s: int = 0
+    tracking_events: tuple[TrackingEvent, ...] = ()
+    tracking_stop: bool = False
 
 
 class Playback:
@@ -111,6 +117,8 @@ class Playback:
         present = backend.read().positions
         schedule = Schedule(self.motion, self.robot, present, self.options)
         safety = SafetyFilter(self.robot.joints, dt, present)
+        watch = TrackingWatch(self.robot, dt, present)
+        tracking_stop = False
         telemetry.begin(dt, schedule.t_start)  # the soft-start ramp stays out of the tracking figures
         ticker = Ticker(self.clock, dt)
         late_limit = LATE_FRACTION * dt
@@ -142,6 +150,11 @@ class Playback:
             safety.cause = f"after {tick.missed} missed tick(s): the host fell behind" if tick.missed else ""
             command = safety.apply(step.target)
             backend.send(command)
+            for event in watch.update(step.t, command, measured):  # nothing on a normal tick
+                warnings.warn(TrackingWarning(event), stacklevel=2)
+                if event.action == "stop" and not stop.is_set():
+                    tracking_stop = True
+                    stop.set()
             telemetry.record(step.t, tick.lateness, command, measured, step.animation_target)
             ticks += 1
             if tick.lateness > late_limit:
@@ -160,4 +173,6 @@ class Playback:
             tracking=telemetry.tracking(),
             backend_stats=backend.stats(),
             overrun_s=overrun_s,
+            tracking_events=tuple(watch.events),
+            tracking_stop=tracking_stop,
         )
