@@ -298,13 +298,16 @@ def calibrate(
     playback = Playback(excitation, robot, backend, clock, options, telemetry, on_tick=on_tick, stop=stop)
     summary = playback.run()
     times = np.asarray(telemetry.times)
+    # When each tick really ran: its scheduled time plus its lateness (0 on a fake clock). A late tick reads and
+    # sends late, and its command is held until the next tick really runs.
+    actual = times + np.asarray(telemetry.lateness)
     commands = np.asarray(telemetry.commands)
     measured = np.asarray(telemetry.measured)
     results = []
     for part in excitation.parts:
         if times.size == 0 or times[-1] < part.measure_end or _stopped_within(summary, times, part):
             break
-        results.append(_measure(part, excitation, times, commands, measured, dt, settings))
+        results.append(_measure(part, excitation, times, actual, commands, measured, dt, settings))
     return CalibrationResult(tuple(results), summary)
 
 
@@ -317,6 +320,7 @@ def _measure(
     part: JointExcitation,
     excitation: Excitation,
     times: np.ndarray,
+    actual: np.ndarray,
     commands: np.ndarray,
     measured: np.ndarray,
     dt: float,
@@ -324,9 +328,10 @@ def _measure(
 ) -> JointCalibration:
     j = part.index
     window = (times >= part.measure_start - 1e-9) & (times < part.measure_end - 1e-9)
-    t = times[window]
+    t = actual[window]
     # The command is held for its tick: fitted at the middle of it. The measurement is read at the tick.
-    a_cmd, phase_cmd = _sine_fit(t + dt / 2, commands[window, j], excitation.omega)
+    held_until = np.append(actual[1:], actual[-1] + dt)[window]
+    a_cmd, phase_cmd = _sine_fit((t + held_until) / 2, commands[window, j], excitation.omega)
     a_meas, phase_meas = _sine_fit(t, measured[window, j], excitation.omega)
     lag = _wrap(phase_cmd - phase_meas) / excitation.omega
     held = (times >= part.start + settings.hold_s / 2) & (times < part.sine_start)
