@@ -38,7 +38,7 @@ examples:
   player calibrate --robot my_arm.yaml --backend dynamixel --port /dev/ttyUSB0 --joints shoulder,elbow
   player calibrate --robot my_arm.yaml --frequency 1 --cycles 6 --amplitude 5
 
-The simulated arm runs as fast as it computes; servos on a bus run in real time (about 8 s per joint with the
+The simulated arm runs as fast as it computes; servos on a bus run in real time (about 13 s per joint with the
 defaults). Exit codes: 0 measured (and written), 1 stopped early (nothing written), 2 bad input.
 """
 

@@ -26,13 +26,13 @@ from player.robot import load_robot
 from tests.conftest import LagServo, make_robot
 
 # A link swinging about z (no gravity on it) towards a wall at 40 degrees; a second, free joint beside it.
-WALL_X, WALL_Y = 0.12 * math.cos(math.radians(40)), 0.12 * math.sin(math.radians(40))
+WALL_X, WALL_Y = 0.15 * math.cos(math.radians(40)), 0.15 * math.sin(math.radians(40))
 WALL_MODEL = f"""
 <mujoco model="wall">
   <compiler angle="degree"/>
   <option timestep="0.002"/>
   <worldbody>
-    <geom name="wall" type="box" size="0.1 0.005 0.05" pos="{WALL_X} {WALL_Y} 0" euler="0 0 40"/>
+    <geom name="wall" type="box" size="0.04 0.005 0.05" pos="{WALL_X} {WALL_Y} 0" euler="0 0 40"/>
     <body name="base" pos="0 0 0">
       <body name="link">
         <joint name="swing" type="hinge" axis="0 0 1" range="-170 170" damping="0.3" armature="0.002"/>
