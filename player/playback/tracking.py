@@ -124,6 +124,7 @@ class TrackingWatch:
         self._whole = [int(d) for d in delays]
         self._frac = [d - int(d) for d in delays]
         self._size = max(self._whole) + 2
+        self._params = list(zip(range(len(joints)), self._whole, self._frac, self.tolerances, strict=True))
         self._history: list[Sequence[float]] = [list(initial)] * self._size
         self._k = -1
         self._ticks_needed = max(1, math.ceil(robot.tracking_time_s / dt - 1e-9))
@@ -149,30 +150,28 @@ class TrackingWatch:
             measured: The position read this tick, before the command was sent.
         """
         self._k += 1
-        k, size, history = self._k, self._size, self._history
+        k, size, history, over, worst = self._k, self._size, self._history, self._over, self.worst
         history[k % size] = command
         new: list[TrackingEvent] | None = None
-        for j, m in enumerate(measured):
-            whole = self._whole[j]
+        for j, whole, frac, tolerance in self._params:
             a = history[(k - whole) % size][j]
-            reference = a + self._frac[j] * (history[(k - whole - 1) % size][j] - a)
-            error = m - reference
-            size_of = error if error > 0 else -error
-            if size_of > self.worst[j]:
-                self.worst[j] = size_of
-            if size_of <= self.tolerances[j]:
-                self._over[j] = 0
+            error = measured[j] - (a + frac * (history[(k - whole - 1) % size][j] - a))
+            beyond = error if error > 0 else -error
+            if beyond > worst[j]:
+                worst[j] = beyond
+            if beyond <= tolerance:
+                over[j] = 0
                 continue
-            self._over[j] += 1
+            over[j] += 1
             self.ticks_beyond[j] += 1
-            if self._over[j] >= self._ticks_needed and not self._reported[j]:
+            if over[j] >= self._ticks_needed and not self._reported[j]:
                 self._reported[j] = True
                 unit, per_unit = self._units[j]
                 event = TrackingEvent(
                     self._names[j],
                     error,
                     self.tolerances[j],
-                    self._over[j] * self.dt,
+                    over[j] * self.dt,
                     t,
                     self.action,
                     unit,

@@ -73,3 +73,18 @@ def test_lead_auto_on_an_uncalibrated_robot_points_to_calibrate(tmp_path, capsys
     nod = str(configs_dir() / "animations" / "nod.yaml")
     assert main(["play", nod, "--robot", str(path), "--fast", "--quiet", "--lead", "auto"]) == 2
     assert f"player calibrate --robot {path}" in capsys.readouterr().err
+
+
+def test_calibrate_over_the_emulated_bus_writes_the_lag_the_bus_path_adds_to(tmp_path, capsys):
+    """Over the bus the servo's lag is the simulated one plus what the path adds (wire time, 2 ms physics steps)."""
+    from sim.bus.testing import start_emulator
+
+    path = _uncalibrated_copy(tmp_path)
+    with start_emulator() as emu:
+        args = ["calibrate", "--robot", str(path), "--backend", "dynamixel", "--port", emu.port]
+        assert main([*args, "--joints", "wrist_roll", "--cycles", "2", "--hold", "0.6"]) == 0
+    measured = load_robot(path).joint("wrist_roll").lag_s
+    reference = load_robot().joint("wrist_roll").lag_s
+    assert measured is not None and reference is not None
+    assert reference - 0.001 <= measured <= reference + 0.010, (measured, reference)
+    assert "lag_s written to" in capsys.readouterr().out
