@@ -88,3 +88,26 @@ def test_calibrate_over_the_emulated_bus_writes_the_lag_the_bus_path_adds_to(tmp
     assert measured is not None and reference is not None
     assert reference - 0.001 <= measured <= reference + 0.010, (measured, reference)
     assert "lag_s written to" in capsys.readouterr().out
+
+
+def test_ctrl_c_stops_smoothly_writes_nothing_and_exits_130(tmp_path, capsys, monkeypatch):
+    import os
+    import signal
+
+    from player.playback import clock
+
+    class InterruptedClock(clock.FakeClock):
+        """Sends this process SIGINT once the simulated run reaches 3 s (the first joint's sine)."""
+
+        def sleep_until(self, deadline: float) -> None:
+            if self.now() < 3.0 <= deadline:
+                os.kill(os.getpid(), signal.SIGINT)
+            super().sleep_until(deadline)
+
+    monkeypatch.setattr(clock, "FakeClock", InterruptedClock)
+    path = _uncalibrated_copy(tmp_path)
+    before = path.read_bytes()
+    assert main(["calibrate", "--robot", str(path), "--joints", "base,elbow"]) == 130
+    captured = capsys.readouterr()
+    assert "stopped early; the robot file was not changed" in captured.err
+    assert path.read_bytes() == before
