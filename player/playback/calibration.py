@@ -295,7 +295,17 @@ def calibrate(
         )
     backend.set_tick_period(dt)
     telemetry = Telemetry(robot.joint_names, keep_rows=True)
-    playback = Playback(excitation, robot, backend, clock, options, telemetry, on_tick=on_tick, stop=stop)
+    stop = threading.Event() if stop is None else stop
+    # The last tick that ran before any stop request: a joint's periods are measured only if they all came before.
+    last_unstopped = [-math.inf]
+
+    def watch_stop(t: float, k: int) -> None:
+        if not stop.is_set():
+            last_unstopped[0] = t
+        if on_tick is not None:
+            on_tick(t, k)
+
+    playback = Playback(excitation, robot, backend, clock, options, telemetry, on_tick=watch_stop, stop=stop)
     summary = playback.run()
     times = np.asarray(telemetry.times)
     # When each tick really ran: its scheduled time plus its lateness (0 on a fake clock). A late tick reads and
@@ -305,15 +315,10 @@ def calibrate(
     measured = np.asarray(telemetry.measured)
     results = []
     for part in excitation.parts:
-        if times.size == 0 or times[-1] < part.measure_end or _stopped_within(summary, times, part):
+        if last_unstopped[0] < part.measure_end - dt - 1e-9:
             break
         results.append(_measure(part, excitation, times, actual, commands, measured, dt, settings))
     return CalibrationResult(tuple(results), summary)
-
-
-def _stopped_within(summary: PlaybackSummary, times: np.ndarray, part: JointExcitation) -> bool:
-    # A stop ends the animation early; its ramp runs on past the last animation time, so times alone can mislead.
-    return summary.stopped and not np.any((times > part.end - 1e-9) & (times < part.end + 1e-3))
 
 
 def _measure(

@@ -158,3 +158,24 @@ def test_a_stop_ends_the_run_smoothly_and_keeps_only_the_joints_finished():
 def test_an_unknown_joint_is_named():
     with pytest.raises(UnknownNameError, match="nope"):
         plan_excitation(make_robot(2), [0.0, 0.0], ["nope"], ExcitationSettings())
+
+
+@pytest.mark.parametrize(("offset_s", "kept"), [(-0.2, 0), (0.1, 1)])
+def test_a_joint_counts_only_when_all_its_periods_ran_before_the_stop(offset_s, kept):
+    robot = make_robot(2)
+    settings = ExcitationSettings(cycles=2)
+    first = plan_excitation(robot, [0.0] * 2, None, settings).parts[0]
+    stop = threading.Event()
+
+    def on_tick(t: float, k: int) -> None:
+        if t >= first.measure_end + offset_s:
+            stop.set()
+
+    result = calibrate(
+        robot, LagServo(robot, 0.01), FakeClock(), settings=settings, stop=stop, on_tick=on_tick
+    )
+    assert len(result.joints) == kept
+    if kept:
+        assert result.joints[0].lag_s == pytest.approx(
+            _discrete_servo_lag(1 - math.exp(-0.01 / 0.03), math.pi, 0.01), rel=0.01
+        )
