@@ -271,7 +271,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None):  # type: ignore[no-untyped-def]
-    print(f"warning: {printable(str(message))}", file=sys.stderr)
+    # On a terminal a live status line may be showing: clear it first (it is redrawn at its next refresh).
+    clear = "\r\x1b[K" if sys.stderr.isatty() else ""
+    print(f"{clear}warning: {printable(str(message))}", file=sys.stderr)
 
 
 def entry_point() -> None:
