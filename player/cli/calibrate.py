@@ -108,7 +108,7 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``player calibrate``."""
     from player.backends.registry import open_backend
-    from player.cli.playing import set_realtime_priority
+    from player.cli.playing import check_bus, set_realtime_priority
     from player.playback.calibration import ExcitationSettings, calibrate
     from player.playback.clock import FakeClock, MonotonicClock
     from player.robot import default_robot_path, load_robot
@@ -138,6 +138,8 @@ def run(args: argparse.Namespace) -> int:
         with_joint_field(text, "lag_s", {n: "0.0" for n in (joints or robot.joint_names)}, robot.source)
     if args.backend == "sim" and (args.port is not None or args.baud is not None):
         raise InputError("--port and --baud are for --backend dynamixel", field="--port")
+    if args.backend == "dynamixel":
+        check_bus(robot, args.rate, args.baud)  # as play: before the port is touched
     clock = FakeClock() if args.backend == "sim" else MonotonicClock()
     stop = threading.Event()
     if not args.quiet:

@@ -58,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--baud is for --backend dynamixel", field="--baud")
     prepared = prepare(args, args.animation)
     if args.backend == "dynamixel":
-        check_bus(prepared, args.baud)
+        check_bus(prepared.robot, prepared.options.rate, args.baud)
     lines = [v.describe() for v in prepared.violations] + list(prepared.ik_problems)
     robot = prepared.robot
     print(f"{args.animation} on {robot.name} at {prepared.options.rate:g} Hz: ", end="")

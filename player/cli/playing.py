@@ -304,7 +304,7 @@ def _display_unit(robot: Robot | None, joint: str) -> tuple[str, float]:
     return "deg", math.pi / 180.0
 
 
-def check_bus(the_plan: Plan, baud: int | None) -> None:
+def check_bus(robot: Robot, rate: float, baud: int | None) -> None:
     """Refuse what a Dynamixel bus refuses before its port is touched (`play` and `check` alike).
 
     That is a joint without a servo, a servo mapping whose limits fall outside the servo's range, and a control
@@ -316,20 +316,19 @@ def check_bus(the_plan: Plan, baud: int | None) -> None:
     """
     from player.backends.dynamixel import DynamixelBackend
 
-    DynamixelBackend(the_plan.robot, baud=baud, dt=the_plan.options.dt)  # validates; opens nothing
-    _check_bus_rate(the_plan, baud)
+    DynamixelBackend(robot, baud=baud, dt=1.0 / rate)  # validates; opens nothing
+    _check_bus_rate(robot, rate, baud)
 
 
-def _check_bus_rate(the_plan: Plan, baud: int | None) -> None:
+def _check_bus_rate(robot: Robot, rate: float, baud: int | None) -> None:
     """Refuse a control rate the bus cannot carry for these servos at this baud, saying the highest that fits."""
     from player.backends.dynamixel.wire_time import cycle_wire_time_s, highest_rate_hz
 
-    robot = the_plan.robot
     baud = baud or robot.bus.baud
     servos = len(robot.joints)
     fast, delay = robot.bus.fast_sync_read, robot.bus.return_delay_us
     highest = highest_rate_hz(servos, baud, fast=fast, return_delay_us=delay)
-    if the_plan.options.rate > highest:
+    if rate > highest:
         wire_ms = cycle_wire_time_s(servos, baud, fast=fast, return_delay_us=delay) * 1e3
         raise InputError(
             f"at {baud} bit/s one cycle for {servos} servos takes {wire_ms:.1f} ms on the wire, so the highest "
@@ -384,7 +383,7 @@ def run_playback(
     if backend_name == "sim":
         options["view"] = args.view
     if backend_name == "dynamixel":
-        check_bus(the_plan, baud)
+        check_bus(the_plan.robot, the_plan.options.rate, baud)
     clock = FakeClock() if args.fast else MonotonicClock()
     try:
         telemetry = Telemetry(the_plan.robot.joint_names, args.log)  # opened now: before anything moves

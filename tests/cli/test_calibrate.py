@@ -111,3 +111,27 @@ def test_ctrl_c_stops_smoothly_writes_nothing_and_exits_130(tmp_path, capsys, mo
     captured = capsys.readouterr()
     assert "stopped early; the robot file was not changed" in captured.err
     assert path.read_bytes() == before
+
+
+def test_calibrate_over_a_bus_refuses_a_rate_the_wire_cannot_carry_before_the_port(capsys, tmp_path):
+    from player.cli import main
+
+    robot = tmp_path / "arm.yaml"
+    robot.write_text(SHIPPED)
+    code = main(
+        [
+            "calibrate",
+            "--robot",
+            str(robot),
+            "--backend",
+            "dynamixel",
+            "--port",
+            "/dev/nonexistent-x",
+            "--baud",
+            "57600",
+        ]
+    )
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "highest rate that fits is 32 Hz" in err and "/dev/nonexistent-x" not in err
+    assert robot.read_text() == SHIPPED
