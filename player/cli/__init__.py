@@ -32,6 +32,7 @@ COMMANDS = (
     "emulate",
     "scan",
     "doctor",
+    "robot",
 )
 
 DESCRIPTION = """\

@@ -1,0 +1,468 @@
+"""A first robot file drafted from any MJCF model: the joints it can drive, with limits from the model's physics.
+
+``player robot init`` runs :func:`draft_robot` and writes the draft with
+:func:`player.kinematics.robot_draft_yaml.format_robot_draft`. Every number comes from a rule stated here and
+repeated in the file's comments, so that a person can read where it came from and change it:
+
+* **limits**: the joint's range (narrowed by a position actuator's ``ctrlrange``), ``margin`` inside at each end
+  (degrees for a hinge; the same number in millimetres for a slide), but never more than 10 % of the range at one
+  end, so a short stroke keeps 80 % of its travel.
+* **velocity**: half the no-load speed. The no-load speed is the actuator's force range over the joint's damping
+  (a Dynamixel's back-EMF: stall torque / no-load speed is what the models in ``tests/robots`` and ``sim/`` put
+  in ``damping``); without damping, the chosen servo's datasheet no-load speed. Half leaves half of the torque for
+  acceleration and gravity (following at speed v costs a position servo ``damping * v``).
+* **acceleration**: a quarter of what is left of the force range after gravity at home, over the effective
+  inertia at home (the diagonal of ``mj_fullM``, which already holds the joint's ``armature``), and at most
+  ten times the velocity limit (full speed in no less than 0.1 s).
+* **servo model**: the smallest :data:`SERVO_TABLE` model whose stall torque covers the force range (2 % slack);
+  a slide joint is taken as a rack on a 10 mm pinion (servo torque = force x 0.01 m, ``scale`` 100 rad/m).
+* **gains** (``<motor>`` and torque ``<general>`` actuators only, for the sim's PD): kp = force range / 0.2 rad
+  (full force at 0.2 rad of error; 5 mm for a slide), kd = 2 sqrt(kp x effective inertia), critical damping of
+  the PD alone (the joint's own damping comes on top).
+
+Where the model gives no force range the joint gets conservative defaults, said so in its notes.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+from player.errors import RobotConfigError
+from player.kinematics.mjcf import load_mjcf, site_names
+from player.robot import PdGains
+
+__all__ = [
+    "SERVO_TABLE",
+    "DraftRules",
+    "JointDraft",
+    "RobotDraft",
+    "ServoRating",
+    "UndrivenJoint",
+    "draft_robot",
+]
+
+
+class ServoRating(NamedTuple):
+    """A servo's datasheet rating, for choosing a model from a force range.
+
+    Attributes:
+        model: Model name (one of :data:`player.robot.SERVO_MODELS`).
+        stall_torque: Stall torque (N m) at its nominal voltage.
+        no_load_speed: No-load speed (rad/s) at that voltage.
+    """
+
+    model: str
+    stall_torque: float
+    no_load_speed: float
+
+
+_RPM = 2.0 * math.pi / 60.0
+
+#: The servos the Dynamixel backend knows, weakest first (ROBOTIS e-manual datasheets, nominal voltage).
+SERVO_TABLE = (
+    ServoRating("XL330-M288", 0.52, 103 * _RPM),  # 5 V
+    ServoRating("XL430-W250", 1.4, 57 * _RPM),  # 11.1 V
+    ServoRating("XH430-W350", 3.4, 46 * _RPM),  # 12 V
+    ServoRating("XM430-W350", 4.1, 46 * _RPM),  # 12 V
+    ServoRating("XM540-W270", 10.6, 30 * _RPM),  # 12 V
+)
+
+
+@dataclass(frozen=True)
+class DraftRules:
+    """The numbers behind the rules (see the module docstring); defaults are what ``player robot init`` uses.
+
+    Attributes:
+        margin_deg: How far inside the joint range the limits sit (degrees; the same number in mm for a slide).
+        margin_fraction: The most of a range the margin takes at one end.
+        first_id: The first servo ID; the others follow in joint order.
+        velocity_fraction: The share of the no-load speed the velocity limit takes.
+        acceleration_fraction: The share of (force range - gravity) the acceleration limit spends.
+        ramp_s: The shortest time to full speed (the acceleration limit is at most velocity / ramp_s).
+        pinion_radius_m: The pinion a slide joint's servo is taken to drive (m).
+        gain_error_rad: The error at which a torque actuator's PD gives full force (rad).
+        gain_error_m: The same for a slide joint (m).
+        torque_slack: How much short of the force range a servo's stall torque may fall and still be chosen.
+    """
+
+    margin_deg: float = 5.0
+    margin_fraction: float = 0.1
+    first_id: int = 1
+    velocity_fraction: float = 0.5
+    acceleration_fraction: float = 0.25
+    ramp_s: float = 0.1
+    pinion_radius_m: float = 0.01
+    gain_error_rad: float = 0.2
+    gain_error_m: float = 0.005
+    torque_slack: float = 0.02
+
+
+#: Conservative limits for a joint whose model gives no force range, (velocity, acceleration) SI per kind.
+DEFAULT_LIMITS = {"hinge": (math.radians(90.0), math.radians(360.0)), "slide": (0.05, 0.2)}
+#: The servo assumed when nothing in the model says which (stated in the joint's notes).
+DEFAULT_SERVO = "XM430-W350"
+
+
+@dataclass(frozen=True)
+class JointDraft:
+    """One driven joint of the draft, SI (rad, or m for a slide joint).
+
+    Attributes:
+        name: The MJCF joint.
+        kind: ``hinge`` or ``slide``.
+        actuator: The MJCF actuator that drives it.
+        drive: ``position`` (a position servo) or ``torque`` (a ``<motor>``/torque ``<general>``: needs gains).
+        lower: Lower limit.
+        upper: Upper limit.
+        velocity_limit: Velocity limit (rad/s; m/s).
+        acceleration_limit: Acceleration limit (rad/s^2; m/s^2).
+        home: Home position.
+        force_range: The actuator's largest force (N m; N), or None when the model gives none.
+        inertia: Effective inertia at home (kg m^2; kg), armature included.
+        gravity: Gravity force at home (N m; N).
+        servo_id: Bus ID.
+        servo_model: Servo model name.
+        servo_scale: Servo radians per joint SI unit (1 for a hinge, 1/pinion radius for a slide).
+        servo_offset: Joint position at the servo's centre (the middle of a slide's travel, else 0).
+        gains: The sim's PD for a torque actuator, else None.
+        notes: Why a number is what it is, where it departs from the rules (defaults, clamps).
+    """
+
+    name: str
+    kind: str
+    actuator: str
+    drive: str
+    lower: float
+    upper: float
+    velocity_limit: float
+    acceleration_limit: float
+    home: float
+    force_range: float | None
+    inertia: float
+    gravity: float
+    servo_id: int
+    servo_model: str
+    servo_scale: float
+    servo_offset: float
+    gains: PdGains | None
+    notes: tuple[str, ...]
+
+
+class UndrivenJoint(NamedTuple):
+    """A joint of the model that the draft leaves out, and why."""
+
+    name: str
+    reason: str
+
+
+@dataclass(frozen=True)
+class RobotDraft:
+    """A robot file's content drafted from an MJCF model.
+
+    Attributes:
+        name: The model's name.
+        model_path: The MJCF file (absolute).
+        rules: The rules that produced it.
+        joints: The driven joints, in model order.
+        undriven: Joints left out (mimic fingers, joints without a usable actuator, ball joints).
+        unused_actuators: Actuators that drive none of the joints, with why.
+        sites: Site names (pose-track candidates).
+        free_joint: The free joint's name when the model floats, else None.
+        home_source: ``keyframe home`` or ``qpos0``.
+    """
+
+    name: str
+    model_path: Path
+    rules: DraftRules
+    joints: tuple[JointDraft, ...]
+    undriven: tuple[UndrivenJoint, ...]
+    unused_actuators: tuple[UndrivenJoint, ...]
+    sites: tuple[str, ...]
+    free_joint: str | None
+    home_source: str
+
+
+class _Actuation(NamedTuple):
+    actuator: int
+    drive: str  # position | torque
+    gain: float  # kp for a position servo, force per ctrl for a torque actuator
+
+
+def draft_robot(model_path: str | os.PathLike[str], rules: DraftRules | None = None) -> RobotDraft:
+    """Draft a robot file's content from an MJCF model (see the module docstring for the rules).
+
+    Raises:
+        RobotConfigError: The model does not load, or has no joint the player can drive.
+    """
+    rules = rules or DraftRules()
+    if not rules.margin_deg >= 0.0:
+        raise RobotConfigError(
+            f"the margin must be 0 or more degrees, found {rules.margin_deg}", field="margin"
+        )
+    path = Path(model_path).resolve()
+    model = load_mjcf(path)
+    data = mujoco.MjData(model)
+    key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
+    if key >= 0:
+        mujoco.mj_resetDataKeyframe(model, data, key)
+    data.qvel[:] = 0.0
+    mujoco.mj_forward(model, data)
+    inertia = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, inertia)  # the diagonal includes dof_armature
+    gravity = data.qfrc_bias.copy()  # at rest: gravity (and the passive springs' zero)
+
+    actuations, unused = _actuations(model)
+    followers = _equality_followers(model)
+    joints: list[JointDraft] = []
+    undriven: list[UndrivenJoint] = []
+    free_joint = None
+    for joint in range(model.njnt):
+        name = _name(model, mujoco.mjtObj.mjOBJ_JOINT, joint)
+        jtype = int(model.jnt_type[joint])
+        if jtype == int(mujoco.mjtJoint.mjJNT_FREE):
+            free_joint = name
+            continue
+        if jtype == int(mujoco.mjtJoint.mjJNT_BALL):
+            undriven.append(
+                UndrivenJoint(name, "a ball joint (3 degrees of freedom): the player drives 1-dof joints")
+            )
+            continue
+        if joint in followers:
+            undriven.append(UndrivenJoint(name, followers[joint]))
+            continue
+        found = actuations.get(joint)
+        if found is None:
+            undriven.append(UndrivenJoint(name, "no actuator drives it (it moves only with the physics)"))
+            continue
+        dof = int(model.jnt_dofadr[joint])
+        joints.append(
+            _draft_joint(
+                model,
+                joint,
+                name,
+                found[0],
+                float(data.qpos[model.jnt_qposadr[joint]]),
+                float(inertia[dof, dof]),
+                float(gravity[dof]),
+                rules,
+                rules.first_id + len(joints),
+            )
+        )
+        unused.extend(
+            UndrivenJoint(
+                _name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a.actuator), f"a second actuator on {name}"
+            )
+            for a in found[1:]
+        )
+    if not joints:
+        raise RobotConfigError(
+            "the model has no hinge or slide joint driven by a position, motor or general actuator",
+            source=str(path),
+        )
+    return RobotDraft(
+        name=_model_name(model) or path.stem,
+        model_path=path,
+        rules=rules,
+        joints=tuple(joints),
+        undriven=tuple(undriven),
+        unused_actuators=tuple(unused),
+        sites=site_names(model),
+        free_joint=free_joint,
+        home_source="keyframe home" if key >= 0 else "qpos0",
+    )
+
+
+def _model_name(model: mujoco.MjModel) -> str:
+    # <mujoco model="..."> is the first name in the model's name buffer.
+    names = bytes(model.names)
+    return names[: names.find(b"\0")].decode("utf-8", "replace") if names else ""
+
+
+def _name(model: mujoco.MjModel, kind: mujoco.mjtObj, index: int) -> str:
+    return mujoco.mj_id2name(model, kind, index) or ""
+
+
+def _actuations(model: mujoco.MjModel) -> tuple[dict[int, list[_Actuation]], list[UndrivenJoint]]:
+    """Each joint's usable actuators, and the actuators the player cannot use, with why."""
+    by_joint: dict[int, list[_Actuation]] = {}
+    unused: list[UndrivenJoint] = []
+    for actuator in range(model.nu):
+        name = _name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, actuator) or f"#{actuator}"
+        if int(model.actuator_trntype[actuator]) != int(mujoco.mjtTrn.mjTRN_JOINT):
+            unused.append(UndrivenJoint(name, "drives a tendon, site or body, not a joint"))
+            continue
+        gear = float(model.actuator_gear[actuator, 0])
+        gain = float(model.actuator_gainprm[actuator, 0])
+        bias = model.actuator_biasprm[actuator]
+        fixed_gain = int(model.actuator_gaintype[actuator]) == int(mujoco.mjtGain.mjGAIN_FIXED)
+        biastype = int(model.actuator_biastype[actuator])
+        if not fixed_gain or gain == 0.0:
+            unused.append(UndrivenJoint(name, "its gain is not a fixed number (a muscle or user actuator)"))
+            continue
+        if (
+            biastype == int(mujoco.mjtBias.mjBIAS_AFFINE)
+            and bias[0] == 0.0
+            and bias[1] == -gain
+            and gear == 1.0
+        ):
+            drive = "position"
+        elif biastype == int(mujoco.mjtBias.mjBIAS_NONE) or (
+            biastype == int(mujoco.mjtBias.mjBIAS_AFFINE) and not bias.any()
+        ):
+            drive = "torque"
+        else:
+            unused.append(
+                UndrivenJoint(
+                    name, "neither a position servo (biasprm = 0 -kp -kv, gear 1) nor a torque input"
+                )
+            )
+            continue
+        joint = int(model.actuator_trnid[actuator, 0])
+        by_joint.setdefault(joint, []).append(_Actuation(actuator, drive, gain * gear))
+    return by_joint, unused
+
+
+def _equality_followers(model: mujoco.MjModel) -> dict[int, str]:
+    """Joints an ``<equality><joint>`` ties to another (or locks), with a sentence saying so."""
+    followers: dict[int, str] = {}
+    for eq in range(model.neq):
+        if int(model.eq_type[eq]) != int(mujoco.mjtEq.mjEQ_JOINT):
+            continue
+        follower, leader = int(model.eq_obj1id[eq]), int(model.eq_obj2id[eq])
+        label = _name(model, mujoco.mjtObj.mjOBJ_EQUALITY, eq)
+        label = f"equality {label}" if label else "an <equality><joint>"
+        if leader < 0:
+            followers[follower] = f"locked by {label}"
+        else:
+            leader_name = _name(model, mujoco.mjtObj.mjOBJ_JOINT, leader)
+            followers[follower] = (
+                f"tied to {leader_name} by {label} (a mimic joint: it follows, it is not driven)"
+            )
+    return followers
+
+
+def _draft_joint(
+    model: mujoco.MjModel,
+    joint: int,
+    name: str,
+    actuation: _Actuation,
+    home: float,
+    inertia: float,
+    gravity: float,
+    rules: DraftRules,
+    servo_id: int,
+) -> JointDraft:
+    kind = "slide" if int(model.jnt_type[joint]) == int(mujoco.mjtJoint.mjJNT_SLIDE) else "hinge"
+    actuator = actuation.actuator
+    notes: list[str] = []
+    lower, upper = _limits(model, joint, actuation, kind, rules, notes)
+    if not lower <= home <= upper:
+        clamped = min(max(home, lower), upper)
+        notes.append(f"home moved inside the limits (the model's home is {_show(home, kind)})")
+        home = clamped
+    force = _force_range(model, joint, actuation)
+    servo_torque_arm = rules.pinion_radius_m if kind == "slide" else 1.0
+    rating = _servo_for(force * servo_torque_arm if force is not None else None, rules)
+    if force is None:
+        velocity, acceleration = DEFAULT_LIMITS[kind]
+        notes.append(
+            "the model gives no force range (forcerange, or ctrlrange of a motor): conservative velocity and "
+            f"acceleration, and {DEFAULT_SERVO} assumed"
+        )
+    else:
+        damping = float(model.dof_damping[model.jnt_dofadr[joint]])
+        if damping > 0.0:
+            no_load = force / damping
+        else:
+            no_load = rating.no_load_speed * servo_torque_arm
+            notes.append(f"no joint damping in the model: velocity from the {rating.model}'s no-load speed")
+        velocity = rules.velocity_fraction * no_load
+        spare = force - abs(gravity)
+        if spare <= 0.0:
+            acceleration = DEFAULT_LIMITS[kind][1]
+            notes.append("gravity at home takes the whole force range: conservative acceleration")
+        else:
+            acceleration = min(rules.acceleration_fraction * spare / inertia, velocity / rules.ramp_s)
+        if rating.stall_torque * (1.0 + rules.torque_slack) < force * servo_torque_arm:
+            notes.append(f"the force range exceeds every known servo's stall torque: {rating.model} chosen")
+    gains = None
+    if actuation.drive == "torque":
+        full = force if force is not None else rating.stall_torque / servo_torque_arm
+        kp = full / (rules.gain_error_m if kind == "slide" else rules.gain_error_rad)
+        gains = PdGains(kp=kp, kd=2.0 * math.sqrt(kp * inertia))
+    return JointDraft(
+        name=name,
+        kind=kind,
+        actuator=_name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, actuator),
+        drive=actuation.drive,
+        lower=lower,
+        upper=upper,
+        velocity_limit=velocity,
+        acceleration_limit=acceleration,
+        home=home,
+        force_range=force,
+        inertia=inertia,
+        gravity=gravity,
+        servo_id=servo_id,
+        servo_model=rating.model,
+        servo_scale=1.0 / rules.pinion_radius_m if kind == "slide" else 1.0,
+        servo_offset=0.5 * (lower + upper) if kind == "slide" else 0.0,
+        gains=gains,
+        notes=tuple(notes),
+    )
+
+
+def _limits(
+    model: mujoco.MjModel, joint: int, actuation: _Actuation, kind: str, rules: DraftRules, notes: list[str]
+) -> tuple[float, float]:
+    if model.jnt_limited[joint]:
+        lower, upper = (float(v) for v in model.jnt_range[joint])
+    else:
+        lower, upper = (-math.pi, math.pi) if kind == "hinge" else (-0.1, 0.1)
+        notes.append(f"the model gives no range: {_show(lower, kind)} to {_show(upper, kind)} assumed")
+    actuator = actuation.actuator
+    if actuation.drive == "position" and model.actuator_ctrllimited[actuator]:
+        ctrl_lower, ctrl_upper = (float(v) for v in model.actuator_ctrlrange[actuator])
+        if ctrl_lower > lower + 1e-9 or ctrl_upper < upper - 1e-9:  # inheritrange copies the range
+            notes.append("the actuator's ctrlrange narrows the joint range")
+            lower, upper = max(lower, ctrl_lower), min(upper, ctrl_upper)
+    margin_si = math.radians(rules.margin_deg) if kind == "hinge" else rules.margin_deg * 1e-3
+    margin = min(margin_si, rules.margin_fraction * (upper - lower))
+    if margin < margin_si:
+        notes.append(f"margin cut to {_show(margin, kind)} ({rules.margin_fraction:.0%} of the range)")
+    return lower + margin, upper - margin
+
+
+def _force_range(model: mujoco.MjModel, joint: int, actuation: _Actuation) -> float | None:
+    """The largest force (N m; N) the actuator can put on the joint, or None when the model bounds none."""
+    actuator = actuation.actuator
+    bounds = []
+    gear = abs(float(model.actuator_gear[actuator, 0]))  # joint force = gear x actuator force
+    if model.actuator_forcelimited[actuator]:
+        bounds.append(gear * float(np.max(np.abs(model.actuator_forcerange[actuator]))))
+    if actuation.drive == "torque" and model.actuator_ctrllimited[actuator]:
+        bounds.append(abs(actuation.gain) * float(np.max(np.abs(model.actuator_ctrlrange[actuator]))))
+    if model.jnt_actfrclimited[joint]:
+        bounds.append(float(np.max(np.abs(model.jnt_actfrcrange[joint]))))
+    positive = [b for b in bounds if b > 0.0]
+    return min(positive) if positive else None
+
+
+def _servo_for(torque: float | None, rules: DraftRules) -> ServoRating:
+    if torque is None:
+        return next(r for r in SERVO_TABLE if r.model == DEFAULT_SERVO)
+    for rating in SERVO_TABLE:
+        if rating.stall_torque * (1.0 + rules.torque_slack) >= torque:
+            return rating
+    return SERVO_TABLE[-1]
+
+
+def _show(value: float, kind: str) -> str:
+    return f"{value * 1000:g} mm" if kind == "slide" else f"{math.degrees(value):.1f} deg"
