@@ -1,0 +1,310 @@
+"""Bring your own robot: each test robot of ``tests/robots`` through the whole chain, from its MJCF alone.
+
+``robot init`` -> ``check`` (a one-key and a multi-key animation) -> ``play --backend sim --fast --log`` ->
+the emulated bus (``python -m sim.bus``) + ``play --backend dynamixel`` -> ``teach --continuous`` moved by a
+scripted hand -> ``calibrate`` (a stub until that command lands). One robot file per robot, drafted once by
+``player robot init`` and used unedited by every stage: what a new user would do.
+
+Stages that cannot pass on this branch yet are strict xfails naming the branch that lands the fix, so that
+flipping them is one line in :data:`BLOCKED`.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+from pathlib import Path
+from typing import NamedTuple
+
+import pytest
+import yaml
+
+from player.animation import load_animation
+from player.cli import main
+from player.robot import Robot, load_robot
+
+ROBOTS_DIR = Path(__file__).resolve().parent / "robots"
+
+
+class Case(NamedTuple):
+    """A test robot and what its chain does.
+
+    Attributes:
+        joints: The joints ``robot init`` must drive, in model order.
+        moved: The joints the multi-key animation moves ((joint, offset from home), SI).
+        taught: The joint the scripted hand moves during teach, and by how much (SI).
+    """
+
+    joints: tuple[str, ...]
+    moved: tuple[tuple[str, float], ...]
+    taught: tuple[str, float]
+
+
+CASES = {
+    "slide_gripper": Case(
+        ("base_yaw", "shoulder", "elbow", "finger"), (("elbow", 0.2), ("finger", 0.005)), ("finger", 0.006)
+    ),
+    "five_joint": Case(
+        ("base", "shoulder", "elbow", "wrist_pitch", "wrist_roll"),
+        (("elbow", 0.2), ("wrist_pitch", -0.2)),
+        ("elbow", 0.3),
+    ),
+    "humanoid20": Case(
+        tuple(
+            f"{side}_{j}"
+            for side in ("left", "right")
+            for j in ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
+        )
+        + tuple(
+            f"{side}_{j}"
+            for side in ("left", "right")
+            for j in ("shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow")
+        ),
+        (("left_elbow", -0.3), ("right_shoulder_pitch", -0.3)),
+        ("left_elbow", -0.4),
+    ),
+    "renamed": Case(
+        ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll", "gripper"),
+        (("elbow_flex", 0.2), ("gripper", 0.3)),
+        ("wrist_flex", 0.3),
+    ),
+    "general": Case(
+        ("base", "shoulder", "elbow", "wrist"), (("shoulder", 0.2), ("wrist", -0.2)), ("wrist", -0.3)
+    ),
+}
+
+SIMDRIVE = "the sim's PD for <motor>/<general> torque actuators lands from branch simdrive"
+MANY = "teach over the emulated bus loses samples (the bus) at 9+ servos; the fix lands from branch many"
+#: (robot, stage) -> why it cannot pass on this branch. Stages: check, sim, bus, teach.
+BLOCKED = {
+    ("general", "check"): SIMDRIVE,
+    ("general", "sim"): SIMDRIVE,
+    ("general", "bus"): SIMDRIVE,
+    ("general", "teach"): SIMDRIVE,
+    ("humanoid20", "teach"): MANY,
+}
+
+
+def robots(stage: str) -> list[object]:
+    """The test robots as parameters of ``stage``, the blocked ones as strict xfails."""
+    return [
+        pytest.param(name, marks=pytest.mark.xfail(strict=True, reason=BLOCKED[name, stage]))
+        if (name, stage) in BLOCKED
+        else name
+        for name in CASES
+    ]
+
+
+@pytest.fixture(scope="module")
+def drafted(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Each robot's file, written by ``player robot init`` from its MJCF (once for the module)."""
+    out = tmp_path_factory.mktemp("own_robots")
+    files = {}
+    for name in CASES:
+        path = out / f"{name}.yaml"
+        assert main(["robot", "init", str(ROBOTS_DIR / name / "model.xml"), "--out", str(path)]) == 0
+        files[name] = path
+    return files
+
+
+def write_animation(path: Path, tracks: dict[str, list[tuple[float, float]]]) -> Path:
+    """A version-1 animation in SI (``units: rad``: radians, metres for a slide joint)."""
+    doc = {
+        "version": 1,
+        "units": "rad",
+        "tracks": {n: {"keys": [list(k) for k in keys]} for n, keys in tracks.items()},
+    }
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return path
+
+
+#: The multi-key animation: rest at home, go to home + offset, hold, come back, rest (s).
+KEY_TIMES = (0.0, 0.2, 0.7, 1.0, 1.5, 1.7)
+HOLD_END = 1.0
+
+
+def multi_key(robot: Robot, case: Case, path: Path) -> Path:
+    """Each moved joint from home to home + offset and back, starting and ending at rest."""
+    tracks = {}
+    for name, offset in case.moved:
+        home = robot.joint(name).home
+        values = (home, home, home + offset, home + offset, home, home)
+        tracks[name] = list(zip(KEY_TIMES, values, strict=True))
+    return write_animation(path, tracks)
+
+
+def one_key(robot: Robot, path: Path) -> Path:
+    """One key of the first joint at its home."""
+    first = robot.joints[0]
+    return write_animation(path, {first.name: [(0.0, first.home)]})
+
+
+def read_log(path: Path) -> tuple[list[str], list[list[float]]]:
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    return rows[0], [[float(v) for v in row] for row in rows[1:]]
+
+
+def assert_reached_keys(log: Path, robot: Robot, case: Case) -> None:
+    """The log shows each moved joint commanded to its keys and measured there at the end of the hold."""
+    header, rows = read_log(log)
+    times = [row[0] for row in rows]
+    for name, offset in case.moved:
+        home = robot.joint(name).home
+        command, measured = header.index(f"{name}.command"), header.index(f"{name}.measured")
+        at_hold_end = min(range(len(rows)), key=lambda i: abs(times[i] - HOLD_END))
+        # Commanded: the held key exactly (the planner passes through every key).
+        assert rows[at_hold_end][command] == pytest.approx(home + offset, abs=1e-6), name
+        # Measured: the servo lags (45-125 ms for these models) and sags under gravity; after a 0.3 s hold it is
+        # within a fifth of the move from the key, and it went there from home (the move happened).
+        assert abs(rows[at_hold_end][measured] - (home + offset)) < 0.2 * abs(offset), name
+        start = min(range(len(rows)), key=lambda i: abs(times[i] - KEY_TIMES[1]))
+        assert abs(rows[start][measured] - home) < 0.2 * abs(offset) + _sag_allowance(robot, name), name
+
+
+def _sag_allowance(robot: Robot, name: str) -> float:
+    # Gravity sag at home is the actuator's static error: well under a degree (or a millimetre) here.
+    return 1e-3 if robot.joint(name).kind == "slide" else math.radians(1.0)
+
+
+# ----------------------------------------------------------------------------------------------- robot init
+@pytest.mark.parametrize("name", list(CASES))
+def test_robot_init_drafts_a_file_that_loads(drafted: dict[str, Path], name: str) -> None:
+    robot = load_robot(drafted[name])
+    case = CASES[name]
+    assert robot.joint_names == case.joints
+    assert [j.servo.id for j in robot.joints if j.servo] == list(range(1, len(case.joints) + 1))
+    assert robot.model_path == (ROBOTS_DIR / name / "model.xml").resolve()
+    assert all(j.lag_s is None for j in robot.joints), "lag_s comes from `player calibrate`"
+    text = drafted[name].read_text()
+    assert "player calibrate" in text and "player robot init" in text
+
+
+# ----------------------------------------------------------------------------------------------- check
+@pytest.mark.parametrize("name", robots("check"))
+def test_check_is_clean_on_a_one_key_and_a_multi_key_animation(
+    drafted: dict[str, Path], name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    robot = load_robot(drafted[name])
+    single = one_key(robot, tmp_path / "one.yaml")
+    multi = multi_key(robot, CASES[name], tmp_path / "multi.yaml")
+    for animation in (single, multi):
+        code = main(["check", str(animation), "--robot", str(drafted[name])])
+        out = capsys.readouterr()
+        assert code == 0, out
+        assert "clean" in out.out
+
+
+# ----------------------------------------------------------------------------------------------- sim
+@pytest.mark.parametrize("name", robots("sim"))
+def test_play_on_the_sim_moves_the_joints_to_their_keys(
+    drafted: dict[str, Path], name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    robot = load_robot(drafted[name])
+    animation = multi_key(robot, CASES[name], tmp_path / "multi.yaml")
+    log = tmp_path / "sim.csv"
+    code = main(
+        [
+            "play",
+            str(animation),
+            "--robot",
+            str(drafted[name]),
+            "--backend",
+            "sim",
+            "--fast",
+            "--log",
+            str(log),
+        ]
+    )
+    assert code == 0, capsys.readouterr()
+    assert_reached_keys(log, robot, CASES[name])
+
+
+# ----------------------------------------------------------------------------------------------- bus
+@pytest.mark.parametrize("name", robots("bus"))
+def test_play_over_the_emulated_bus_moves_the_joints_to_their_keys(
+    drafted: dict[str, Path], name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from sim.bus.testing import start_emulator
+
+    robot = load_robot(drafted[name])
+    animation = multi_key(robot, CASES[name], tmp_path / "multi.yaml")
+    log = tmp_path / "bus.csv"
+    with start_emulator(drafted[name]) as emu:
+        code = main(
+            [
+                "play",
+                str(animation),
+                "--robot",
+                str(drafted[name]),
+                "--backend",
+                "dynamixel",
+                "--port",
+                emu.port,
+            ]
+            + ["--log", str(log)]
+        )
+        torque = [emu.register(j.servo.id, "torque_enable") for j in robot.joints if j.servo]
+    assert code == 0, capsys.readouterr()
+    assert torque == [1] * len(robot.joints), "every servo was driven and holds"
+    assert_reached_keys(log, robot, CASES[name])
+
+
+# ----------------------------------------------------------------------------------------------- teach
+TEACH_S = 1.2
+HAND_MOVE_S = 0.8
+
+
+@pytest.mark.parametrize("name", robots("teach"))
+def test_teach_continuous_over_the_emulated_bus_records_the_hand(
+    drafted: dict[str, Path], name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from sim.bus.testing import start_emulator
+
+    robot = load_robot(drafted[name])
+    joint, offset = CASES[name].taught
+    home = robot.joint(joint).home
+    hand = write_animation(
+        tmp_path / "hand.yaml", {joint: [(0.0, home), (HAND_MOVE_S, home + offset), (10.0, home + offset)]}
+    )
+    take = tmp_path / "take.yaml"
+    with start_emulator(drafted[name], hand=hand) as emu:
+        code = main(
+            [
+                "teach",
+                "--robot",
+                str(drafted[name]),
+                "--backend",
+                "dynamixel",
+                "--port",
+                emu.port,
+                "--continuous",
+            ]
+            + ["--duration", str(TEACH_S), "--joints", joint, "--out", str(take)]
+        )
+    out = capsys.readouterr().out
+    assert code == 0, out
+    samples, dropped = (int(v) for v in re.search(r"\((\d+) samples, (\d+) dropped", out).groups())
+    assert dropped <= 0.1 * samples, out
+    # Read as play reads it (SI): a slide joint's take is in metres whatever the file's angle unit says (the
+    # animation format has no per-track unit yet; see the report of branch robotinit).
+    track = load_animation(take).tracks[joint]
+    first, last = track.position_rad(0.0), track.position_rad(TEACH_S)
+    # The hand moved the limp joint from home to home + offset in 0.8 s and held it: the take says so, within
+    # the encoder's resolution, the reduction's tolerance (0.3 deg) and gravity's pull on the limp joint.
+    tolerance = 0.1 * abs(offset)
+    assert first == pytest.approx(home, abs=tolerance), out
+    assert last == pytest.approx(home + offset, abs=tolerance), out
+    assert track.position_rad(HAND_MOVE_S / 2) == pytest.approx(home + offset / 2, abs=0.25 * abs(offset))
+
+
+# ----------------------------------------------------------------------------------------------- calibrate
+def _calibrate(robot_file: Path, tmp_path: Path) -> None:
+    """`player calibrate --backend sim` on the drafted file: lag_s written for every joint (to be filled in)."""
+    pytest.skip(reason="calibrate lands from branch calibrate")
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_calibrate_writes_lag_s(drafted: dict[str, Path], name: str, tmp_path: Path) -> None:
+    _calibrate(drafted[name], tmp_path)
