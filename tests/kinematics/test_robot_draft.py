@@ -1,0 +1,265 @@
+"""`robot_draft`: the rules that turn an MJCF into a robot file, against hand-computed values and the XML itself."""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+from player.errors import RobotConfigError
+from player.kinematics.robot_draft import DraftRules, draft_robot
+from player.kinematics.robot_draft_yaml import format_robot_draft
+from player.robot import load_robot
+
+ROBOTS = Path(__file__).resolve().parents[1] / "robots"
+G = 9.81
+
+
+def write_model(tmp_path: Path, body: str, actuators: str = "", extra: str = "", name: str = "m.xml") -> Path:
+    path = tmp_path / name
+    path.write_text(
+        f"""<mujoco model="probe">
+  <compiler angle="radian" autolimits="true"/>
+  <option gravity="0 0 -{G}"/>
+  <worldbody>{body}</worldbody>
+  <actuator>{actuators}</actuator>
+  {extra}
+</mujoco>"""
+    )
+    return path
+
+
+#: A point mass m at L along +x from a hinge about y: gravity torque m g L at q = 0, inertia m L^2 + armature.
+PENDULUM = """
+<body name="link">
+  <joint name="j" axis="0 1 0" range="-1.5 1.5" damping="{damping}" armature="{armature}"/>
+  <inertial pos="{length} 0 0" mass="{mass}" diaginertia="1e-6 1e-6 1e-6"/>
+</body>"""
+
+
+def pendulum(tmp_path, *, mass=0.5, length=0.1, armature=0.1, damping=0.85, actuator=None):
+    body = PENDULUM.format(mass=mass, length=length, armature=armature, damping=damping)
+    actuator = actuator or '<position name="j" joint="j" kp="20" forcerange="-4.1 4.1"/>'
+    return write_model(tmp_path, body, actuator)
+
+
+def xml_joint_ranges(path: Path) -> dict[str, tuple[float, float]]:
+    tree = ET.parse(path)
+    return {
+        j.get("name"): tuple(float(v) for v in j.get("range").split())  # type: ignore[misc]
+        for j in tree.iter("joint")
+        if j.get("range")
+    }
+
+
+@pytest.mark.parametrize("margin_deg", [5.0, 10.0])
+def test_hinge_limits_are_the_range_less_the_margin(margin_deg):
+    path = ROBOTS / "five_joint" / "model.xml"
+    draft = draft_robot(path, DraftRules(margin_deg=margin_deg))
+    ranges = xml_joint_ranges(path)
+    assert [j.name for j in draft.joints] == list(ranges)
+    for joint in draft.joints:
+        lower, upper = ranges[joint.name]
+        assert joint.lower == pytest.approx(lower + math.radians(margin_deg), abs=1e-9)
+        assert joint.upper == pytest.approx(upper - math.radians(margin_deg), abs=1e-9)
+
+
+@pytest.mark.parametrize(("margin", "expected_mm"), [(5.0, 2.0), (1.0, 1.0)])
+def test_a_slide_margin_is_in_mm_and_at_most_a_tenth_of_the_stroke(margin, expected_mm):
+    draft = draft_robot(ROBOTS / "slide_gripper" / "model.xml", DraftRules(margin_deg=margin))
+    finger = next(j for j in draft.joints if j.name == "finger")
+    assert finger.kind == "slide"
+    assert (finger.lower, finger.upper) == pytest.approx((expected_mm * 1e-3, 0.02 - expected_mm * 1e-3))
+    assert any("margin cut" in n for n in finger.notes) == (expected_mm < margin)
+
+
+def test_home_comes_from_the_home_keyframe():
+    path = ROBOTS / "five_joint" / "model.xml"
+    key = next(ET.parse(path).iter("key"))
+    assert key.get("name") == "home"
+    draft = draft_robot(path)
+    assert [j.home for j in draft.joints] == pytest.approx([float(v) for v in key.get("qpos", "").split()])
+    assert draft.home_source == "keyframe home"
+
+
+def test_without_a_home_keyframe_home_is_qpos0(tmp_path):
+    body = (
+        """<body><joint name="j" axis="0 1 0" range="-1 1" ref="0.3"/><geom size="0.01" mass="0.1"/></body>"""
+    )
+    draft = draft_robot(
+        write_model(tmp_path, body, '<position joint="j" name="j" kp="5" forcerange="-1 1"/>')
+    )
+    assert draft.home_source == "qpos0"
+    assert draft.joints[0].home == pytest.approx(0.3)  # MuJoCo's qpos0 is the joint's ref
+
+
+def test_velocity_and_acceleration_from_force_damping_gravity_and_inertia(tmp_path):
+    mass, length, armature, damping, force = 0.5, 0.1, 0.1, 0.85, 4.1
+    draft = draft_robot(pendulum(tmp_path, mass=mass, length=length, armature=armature, damping=damping))
+    joint = draft.joints[0]
+    inertia = mass * length**2 + 1e-6 + armature
+    gravity = mass * G * length
+    assert joint.inertia == pytest.approx(inertia, rel=1e-6)
+    assert abs(joint.gravity) == pytest.approx(gravity, rel=1e-6)
+    velocity = 0.5 * force / damping
+    assert joint.velocity_limit == pytest.approx(velocity)
+    acceleration = 0.25 * (force - gravity) / inertia  # 8.6 rad/s^2: below the ramp cap velocity / 0.1 s
+    assert acceleration < velocity / 0.1
+    assert joint.acceleration_limit == pytest.approx(acceleration, rel=1e-6)
+    assert joint.force_range == pytest.approx(force)
+
+
+def test_acceleration_is_capped_at_full_speed_in_a_tenth_of_a_second(tmp_path):
+    joint = draft_robot(pendulum(tmp_path, armature=0.001)).joints[0]
+    assert joint.acceleration_limit == pytest.approx(joint.velocity_limit / 0.1)
+
+
+def test_without_damping_the_speed_is_the_servos_datasheet_speed(tmp_path):
+    joint = draft_robot(pendulum(tmp_path, damping=0.0)).joints[0]
+    assert joint.servo_model == "XM430-W350"
+    assert joint.velocity_limit == pytest.approx(0.5 * 46 * 2 * math.pi / 60)  # 46 rpm no-load (datasheet)
+    assert any("no joint damping" in n for n in joint.notes)
+
+
+@pytest.mark.parametrize(
+    ("force", "model"),
+    [
+        (0.3, "XL330-M288"),
+        (0.53, "XL330-M288"),  # within 2 % of its 0.52 N m stall torque
+        (0.6, "XL430-W250"),
+        (3.0, "XH430-W350"),
+        (4.1, "XM430-W350"),
+        (8.0, "XM540-W270"),
+        (20.0, "XM540-W270"),
+    ],
+)
+def test_the_servo_model_is_the_smallest_that_covers_the_force_range(tmp_path, force, model):
+    actuator = f'<position name="j" joint="j" kp="20" forcerange="-{force} {force}"/>'
+    joint = draft_robot(pendulum(tmp_path, actuator=actuator)).joints[0]
+    assert joint.servo_model == model
+    assert any("exceeds every known servo" in n for n in joint.notes) == (force > 10.6 * 1.02)
+
+
+def test_a_slide_servo_is_a_rack_on_a_10_mm_pinion():
+    finger = next(j for j in draft_robot(ROBOTS / "slide_gripper" / "model.xml").joints if j.name == "finger")
+    assert finger.force_range == pytest.approx(20.0)  # N: 0.2 N m on the pinion, an XL330's job
+    assert finger.servo_model == "XL330-M288"
+    assert finger.servo_scale == pytest.approx(100.0)  # servo rad per metre
+    assert finger.servo_offset == pytest.approx(0.5 * (finger.lower + finger.upper))
+
+
+def test_without_a_force_range_the_limits_are_conservative_defaults_said_so(tmp_path):
+    joint = draft_robot(pendulum(tmp_path, actuator='<position name="j" joint="j" kp="20"/>')).joints[0]
+    assert joint.force_range is None
+    assert (joint.velocity_limit, joint.acceleration_limit) == pytest.approx(
+        (math.radians(90), math.radians(360))
+    )
+    assert joint.servo_model == "XM430-W350"
+    assert any("no force range" in n for n in joint.notes)
+
+
+def test_a_motor_gets_pd_gains_for_the_sim(tmp_path):
+    actuator = '<motor name="j" joint="j" ctrlrange="-1.4 1.4"/>'
+    joint = draft_robot(pendulum(tmp_path, armature=0.004, actuator=actuator)).joints[0]
+    assert joint.drive == "torque"
+    inertia = 0.5 * 0.1**2 + 1e-6 + 0.004
+    kp = 1.4 / 0.2
+    assert joint.gains is not None
+    assert joint.gains.kp == pytest.approx(kp)
+    assert joint.gains.kd == pytest.approx(2 * math.sqrt(kp * inertia), rel=1e-6)
+
+
+def test_general_actuators_position_servos_and_a_motor():
+    draft = draft_robot(ROBOTS / "general" / "model.xml")
+    assert [(j.name, j.drive, j.gains is not None) for j in draft.joints] == [
+        ("base", "position", False),
+        ("shoulder", "position", False),
+        ("elbow", "position", False),
+        ("wrist", "torque", True),
+    ]
+
+
+def test_a_ctrlrange_narrower_than_the_joint_range_narrows_the_limits(tmp_path):
+    actuator = '<position name="j" joint="j" kp="20" forcerange="-4 4" ctrlrange="-0.5 1.0"/>'
+    joint = draft_robot(pendulum(tmp_path, actuator=actuator)).joints[0]
+    assert (joint.lower, joint.upper) == pytest.approx((-0.5 + math.radians(5), 1.0 - math.radians(5)))
+    assert any("ctrlrange" in n for n in joint.notes)
+
+
+def test_joints_and_actuators_it_cannot_drive_are_listed_with_why(tmp_path):
+    body = """
+<body name="base"><freejoint name="float"/><geom size="0.05" mass="1"/>
+  <body name="a"><joint name="driven" axis="0 1 0" range="-1 1"/><geom size="0.01" mass="0.1"/>
+    <body name="b"><joint name="mimic" axis="0 1 0" range="-1 1"/><geom size="0.01" mass="0.1"/>
+      <body name="c"><joint name="loose" axis="0 1 0" range="-1 1"/><geom size="0.01" mass="0.1"/>
+        <body name="d"><joint name="wrist_ball" type="ball"/><geom size="0.01" mass="0.1"/>
+          <body name="e"><joint name="spun" axis="0 0 1"/><geom size="0.01" mass="0.1"/>
+            <site name="tip"/>
+          </body>
+        </body>
+      </body>
+    </body>
+  </body>
+</body>"""
+    actuators = """
+<position name="driven" joint="driven" kp="5" forcerange="-1 1"/>
+<position name="mimic_servo" joint="mimic" kp="5"/>
+<velocity name="spinner" joint="spun" kv="1"/>"""
+    extra = """<equality><joint name="tie" joint1="mimic" joint2="driven"/></equality>"""
+    draft = draft_robot(write_model(tmp_path, body, actuators, extra))
+    assert [j.name for j in draft.joints] == ["driven"]
+    assert draft.free_joint == "float"
+    reasons = dict(draft.undriven)
+    assert set(reasons) == {"mimic", "loose", "wrist_ball", "spun"}
+    assert "tied to driven by equality tie" in reasons["mimic"]
+    assert "no actuator" in reasons["loose"]
+    assert "ball joint" in reasons["wrist_ball"]
+    assert dict(draft.unused_actuators)["spinner"].startswith("neither a position servo")
+    assert draft.sites == ("tip",)
+
+
+def test_a_model_with_nothing_to_drive_is_refused(tmp_path):
+    path = write_model(tmp_path, '<body><joint name="j"/><geom size="0.01" mass="0.1"/></body>')
+    with pytest.raises(RobotConfigError, match="no hinge or slide joint driven"):
+        draft_robot(path)
+
+
+# ------------------------------------------------------------------------------------------- the YAML text
+@pytest.mark.parametrize("robot", ["slide_gripper", "five_joint", "humanoid20", "renamed", "general"])
+def test_the_file_loads_with_limits_rounded_inwards(tmp_path, robot):
+    draft = draft_robot(ROBOTS / robot / "model.xml")
+    out = tmp_path / "robot.yaml"
+    out.write_text(format_robot_draft(draft, out))
+    loaded = load_robot(out)
+    assert loaded.joint_names == tuple(j.name for j in draft.joints)
+    for spec, joint in zip(loaded.joints, draft.joints, strict=True):
+        step = 1e-4 if joint.kind == "slide" else math.radians(0.1)  # 0.1 mm, 0.1 deg
+        assert joint.lower <= spec.lower < joint.lower + step + 1e-12
+        assert joint.upper - step - 1e-12 < spec.upper <= joint.upper
+        assert 0.0 < spec.velocity_limit <= joint.velocity_limit
+        assert spec.velocity_limit > 0.89 * joint.velocity_limit  # two significant digits, rounded down
+        assert 0.89 * joint.acceleration_limit < spec.acceleration_limit <= joint.acceleration_limit
+        assert spec.actuator == joint.actuator and spec.kind == joint.kind
+        assert spec.servo is not None and spec.servo.model == joint.servo_model
+        assert spec.servo.scale == pytest.approx(joint.servo_scale)
+        assert spec.home == pytest.approx(joint.home, abs=1e-4)
+        assert (spec.gains is None) == (joint.gains is None)
+    assert (loaded.base == "floating") and (
+        ("base: floating" in out.read_text()) == (draft.free_joint is not None)
+    )
+
+
+def test_names_that_yaml_would_misread_are_quoted(tmp_path):
+    body = """<body><joint name="on" axis="0 1 0" range="-1 1"/><geom size="0.01" mass="0.1"/>
+  <body><joint name="2nd joint" axis="0 1 0" range="-1 1"/><geom size="0.01" mass="0.1"/></body></body>"""
+    actuators = """<position name="on" joint="on" kp="5" forcerange="-1 1"/>
+<position name="act: 2" joint="2nd joint" kp="5" forcerange="-1 1"/>"""
+    path = write_model(tmp_path, body, actuators)
+    out = tmp_path / "robot.yaml"
+    out.write_text(format_robot_draft(draft_robot(path), out))
+    robot = load_robot(out)
+    assert robot.joint_names == ("on", "2nd joint")
+    assert robot.joints[1].actuator == "act: 2"
+    assert "model: m.xml" in out.read_text()  # beside the robot file: a relative path
