@@ -106,6 +106,8 @@ class DraftRules:
 
 #: Conservative limits for a joint whose model gives no force range, (velocity, acceleration) SI per kind.
 DEFAULT_LIMITS = {"hinge": (math.radians(90.0), math.radians(360.0)), "slide": (0.05, 0.2)}
+#: The servo travel a joint's limits may span in position mode (one turn, 4096 pulses, less a 10 % margin).
+SERVO_TRAVEL_RAD = 0.9 * 2.0 * math.pi
 #: The servo assumed when nothing in the model says which (stated in the joint's notes).
 DEFAULT_SERVO = "XM430-W350"
 
@@ -236,6 +238,12 @@ def draft_robot(model_path: str | os.PathLike[str], rules: DraftRules | None = N
             continue
         if joint in followers:
             undriven.append(UndrivenJoint(name, followers[joint]))
+            unused.extend(
+                UndrivenJoint(
+                    _name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a.actuator), f"drives {name}, which is tied"
+                )
+                for a in actuations.get(joint, [])
+            )
             continue
         found = actuations.get(joint)
         if found is None:
@@ -368,7 +376,20 @@ def _draft_joint(
         notes.append(f"home moved inside the limits (the model's home is {_show(home, kind)})")
         home = clamped
     force = _force_range(model, joint, actuation)
-    servo_torque_arm = rules.pinion_radius_m if kind == "slide" else 1.0
+    servo_torque_arm = 1.0
+    if kind == "slide":
+        # A servo in position mode turns less than one turn: a long stroke needs a larger pinion.
+        servo_torque_arm = max(rules.pinion_radius_m, (upper - lower) / SERVO_TRAVEL_RAD)
+        if servo_torque_arm > rules.pinion_radius_m:
+            notes.append(
+                f"a {servo_torque_arm * 1000:.3g} mm pinion, not {rules.pinion_radius_m * 1000:g} mm, so that the "
+                f"stroke fits in {math.degrees(SERVO_TRAVEL_RAD):.0f} deg of servo travel"
+            )
+    elif upper - lower > SERVO_TRAVEL_RAD:
+        notes.append(
+            f"the range is wider than {math.degrees(SERVO_TRAVEL_RAD):.0f} deg of servo travel (position mode is "
+            "one turn): check the servo's mode or a gear (servo.scale)"
+        )
     rating = _servo_for(force * servo_torque_arm if force is not None else None, rules)
     if force is None:
         velocity, acceleration = DEFAULT_LIMITS[kind]
@@ -412,7 +433,7 @@ def _draft_joint(
         gravity=gravity,
         servo_id=servo_id,
         servo_model=rating.model,
-        servo_scale=1.0 / rules.pinion_radius_m if kind == "slide" else 1.0,
+        servo_scale=1.0 / servo_torque_arm,
         servo_offset=0.5 * (lower + upper) if kind == "slide" else 0.0,
         gains=gains,
         notes=tuple(notes),
@@ -425,7 +446,8 @@ def _limits(
     if model.jnt_limited[joint]:
         lower, upper = (float(v) for v in model.jnt_range[joint])
     else:
-        lower, upper = (-math.pi, math.pi) if kind == "hinge" else (-0.1, 0.1)
+        half = SERVO_TRAVEL_RAD / 2.0 if kind == "hinge" else 0.1
+        lower, upper = -half, half
         notes.append(f"the model gives no range: {_show(lower, kind)} to {_show(upper, kind)} assumed")
     actuator = actuation.actuator
     if actuation.drive == "position" and model.actuator_ctrllimited[actuator]:

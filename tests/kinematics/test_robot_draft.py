@@ -150,6 +150,33 @@ def test_a_slide_servo_is_a_rack_on_a_10_mm_pinion():
     assert finger.servo_offset == pytest.approx(0.5 * (finger.lower + finger.upper))
 
 
+def test_a_long_stroke_takes_a_larger_pinion_to_fit_one_servo_turn(tmp_path):
+    body = """<body><joint name="rail" type="slide" axis="1 0 0" range="0 0.3" damping="50"/>
+  <geom size="0.01" mass="0.2"/></body>"""
+    joint = draft_robot(
+        write_model(tmp_path, body, '<position joint="rail" name="rail" kp="500" forcerange="-30 30"/>')
+    ).joints[0]
+    stroke = 0.3 - 2 * 0.005  # 5 mm inside at each end
+    travel = 0.9 * 2 * math.pi
+    assert joint.servo_scale == pytest.approx(travel / stroke)  # servo rad per metre
+    assert (joint.upper - joint.lower) * joint.servo_scale == pytest.approx(travel)
+    # 30 N on a stroke / travel = 51 mm pinion is 1.54 N m: more than an XL430-W250's 1.4, an XH430-W350's job.
+    assert 30 * stroke / travel == pytest.approx(1.54, abs=0.01)
+    assert joint.servo_model == "XH430-W350"
+    assert any("pinion" in n for n in joint.notes)
+
+
+def test_an_unlimited_hinge_gets_one_servo_turn_said_so(tmp_path):
+    body = """<body><joint name="spin" axis="0 0 1" damping="0.5"/><geom size="0.01" mass="0.1"/></body>"""
+    joint = draft_robot(
+        write_model(tmp_path, body, '<position joint="spin" name="spin" kp="5" forcerange="-1 1"/>')
+    ).joints[0]
+    assert (joint.lower, joint.upper) == pytest.approx(
+        (-0.9 * math.pi + math.radians(5), 0.9 * math.pi - math.radians(5))
+    )
+    assert any("no range" in n for n in joint.notes)
+
+
 def test_without_a_force_range_the_limits_are_conservative_defaults_said_so(tmp_path):
     joint = draft_robot(pendulum(tmp_path, actuator='<position name="j" joint="j" kp="20"/>')).joints[0]
     assert joint.force_range is None
@@ -217,6 +244,7 @@ def test_joints_and_actuators_it_cannot_drive_are_listed_with_why(tmp_path):
     assert "no actuator" in reasons["loose"]
     assert "ball joint" in reasons["wrist_ball"]
     assert dict(draft.unused_actuators)["spinner"].startswith("neither a position servo")
+    assert dict(draft.unused_actuators)["mimic_servo"] == "drives mimic, which is tied"
     assert draft.sites == ("tip",)
 
 
