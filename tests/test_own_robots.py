@@ -17,6 +17,7 @@ import re
 from pathlib import Path
 from typing import NamedTuple
 
+import numpy as np
 import pytest
 import yaml
 
@@ -219,6 +220,46 @@ def test_play_on_the_sim_moves_the_joints_to_their_keys(
     )
     assert code == 0, capsys.readouterr()
     assert_reached_keys(log, robot, CASES[name])
+
+
+@pytest.mark.parametrize("name", ["slide_gripper", "five_joint", "renamed"])
+def test_a_listed_site_follows_a_pose_track_on_the_sim(
+    drafted: dict[str, Path], name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import mujoco
+
+    text = drafted[name].read_text()
+    site = re.search(r"^# Sites \(pose-track candidates.*\): (\w+)", text, re.M).group(1)
+    model = mujoco.MjModel.from_xml_path(str(ROBOTS_DIR / name / "model.xml"))
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    mujoco.mj_kinematics(model, data)
+    home = data.site(site).xpos.copy()
+    target = home + [0.0, 0.0, 0.02]  # 2 cm up from where the site is at home
+    keys = [
+        {"t": t, "position": [float(v) for v in p]}
+        for t, p in ((0.0, home), (0.3, home), (1.0, target), (1.3, target))
+    ]
+    animation = tmp_path / "pose.yaml"
+    animation.write_text(
+        yaml.safe_dump({"version": 1, "poses": {site: {"orientation": "none", "keys": keys}}})
+    )
+    assert main(["check", str(animation), "--robot", str(drafted[name])]) == 0, capsys.readouterr()
+    log = tmp_path / "pose.csv"
+    assert main(["play", str(animation), "--robot", str(drafted[name]), "--fast", "--log", str(log)]) == 0
+    header, rows = read_log(log)
+    robot = load_robot(drafted[name])
+
+    def tip(column: str) -> np.ndarray:
+        """Forward kinematics by MuJoCo itself of the last logged pose (command or measured)."""
+        for joint in robot.joints:
+            data.qpos[model.joint(joint.name).qposadr[0]] = rows[-1][header.index(f"{joint.name}.{column}")]
+        mujoco.mj_kinematics(model, data)
+        return data.site(site).xpos.copy()
+
+    assert float(np.linalg.norm(tip("command") - target)) < 1e-3  # the IK solved it
+    # The servos sag under gravity (up to about 1 deg on these arms): the tip, by a few millimetres.
+    assert float(np.linalg.norm(tip("measured") - target)) < 0.01
 
 
 # ----------------------------------------------------------------------------------------------- bus
