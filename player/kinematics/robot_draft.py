@@ -218,7 +218,7 @@ def draft_robot(model_path: str | os.PathLike[str], rules: DraftRules | None = N
     mujoco.mj_forward(model, data)
     inertia = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, inertia)  # the diagonal includes dof_armature
-    gravity = data.qfrc_bias.copy()  # at rest: gravity (and the passive springs' zero)
+    gravity = data.qfrc_bias.copy()  # at rest (qvel = 0) the bias force is gravity alone
 
     actuations, unused = _actuations(model)
     followers = _equality_followers(model)
@@ -226,7 +226,7 @@ def draft_robot(model_path: str | os.PathLike[str], rules: DraftRules | None = N
     undriven: list[UndrivenJoint] = []
     free_joint = None
     for joint in range(model.njnt):
-        name = _name(model, mujoco.mjtObj.mjOBJ_JOINT, joint)
+        name = _name(model, mujoco.mjtObj.mjOBJ_JOINT, joint) or f"(unnamed joint #{joint})"
         jtype = int(model.jnt_type[joint])
         if jtype == int(mujoco.mjtJoint.mjJNT_FREE):
             free_joint = name
@@ -248,6 +248,13 @@ def draft_robot(model_path: str | os.PathLike[str], rules: DraftRules | None = N
         found = actuations.get(joint)
         if found is None:
             undriven.append(UndrivenJoint(name, "no actuator drives it (it moves only with the physics)"))
+            continue
+        # A robot file names its joints and actuators: an unnamed one cannot be driven.
+        if not _name(model, mujoco.mjtObj.mjOBJ_JOINT, joint):
+            undriven.append(UndrivenJoint(name, "has no name in the model: name it to drive it"))
+            continue
+        if not _name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, found[0].actuator):
+            undriven.append(UndrivenJoint(name, f"its actuator #{found[0].actuator} has no name: name it"))
             continue
         dof = int(model.jnt_dofadr[joint])
         joints.append(
@@ -341,7 +348,7 @@ def _equality_followers(model: mujoco.MjModel) -> dict[int, str]:
     """Joints an ``<equality><joint>`` ties to another (or locks), with a sentence saying so."""
     followers: dict[int, str] = {}
     for eq in range(model.neq):
-        if int(model.eq_type[eq]) != int(mujoco.mjtEq.mjEQ_JOINT):
+        if int(model.eq_type[eq]) != int(mujoco.mjtEq.mjEQ_JOINT) or not model.eq_active0[eq]:
             continue
         follower, leader = int(model.eq_obj1id[eq]), int(model.eq_obj2id[eq])
         label = _name(model, mujoco.mjtObj.mjOBJ_EQUALITY, eq)

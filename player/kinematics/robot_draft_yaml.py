@@ -67,7 +67,10 @@ def format_robot_draft(draft: RobotDraft, out_path: str | os.PathLike[str], comm
     lines.append(f"#   home          the model's {draft.home_source}")
     lines.append("#")
     if draft.sites:
-        lines.append("# Sites (pose-track candidates: name one under an animation's `poses:`): " + ", ".join(draft.sites))
+        lines.append(
+            "# Sites (pose-track candidates: name one under an animation's `poses:`): "
+            + ", ".join(draft.sites)
+        )
     else:
         lines.append("# Sites: none (add a <site> at the tool to give pose tracks a target)")
     if draft.undriven:

@@ -248,6 +248,18 @@ def test_joints_and_actuators_it_cannot_drive_are_listed_with_why(tmp_path):
     assert draft.sites == ("tip",)
 
 
+def test_unnamed_joints_and_actuators_are_listed_not_driven(tmp_path):
+    body = """<body><joint axis="0 1 0" range="-1 1"/><geom size="0.01" mass="0.1"/>
+  <body><joint name="named" axis="0 1 0" range="-1 1"/><geom size="0.01" mass="0.1"/>
+    <body><joint name="ok" axis="0 1 0" range="-1 1"/><geom size="0.01" mass="0.1"/></body></body></body>"""
+    actuators = """<position joint="named" kp="5"/><position name="ok" joint="ok" kp="5"/>"""
+    draft = draft_robot(write_model(tmp_path, body, actuators))
+    assert [j.name for j in draft.joints] == ["ok"]
+    reasons = dict(draft.undriven)
+    assert "no actuator" in reasons["(unnamed joint #0)"]
+    assert "has no name" in reasons["named"]
+
+
 def test_a_model_with_nothing_to_drive_is_refused(tmp_path):
     path = write_model(tmp_path, '<body><joint name="j"/><geom size="0.01" mass="0.1"/></body>')
     with pytest.raises(RobotConfigError, match="no hinge or slide joint driven"):
