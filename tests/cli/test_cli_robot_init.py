@@ -89,3 +89,19 @@ def test_help_teaches_with_an_example(capsys):
 def test_robot_without_a_subcommand_shows_its_commands(capsys):
     assert main(["robot"]) == 2
     assert "init" in capsys.readouterr().err
+
+
+def test_the_shipped_arm_drafts_to_its_hand_written_limits_and_home(tmp_path, capsys):
+    shipped = load_robot()  # configs/robots/sim_arm.yaml, written by hand 5 deg inside the MJCF ranges
+    out = tmp_path / "arm.yaml"
+    assert main(["robot", "init", str(shipped.model_path), "--out", str(out)]) == 0
+    drafted = load_robot(out)
+    assert drafted.joint_names == shipped.joint_names
+    for mine, theirs in zip(drafted.joints, shipped.joints, strict=True):
+        assert mine.display(mine.lower) == pytest.approx(theirs.display(theirs.lower), abs=0.1 + 1e-9)
+        assert mine.display(mine.upper) == pytest.approx(theirs.display(theirs.upper), abs=0.1 + 1e-9)
+        assert mine.display(mine.home) == pytest.approx(theirs.display(theirs.home), abs=0.01)
+        assert mine.servo is not None and theirs.servo is not None
+        assert (mine.servo.id, mine.servo.model) == (theirs.servo.id, theirs.servo.model)
+        # The rules are more cautious than the hand-tuned file (half the no-load speed: 138 deg/s).
+        assert mine.velocity_limit <= theirs.velocity_limit
