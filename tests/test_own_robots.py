@@ -169,6 +169,31 @@ def _sag_allowance(robot: Robot, name: str) -> float:
     return 1e-3 if robot.joint(name).kind == "slide" else math.radians(1.0)
 
 
+# ----------------------------------------------------------------------------------------------- the models
+HOLD_S = 2.0
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_each_model_holds_still_at_home(name: str) -> None:
+    """Loaded by MuJoCo itself, started at ``home`` and held there (position servos at home, motors at 0)."""
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_path(str(ROBOTS_DIR / name / "model.xml"))
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    start = data.qpos.copy()
+    mujoco.mj_step(model, data, round(HOLD_S / model.opt.timestep))
+    hinges = [
+        model.jnt_qposadr[j] for j in range(model.njnt) if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_FREE
+    ]
+    # Gravity sag of a position servo (gravity torque / kp) stays under a degree or so; nothing drifts away.
+    assert float(np.max(np.abs(data.qpos[hinges] - start[hinges]))) < 0.02
+    assert float(np.max(np.abs(data.qvel))) < 1e-3, "at rest after 2 s"
+    if name == "humanoid20":  # it stands: the torso neither falls nor slides
+        assert abs(data.qpos[2] - start[2]) < 0.01 and np.linalg.norm(data.qpos[:2] - start[:2]) < 0.01
+        assert abs(data.qpos[3]) > math.cos(math.radians(5) / 2), "the torso stays within 5 deg of upright"
+
+
 # ----------------------------------------------------------------------------------------------- robot init
 @pytest.mark.parametrize("name", list(CASES))
 def test_robot_init_drafts_a_file_that_loads(drafted: dict[str, Path], name: str) -> None:
