@@ -2,7 +2,7 @@
 
 ``robot init`` -> ``check`` (a one-key and a multi-key animation) -> ``play --backend sim --fast --log`` ->
 the emulated bus (``python -m sim.bus``) + ``play --backend dynamixel`` -> ``teach --continuous`` moved by a
-scripted hand -> ``calibrate`` (a stub until that command lands). One robot file per robot, drafted once by
+scripted hand -> ``calibrate`` (skipped until ``player calibrate`` lands from branch calibrate). One robot file per robot, drafted once by
 ``player robot init`` and used unedited by every stage: what a new user would do.
 
 Stages that cannot pass on this branch yet are strict xfails naming the branch that lands the fix, so that
@@ -77,7 +77,8 @@ CASES = {
 
 SIMDRIVE = "the sim's PD for <motor>/<general> torque actuators lands from branch simdrive"
 MANY = "teach over the emulated bus loses samples (the bus) at 9+ servos; the fix lands from branch many"
-#: (robot, stage) -> why it cannot pass on this branch. Stages: check, sim, bus, teach.
+#: (robot, stage) -> why it cannot pass on this branch. Stages: check, sim, bus, teach. With simdrive, many and
+#: calibrate merged (a trial merge of their heads at 19:45 UTC) every stage of every robot passed: empty it then.
 BLOCKED = {
     ("general", "check"): SIMDRIVE,
     ("general", "sim"): SIMDRIVE,
@@ -370,11 +371,72 @@ def test_teach_continuous_over_the_emulated_bus_records_the_hand(
 
 
 # ----------------------------------------------------------------------------------------------- calibrate
-def _calibrate(robot_file: Path, tmp_path: Path) -> None:
-    """`player calibrate --backend sim` on the drafted file: lag_s written for every joint (to be filled in)."""
-    pytest.skip(reason="calibrate lands from branch calibrate")
+def _calibrate(robot_file: Path, joints: tuple[str, ...]) -> Robot:
+    """`player calibrate --backend sim` on a copy of the drafted file (beside it), for ``joints``; the copy, reloaded.
+
+    Skipped until ``player calibrate`` exists on this branch.
+    """
+    pytest.importorskip("player.cli.calibrate", reason="calibrate lands from branch calibrate")
+    copy = robot_file.with_name(f"{robot_file.stem}_calibrated.yaml")
+    copy.write_text(robot_file.read_text())
+    code = main(
+        ["calibrate", "--robot", str(copy), "--backend", "sim", "--joints", ",".join(joints), "--quiet"]
+    )
+    assert code == 0
+    text = copy.read_text()
+    assert text.count("# note:") == robot_file.read_text().count("# note:"), "comments kept"
+    return load_robot(copy)
+
+
+def servo_lag(model: object, joint: str, robot: Robot) -> tuple[float, float]:
+    """Bounds on a servo's lag behind a slow setpoint, from the model: first order, damping / stiffness.
+
+    A position servo lags (joint damping + kv) / kp; a torque actuator's PD (the robot file's gains)
+    (damping + kd) / kp. A joint that an ``<equality><joint>`` ties a mimic to also drags the mimic's damping,
+    through a soft constraint: between none of it and all of it.
+    """
+    import mujoco
+
+    assert isinstance(model, mujoco.MjModel)
+    spec = robot.joint(joint)
+    index = model.joint(joint).id
+    damping = float(model.dof_damping[model.jnt_dofadr[index]])
+    followers = [
+        int(model.eq_obj1id[e])
+        for e in range(model.neq)
+        if model.eq_type[e] == mujoco.mjtEq.mjEQ_JOINT and model.eq_obj2id[e] == index
+    ]
+    dragged = sum(float(model.dof_damping[model.jnt_dofadr[f]]) for f in followers)
+    if spec.gains is not None:
+        kp, kv = spec.gains.kp, spec.gains.kd
+    else:
+        actuator = model.actuator(spec.actuator)
+        kp, kv = float(actuator.gainprm[0]), -float(actuator.biasprm[2])
+    return (damping + kv) / kp, (damping + kv + dragged) / kp
+
+
+#: The joints calibrate measures per robot (one per servo type or drive, to keep the run short).
+CALIBRATED = {
+    "slide_gripper": ("elbow", "finger"),
+    "five_joint": ("elbow", "wrist_pitch"),
+    "humanoid20": ("left_elbow", "left_knee"),
+    "renamed": ("shoulder_lift", "wrist_flex"),
+    "general": ("elbow", "wrist"),
+}
 
 
 @pytest.mark.parametrize("name", list(CASES))
-def test_calibrate_writes_lag_s(drafted: dict[str, Path], name: str, tmp_path: Path) -> None:
-    _calibrate(drafted[name], tmp_path)
+def test_calibrate_writes_the_lag_of_each_joint(drafted: dict[str, Path], name: str) -> None:
+    import mujoco
+
+    joints = CALIBRATED[name]
+    calibrated = _calibrate(drafted[name], joints)
+    model = mujoco.MjModel.from_xml_path(str(ROBOTS_DIR / name / "model.xml"))
+    for joint in calibrated.joints:
+        if joint.name in joints:
+            assert joint.lag_s is not None
+            # The servo's own lag (the hold's dt / 2 taken out) against the model's first-order lag, within 15 %.
+            low, high = servo_lag(model, joint.name, calibrated)
+            assert 0.85 * low <= joint.lag_s <= 1.15 * high, (joint.name, joint.lag_s, low, high)
+        else:
+            assert joint.lag_s is None, "only the joints asked for are measured"
