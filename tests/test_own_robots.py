@@ -2,8 +2,8 @@
 
 ``robot init`` -> ``check`` (a one-key and a multi-key animation) -> ``play --backend sim --fast --log`` ->
 the emulated bus (``python -m sim.bus``) + ``play --backend dynamixel`` -> ``teach --continuous`` moved by a
-scripted hand -> ``calibrate`` (skipped until ``player calibrate`` lands from branch calibrate). One robot file per robot, drafted once by
-``player robot init`` and used unedited by every stage: what a new user would do.
+scripted hand -> ``calibrate`` (skipped until ``player calibrate`` lands from branch calibrate). One robot
+file per robot, drafted once by ``player robot init`` and used unedited by every stage: what a new user does.
 
 Stages that cannot pass on this branch yet are strict xfails naming the branch that lands the fix, so that
 flipping them is one line in :data:`BLOCKED`.
@@ -78,7 +78,7 @@ CASES = {
 SIMDRIVE = "the sim's PD for <motor>/<general> torque actuators lands from branch simdrive"
 MANY = "teach over the emulated bus loses samples (the bus) at 9+ servos; the fix lands from branch many"
 #: (robot, stage) -> why it cannot pass on this branch. Stages: check, sim, bus, teach. With simdrive, many and
-#: calibrate merged (a trial merge of their heads at 19:45 UTC) every stage of every robot passed: empty it then.
+#: calibrate merged (a trial merge of their heads at 19:43 UTC) every stage of every robot passed: empty it then.
 BLOCKED = {
     ("general", "check"): SIMDRIVE,
     ("general", "sim"): SIMDRIVE,
