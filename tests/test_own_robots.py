@@ -77,8 +77,9 @@ CASES = {
 
 SIMDRIVE = "the sim's PD for <motor>/<general> torque actuators lands from branch simdrive"
 MANY = "teach over the emulated bus loses samples (the bus) at 9+ servos; the fix lands from branch many"
-#: (robot, stage) -> why it cannot pass on this branch. Stages: check, sim, bus, teach. With simdrive, many and
-#: calibrate merged (a trial merge of their heads at 19:43 UTC) every stage of every robot passed: empty it then.
+#: (robot, stage) -> why it cannot pass on this branch. Stages: check, sim, bus, teach. With simdrive, many
+#: and calibrate merged (a trial merge of their heads at 19:43 UTC) every stage of every robot passed: empty
+#: it then.
 BLOCKED = {
     ("general", "check"): SIMDRIVE,
     ("general", "sim"): SIMDRIVE,
@@ -158,7 +159,7 @@ def assert_reached_keys(log: Path, robot: Robot, case: Case) -> None:
         at_hold_end = min(range(len(rows)), key=lambda i: abs(times[i] - HOLD_END))
         # Commanded: the held key exactly (the planner passes through every key).
         assert rows[at_hold_end][command] == pytest.approx(home + offset, abs=1e-6), name
-        # Measured: the servo lags (45-125 ms for these models) and sags under gravity; after a 0.3 s hold it is
+        # Measured: the servo lags (20-125 ms for these models) and sags under gravity; after a 0.3 s hold it is
         # within a fifth of the move from the key, and it went there from home (the move happened).
         assert abs(rows[at_hold_end][measured] - (home + offset)) < 0.2 * abs(offset), name
         start = min(range(len(rows)), key=lambda i: abs(times[i] - KEY_TIMES[1]))
@@ -372,7 +373,7 @@ def test_teach_continuous_over_the_emulated_bus_records_the_hand(
 
 # ----------------------------------------------------------------------------------------------- calibrate
 def _calibrate(robot_file: Path, joints: tuple[str, ...]) -> Robot:
-    """`player calibrate --backend sim` on a copy of the drafted file (beside it), for ``joints``; the copy, reloaded.
+    """`player calibrate --backend sim` for ``joints`` on a copy of the drafted file beside it; the copy, loaded.
 
     Skipped until ``player calibrate`` exists on this branch.
     """
@@ -435,7 +436,7 @@ def test_calibrate_writes_the_lag_of_each_joint(drafted: dict[str, Path], name: 
     for joint in calibrated.joints:
         if joint.name in joints:
             assert joint.lag_s is not None
-            # The servo's own lag (the hold's dt / 2 taken out) against the model's first-order lag, within 15 %.
+            # The servo's own lag (the hold's dt / 2 taken out) against the model's first-order lag, +-15 %.
             low, high = servo_lag(model, joint.name, calibrated)
             assert 0.85 * low <= joint.lag_s <= 1.15 * high, (joint.name, joint.lag_s, low, high)
         else:

@@ -1,24 +1,25 @@
-"""A first robot file drafted from any MJCF model: the joints it can drive, with limits from the model's physics.
+"""A robot file drafted from any MJCF model: the joints it can drive, with limits from the model's physics.
 
 ``player robot init`` runs :func:`draft_robot` and writes the draft with
 :func:`player.kinematics.robot_draft_yaml.format_robot_draft`. Every number comes from a rule stated here and
 repeated in the file's comments, so that a person can read where it came from and change it:
 
-* **limits**: the joint's range (narrowed by a position actuator's ``ctrlrange``), ``margin`` inside at each end
-  (degrees for a hinge; the same number in millimetres for a slide), but never more than 10 % of the range at one
-  end, so a short stroke keeps 80 % of its travel.
-* **velocity**: half the no-load speed. The no-load speed is the actuator's force range over the joint's damping
-  (a Dynamixel's back-EMF: stall torque / no-load speed is what the models in ``tests/robots`` and ``sim/`` put
-  in ``damping``); without damping, the chosen servo's datasheet no-load speed. Half leaves half of the torque for
-  acceleration and gravity (following at speed v costs a position servo ``damping * v``).
+* **limits**: the joint's range (narrowed by a position actuator's ``ctrlrange``), ``margin`` inside at each
+  end (degrees for a hinge; the same number in millimetres for a slide), but never more than 10 % of the range
+  at one end, so a short stroke keeps 80 % of its travel.
+* **velocity**: half the no-load speed. The no-load speed is the actuator's force range over the joint's
+  damping (a Dynamixel's back-EMF: stall torque / no-load speed is what the models in ``tests/robots`` and
+  ``sim/`` put in ``damping``); without damping, the chosen servo's datasheet no-load speed. Half leaves half
+  of the torque for acceleration and gravity (following at speed v costs a position servo ``damping * v``).
 * **acceleration**: a quarter of what is left of the force range after gravity at home, over the effective
   inertia at home (the diagonal of ``mj_fullM``, which already holds the joint's ``armature``), and at most
   ten times the velocity limit (full speed in no less than 0.1 s).
-* **servo model**: the smallest :data:`SERVO_TABLE` model whose stall torque covers the force range (2 % slack);
-  a slide joint is taken as a rack on a 10 mm pinion (servo torque = force x 0.01 m, ``scale`` 100 rad/m).
-* **gains** (``<motor>`` and torque ``<general>`` actuators only, for the sim's PD): kp = force range / 0.2 rad
-  (full force at 0.2 rad of error; 5 mm for a slide), kd = 2 sqrt(kp x effective inertia), critical damping of
-  the PD alone (the joint's own damping comes on top).
+* **servo model**: the smallest :data:`SERVO_TABLE` model whose stall torque covers the force range (2 %
+  slack); a slide joint is taken as a rack on a 10 mm pinion (servo torque = force x 0.01 m, ``scale``
+  100 rad/m), larger where the stroke would not fit one servo turn.
+* **gains** (``<motor>`` and torque ``<general>`` actuators only, for the sim's PD): kp = force range /
+  0.2 rad (full force at 0.2 rad of error; 5 mm for a slide), kd = 2 sqrt(kp x effective inertia), critical
+  damping of the PD alone (the joint's own damping comes on top).
 
 Where the model gives no force range the joint gets conservative defaults, said so in its notes.
 """
@@ -80,7 +81,8 @@ class DraftRules:
     """The numbers behind the rules (see the module docstring); defaults are what ``player robot init`` uses.
 
     Attributes:
-        margin_deg: How far inside the joint range the limits sit (degrees; the same number in mm for a slide).
+        margin_deg: How far inside the joint range the limits sit (degrees; the same number in mm for a
+            slide).
         margin_fraction: The most of a range the margin takes at one end.
         first_id: The first servo ID; the others follow in joint order.
         velocity_fraction: The share of the no-load speed the velocity limit takes.
@@ -120,7 +122,8 @@ class JointDraft:
         name: The MJCF joint.
         kind: ``hinge`` or ``slide``.
         actuator: The MJCF actuator that drives it.
-        drive: ``position`` (a position servo) or ``torque`` (a ``<motor>``/torque ``<general>``: needs gains).
+        drive: ``position`` (a position servo) or ``torque`` (a ``<motor>``/torque ``<general>``: needs
+            gains).
         lower: Lower limit.
         upper: Upper limit.
         velocity_limit: Velocity limit (rad/s; m/s).

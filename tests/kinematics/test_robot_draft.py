@@ -1,4 +1,4 @@
-"""`robot_draft`: the rules that turn an MJCF into a robot file, against hand-computed values and the XML itself."""
+"""`robot_draft`: the rules that turn an MJCF into a robot file, against hand-computed values and the XML."""
 
 from __future__ import annotations
 
@@ -160,7 +160,7 @@ def test_a_long_stroke_takes_a_larger_pinion_to_fit_one_servo_turn(tmp_path):
     travel = 0.9 * 2 * math.pi
     assert joint.servo_scale == pytest.approx(travel / stroke)  # servo rad per metre
     assert (joint.upper - joint.lower) * joint.servo_scale == pytest.approx(travel)
-    # 30 N on a stroke / travel = 51 mm pinion is 1.54 N m: more than an XL430-W250's 1.4, an XH430-W350's job.
+    # 30 N on a stroke / travel = 51 mm pinion is 1.54 N m: more than an XL430-W250's 1.4; an XH430-W350.
     assert 30 * stroke / travel == pytest.approx(1.54, abs=0.01)
     assert joint.servo_model == "XH430-W350"
     assert any("pinion" in n for n in joint.notes)
