@@ -63,8 +63,9 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         parents=[common_options()],
         help="draft a commented robot file from an MJCF model",
         description=(
-            "Draft a version-1 robot file from an MJCF model: its driven joints with limits, home, servo IDs and "
-            "models chosen by stated rules. Read and edit it before it drives real servos."
+            "Draft a version-1 robot file from an MJCF model: its driven joints with limits, home, servo IDs\n"
+            "and models chosen by stated rules, each said in a comment. Read and edit it before it drives real\n"
+            "servos."
         ),
         epilog=INIT_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -76,7 +77,8 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         metavar="DEG",
         type=float,
         default=5.0,
-        help="how far inside each joint's range the limits sit, degrees (mm for a slide joint; default 5)",
+        help="how far inside each joint's range the limits sit, degrees (mm for a slide joint; at most 10 %% of "
+        "the range; default 5)",
     )
     init.add_argument(
         "--ids",
