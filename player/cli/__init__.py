@@ -33,6 +33,7 @@ COMMANDS = (
     "emulate",
     "scan",
     "doctor",
+    "robot",
 )
 
 DESCRIPTION = """\
