@@ -111,12 +111,15 @@ def drafted(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     return files
 
 
-def write_animation(path: Path, tracks: dict[str, list[tuple[float, float]]]) -> Path:
-    """A version-1 animation in SI (``units: rad``: radians, metres for a slide joint)."""
+def write_animation(path: Path, tracks: dict[str, list[tuple[float, float]]], robot: Robot) -> Path:
+    """A version-1 animation in SI (``units: rad`` for hinges, a slide joint's track says ``units: m``)."""
     doc = {
         "version": 1,
         "units": "rad",
-        "tracks": {n: {"keys": [list(k) for k in keys]} for n, keys in tracks.items()},
+        "tracks": {
+            n: {**({"units": "m"} if robot.joint(n).kind == "slide" else {}), "keys": [list(k) for k in keys]}
+            for n, keys in tracks.items()
+        },
     }
     path.write_text(yaml.safe_dump(doc, sort_keys=False))
     return path
@@ -134,13 +137,13 @@ def multi_key(robot: Robot, case: Case, path: Path) -> Path:
         home = robot.joint(name).home
         values = (home, home, home + offset, home + offset, home, home)
         tracks[name] = list(zip(KEY_TIMES, values, strict=True))
-    return write_animation(path, tracks)
+    return write_animation(path, tracks, robot)
 
 
 def one_key(robot: Robot, path: Path) -> Path:
     """One key of the first joint at its home."""
     first = robot.joints[0]
-    return write_animation(path, {first.name: [(0.0, first.home)]})
+    return write_animation(path, {first.name: [(0.0, first.home)]}, robot)
 
 
 def read_log(path: Path) -> tuple[list[str], list[list[float]]]:
@@ -334,7 +337,9 @@ def test_teach_continuous_over_the_emulated_bus_records_the_hand(
     joint, offset = CASES[name].taught
     home = robot.joint(joint).home
     hand = write_animation(
-        tmp_path / "hand.yaml", {joint: [(0.0, home), (HAND_MOVE_S, home + offset), (10.0, home + offset)]}
+        tmp_path / "hand.yaml",
+        {joint: [(0.0, home), (HAND_MOVE_S, home + offset), (10.0, home + offset)]},
+        robot,
     )
     take = tmp_path / "take.yaml"
     with start_emulator(drafted[name], hand=hand) as emu:
@@ -356,9 +361,10 @@ def test_teach_continuous_over_the_emulated_bus_records_the_hand(
     samples, dropped = (int(v) for v in re.search(r"\((\d+) samples, (\d+) dropped", out).groups())
     # A loaded machine may lose a few samples (reported, not fatal); a teach that loses the bus loses most.
     assert dropped <= 0.5 * samples, out
-    # Read as play reads it (SI): a slide joint's take is in metres whatever the file's angle unit says (the
-    # animation format has no per-track unit yet; see the report of branch robotinit).
+    # Read as play reads it (SI): a slide joint's take says units: mm on its track.
     track = load_animation(take).tracks[joint]
+    if robot.joint(joint).kind == "slide":
+        assert track.units == "mm", take.read_text()
     first, last = track.position_rad(0.0), track.position_rad(TEACH_S)
     # The hand moved the limp joint from home to home + offset in 0.8 s and held it: the take says so, within
     # the encoder's resolution, the reduction's tolerance (0.3 deg) and gravity's pull on the limp joint.

@@ -10,6 +10,7 @@ converts to radians. The format is documented in README.md ("The animation file"
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -68,6 +69,38 @@ class JointTrack:
     curve: JointCurve
     scale: float
     units: str | None = None
+
+    def for_joint(self, kind: str, joint_scale: float, source: str = "") -> JointTrack:
+        """The track with the scale that turns its values into the joint's SI unit (rad, or m for a slide).
+
+        A slide joint's track is in its own ``units:`` (``m``/``mm``) or, without one, in the robot file's unit for
+        that joint (``joint_scale``: metres per unit): the file's angle unit never applies to it. A hinge's track
+        is in its own angle unit or the file's.
+
+        Args:
+            kind: The robot joint's type, ``hinge`` or ``slide``.
+            joint_scale: SI units per robot-file unit of that joint (used for a slide track without ``units``).
+            source: The animation file, for the message.
+
+        Raises:
+            AnimationError: The track states a length unit for a hinge or an angle unit for a slide joint.
+        """
+        if kind == "slide":
+            if self.units is None:
+                return dataclasses.replace(self, scale=joint_scale)
+            if self.units in LENGTH_UNITS:
+                return self
+            expected = "a length unit (m or mm)"
+        else:
+            if self.units not in LENGTH_UNITS:
+                return self
+            expected = "an angle unit (deg or rad)"
+        raise AnimationError(
+            f"{self.name} is a {kind} joint of the robot, but its track says units: {self.units}; expected "
+            f"{expected}",
+            source=source,
+            field=f"tracks.{self.name}.units",
+        )
 
     def position_rad(self, t: float) -> float:
         """Position at animation time ``t`` (s), in radians (held before the first and after the last key)."""

@@ -7,13 +7,11 @@ inputs layered on a clip will be motions too.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, NamedTuple, Protocol
 
-from player.animation.model import LENGTH_UNITS
 from player.errors import AnimationError, UnknownNameError
-from player.robot import JointSpec, Robot
+from player.robot import Robot
 
 if TYPE_CHECKING:
     from player.animation import Animation, JointTrack
@@ -151,33 +149,6 @@ class BuiltMotion(NamedTuple):
     ik_report: IKReport | None
 
 
-def in_joint_units(track: JointTrack, joint: JointSpec, source: str) -> JointTrack:
-    """``track`` with the scale that turns its values into the joint's SI unit (rad, or m for a slide joint).
-
-    A slide joint's track is in its own ``units:`` (``m``/``mm``) or, without one, in the robot file's unit for that
-    joint: the file's angle unit never applies to it. A hinge's track is in its own angle unit or the file's.
-
-    Raises:
-        AnimationError: The track states a length unit for a hinge or an angle unit for a slide joint.
-    """
-    if joint.kind == "slide":
-        if track.units is None:
-            return dataclasses.replace(track, scale=joint.scale)
-        if track.units in LENGTH_UNITS:
-            return track
-        expected = "a length unit (m or mm)"
-    else:
-        if track.units not in LENGTH_UNITS:
-            return track
-        expected = "an angle unit (deg or rad)"
-    raise AnimationError(
-        f"{track.name} is a {joint.kind} joint of the robot, but its track says units: {track.units}; expected "
-        f"{expected}",
-        source=source,
-        field=f"tracks.{track.name}.units",
-    )
-
-
 def build_motion(
     animation: Animation, robot: Robot, rate: float, progress: Callable[[int], None] | None = None
 ) -> BuiltMotion:
@@ -199,7 +170,7 @@ def build_motion(
     report = None
     if animation.tracks:
         tracks = [
-            in_joint_units(track, robot.joint(track.name), animation.source)
+            track.for_joint(robot.joint(track.name).kind, robot.joint(track.name).scale, animation.source)
             for track in animation.tracks.values()
         ]
         parts.append(TrackMotion(tracks, animation.duration))

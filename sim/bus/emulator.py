@@ -46,7 +46,7 @@ def create_emulator(
         )
         stops = _joint_ranges(simulation, robot.joint_names)
         plant = simulation
-    scripted = ScriptedHand(hand, robot.joint_names) if hand is not None else None
+    scripted = ScriptedHand(hand, robot.joints) if hand is not None else None
     arm = EmulatedArm(robot, plant, time.perf_counter(), baud=baud, hand=scripted, stops=stops)
     bus = Bus(arm.servos)
     injector = FaultInjector(bus, faults)

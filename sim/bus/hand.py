@@ -13,22 +13,24 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from player.animation import Animation, JointTrack
+from player.robot import JointSpec
 
 
 class ScriptedHand:
     """Moves limp joints along an animation's joint tracks.
 
     Args:
-        animation: The motion; tracks are matched to ``joint_names`` by name (others are ignored).
-        joint_names: The robot's joints in emulator order.
+        animation: The motion; tracks are matched to ``joints`` by name (others are ignored), in each joint's unit
+            as playback reads them (a slide joint's track without ``units:`` in the robot file's unit for it).
+        joints: The robot's joints in emulator order.
     """
 
-    def __init__(self, animation: Animation, joint_names: Sequence[str]) -> None:
+    def __init__(self, animation: Animation, joints: Sequence[JointSpec]) -> None:
         self.animation = animation
         self._tracks: dict[int, JointTrack] = {
-            index: animation.tracks[name]
-            for index, name in enumerate(joint_names)
-            if name in animation.tracks
+            index: animation.tracks[joint.name].for_joint(joint.kind, joint.scale, animation.source)
+            for index, joint in enumerate(joints)
+            if joint.name in animation.tracks
         }
         self._previous_limp: list[bool] | None = None
         #: Monotonic time the clock started, or None before the first torque-off.
