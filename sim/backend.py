@@ -1,8 +1,13 @@
 """SimBackend: the MuJoCo arm behind the player's Backend interface.
 
-Each :meth:`SimBackend.send` writes the setpoints to the position actuators and advances the physics by one
+Each :meth:`SimBackend.send` writes the setpoints to the joints' position servos and advances the physics by one
 control tick (``dt``) in a few substeps, in one ``mj_step`` call. It never sleeps: the playback clock decides
 whether that happens in real time or as fast as possible.
+
+The model is the robot's as :func:`player.kinematics.load_model` prepares it: a ``<motor>``/``<general>``
+actuator is driven through the PD of the joint's ``gains`` (``tau = g * clamp((kp (target - q) - kd qdot) / g,
+force range)``, computed by MuJoCo in C at every physics step), and ``base: fixed`` welds a floating base at its
+home pose. A floating base (the default) moves with the physics.
 """
 
 from __future__ import annotations
@@ -38,7 +43,8 @@ class SimBackend(Backend):
             every tick advances exactly ``dt``.
 
     Raises:
-        RobotConfigError: The model does not load or lacks a joint or actuator the robot names.
+        RobotConfigError: The model does not load or lacks a joint or actuator the robot names, or an actuator
+            is not one the sim can drive (see :func:`player.kinematics.resolve_joints`).
         NotSupportedError: ``view=True`` where there is no display.
         ValueError: ``dt`` or ``substeps`` not positive, or ``initial_positions`` of the wrong length.
     """
@@ -63,9 +69,7 @@ class SimBackend(Backend):
         self.dt = float(dt)
         self._fixed_substeps = substeps
         start = robot.home if initial_positions is None else tuple(initial_positions)
-        self.simulation = ArmSimulation(
-            robot.model_path, self.joint_names, start, actuator_names=[j.actuator for j in robot.joints]
-        )
+        self.simulation = ArmSimulation.for_robot(robot, start)
         self._model_timestep = self.simulation.timestep
         self.substeps = 1
         self._apply_tick_period()

@@ -3,6 +3,10 @@
 Shared by the sim backend (``sim/backend.py``, stepped once per control tick) and the Dynamixel bus emulator
 (``sim/bus``, stepped in wall-clock time). Everything is SI: radians, rad/s, N m, seconds. Joint and actuator
 indices are resolved once here so that the per-tick methods do no name lookups and no Python loops over joints.
+
+Every joint is driven by a position servo that MuJoCo computes in C at every physics step: a ``<position>``
+actuator, or a ``<motor>``/``<general>`` rewritten at load into the PD of the robot file's ``gains``,
+``tau = g * clamp((kp (target - q) - kd qdot) / g, force range)`` (see :mod:`player.kinematics.actuators`).
 """
 
 from __future__ import annotations
@@ -15,13 +19,15 @@ import mujoco
 import numpy as np
 
 from player.kinematics import load_mjcf, resolve_joints
+from player.kinematics.actuators import drive_with_gains, joint_stiffness
+from player.kinematics.floating_base import HOME_KEYFRAME
+from player.robot import PdGains, Robot
 
-#: Name of the keyframe used when no initial positions are given.
-HOME_KEYFRAME = "home"
+__all__ = ["HOME_KEYFRAME", "ArmSimulation"]
 
 
 class ArmSimulation:
-    """A MuJoCo arm driven by one position actuator per joint (actuator name = joint name).
+    """A MuJoCo robot driven by one position servo per joint (see the module docstring).
 
     Args:
         model_path: The MJCF file (usually ``sim/scene.xml``).
@@ -29,11 +35,17 @@ class ArmSimulation:
         initial_positions: Start pose (rad) in ``joint_names`` order; ``None`` starts from the ``home`` keyframe
             (or the model's reference pose when it has none). Actuator setpoints start at the same pose.
         timestep: Physics step (s); ``None`` keeps the model's ``<option timestep>``.
-        actuator_names: The position actuator of each joint (default: named like the joint).
+        actuator_names: The actuator of each joint (default: named like the joint).
+        gains: Each joint's PD gains (None: its actuator is a position servo), applied when the model is loaded
+            here from ``model_path``.
+        model: An already prepared model (:func:`player.kinematics.load_model`, which applies the robot file's
+            gains and ``base``); ``model_path`` is then only named in messages. It becomes this simulation's own
+            (``timestep`` and torque-off edit it).
 
     Raises:
         RobotConfigError: When the model does not load, or lacks a hinge/slide joint or an actuator for one of
-            ``joint_names`` (the message names the joint and the model file).
+            ``joint_names``, or an actuator is not one the sim can drive (the message names the joint, the
+            actuator and the model file).
     """
 
     def __init__(
@@ -44,17 +56,25 @@ class ArmSimulation:
         *,
         timestep: float | None = None,
         actuator_names: Sequence[str] | None = None,
+        gains: Sequence[PdGains | None] | None = None,
+        model: mujoco.MjModel | None = None,
     ) -> None:
         self.model_path = Path(model_path)
         self.joint_names = tuple(joint_names)
-        self.model = load_mjcf(self.model_path)
+        if actuator_names is None:
+            actuator_names = self.joint_names
+        if model is None:
+            model = load_mjcf(self.model_path)
+            if gains is not None:
+                drive_with_gains(model, self.joint_names, actuator_names, gains)
+        self.model = model
         if timestep is not None:
             if not timestep > 0.0:
                 raise ValueError(f"`timestep` must be positive, found {timestep}")
             self.model.opt.timestep = timestep
         self.data = mujoco.MjData(self.model)
         qpos_adr, dof_adr, actuators = resolve_joints(
-            self.model, str(self.model_path), self.joint_names, actuator_names
+            self.model, str(self.model_path), self.joint_names, actuator_names, gains=gains
         )
         self._qpos_adr = np.asarray(qpos_adr, dtype=int)
         self._dof_adr = np.asarray(dof_adr, dtype=int)
@@ -62,9 +82,13 @@ class ArmSimulation:
         self._dof_index = _as_index(dof_adr)
         self._ctrl_index = _as_index(actuators)
         self._actuators = np.asarray(actuators, dtype=int)
-        # Position actuator: force = gain * ctrl + bias1 * qpos + bias2 * qvel. Limp = all three zero.
+        # Position servo: force = gain * ctrl + bias1 * length + bias2 * velocity, with length = gear * q and
+        # ctrl = gear * target (MuJoCo's <position> semantics). Limp = all three zero.
         self._gain = self.model.actuator_gainprm[self._actuators, 0].copy()
         self._bias = self.model.actuator_biasprm[self._actuators, 1:3].copy()
+        self._gear = self.model.actuator_gear[self._actuators, 0].copy()
+        self._geared = bool(np.any(self._gear != 1.0))  # else ctrl is the target itself: no per-tick product
+        self._stiffness = tuple(joint_stiffness(self.model, int(a)) for a in self._actuators)
         self._remainder = 0.0
         self.reset(initial_positions)
 
@@ -88,18 +112,60 @@ class ArmSimulation:
         if positions is not None:
             self.data.qpos[self._qpos_index] = self._vector(positions, "positions")
         self.data.qvel[:] = 0.0
-        self.data.ctrl[self._ctrl_index] = self.data.qpos[self._qpos_index]
+        self._set_ctrl(self.data.qpos[self._qpos_index])
         self.data.time = 0.0
         self._remainder = 0.0
         mujoco.mj_forward(self.model, self.data)
 
+    @classmethod
+    def for_robot(
+        cls,
+        robot: Robot,
+        initial_positions: Sequence[float] | None = None,
+        *,
+        timestep: float | None = None,
+    ) -> ArmSimulation:
+        """The simulation of ``robot``, starting at ``initial_positions`` (rad; the home keyframe when None).
+
+        Its model is :func:`player.kinematics.load_model`'s (the robot file's gains and ``base``), with the robot's
+        joints and actuators.
+
+        Raises:
+            RobotConfigError: As the constructor.
+        """
+        from player.kinematics import load_model
+
+        return cls(
+            robot.model_path,
+            robot.joint_names,
+            initial_positions,
+            timestep=timestep,
+            actuator_names=[j.actuator for j in robot.joints],
+            gains=[j.gains for j in robot.joints],
+            model=load_model(robot),
+        )
+
     def set_targets(self, positions: Sequence[float]) -> None:
-        """Set the position-actuator setpoints (rad), one per joint; MuJoCo clamps them to the joint range."""
-        self.data.ctrl[self._ctrl_index] = positions
+        """Set the servo setpoints (rad; m for a slide), one per joint.
+
+        MuJoCo clamps them to the control range (the joint range for an actuator driven through gains).
+        """
+        self._set_ctrl(positions)
+
+    def _set_ctrl(self, positions: Sequence[float] | np.ndarray) -> None:
+        if self._geared:
+            self.data.ctrl[self._ctrl_index] = self._gear * np.asarray(positions, dtype=float)
+        else:
+            self.data.ctrl[self._ctrl_index] = positions
 
     def targets(self) -> tuple[float, ...]:
-        """The present setpoints (rad)."""
-        return tuple(self.data.ctrl[self._ctrl_index].tolist())
+        """The present setpoints (rad; m)."""
+        ctrl = self.data.ctrl[self._ctrl_index]
+        return tuple((ctrl / self._gear if self._geared else ctrl).tolist())
+
+    def stiffness(self) -> tuple[float, ...]:
+        """Each joint servo's stiffness at the joint (N m/rad; N/m): ``kp`` of its ``<position>`` or its ``gains``."""
+        return self._stiffness
 
     def set_limp(self, index: int, limp: bool) -> None:
         """Torque off (``limp=True``) or on for the joint at ``index``: a limp actuator exerts no force.
@@ -152,8 +218,9 @@ class ArmSimulation:
         return tuple(self.data.qvel[self._dof_index].tolist())
 
     def efforts(self) -> tuple[float, ...]:
-        """Actuator torques (N m), after the force-range clamp (the stall torque)."""
-        return tuple(self.data.actuator_force[self._ctrl_index].tolist())
+        """Joint torques (N m; N): the actuators' force after the force-range clamp (stall torque) times the gear."""
+        force = self.data.actuator_force[self._ctrl_index]
+        return tuple((force * self._gear if self._geared else force).tolist())
 
     def site_pose(self, site: str) -> tuple[np.ndarray, np.ndarray]:
         """Pose of the site called ``site`` in the world frame: ``(position (3,), quat_wxyz (4,))``.

@@ -3,8 +3,10 @@
 A P-only position servo holding against gravity settles where ``kp * (setpoint - q) = g(q)``, the generalised
 gravity force at ``q`` (for the XM430 arm: about 30 mrad at the shoulder). A time lead (``--lead``) cannot remove
 that offset, so ``--gravity-feedforward`` commands ``q + g(q) / kp`` instead of ``q``: the MuJoCo model gives
-``g(q)`` (``mj_rne`` at zero velocity and acceleration) and each joint's position actuator gives ``kp``. The same
-model describes the real arm, so the correction holds for Dynamixel servos at their default Position P gain.
+``g(q)`` (``mj_rne`` at zero velocity and acceleration) and each joint's servo gives ``kp`` (a ``<position>``
+actuator's, or the robot file's ``gains.kp`` for a ``<motor>``/``<general>``: the model as the sim drives it,
+:func:`player.kinematics.load_model`). The same model describes the real arm, so the correction holds for
+Dynamixel servos at their default Position P gain.
 """
 
 from __future__ import annotations
@@ -15,7 +17,9 @@ import mujoco
 import numpy as np
 
 from player.errors import RobotConfigError
+from player.kinematics.actuators import joint_stiffness
 from player.kinematics.mjcf import load_model
+from player.kinematics.robot_model import resolve_robot_joints
 from player.robot import Robot
 
 
@@ -23,32 +27,27 @@ class GravityFeedforward:
     """Computes ``g(q) / kp`` per joint from the robot's MJCF model.
 
     Args:
-        robot: The robot; its model must have a position actuator named like each joint.
+        robot: The robot; each joint needs an actuator the sim can drive (see :func:`player.kinematics.resolve_joints`).
 
     Raises:
-        RobotConfigError: A joint has no position actuator (no ``kp`` to divide by).
+        RobotConfigError: A joint has no actuator the sim can drive (no ``kp`` to divide by).
     """
 
     def __init__(self, robot: Robot) -> None:
         self.model = load_model(robot)
         self.data = mujoco.MjData(self.model)
-        m = self.model
-        self._qpos = []
-        self._dof = []
-        kp = []
-        for name in robot.joint_names:
-            joint = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
-            actuator = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
-            if joint < 0 or actuator < 0 or m.actuator_gainprm[actuator, 0] <= 0:
+        resolved = resolve_robot_joints(self.model, robot)
+        self._qpos = resolved.qpos
+        self._dof = resolved.dof
+        kp = [joint_stiffness(self.model, a) for a in resolved.actuators]
+        for name, k in zip(robot.joint_names, kp, strict=True):
+            if not k > 0.0:
                 raise RobotConfigError(
-                    f"gravity feedforward needs a position actuator named {name!r} with kp > 0",
+                    f"gravity feedforward needs joint {name!r}'s servo to have kp > 0, found {k}",
                     source=str(robot.model_path),
                 )
-            self._qpos.append(int(m.jnt_qposadr[joint]))
-            self._dof.append(int(m.jnt_dofadr[joint]))
-            kp.append(float(m.actuator_gainprm[actuator, 0]))
         self._inv_kp = [1.0 / k for k in kp]
-        self._force = np.zeros(m.nv)
+        self._force = np.zeros(self.model.nv)
 
     def offsets(self, positions: Sequence[float]) -> list[float]:
         """Setpoint offsets (rad) that cancel the gravity sag at ``positions`` (robot joint order, rad)."""

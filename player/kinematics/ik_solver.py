@@ -15,7 +15,9 @@ the rotation rows are expressed in a frame whose third axis is the site's ``a``,
 about the axis is free). Weights scale the rows, and the tolerances apply to the weighted errors.
 
 Joints on the chain that are not 1-dof (a floating base's free joint, a ball joint) are held where they are: the
-solver never moves them (``held_qpos`` sets them, for example a humanoid torso's present pose).
+solver never moves them: they stay at the ``home`` keyframe's pose (else ``qpos0``), where the sim starts a floating
+base, or at ``held_qpos`` (for example a humanoid torso's present pose). With ``base: fixed`` the model has no free
+joint left: the base is welded at that same home pose (:mod:`player.kinematics.floating_base`).
 
 Joint limits are respected by box projection with an active set: a joint at a limit whose step points outward
 is frozen (its column removed) and the step recomputed; the result is clipped to the limits.
@@ -36,6 +38,7 @@ import numpy as np
 
 from player.animation.pose_constraint import PoseConstraint
 from player.errors import KinematicsError, UnknownNameError
+from player.kinematics.floating_base import home_qpos
 from player.kinematics.mjcf import load_model, site_names
 from player.robot import Robot
 
@@ -116,7 +119,7 @@ class IKSolver:
         max_step: Largest joint change per iteration (rad); larger steps are scaled down.
         constraint: What to meet (full pose by default; see :class:`~player.animation.PoseConstraint`).
         held_qpos: The whole model ``qpos`` to hold the joints the solver does not move at (a free-joint base's
-            position and quaternion); the model's ``qpos0`` when omitted.
+            position and quaternion); the ``home`` keyframe's (else the model's ``qpos0``) when omitted.
 
     Raises:
         UnknownNameError: ``site`` is not in the model.
@@ -163,6 +166,7 @@ class IKSolver:
         self.home = _readonly(np.array([s.home for s in specs]))
 
         self.data = mujoco.MjData(m)
+        self.data.qpos[:] = home_qpos(m)
         if held_qpos is not None:
             if len(held_qpos) != m.nq:
                 raise ValueError(f"held_qpos needs the model's {m.nq} qpos values, got {len(held_qpos)}")

@@ -136,7 +136,7 @@ def compile_pose_tracks(
         progress: Called now and then with the number of samples solved since the last call (for a progress
             bar; the total is ``len(animation.poses) * (round(duration * rate) + 1)``).
         held_qpos: The whole model ``qpos`` at which to hold what IK does not move (a free-joint base's present
-            pose); the model's ``qpos0`` when omitted.
+            pose); the ``home`` keyframe's (else the model's ``qpos0``) when omitted.
 
     Returns:
         The joint table over the chain joints and the report (which may list problems; this does not raise).

@@ -12,10 +12,10 @@ from typing import NamedTuple
 import mujoco
 
 from player.errors import RobotConfigError
-from player.kinematics.mjcf import load_model
-from player.robot import Robot
+from player.kinematics.actuators import refusal
+from player.robot import PdGains, Robot
 
-__all__ = ["ResolvedJoints", "check_robot_model", "resolve_joints"]
+__all__ = ["ResolvedJoints", "check_robot_model", "resolve_joints", "resolve_robot_joints"]
 
 _KINDS = {int(mujoco.mjtJoint.mjJNT_HINGE): "hinge", int(mujoco.mjtJoint.mjJNT_SLIDE): "slide"}
 
@@ -40,8 +40,12 @@ def resolve_joints(
     joint_names: Sequence[str],
     actuator_names: Sequence[str] | None = None,
     kinds: Sequence[str] | None = None,
+    gains: Sequence[PdGains | None] | None = None,
 ) -> ResolvedJoints:
-    """Find each joint and the position actuator that drives it.
+    """Find each joint and the actuator that drives it, and check that the sim can drive it.
+
+    The sim drives position servos, and torque actuators through the robot file's PD (see
+    :mod:`player.kinematics.actuators`); anything else is refused here, so that ``check`` says it as ``play`` does.
 
     Args:
         model: The compiled model.
@@ -49,6 +53,7 @@ def resolve_joints(
         joint_names: The joints, in robot order.
         actuator_names: Each joint's actuator (default: named like the joint).
         kinds: Each joint's type as the robot file states it (``hinge`` or ``slide``), checked when given.
+        gains: Each joint's PD gains from the robot file (None: none given).
 
     Raises:
         RobotConfigError: Naming the joint or actuator that is missing or not what it should be.
@@ -75,15 +80,13 @@ def resolve_joints(
                 "the robot file when its name differs)",
                 source=source,
             )
-        if (
-            int(model.actuator_trntype[actuator]) != int(mujoco.mjtTrn.mjTRN_JOINT)
-            or model.actuator_trnid[actuator, 0] != joint
-        ):
-            raise RobotConfigError(f"actuator {actuator_name!r} does not drive joint {name!r}", source=source)
-        if model.actuator_biasprm[actuator, 1] != -model.actuator_gainprm[actuator, 0]:
+        why = refusal(model, actuator, joint, gains is not None and gains[index] is not None)
+        if why is not None:
+            unit = ("N/m", "N s/m") if kind == "slide" else ("N m/rad", "N m s/rad")
             raise RobotConfigError(
-                f"actuator {actuator_name!r} is not a position actuator (<position>, or <general> with "
-                "biasprm = -gainprm); the sim drives position servos",
+                f"actuator {actuator_name!r} of joint {name!r} {why}; the sim drives a <position> actuator, or a "
+                f"<motor>/<general> (joint transmission, no activation dynamics) through the PD of the joint's "
+                f"`gains: {{kp: ..., kd: ...}}` in the robot file (kp in {unit[0]}, kd in {unit[1]})",
                 source=source,
             )
         qpos.append(int(model.jnt_qposadr[joint]))
@@ -93,18 +96,28 @@ def resolve_joints(
 
 
 def check_robot_model(robot: Robot) -> mujoco.MjModel:
-    """Load the robot's model and check every joint and actuator against the robot file; return the model.
+    """Load the robot's model as the sim will and check every joint and actuator against the robot file.
+
+    The model is :func:`player.kinematics.mjcf.load_model`'s (gains applied, a fixed base welded); it is returned.
 
     Raises:
-        RobotConfigError: The model does not load (MuJoCo's message, on one line), or a joint or actuator is
-            missing or of another kind.
+        RobotConfigError: The model does not load (MuJoCo's message on one line, or the mesh file missing with
+            the path MuJoCo looked in), or a joint or actuator is missing, of another kind, or not drivable.
     """
+    from player.kinematics.mjcf import load_model  # mjcf imports this module to resolve the joints
+
     model = load_model(robot)
-    resolve_joints(
+    resolve_robot_joints(model, robot)
+    return model
+
+
+def resolve_robot_joints(model: mujoco.MjModel, robot: Robot) -> ResolvedJoints:
+    """:func:`resolve_joints` with everything the robot file says of its joints (actuators, types, gains)."""
+    return resolve_joints(
         model,
         str(robot.model_path),
         robot.joint_names,
         [j.actuator for j in robot.joints],
         [j.kind for j in robot.joints],
+        [j.gains for j in robot.joints],
     )
-    return model

@@ -5,8 +5,10 @@ real servo: ``joint_rad = direction * (pulses - 2048) * 2*pi/4096 + offset_rad``
 Offset 0, so the servo's shaft angle is ``(joint_rad - offset_rad) * direction``.
 
 Operating modes. Position-type modes (3, 4, 5) and velocity mode (1) give the servo's target angle; current (0)
-and PWM (16) modes give a torque, applied through the simulation's position actuator as the setpoint ``q + tau /
-kp`` (``kp`` of ``arm.xml``), so the joint accelerates under that torque (plus gravity and the stops).
+and PWM (16) modes give a torque, applied through the simulation's position servo as the setpoint ``q + tau /
+kp`` (``kp``: the joint servo's stiffness, :meth:`sim.simulation.ArmSimulation.stiffness`, which is the robot
+file's ``gains.kp`` for a ``<motor>``/``<general>`` actuator; 18.9 N m/rad, ``arm.xml``'s, for a plant that does
+not say), so the joint accelerates under that torque (plus gravity and the stops).
 
 Mechanical stops. The simulation clamps an actuator's setpoint to its joint's range, so a goal beyond a stop would
 cost no effort there; a real servo pushes towards the goal it was given. Where the stops are known (``stops``),
@@ -29,7 +31,8 @@ from sim.bus.servo import Servo
 MAX_STEP_S = 0.05
 #: Position controller stiffness per unit of KPP = Position P Gain / 128 (arm.xml: P 800 -> kp 18.9 N m/rad).
 NM_PER_RAD_PER_KPP = 18.9 / (800 / 128)
-#: The simulation's position actuators (arm.xml kp): a torque tau is applied through them as setpoint q + tau/kp.
+#: The simulation's position actuators (arm.xml kp) when the plant does not give its own (``stiffness()``): a
+#: torque tau is applied through them as setpoint q + tau/kp.
 PLANT_KP_NM_PER_RAD = 18.9
 
 
@@ -117,6 +120,11 @@ class EmulatedArm:
         )
         self._limp = [True] * len(self.servos)
         self._targets: list[float | None] = [None] * len(self.servos)  # joint rad, as commanded (unclamped)
+        stiffness = getattr(
+            plant, "stiffness", None
+        )  # optional in the Plant protocol: test plants may lack it
+        kp = stiffness() if stiffness is not None else [PLANT_KP_NM_PER_RAD] * len(self.servos)
+        self._inv_kp = [1.0 / k if k > 0.0 else 0.0 for k in kp]
         for index in range(len(self.servos)):
             plant.set_limp(index, True)
         self._last = now
@@ -140,7 +148,7 @@ class EmulatedArm:
             torque = servo.commanded_torque_nm()
             if torque is not None:  # current / PWM mode: the torque through the position actuator
                 joint_torque = self._directions[index] * torque * self._scales[index]
-                targets[index] = positions[index] + joint_torque / PLANT_KP_NM_PER_RAD
+                targets[index] = positions[index] + joint_torque * self._inv_kp[index]
             elif shaft is not None:
                 targets[index] = self._directions[index] * shaft / self._scales[index] + self._offsets[index]
             self._targets[index] = None if limp else targets[index]

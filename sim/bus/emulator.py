@@ -41,9 +41,7 @@ def create_emulator(
     if plant is None:
         from sim.simulation import ArmSimulation
 
-        simulation = ArmSimulation(
-            robot.model_path, robot.joint_names, robot.home, actuator_names=[j.actuator for j in robot.joints]
-        )
+        simulation = ArmSimulation.for_robot(robot, robot.home)  # the robot file's gains and base
         stops = _joint_ranges(simulation, robot.joint_names)
         plant = simulation
     scripted = ScriptedHand(hand, robot.joint_names) if hand is not None else None
