@@ -115,3 +115,18 @@ def test_the_emulated_bus_drives_motor_actuators_through_the_gains() -> None:
     # Within the sag of a 40 N m/rad PD under the shin's weight (the limp hip above it swings freely).
     assert plant.positions()[knee] == pytest.approx(goal, abs=0.04)
     assert plant.is_limp(0) and not plant.is_limp(knee)
+
+
+def test_current_mode_applies_its_torque_through_the_gains_kp() -> None:
+    """A current-mode servo's torque goes through the joint's PD as setpoint q + tau / kp: kp must be the gains'."""
+    plant = ArmSimulation.for_robot(FIXED)
+    arm = EmulatedArm(FIXED, plant, now=0.0)
+    elbow = FIXED.joint_names.index("right_elbow")
+    servo = arm.servos[elbow]
+    servo.write(11, b"\x00", 0.0)  # Operating Mode 0: current
+    servo.write(64, b"\x01", 0.0)  # Torque Enable
+    servo.write(102, (300).to_bytes(2, "little", signed=True), 0.0)  # Goal Current, 2.69 mA units
+    torque = servo.commanded_torque_nm()
+    assert torque is not None and abs(torque) > 0.5
+    arm.step(0.002)  # one physics step from rest: the PD's damping term is still zero
+    assert plant.efforts()[elbow] == pytest.approx(torque, rel=1e-6)
