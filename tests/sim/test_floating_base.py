@@ -6,6 +6,7 @@ The robot files are ``tests/sim/data/humanoid20_{floating,fixed}.yaml`` on ``hum
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -130,3 +131,27 @@ def test_current_mode_applies_its_torque_through_the_gains_kp() -> None:
     assert torque is not None and abs(torque) > 0.5
     arm.step(0.002)  # one physics step from rest: the PD's damping term is still zero
     assert plant.efforts()[elbow] == pytest.approx(torque, rel=1e-6)
+
+
+def test_play_over_the_emulated_bus_drives_the_motor_humanoid(tmp_path: Path) -> None:
+    """The whole path: `player play --backend dynamixel` with 20 servos, the emulator (``python -m sim.bus``)
+    closing the robot file's PD around the <motor> actuators of the held humanoid."""
+    from player.cli import main
+    from sim.bus.testing import start_emulator
+
+    tracks = {
+        name: {"keys": [[0.0, math.degrees(FIXED.joint(name).home)], [1.0, end], [1.5, end]]}
+        for name, end in MOVED.items()
+    }
+    anim = tmp_path / "humanoid.yaml"
+    anim.write_text(json.dumps({"version": 1, "units": "deg", "tracks": tracks}))
+    robot_file = DATA / "humanoid20_fixed.yaml"
+    with start_emulator(robot_file) as emu:
+        code = main(
+            ["play", str(anim), "--robot", str(robot_file), "--backend", "dynamixel", "--port", emu.port]
+        )
+        final = emu.joint_positions()
+    assert code == 0  # late ticks on a busy machine are reported, not fatal
+    for name, end in MOVED.items():
+        # Measured here: 2 deg of sag at the knee under the shin's weight with kp 40 N m/rad; 4 deg allowed.
+        assert math.degrees(final[name]) == pytest.approx(end, abs=4.0)
