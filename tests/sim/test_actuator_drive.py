@@ -303,3 +303,34 @@ def test_gravity_feedforward_uses_the_gains_kp(tmp_path: Path) -> None:
     model = load_model(motor)
     actuator = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, "shoulder_act")
     assert model.actuator_gainprm[actuator, 0] == KP and model.actuator_biasprm[actuator, 2] == -KD
+
+
+def test_player_check_and_play_refuse_a_motor_without_gains_in_one_same_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import yaml
+
+    from player.cli import main
+
+    motors = "\n".join(f'<motor name="{j}" joint="{j}" ctrlrange="-3 3"/>' for j in ("shoulder", "elbow"))
+    write_model(tmp_path, motors)
+    limits = {"lower": -90, "upper": 90, "velocity": 90, "acceleration": 500}
+    doc = {
+        "version": 1,
+        "name": "two_link",
+        "model": "arm.xml",
+        "units": "deg",
+        "joints": {j: {"limits": limits, "home": 0} for j in ("shoulder", "elbow")},
+    }
+    (tmp_path / "robot.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+    (tmp_path / "still.yaml").write_text(
+        yaml.safe_dump({"version": 1, "tracks": {"elbow": {"keys": [[0, 0]]}}})
+    )
+    argv = [str(tmp_path / "still.yaml"), "--robot", str(tmp_path / "robot.yaml")]
+    assert main(["check", *argv]) == 2
+    checked = capsys.readouterr().err.strip()
+    assert main(["play", *argv, "--backend", "sim", "--fast", "--quiet"]) == 2
+    played = capsys.readouterr().err.strip()
+    assert len(checked.splitlines()) == 1
+    assert "actuator 'shoulder' of joint 'shoulder' is a torque actuator" in checked
+    assert checked.split("error: ", 1)[1] == played.split("error: ", 1)[1]
