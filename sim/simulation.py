@@ -18,9 +18,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from player.kinematics import load_mjcf, resolve_joints
-from player.kinematics.actuators import drive_with_gains, joint_stiffness
-from player.kinematics.floating_base import HOME_KEYFRAME
+from player.kinematics import HOME_KEYFRAME, drive_with_gains, joint_stiffness, load_mjcf, resolve_joints
 from player.robot import PdGains, Robot
 
 __all__ = ["HOME_KEYFRAME", "ArmSimulation"]
