@@ -18,6 +18,7 @@ import numpy as np
 
 from player.errors import RobotConfigError
 from player.kinematics.actuators import joint_stiffness
+from player.kinematics.floating_base import home_qpos
 from player.kinematics.mjcf import load_model
 from player.kinematics.robot_model import resolve_robot_joints
 from player.robot import Robot
@@ -36,6 +37,8 @@ class GravityFeedforward:
     def __init__(self, robot: Robot) -> None:
         self.model = load_model(robot)
         self.data = mujoco.MjData(self.model)
+        # A floating base stands where IK and the sim start it: the home keyframe's pose (its tilt changes g(q)).
+        self.data.qpos[:] = home_qpos(self.model)
         resolved = resolve_robot_joints(self.model, robot)
         self._qpos = resolved.qpos
         self._dof = resolved.dof
