@@ -75,16 +75,11 @@ CASES = {
     ),
 }
 
-SIMDRIVE = "the sim's PD for <motor>/<general> torque actuators lands from branch simdrive"
 MANY = "teach over the emulated bus loses samples (the bus) at 9+ servos; the fix lands from branch many"
 #: (robot, stage) -> why it cannot pass on this branch. Stages: check, sim, bus, teach. With simdrive, many
 #: and calibrate merged (a trial merge of their heads at 19:43 UTC) every stage of every robot passed: empty
 #: it then.
 BLOCKED = {
-    ("general", "check"): SIMDRIVE,
-    ("general", "sim"): SIMDRIVE,
-    ("general", "bus"): SIMDRIVE,
-    ("general", "teach"): SIMDRIVE,
     ("humanoid20", "teach"): MANY,
 }
 
