@@ -189,6 +189,7 @@ def _teach(args: argparse.Namespace) -> int:
     print(
         f"torque stays OFF on {', '.join(session.joints)}: support the arm; `player play {args.out}` replays it"
     )
+    _note_limits(str(result.files.animation_path), robot, args.robot)
     if result.stop_reason == "bus lost":
         print(
             f"player teach: error: the bus stopped answering for {BUS_LOST_S:g} s; the take up to then is saved",
@@ -196,6 +197,30 @@ def _teach(args: argparse.Namespace) -> int:
         )
         return 1
     return 0
+
+
+def _note_limits(take_path: str, robot: Robot, robot_arg: str | None) -> None:
+    """Say when `player play` would refuse the take: a hand can move faster than the servos may."""
+    import shlex
+
+    from player.animation import load_animation
+    from player.errors import PlayerError
+    from player.playback.session import plan
+
+    try:
+        violations = plan(load_animation(take_path), robot).violations
+    except PlayerError as exc:  # the take was checked as an animation when written; say it, keep it
+        print(f"note: the take cannot be planned on {robot.name}: {exc}")
+        return
+    if violations:
+        check = f"player check {shlex.quote(take_path)}" + (
+            f" --robot {shlex.quote(robot_arg)}" if robot_arg else ""
+        )
+        print(
+            f"note: the take breaks {robot.name}'s limits at 100 Hz ({len(violations)} violation(s); first: "
+            f"{violations[0].describe()}), so `player play` refuses it as it is: `{check}` lists them; "
+            "replay it slower (--speed 0.5) or with --clamp"
+        )
 
 
 def _print_files(files: Any) -> None:

@@ -820,3 +820,19 @@ def test_recover_into_a_missing_folder_or_onto_a_folder_is_one_line_exit_2(tmp_p
     assert ("cannot write" if out.startswith("missing") else "is a folder") in err
     assert journal.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["folder", "take.yaml.journal"]
+
+
+def test_teach_says_when_play_would_refuse_the_take(tmp_path, capsys):
+    """A hand can move faster than the servos may: teach says so, with the check to run and the ways out."""
+    from player.cli.teach import _note_limits
+
+    fast = tmp_path / "fast.yaml"
+    fast.write_text("version: 1\ntracks:\n  elbow: {keys: [[0, 75], [0.2, 120], [0.6, 120]]}\n")  # 225 deg/s
+    _note_limits(str(fast), ROBOT, None)
+    note = capsys.readouterr().out
+    assert note.startswith("note: the take breaks sim_arm's limits at 100 Hz"), note
+    assert "first: elbow: " in note and f"`player check {fast}` lists them" in note and "--clamp" in note
+    calm = tmp_path / "calm.yaml"
+    calm.write_text("version: 1\ntracks:\n  elbow: {keys: [[0, 75], [2, 90], [3, 90]]}\n")
+    _note_limits(str(calm), ROBOT, None)
+    assert capsys.readouterr().out == ""
