@@ -320,3 +320,13 @@ def test_check_with_the_dynamixel_backend_says_a_rate_the_bus_cannot_carry(capsy
     assert "--rate" in err and "highest rate that fits is 32 Hz" in err
     assert main(["check", NOD, "--baud", "57600"]) == 2
     assert "--baud is for --backend dynamixel" in capsys.readouterr().err
+
+
+def test_the_summary_keeps_a_long_joint_name_apart_from_its_unit(tmp_path, capsys):
+    long = "a_rather_long_turn_joint"
+    path = _robot(tmp_path, JOINTS.replace("  turn:", f"  {long}:"), SLIDE_ARM.replace('"turn"', f'"{long}"'))
+    anim = tmp_path / "turn.yaml"
+    anim.write_text(f"version: 1\ntracks:\n  {long}: {{keys: [[0, 0], [1, 20], [1.5, 20]]}}\n")
+    assert main(["play", str(anim), "--robot", str(path), "--fast"]) == 0
+    rows = {line.split()[0]: line.split() for line in capsys.readouterr().out.splitlines() if line.strip()}
+    assert rows[long][1] == "deg" and rows["gripper"][1] == "mm"

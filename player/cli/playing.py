@@ -271,13 +271,17 @@ def print_summary(summary: PlaybackSummary, log: str | None, lead: bool, robot: 
         f"worst lateness {summary.worst_lateness_s * 1e3:.3f} ms",
         file=out,
     )
-    header = f"{'joint':<14}{'unit':<6}{'rms err':>10}{'max err':>10}{'lag ms':>9}"  # measured vs command
+    name_width = max([13, *(len(tr.name) for tr in summary.tracking)]) + 1  # a long joint name stays readable
+    header = f"{'joint':<{name_width}}{'unit':<6}{'rms err':>10}{'max err':>10}{'lag ms':>9}"  # measured vs command
     if lead:
         header += f"{'rms vs anim':>13}"
     print(header, file=out)
     for tr in summary.tracking:
         unit, per_unit = _display_unit(robot, tr.name)
-        line = f"{tr.name:<14}{unit:<6}{tr.rms_error / per_unit:>10.3f}{tr.max_error / per_unit:>10.3f}{tr.lag_s * 1e3:>9.1f}"
+        line = (
+            f"{tr.name:<{name_width}}{unit:<6}{tr.rms_error / per_unit:>10.3f}{tr.max_error / per_unit:>10.3f}"
+            f"{tr.lag_s * 1e3:>9.1f}"
+        )
         if lead and tr.rms_error_vs_target is not None:
             line += f"{tr.rms_error_vs_target / per_unit:>13.3f}"
         print(line, file=out)
@@ -298,9 +302,7 @@ def print_summary(summary: PlaybackSummary, log: str | None, lead: bool, robot: 
 def _display_unit(robot: Robot | None, joint: str) -> tuple[str, float]:
     """A joint's unit for people and the SI amount in one of it (degrees for a hinge in radians: errors are small)."""
     if robot is not None and joint in robot.joint_names:
-        spec = robot.joint(joint)
-        if spec.kind == "slide":
-            return "mm", 1e-3
+        return robot.joint(joint).readable
     return "deg", math.pi / 180.0
 
 
