@@ -84,7 +84,8 @@ class JointSpec:
         kind: ``hinge`` (angles) or ``slide`` (lengths): the MJCF joint's type.
         actuator: The MJCF actuator that drives it (by default the actuator named like the joint).
         unit: The unit people read this joint in (``deg``, ``rad``, ``m`` or ``mm``).
-        gains: The PD the sim closes around a ``<motor>``/``<general>`` actuator; None for a position actuator.
+        gains: The PD the sim closes around a ``<motor>``/``<general>`` actuator; None for a position actuator
+            (given for one, it replaces the model's gains).
         tracking_tolerance: How far (rad; m) the measured position may stay from the command before the tracking
             watch reports it; None: a default from ``lag_s`` times the joint's speed plus a margin.
     """
