@@ -91,6 +91,9 @@ RETURN_TOLERANCE_PULSES = 5
 DEFAULT_GIVE_UP_S = 0.5
 #: A broadcast gap this close to the watchdog period may have tripped it (the servo sees a packet a wire time later).
 WATCHDOG_MARGIN_S = 0.005
+#: During sequences of unicast requests, a keep-alive broadcast whenever none went out for this share of the
+#: watchdog period (the servos not addressed would otherwise starve; see ServoBus.keep_watchdogs_fed).
+KEEP_ALIVE_FRACTION = 0.25
 
 
 class DynamixelBackend(Backend):
@@ -227,6 +230,7 @@ class DynamixelBackend(Backend):
     def _make_safe(self, bus: ServoBus) -> list[str]:
         """Disarm every watchdog, torque off where configured, release the port; return what failed."""
         problems: list[str] = []
+        bus.keep_watchdogs_fed(0.0, None)  # disarming them one by one: nothing left to feed
         try:
             if bus.is_open:
                 # After a fault under on_fault=torque_off, a servo that could not be switched off then (a lost
@@ -253,6 +257,8 @@ class DynamixelBackend(Backend):
     def _abort_open(self) -> None:
         """A failed open leaves the bus as it found it, or safer: torque off and watchdog off where we set them."""
         bus = self._bus
+        if bus is not None:
+            bus.keep_watchdogs_fed(0.0, None)
         try:
             if bus is not None and bus.is_open:
                 for i, servo_id in enumerate(self._ids):
@@ -308,7 +314,18 @@ class DynamixelBackend(Backend):
         self._polls = {
             r: bus.sync_reader(r, self._ids, fast=self._fast) for r in (HARDWARE_ERROR_STATUS, BUS_WATCHDOG)
         }
+        if self._watchdog:
+            # From the first servo armed on, a broadcast at least every quarter watchdog period, whatever
+            # sequence of unicast requests to the others follows (torque on here, teach's compliant switch).
+            bus.keep_watchdogs_fed(KEEP_ALIVE_FRACTION * self.robot.bus.watchdog_s, self._keep_alive)
         self._torque_on(range(len(self._plans)))
+
+    def _keep_alive(self) -> None:
+        """One broadcast that every servo hears: a 1-byte (Fast) Sync Read of Bus Watchdog (see ServoBus)."""
+        try:
+            self._polls[BUS_WATCHDOG].read()
+        except SyncReadFailure:
+            self._counts["check_failures"] += 1  # it reached the servos all the same; the polls look again
 
     def _torque_on(self, indices: Sequence[int]) -> None:
         """Torque on where each servo stands; joints outside their limits come back in slowly first."""
@@ -473,11 +490,12 @@ class DynamixelBackend(Backend):
             self._consecutive_failures >= self.robot.bus.max_consecutive_failures
             and failing_s >= self.give_up_s
         ):
-            self._stop(
-                diagnose_read_failure(
-                    self._require_bus(), self._plans, failure, self._consecutive_failures, failing_s
+            bus = self._require_bus()
+            with bus.watchdogs_not_fed():  # pings of a dead bus need no keep-alive reads between them
+                diagnosis = diagnose_read_failure(
+                    bus, self._plans, failure, self._consecutive_failures, failing_s
                 )
-            )
+            self._stop(diagnosis)
         return self._last._replace(stale=True)
 
     def _note_clamp(self, index: int) -> None:
@@ -553,6 +571,8 @@ class DynamixelBackend(Backend):
     def _stop(self, error: PlayerError) -> None:
         """Safe stop per ``robot.bus.on_fault``, remember the fault, raise it."""
         self._fault = error
+        if self._bus is not None:
+            self._bus.keep_watchdogs_fed(0.0, None)  # stopped: no more packets but the safe stop's
         if self.robot.bus.on_fault == "torque_off" and self._bus is not None:
             for i, servo_id in enumerate(self._ids):
                 try:

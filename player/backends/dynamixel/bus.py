@@ -20,9 +20,10 @@ the per-tick goal stream uses an unacknowledged Sync Write (one packet, no repli
 
 from __future__ import annotations
 
+import contextlib
 import termios
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any, NamedTuple
 
 import serial
@@ -141,6 +142,12 @@ class ServoBus:
         self.reply_allowance_ms = 0.0
         #: Every late reply so far: (servo ID, ms after the request, allowance ms), for the caller to report.
         self.late_replies: list[tuple[int, float, float]] = []
+        #: See :meth:`keep_watchdogs_fed`.
+        self._feed: Callable[[], None] | None = None
+        self._feed_after_ms = 0.0
+        self._feeding = False
+        #: Broadcast packets sent by :meth:`keep_watchdogs_fed`'s action so far.
+        self.keep_alives = 0
         if self.port.getCFlagBaud(baud) <= 0:
             raise InputError(
                 f"baud {baud} is not supported by dynamixel-sdk (it accepts 9600 ... 4000000; 4.5 Mbps is not)",
@@ -194,6 +201,44 @@ class ServoBus:
         self.open()
         return True
 
+    # -- bus watchdogs during unicast sequences ----------------------------------------------------------
+
+    def keep_watchdogs_fed(self, period_s: float, action: Callable[[], None] | None) -> None:
+        """Before every unicast request, run ``action`` (a broadcast packet) if none went out for ``period_s``.
+
+        A servo's Bus Watchdog is fed only by packets it hears as addressed to it: its own ID or broadcast (the
+        e-manual does not say that packets to other IDs feed it; the emulator assumes they do not). A sequence of
+        acknowledged requests to the other servos -- configuring 20 servos one by one, switching them to
+        compliant mode for teaching -- is silence for a servo already armed: 5 exchanges of 2 ms per servo
+        starve the first one of a 100 ms watchdog by the tenth. A broadcast every ``period_s`` (a fraction of the
+        watchdog period) reaches every servo at once. ``action=None`` stops it (closing, diagnosing a dead bus).
+        """
+        self._feed = action
+        self._feed_after_ms = period_s * 1000.0
+
+    @contextlib.contextmanager
+    def watchdogs_not_fed(self) -> Iterator[None]:
+        """No keep-alive broadcasts inside the block (e.g. while pinging servos that stopped answering)."""
+        feed, self._feed = self._feed, None
+        try:
+            yield
+        finally:
+            self._feed = feed
+
+    def _feed_watchdogs(self) -> None:
+        """Run the keep-alive action when the last broadcast packet is older than the keep-alive period."""
+        if self._feed is None or self._feeding:
+            return
+        port = self.port
+        if port.last_broadcast_ms and port.getCurrentTime() - port.last_broadcast_ms < self._feed_after_ms:
+            return
+        self._feeding = True
+        try:
+            self._feed()
+            self.keep_alives += 1
+        finally:
+            self._feeding = False
+
     # -- the one guarded path into the SDK ---------------------------------------------------------------
 
     def _sdk(self, call: Callable[..., Any], *args: Any) -> Any:
@@ -225,6 +270,7 @@ class ServoBus:
         self.last_ping_failure = "no reply"
         self.late_reply_ms = None
         for attempt in range(attempts):
+            self._feed_watchdogs()
             packet = [0] * 10
             packet[PKT_ID] = servo_id
             packet[PKT_LENGTH_L] = 3
@@ -285,6 +331,7 @@ class ServoBus:
         """
         reason = "no reply"
         for _ in range(attempts):
+            self._feed_watchdogs()
             reply = self._sdk(
                 self.packet_handler.readTxRx, self.port, servo_id, register.address, register.size
             )
@@ -317,6 +364,7 @@ class ServoBus:
         data = encode_unsigned(value, register.size)
         reason = "no reply"
         for _ in range(attempts):
+            self._feed_watchdogs()
             reply = self._sdk(
                 self.packet_handler.writeTxRx, self.port, servo_id, register.address, register.size, data
             )
@@ -347,6 +395,7 @@ class ServoBus:
             CommunicationError: When the packet could not be written to the port.
         """
         data = encode_unsigned(value, register.size)
+        self._feed_watchdogs()
         result = self._sdk(
             self.packet_handler.writeTxOnly, self.port, servo_id, register.address, register.size, data
         )
