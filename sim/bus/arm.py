@@ -153,6 +153,11 @@ class EmulatedArm:
                 self.plant.set_positions(list(held.values()), list(held.keys()))
         self._push_state(dt)
 
+    @property
+    def last_step(self) -> float:
+        """When (the ``now`` of :meth:`step`) the arm was last brought up to date."""
+        return self._last
+
     def joint_positions(self) -> tuple[float, ...]:
         """Simulated joint positions (rad), robot joint order."""
         return tuple(self.plant.positions())

@@ -58,6 +58,13 @@ class Bus:
         #: The line speed the host talks at (bit/s); servos at another Baud Rate hear only noise. None: any.
         self.line_baud: int | None = None
         self._only: Servo | None = None  # while one of several servos sharing an ID executes a packet
+        # Who hears which ID, rebuilt when an ID or Baud Rate register, the detached set or the line speed
+        # changes: a 20-servo Sync Write or Fast Sync Read looks up every listed ID.
+        self._index_key: tuple[object, ...] | None = None
+        self._by_id: dict[int, list[Servo]] = {}
+        self._attached: list[Servo] = []
+        for servo in self.servos:
+            servo.on_identity_change = self._identity_changed
         self._handlers: dict[int, Callable[[pk.Instruction, float], list[Reply]]] = {
             pk.PING: self._ping,
             pk.READ: self._read,
@@ -86,15 +93,30 @@ class Bus:
             return []
         if self._only is not None:
             return [self._only] if self._only.id == servo_id else []
-        return [s for s in self.servos if s.id == servo_id and self._hears(s)]
+        return list(self._index().get(servo_id, ()))
 
     def attached(self) -> list[Servo]:
         """Attached servos that hear the line, in ascending ID order."""
         if self._only is not None:
             return [self._only]
-        return sorted(
-            (s for s in self.servos if s.id not in self.detached and self._hears(s)), key=lambda s: s.id
-        )
+        self._index()
+        return list(self._attached)
+
+    def _identity_changed(self) -> None:
+        self._index_key = None
+
+    def _index(self) -> dict[int, list[Servo]]:
+        """ID -> the attached servos hearing the line with that ID (see ``__init__``)."""
+        key = (self.line_baud, frozenset(self.detached))
+        if key != self._index_key:
+            by_id: dict[int, list[Servo]] = {}
+            for servo in self.servos:
+                if servo.id not in self.detached and self._hears(servo):
+                    by_id.setdefault(servo.id, []).append(servo)
+            self._by_id = by_id
+            self._attached = sorted((s for group in by_id.values() for s in group), key=lambda s: s.id)
+            self._index_key = key
+        return self._by_id
 
     def _hears(self, servo: Servo) -> bool:
         return self.line_baud is None or servo.baud == self.line_baud

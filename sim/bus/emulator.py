@@ -12,7 +12,7 @@ from sim.bus.arm import EmulatedArm, Plant, baud_code
 from sim.bus.bus import Bus
 from sim.bus.faults import FaultInjector, FaultSpec
 from sim.bus.hand import ScriptedHand
-from sim.bus.pty_server import PtyServer
+from sim.bus.pty_server import PHYSICS_PERIOD_S, PtyServer
 
 
 def create_emulator(
@@ -22,7 +22,7 @@ def create_emulator(
     faults: FaultSpec | None = None,
     hand: Animation | None = None,
     plant: Plant | None = None,
-    physics_period: float = 0.002,
+    physics_period: float = PHYSICS_PERIOD_S,
 ) -> PtyServer:
     """Build a ready-to-serve emulated bus for ``robot`` on a fresh pseudo-terminal.
 

@@ -54,6 +54,10 @@ _TERMIOS_BAUDS = {
 }  # fmt: skip
 #: A physics step this late means the emulator process was descheduled (counted in ``ServerStats.stalls``).
 STALL_S = 0.005
+#: Wall-clock period of the physics steps between packets (s). Every packet brings the arm up to date first, so
+#: this only bounds how stale a quiet bus's servos get (watchdogs, the scripted hand); each step costs Python
+#: time per servo (about 10 us), which at 2 ms took a third of a core from a 20-servo bus that must answer on time.
+PHYSICS_PERIOD_S = 0.005
 
 
 @dataclass(order=True)
@@ -109,7 +113,7 @@ class PtyServer:
         bus: Bus,
         faults: FaultInjector,
         baud: int = 1_000_000,
-        physics_period: float = 0.002,
+        physics_period: float = PHYSICS_PERIOD_S,
         clock: Callable[[], float] = time.perf_counter,
         match_line_speed: bool = True,
     ) -> None:
@@ -126,6 +130,8 @@ class PtyServer:
         self._pending: list[_Pending] = []
         self._seq = 0
         self._host_free = 0.0
+        #: Running mean wall time of one periodic physics step (s), to keep steps out of a reply's way.
+        self._step_s = 0.0005
         self._extra_fds: dict[int, Callable[[], None]] = {}
         self._stop_requested = False
         self._master, self._slave = os.openpty()
@@ -181,8 +187,19 @@ class PtyServer:
                     self.stats.stalls += 1
                     self._receive()
                     now = self.clock()
+                if self.arm.last_step > now - self.physics_period:
+                    # A packet stepped the arm meanwhile: the next periodic step is a period after that one.
+                    next_physics = self.arm.last_step + self.physics_period
+                    continue
+                if self._pending and self._pending[0].deadline - now < 2.0 * self._step_s + SPIN_S:
+                    # A reply is due before a step could end: a bus answers on time whatever its servos'
+                    # bodies do, so the step waits until the reply is out (the arm catches up then).
+                    next_physics = self._pending[0].deadline
+                    continue
+                started = self.clock()
                 self.arm.step(now)
                 self.bus.tick(now)
+                self._step_s += 0.1 * (self.clock() - started - self._step_s)
                 next_physics += self.physics_period
                 if next_physics < now:  # fell behind: do not try to catch up in a burst
                     next_physics = now + self.physics_period

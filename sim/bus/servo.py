@@ -27,6 +27,7 @@ e-manual is silent the emulator chooses, and says so here:
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 from sim.bus import packet as pk
 from sim.bus.profile import TrapezoidProfile
@@ -70,6 +71,8 @@ IN_POSITION_PULSES = 20
 
 _GOAL_ITEMS = ("goal_pwm", "goal_current", "goal_velocity", "goal_position")
 #: Items computed from the physical state (addresses 122-147), refreshed lazily.
+#: Items that decide which packets a servo hears.
+_IDENTITY_ITEMS = frozenset(("id", "baud_rate"))
 _PRESENT_ITEMS = frozenset(
     ("moving", "moving_status", "present_pwm", "present_current", "present_velocity", "present_position",
      "velocity_trajectory", "position_trajectory", "present_temperature")
@@ -101,6 +104,8 @@ class Servo:
             for k in range(count):
                 self._indirect[data_base + k] = self._owner[address_base + 2 * k]  # type: ignore[assignment]
         self._indirect_span = (min(self._indirect), max(self._indirect) + 1) if self._indirect else (0, 0)
+        #: Called when the ID or Baud Rate register changes (the bus keeps an index of who hears which ID).
+        self.on_identity_change: Callable[[], None] | None = None
         self._memory = bytearray(MEMORY_SIZE)
         # Decoded values mirror the memory bytes (every change goes through _set): value() is a dict lookup.
         self._values = {item.name: 0 for item in self.items}
@@ -116,6 +121,7 @@ class Servo:
         self.effort_nm = 0.0
         self.temperature_c = AMBIENT_C
         self._overload_s = 0.0
+        self._thermal_dt, self._thermal_alpha = 0.0, 0.0
         self._hardware_error = 0
         self._watchdog_tripped = False
         self._last_packet = now
@@ -128,12 +134,12 @@ class Servo:
     @property
     def id(self) -> int:
         """Current bus ID (the ID register)."""
-        return self.value("id")
+        return self._values["id"]
 
     @property
     def torque_enabled(self) -> bool:
         """True while Torque Enable is 1."""
-        return self.value("torque_enable") == 1
+        return self._values["torque_enable"] == 1
 
     @property
     def hardware_error(self) -> int:
@@ -148,12 +154,12 @@ class Servo:
     @property
     def baud(self) -> int | None:
         """The line speed (bit/s) of the Baud Rate register, or None for a value without one."""
-        return BAUD_RATES.get(self.value("baud_rate"))
+        return BAUD_RATES.get(self._values["baud_rate"])
 
     @property
     def return_delay_s(self) -> float:
         """Return Delay Time in seconds (register unit 2 us)."""
-        return self.value("return_delay_time") * 2e-6
+        return self._values["return_delay_time"] * 2e-6
 
     def item(self, name: str) -> Item:
         """The control-table item called ``name``."""
@@ -169,6 +175,8 @@ class Servo:
         item = self._item_by_name[name]
         self._memory[item.address : item.address + item.size] = encode(item, value)
         self._values[name] = value
+        if name in _IDENTITY_ITEMS and self.on_identity_change is not None:
+            self.on_identity_change()
 
     def registers(self) -> dict[str, int]:
         """Every item's value by name (what a test asserts on)."""
@@ -232,7 +240,7 @@ class Servo:
 
     def tick(self, now: float) -> None:
         """Time passes: expire the Bus Watchdog."""
-        period = self.value("bus_watchdog")
+        period = self._values["bus_watchdog"]
         if (
             not self._watchdog_tripped
             and 0 < period <= 127
@@ -250,21 +258,25 @@ class Servo:
         self.shaft_velocity = shaft_velocity
         self.effort_nm = effort_nm
         spec = self.spec
-        current_a = abs(effort_nm) * spec.stall_current_a / spec.stall_torque_nm
-        rise = THERMAL_RISE_AT_STALL_C * (current_a / spec.stall_current_a) ** 2
+        # Share of the stall torque = share of the stall current (the current model is linear in torque).
+        load = abs(effort_nm) / spec.stall_torque_nm
         if dt > 0:
-            alpha = 1.0 - math.exp(-dt / THERMAL_TAU_S)
-            self.temperature_c += (AMBIENT_C + rise - self.temperature_c) * alpha
+            if (
+                dt != self._thermal_dt
+            ):  # the arm steps at a steady period: exp() once per period, not per step
+                self._thermal_dt, self._thermal_alpha = dt, 1.0 - math.exp(-dt / THERMAL_TAU_S)
+            rise = THERMAL_RISE_AT_STALL_C * load * load
+            self.temperature_c += (AMBIENT_C + rise - self.temperature_c) * self._thermal_alpha
         self._advance_profile(dt)
         self._stale = True
-        if self.torque_enabled and abs(effort_nm) >= OVERLOAD_FRACTION * spec.stall_torque_nm:
+        if load >= OVERLOAD_FRACTION and self._values["torque_enable"] == 1:
             self._overload_s += dt
-        else:
+        elif self._overload_s:
             self._overload_s = max(0.0, self._overload_s - dt)
         if self._overload_s >= OVERLOAD_TRIP_S:
             self._overload_s = 0.0
             self.raise_hardware_error(HW_OVERLOAD)
-        if self.temperature_c > self.value("temperature_limit"):
+        if self.temperature_c > self._values["temperature_limit"]:
             self.raise_hardware_error(HW_OVERHEATING)
         volts = self._values["present_input_voltage"]
         if not self._values["min_voltage_limit"] <= volts <= self._values["max_voltage_limit"]:
@@ -277,14 +289,14 @@ class Servo:
         return self._shaft_from_register(self._profile.position)
 
     def _sign(self) -> int:
-        return -1 if self.value("drive_mode") & 0x01 else 1
+        return -1 if self._values["drive_mode"] & 0x01 else 1
 
     def _register_from_shaft(self, shaft_rad: float) -> float:
         raw = shaft_rad / RAD_PER_PULSE
-        return CENTER_PULSES + self._sign() * raw + self.value("homing_offset") + self._turn_offset
+        return CENTER_PULSES + self._sign() * raw + self._values["homing_offset"] + self._turn_offset
 
     def _shaft_from_register(self, value: float) -> float:
-        raw = self._sign() * (value - CENTER_PULSES - self.value("homing_offset") - self._turn_offset)
+        raw = self._sign() * (value - CENTER_PULSES - self._values["homing_offset"] - self._turn_offset)
         return raw * RAD_PER_PULSE
 
     def commanded_torque_nm(self) -> float | None:
@@ -434,6 +446,19 @@ class Servo:
         end = address + len(data)
         if not data or address < 0 or end > MEMORY_SIZE:
             return pk.ACCESS_ERROR, []
+        item = self._owner[address]
+        if (
+            item is not None
+            and item.address == address
+            and item.size == len(data)
+            and not (self._indirect_span[0] < end and address < self._indirect_span[1])
+        ):
+            # One whole item, no indirect byte involved (every Sync Write of goals): the same rules, directly.
+            if not item.writable or (item.eeprom and self.torque_enabled):
+                return pk.ACCESS_ERROR, []
+            value = decode(item, bytes(data))
+            error = self._check_value(item, value)
+            return (error, []) if error else (0, [(item, value)])
         # Each item touched, with the bytes written to it (indirect bytes land on their targets).
         touched: dict[str, tuple[Item, dict[int, int]]] = {}
         for offset, byte in enumerate(data):

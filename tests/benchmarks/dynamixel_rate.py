@@ -8,7 +8,15 @@ its own), the wire-time limit computed from the packet sizes (SW 14+5N, SR 14+N,
 reply 8+N*(8+4) bytes), and the ratio. Beside it, the stock SDK path measured in the same run on the same bus:
 ``PortHandler`` (busy-wait) + ``GroupSyncWrite.txPacket`` + ``GroupSyncRead.txRxPacket`` / ``fastSyncRead``.
 
-Run: ``.venv/bin/python tests/benchmarks/dynamixel_rate.py [--cycles N]``. The machine is shared: the emulator
+Many servos (``--many N``, default 20; 0 skips it): ``play`` and ``teach --continuous`` at 100 Hz over the emulated
+bus at 1 Mbps with a chain robot of N servos (``tests/backends/chain_robot.py``), through the player's own loops
+(``player.playback.session.play``, ``player.teach.session.TeachSession``): ticks, late ticks (a tick starting more
+than 10 % of a period late, the play loop's own definition), missed ticks, p50/p99 tick time (send + read, or
+read alone for teach). Beside it, the same paced 100 Hz loop on the stock SDK path (a Sync Write + Fast Sync
+Read per tick for play, in the player's order: read, then send; the Fast Sync Read alone for teach) with nothing else per tick: the reference for what
+the bus and SDK take.
+
+Run: ``.venv/bin/python tests/benchmarks/dynamixel_rate.py [--cycles N] [--many N] [--many-only]``. The machine is shared: the emulator
 is a Python process that the OS may schedule late, so figures vary; ratios printed in one run are comparable. The
 load average is printed before and after: figures taken with a load above the core count say little about the
 wire-time ratio (both loops then wait for the CPU, not for the wire).
@@ -18,9 +26,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import os
+import sys
+import tempfile
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 from dynamixel_sdk import COMM_SUCCESS, GroupSyncRead, GroupSyncWrite, PacketHandler, PortHandler
 
@@ -29,6 +41,13 @@ from player.backends.dynamixel.control_table import GOAL_POSITION, PRESENT_VELOC
 from player.backends.dynamixel.wire_time import cycle_bytes, cycle_wire_time_s
 from player.robot import Robot, load_robot
 from sim.bus.testing import start_emulator
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+from tests.backends.chain_robot import animation_yaml, hand_yaml, write_chain_robot  # noqa: E402
+
+#: The play loop's definition of a late tick (player.playback.loop.LATE_FRACTION).
+LATE_FRACTION = 0.1
+RATE_HZ = 100.0
 
 
 @dataclasses.dataclass
@@ -101,6 +120,210 @@ def stock_sdk(robot: Robot, port_name: str, baud: int, fast: bool, cycles: int) 
         port.closePort()
 
 
+@dataclasses.dataclass
+class Paced:
+    """A paced 100 Hz run: what the loop kept and how long each tick's bus work took."""
+
+    ticks: int
+    late: int
+    missed: int
+    p50_ms: float
+    p99_ms: float
+    failures: int
+
+
+def _percentile(values: list[float], q: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, math.ceil(q * len(ordered)) - 1)] * 1000 if ordered else math.nan
+
+
+def _paced(durations: list[float], starts: list[float], failures: int, dt: float) -> Paced:
+    """Late and missed ticks from the measured start times of each tick's bus work, deadlines k * dt apart.
+
+    Deadline indices follow the player's loops: the next deadline, or the last one passed when a tick overran by
+    more than a period (the skipped ones are missed).
+    """
+    late = missed = 0
+    k = 0
+    for i, start in enumerate(starts):
+        if i:
+            due = max(k + 1, math.floor((start - starts[0]) / dt))
+            missed += due - k - 1
+            k = due
+        if start - (starts[0] + k * dt) > LATE_FRACTION * dt:
+            late += 1
+    return Paced(
+        len(starts), late, missed, _percentile(durations, 0.5), _percentile(durations, 0.99), failures
+    )
+
+
+def _timed(
+    backend: DynamixelBackend, starts: list[float], durations: list[float], *, with_send: bool
+) -> None:
+    """Record when each tick's bus work starts and how long it takes (its read, plus its send when it sends).
+
+    The play loop reads first, then sends the new goals: a tick's bus time is its read plus the send after it.
+    """
+    send, read = backend.send, backend.read
+
+    def timed_send(positions):  # type: ignore[no-untyped-def]
+        start = time.perf_counter()
+        send(positions)
+        if durations:
+            durations[-1] += time.perf_counter() - start
+
+    def timed_read():  # type: ignore[no-untyped-def]
+        start = time.perf_counter()
+        state = read()
+        starts.append(start)
+        durations.append(time.perf_counter() - start)
+        return state
+
+    if with_send:
+        backend.send = timed_send  # type: ignore[method-assign]
+    backend.read = timed_read  # type: ignore[method-assign]
+
+
+def ours_play(robot: Robot, port: str, animation: Path) -> Paced:
+    from player.animation import load_animation
+    from player.playback.session import plan, play
+
+    the_plan = plan(load_animation(animation), robot)
+    starts: list[float] = []
+    durations: list[float] = []
+    with DynamixelBackend(robot, port=port, dt=1 / RATE_HZ) as backend:
+        _timed(backend, starts, durations, with_send=True)
+        summary = play(the_plan, backend)
+        stats = backend.stats()
+    measured = _paced(durations, starts, int(stats["failed_ticks"]), 1 / RATE_HZ)
+    # The loop's own count is the authority for late and missed ticks; the durations are ours.
+    return dataclasses.replace(
+        measured, ticks=summary.ticks, late=summary.late_ticks, missed=summary.missed_ticks
+    )
+
+
+def ours_teach(robot: Robot, port: str, seconds: float, out: Path) -> Paced:
+    from player.teach.session import TeachSession
+
+    starts: list[float] = []
+    durations: list[float] = []
+    first: list[int] = []  # the index of the capture loop's first read (run() reads once before it)
+
+    def on_status(_status: object) -> None:
+        if not first:
+            first.append(len(starts) - 1)
+
+    with DynamixelBackend(robot, port=port, dt=1 / RATE_HZ) as backend:
+        session = TeachSession(
+            backend,
+            robot,
+            None,
+            out,
+            mode="continuous",
+            rate_hz=RATE_HZ,
+            duration_s=seconds,
+            on_status=on_status,
+        )
+        _timed(backend, starts, durations, with_send=False)
+        result = session.run()
+        stats = backend.stats()
+    if result.stop_reason != "duration":
+        print(f"  teach stopped early: {result.stop_reason}")
+    k = first[0] if first else 0
+    return _paced(durations[k:], starts[k:], int(stats["failed_ticks"]), 1 / RATE_HZ)
+
+
+def stock_paced(robot: Robot, port_name: str, seconds: float, *, with_send: bool) -> Paced:
+    """The stock SDK path paced at 100 Hz: Sync Write (play) + Fast Sync Read per tick, nothing else."""
+    port = PortHandler(port_name)
+    port.setBaudRate(robot.bus.baud)
+    handler = PacketHandler(2.0)
+    ids = [j.require_servo().id for j in robot.joints]
+    writer = GroupSyncWrite(port, handler, GOAL_POSITION.address, GOAL_POSITION.size)
+    reader = GroupSyncRead(port, handler, PRESENT_VELOCITY_POSITION.address, PRESENT_VELOCITY_POSITION.size)
+    for servo_id in ids:
+        reader.addParam(servo_id)
+    reader.fastSyncRead()
+    for servo_id in ids:
+        writer.addParam(servo_id, encode_unsigned(reader.getData(servo_id, 132, 4), 4))
+    dt = 1 / RATE_HZ
+    starts: list[float] = []
+    durations: list[float] = []
+    failures = 0
+    t0 = time.perf_counter()
+    k = 0
+    try:
+        while time.perf_counter() - t0 < seconds:
+            deadline = t0 + k * dt
+            time.sleep(max(0.0, deadline - time.perf_counter()))
+            start = time.perf_counter()
+            try:  # the player's order: read the present state, then send the new goals
+                ok = reader.fastSyncRead() == COMM_SUCCESS
+                for servo_id in ids:
+                    reader.getData(servo_id, 132, 4)
+            except IndexError:
+                port.is_using = False
+                ok = False
+            if with_send:
+                writer.txPacket()
+            failures += not ok
+            starts.append(start)
+            durations.append(time.perf_counter() - start)
+            k = max(k + 1, math.floor((time.perf_counter() - t0) / dt))
+    finally:
+        port.closePort()
+    return _paced(durations, starts, failures, dt)
+
+
+def many_servos(n: int) -> None:
+    """Play and teach with ``n`` servos at 100 Hz, 1 Mbps: ours (the player's loops) beside the stock SDK."""
+    baud = 1_000_000
+    wire_ms = cycle_wire_time_s(n, baud, fast=True) * 1000
+    read_wire_ms = (cycle_bytes(n, fast=True).read_request + cycle_bytes(n, fast=True).read_replies) * 0.01
+    print(
+        f"\n{n} servos at {baud} bit/s, {RATE_HZ:g} Hz (chain robot, Fast Sync Read of velocity+position): "
+        f"wire time per tick {wire_ms:.2f} ms with the Sync Write, {read_wire_ms:.2f} ms for the read alone"
+    )
+    header = (
+        f"{'':>6} {'who':>9} {'ticks':>6} {'late':>5} {'missed':>6} {'p50 ms':>7} {'p99 ms':>7} {'fail':>4} | "
+        f"{'p50 ratio':>9} {'p99 ratio':>9}  (ours / stock)"
+    )
+    print(header)
+    print("-" * len(header))
+    with tempfile.TemporaryDirectory(prefix="rate-many-") as tmp:
+        folder = Path(tmp)
+        robot_path = write_chain_robot(folder, n)
+        robot = load_robot(robot_path)
+        animation = folder / "swing.yaml"
+        animation.write_text(animation_yaml(n))
+        hand = folder / "hand.yaml"
+        hand.write_text(hand_yaml(n))
+        with start_emulator(robot_path, baud=baud, hand=hand) as emu:
+            mine = ours_play(robot, emu.port, animation)
+            seconds = mine.ticks / RATE_HZ
+            stock = stock_paced(robot, emu.port, seconds, with_send=True)
+            _row("play", mine, stock)
+            mine = ours_teach(robot, emu.port, seconds, folder / "take.yaml")
+        with start_emulator(
+            robot_path, baud=baud, hand=hand
+        ) as emu:  # torque is off after teach: a fresh bus
+            stock = stock_paced(robot, emu.port, seconds, with_send=False)
+            _row("teach", mine, stock)
+            print(f"{'':>6} emulator: {emu.stats()}")
+
+
+def _row(what: str, mine: Paced, stock: Paced) -> None:
+    for who, m in (("ours", mine), ("stock SDK", stock)):
+        ratios = ""
+        if who == "ours":
+            ratios = f"{mine.p50_ms / stock.p50_ms:>9.2f} {mine.p99_ms / stock.p99_ms:>9.2f}"
+        print(
+            f"{what if who == 'ours' else '':>6} {who:>9} {m.ticks:>6} {m.late:>5} {m.missed:>6} {m.p50_ms:>7.2f} "
+            f"{m.p99_ms:>7.2f} {m.failures:>4} | {ratios}",
+            flush=True,
+        )
+
+
 def _load() -> str:
     try:
         return " ".join(open("/proc/loadavg").read().split()[:3])
@@ -115,10 +338,21 @@ def main() -> None:
     parser.add_argument(
         "--cycles", type=int, default=1500, help="cycles per measurement (default: %(default)s)"
     )
+    parser.add_argument(
+        "--many",
+        type=int,
+        default=20,
+        help="servos of the many-servo case (default: %(default)s; 0 skips it)",
+    )
+    parser.add_argument("--many-only", action="store_true", help="run only the many-servo case")
     args = parser.parse_args()
     robot = load_robot()
     n = len(robot.joints)
     print(f"load average before: {_load()} on {os.cpu_count()} cores")
+    if args.many_only:
+        many_servos(args.many)
+        print(f"load average after: {_load()}")
+        return
     print(f"{n} servos, goal 4 B, present velocity+position 8 B, return delay 0, {args.cycles} cycles each\n")
     header = (
         f"{'baud':>9} {'read':>5} {'bytes':>6} {'wire limit':>11} | {'ours Hz':>8} {'ratio':>6} {'cpu ms':>7} "
@@ -141,6 +375,8 @@ def main() -> None:
                 )
             late = emu.stats().get("late_replies", 0)
             print(f"{'':>9} emulator replies written > 1 ms late (host CPU busy): {late}")
+    if args.many:
+        many_servos(args.many)
     print(f"load average after: {_load()}")
     print(
         "\nratio = achieved rate / wire-time limit (target >= 90%); cpu ms = host CPU per cycle in this process;"
