@@ -70,9 +70,9 @@ MODE_CURRENT, MODE_VELOCITY, MODE_PWM = 0, 1, 16
 IN_POSITION_PULSES = 20
 
 _GOAL_ITEMS = ("goal_pwm", "goal_current", "goal_velocity", "goal_position")
-#: Items computed from the physical state (addresses 122-147), refreshed lazily.
 #: Items that decide which packets a servo hears.
 _IDENTITY_ITEMS = frozenset(("id", "baud_rate"))
+#: Items computed from the physical state (addresses 122-147), refreshed lazily.
 _PRESENT_ITEMS = frozenset(
     ("moving", "moving_status", "present_pwm", "present_current", "present_velocity", "present_position",
      "velocity_trajectory", "position_trajectory", "present_temperature")
