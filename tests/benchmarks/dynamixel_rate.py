@@ -12,7 +12,7 @@ Many servos (``--many N``, default 20; 0 skips it): ``play`` and ``teach --conti
 bus at 1 Mbps with a chain robot of N servos (``tests/backends/chain_robot.py``), through the player's own loops
 (``player.playback.session.play``, ``player.teach.session.TeachSession``): ticks, late ticks (a tick starting more
 than 10 % of a period late, the play loop's own definition), missed ticks, p50/p99 tick time (send + read, or
-read alone for teach). Beside it, the same paced 100 Hz loop on the stock SDK path (a Sync Write + Fast Sync
+read alone for teach), and the CPU time per tick of this process and of the emulator's. Beside it, the same paced 100 Hz loop on the stock SDK path (a Sync Write + Fast Sync
 Read per tick for play, in the player's order: read, then send; the Fast Sync Read alone for teach) with nothing else per tick: the reference for what
 the bus and SDK take.
 
@@ -130,6 +130,35 @@ class Paced:
     p50_ms: float
     p99_ms: float
     failures: int
+    host_cpu_ms: float = math.nan
+    emulator_cpu_ms: float = math.nan
+
+
+class CpuMeter:
+    """CPU time per tick of this process and of the emulator process over a block of ticks."""
+
+    def __init__(self, emulator_pid: int) -> None:
+        self.pid = emulator_pid
+        self.host = self.emulator = 0.0
+
+    def _emulator_s(self) -> float:
+        fields = Path(f"/proc/{self.pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+    def __enter__(self) -> CpuMeter:
+        self._host0, self._emulator0 = time.process_time(), self._emulator_s()
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.host = time.process_time() - self._host0
+        self.emulator = self._emulator_s() - self._emulator0
+
+    def per_tick(self, paced: Paced) -> Paced:
+        """``paced`` with the CPU columns filled in (ms per tick)."""
+        ticks = max(1, paced.ticks)
+        return dataclasses.replace(
+            paced, host_cpu_ms=self.host / ticks * 1000, emulator_cpu_ms=self.emulator / ticks * 1000
+        )
 
 
 def _percentile(values: list[float], q: float) -> float:
@@ -184,7 +213,7 @@ def _timed(
     backend.read = timed_read  # type: ignore[method-assign]
 
 
-def ours_play(robot: Robot, port: str, animation: Path) -> Paced:
+def ours_play(robot: Robot, port: str, animation: Path, emulator_pid: int) -> Paced:
     from player.animation import load_animation
     from player.playback.session import plan, play
 
@@ -193,16 +222,18 @@ def ours_play(robot: Robot, port: str, animation: Path) -> Paced:
     durations: list[float] = []
     with DynamixelBackend(robot, port=port, dt=1 / RATE_HZ) as backend:
         _timed(backend, starts, durations, with_send=True)
-        summary = play(the_plan, backend)
+        with CpuMeter(emulator_pid) as cpu:
+            summary = play(the_plan, backend)
         stats = backend.stats()
     measured = _paced(durations, starts, int(stats["failed_ticks"]), 1 / RATE_HZ)
     # The loop's own count is the authority for late and missed ticks; the durations are ours.
-    return dataclasses.replace(
+    measured = dataclasses.replace(
         measured, ticks=summary.ticks, late=summary.late_ticks, missed=summary.missed_ticks
     )
+    return cpu.per_tick(measured)
 
 
-def ours_teach(robot: Robot, port: str, seconds: float, out: Path) -> Paced:
+def ours_teach(robot: Robot, port: str, seconds: float, out: Path, emulator_pid: int) -> Paced:
     from player.teach.session import TeachSession
 
     starts: list[float] = []
@@ -225,15 +256,16 @@ def ours_teach(robot: Robot, port: str, seconds: float, out: Path) -> Paced:
             on_status=on_status,
         )
         _timed(backend, starts, durations, with_send=False)
-        result = session.run()
+        with CpuMeter(emulator_pid) as cpu:
+            result = session.run()
         stats = backend.stats()
     if result.stop_reason != "duration":
         print(f"  teach stopped early: {result.stop_reason}")
     k = first[0] if first else 0
-    return _paced(durations[k:], starts[k:], int(stats["failed_ticks"]), 1 / RATE_HZ)
+    return cpu.per_tick(_paced(durations[k:], starts[k:], int(stats["failed_ticks"]), 1 / RATE_HZ))
 
 
-def stock_paced(robot: Robot, port_name: str, seconds: float, *, with_send: bool) -> Paced:
+def stock_paced(robot: Robot, port_name: str, seconds: float, emulator_pid: int, *, with_send: bool) -> Paced:
     """The stock SDK path paced at 100 Hz: Sync Write (play) + Fast Sync Read per tick, nothing else."""
     port = PortHandler(port_name)
     port.setBaudRate(robot.bus.baud)
@@ -252,6 +284,7 @@ def stock_paced(robot: Robot, port_name: str, seconds: float, *, with_send: bool
     failures = 0
     t0 = time.perf_counter()
     k = 0
+    cpu = CpuMeter(emulator_pid).__enter__()
     try:
         while time.perf_counter() - t0 < seconds:
             deadline = t0 + k * dt
@@ -271,8 +304,9 @@ def stock_paced(robot: Robot, port_name: str, seconds: float, *, with_send: bool
             durations.append(time.perf_counter() - start)
             k = max(k + 1, math.floor((time.perf_counter() - t0) / dt))
     finally:
+        cpu.__exit__()
         port.closePort()
-    return _paced(durations, starts, failures, dt)
+    return cpu.per_tick(_paced(durations, starts, failures, dt))
 
 
 def many_servos(n: int) -> None:
@@ -285,8 +319,8 @@ def many_servos(n: int) -> None:
         f"wire time per tick {wire_ms:.2f} ms with the Sync Write, {read_wire_ms:.2f} ms for the read alone"
     )
     header = (
-        f"{'':>6} {'who':>9} {'ticks':>6} {'late':>5} {'missed':>6} {'p50 ms':>7} {'p99 ms':>7} {'fail':>4} | "
-        f"{'p50 ratio':>9} {'p99 ratio':>9}  (ours / stock)"
+        f"{'':>6} {'who':>9} {'ticks':>6} {'late':>5} {'missed':>6} {'p50 ms':>7} {'p99 ms':>7} {'fail':>4} "
+        f"{'cpu host':>8} {'cpu emu':>7} | {'p50 ratio':>9} {'p99 ratio':>9}  (ours / stock)"
     )
     print(header)
     print("-" * len(header))
@@ -299,15 +333,16 @@ def many_servos(n: int) -> None:
         hand = folder / "hand.yaml"
         hand.write_text(hand_yaml(n))
         with start_emulator(robot_path, baud=baud, hand=hand) as emu:
-            mine = ours_play(robot, emu.port, animation)
+            pid = emu.process.pid
+            mine = ours_play(robot, emu.port, animation, pid)
             seconds = mine.ticks / RATE_HZ
-            stock = stock_paced(robot, emu.port, seconds, with_send=True)
+            stock = stock_paced(robot, emu.port, seconds, pid, with_send=True)
             _row("play", mine, stock)
-            mine = ours_teach(robot, emu.port, seconds, folder / "take.yaml")
+            mine = ours_teach(robot, emu.port, seconds, folder / "take.yaml", pid)
         with start_emulator(
             robot_path, baud=baud, hand=hand
         ) as emu:  # torque is off after teach: a fresh bus
-            stock = stock_paced(robot, emu.port, seconds, with_send=False)
+            stock = stock_paced(robot, emu.port, seconds, emu.process.pid, with_send=False)
             _row("teach", mine, stock)
             print(f"{'':>6} emulator: {emu.stats()}")
 
@@ -319,7 +354,7 @@ def _row(what: str, mine: Paced, stock: Paced) -> None:
             ratios = f"{mine.p50_ms / stock.p50_ms:>9.2f} {mine.p99_ms / stock.p99_ms:>9.2f}"
         print(
             f"{what if who == 'ours' else '':>6} {who:>9} {m.ticks:>6} {m.late:>5} {m.missed:>6} {m.p50_ms:>7.2f} "
-            f"{m.p99_ms:>7.2f} {m.failures:>4} | {ratios}",
+            f"{m.p99_ms:>7.2f} {m.failures:>4} {m.host_cpu_ms:>8.2f} {m.emulator_cpu_ms:>7.2f} | {ratios}",
             flush=True,
         )
 
