@@ -145,3 +145,55 @@ def test_twenty_servos_play_and_every_one_reaches_its_command(
         assert abs(command[-1]) < 1e-6 and abs(measured[-1]) <= 2 * ENCODER_STEP_DEG, (name, measured[-1])
         # The servo's own Goal Position register holds the last command (2048 = 0 deg, direction 1).
         assert goals[i] == 2048, (name, goals[i])
+
+
+def test_teach_compliant_with_twenty_servos_keeps_the_bus(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Compliant teach switches each servo to current-based position mode one by one, torque on: the servos
+    switched first hold with their watchdogs armed while the others are reconfigured (six exchanges each)."""
+    n = 20
+    robot_path = write_chain_robot(tmp_path, n)
+    out = tmp_path / "take.yaml"
+    with start_emulator(robot_path, faults="latency_ms=1") as emu:
+        argv = ["teach", "--robot", str(robot_path), "--backend", "dynamixel", "--port", emu.port]
+        code = main([*argv, "--compliant", "--continuous", "--duration", "1", "--out", str(out)])
+        modes = [emu.register(i, "operating_mode") for i in range(1, n + 1)]
+    printed = capsys.readouterr()
+    assert code == 0, printed.out + printed.err
+    assert "stopped: duration" in printed.out
+    assert modes == [5] * n  # current-based position: each servo really was switched
+    assert sorted(load_animation(out).tracks) == [joint_name(i) for i in range(n)]
+
+
+def test_keep_alive_broadcast_before_unicasts_only_when_due(tmp_path: Path) -> None:
+    from player.backends.dynamixel.bus import ServoBus
+    from player.backends.dynamixel.control_table import BUS_WATCHDOG, PRESENT_POSITION
+
+    robot_path = write_chain_robot(tmp_path, 3)
+    with start_emulator(robot_path) as emu:
+        bus = ServoBus(emu.port, 1_000_000)
+        bus.open()
+        try:
+            poll = bus.sync_reader(BUS_WATCHDOG, [1, 2, 3], fast=True)
+            fed: list[float] = []
+
+            def feed() -> None:
+                fed.append(bus.port.getCurrentTime())
+                poll.read()  # a broadcast: resets the time since the last one
+
+            bus.keep_watchdogs_fed(60.0, feed)
+            for servo_id in (1, 2, 3, 1, 2):
+                bus.read(servo_id, PRESENT_POSITION)
+            assert len(fed) == 1  # none sent yet before the first request; then one per minute at most
+            bus.keep_watchdogs_fed(0.0, feed)
+            for servo_id in (1, 2, 3):
+                bus.write(servo_id, BUS_WATCHDOG, 0)
+            assert len(fed) == 4  # due before every request
+            with bus.watchdogs_not_fed():
+                bus.ping(1)
+            bus.keep_watchdogs_fed(0.0, None)
+            bus.read(2, PRESENT_POSITION)
+            assert len(fed) == 4 and bus.keep_alives == 4
+        finally:
+            bus.close()
