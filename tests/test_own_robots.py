@@ -2,11 +2,8 @@
 
 ``robot init`` -> ``check`` (a one-key and a multi-key animation) -> ``play --backend sim --fast --log`` ->
 the emulated bus (``python -m sim.bus``) + ``play --backend dynamixel`` -> ``teach --continuous`` moved by a
-scripted hand -> ``calibrate`` (skipped until ``player calibrate`` lands from branch calibrate). One robot
-file per robot, drafted once by ``player robot init`` and used unedited by every stage: what a new user does.
-
-Stages that cannot pass on this branch yet are strict xfails naming the branch that lands the fix, so that
-flipping them is one line in :data:`BLOCKED`.
+scripted hand -> ``calibrate``. One robot file per robot, drafted once by ``player robot init`` and used
+unedited by every stage (calibrate writes its copy's lag_s): what a new user does.
 """
 
 from __future__ import annotations
@@ -75,23 +72,7 @@ CASES = {
     ),
 }
 
-MANY = "teach over the emulated bus loses samples (the bus) at 9+ servos; the fix lands from branch many"
-#: (robot, stage) -> why it cannot pass on this branch. Stages: check, sim, bus, teach. With simdrive, many
-#: and calibrate merged (a trial merge of their heads at 19:43 UTC) every stage of every robot passed: empty
-#: it then.
-BLOCKED = {
-    ("humanoid20", "teach"): MANY,
-}
-
-
-def robots(stage: str) -> list[object]:
-    """The test robots as parameters of ``stage``, the blocked ones as strict xfails."""
-    return [
-        pytest.param(name, marks=pytest.mark.xfail(strict=True, reason=BLOCKED[name, stage]))
-        if (name, stage) in BLOCKED
-        else name
-        for name in CASES
-    ]
+ROBOTS = list(CASES)
 
 
 @pytest.fixture(scope="module")
@@ -208,7 +189,7 @@ def test_robot_init_drafts_a_file_that_loads(drafted: dict[str, Path], name: str
 
 
 # ----------------------------------------------------------------------------------------------- check
-@pytest.mark.parametrize("name", robots("check"))
+@pytest.mark.parametrize("name", ROBOTS)
 def test_check_is_clean_on_a_one_key_and_a_multi_key_animation(
     drafted: dict[str, Path], name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -223,7 +204,7 @@ def test_check_is_clean_on_a_one_key_and_a_multi_key_animation(
 
 
 # ----------------------------------------------------------------------------------------------- sim
-@pytest.mark.parametrize("name", robots("sim"))
+@pytest.mark.parametrize("name", ROBOTS)
 def test_play_on_the_sim_moves_the_joints_to_their_keys(
     drafted: dict[str, Path], name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -288,7 +269,7 @@ def test_a_listed_site_follows_a_pose_track_on_the_sim(
 
 
 # ----------------------------------------------------------------------------------------------- bus
-@pytest.mark.parametrize("name", robots("bus"))
+@pytest.mark.parametrize("name", ROBOTS)
 def test_play_over_the_emulated_bus_moves_the_joints_to_their_keys(
     drafted: dict[str, Path], name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -322,7 +303,7 @@ TEACH_S = 1.2
 HAND_MOVE_S = 0.8
 
 
-@pytest.mark.parametrize("name", robots("teach"))
+@pytest.mark.parametrize("name", ROBOTS)
 def test_teach_continuous_over_the_emulated_bus_records_the_hand(
     drafted: dict[str, Path], name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -378,7 +359,6 @@ def _calibrate(robot_file: Path, joints: tuple[str, ...]) -> Robot:
 
     Skipped until ``player calibrate`` exists on this branch.
     """
-    pytest.importorskip("player.cli.calibrate", reason="calibrate lands from branch calibrate")
     copy = robot_file.with_name(f"{robot_file.stem}_calibrated.yaml")
     copy.write_text(robot_file.read_text())
     code = main(
