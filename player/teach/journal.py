@@ -84,12 +84,16 @@ class Sample(NamedTuple):
     Attributes:
         t: Measured time since the take started (s).
         positions: Joint positions (rad) in header joint order; NaN where the read failed.
-        dropped: True for a failed read or a late tick.
+        dropped: True for a failed read, a late tick or an uncertain stamp.
+        uncertain: True when the read took so long that when it was taken is not known to within a fraction of a
+            period (the host or the bus stalled during it): its positions are kept in the raw take, but the
+            reduction does not fit them (a stamp off by a few ms at speed reads as a jerk).
     """
 
     t: float
     positions: tuple[float, ...]
     dropped: bool
+    uncertain: bool = False
 
 
 class JournalContents(NamedTuple):
@@ -188,8 +192,13 @@ class TakeJournal:
         """True once :meth:`close` has run."""
         return self._file is None
 
-    def append(self, t: float, positions: Sequence[float] | None, dropped: bool = False) -> None:
-        """Append one sample; ``positions`` None (or NaN entries) for a failed read. Syncs when due."""
+    def append(
+        self, t: float, positions: Sequence[float] | None, dropped: bool = False, uncertain: bool = False
+    ) -> None:
+        """Append one sample; ``positions`` None (or NaN entries) for a failed read. Syncs when due.
+
+        The flag written is 0, 1 (dropped: a failed read or a late tick) or 2 (dropped, stamp uncertain).
+        """
         if self._file is None:
             raise ValueError("the journal is closed")
         if positions is None:
@@ -198,7 +207,8 @@ class TakeJournal:
             if len(positions) != len(self.joints):
                 raise ValueError(f"expected {len(self.joints)} positions, got {len(positions)}")
             values = [float(p) if math.isfinite(p) else None for p in positions]
-        self._file.write(json.dumps([float(t), *values, int(bool(dropped))]) + "\n")
+        flag = 2 if uncertain else int(bool(dropped))
+        self._file.write(json.dumps([float(t), *values, flag]) + "\n")
         self._dirty = True
         self.appended += 1
         self.sync_if_due()
@@ -316,7 +326,7 @@ def read_journal(path: str | os.PathLike[str]) -> JournalContents:
                 )
         # The writer puts null for a failed read; a non-finite number (NaN, Infinity) means the same.
         values = tuple(math.nan if p is None or not math.isfinite(p) else float(p) for p in positions)
-        samples.append(Sample(float(t), values, bool(dropped)))
+        samples.append(Sample(float(t), values, bool(dropped), dropped == 2))
     return JournalContents(header, tuple(samples), torn)
 
 
@@ -381,7 +391,7 @@ def raw_take_csv(header: JournalHeader, samples: Sequence[Sample]) -> str:
     for sample in samples:
         cells = [repr(sample.t)]
         cells += ["" if math.isnan(p) else repr(p / units[j][1]) for j, p in enumerate(sample.positions)]
-        cells.append("1" if sample.dropped else "0")
+        cells.append("2" if sample.uncertain else "1" if sample.dropped else "0")
         lines.append(",".join(cells))
     return "\n".join(lines) + "\n"
 

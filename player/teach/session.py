@@ -8,8 +8,9 @@ Two capture modes:
   multiple of S. ``u`` takes back the last key, ``q`` finishes.
 * ``continuous``: present positions are sampled on absolute deadlines t0 + k/rate, each stamped with the
   **measured** time (the midpoint of the monotonic clock just before and just after the read). A sample is
-  flagged ``dropped`` when its read failed (no positions) or when it came more than 1.5 periods after the
-  previous one. Ends on ``q``, Ctrl-C, or after ``duration_s``.
+  flagged ``dropped`` when its read failed (no positions), when it came more than 1.5 periods after the
+  previous one, or when its read took so long that its stamp is uncertain (more than twice the fastest read plus
+  :data:`UNCERTAIN_READ_S`): such a sample stays in the raw take, but the reduction does not fit it. Ends on ``q``, Ctrl-C, or after ``duration_s``.
 
 Every sample (or key) is journaled as it is taken (:mod:`player.teach.journal`), so a crash loses at most the last
 0.5 s. When the session ends, the take is written atomically: ``TAKE.yaml`` (a version-1 animation in degrees,
@@ -45,6 +46,9 @@ from player.teach.reduction import Reduction, keys_as_pairs, reduce_take
 
 MODES = ("keyframes", "continuous")
 DEFAULT_TOLERANCE_DEG = 0.3
+#: A read longer than twice the session's fastest plus this (s) leaves its sample's time uncertain (the host or the
+#: bus stalled during it; the stamp, the read's midpoint, may then be off by half of it).
+UNCERTAIN_READ_S = 0.001
 #: A sample is late (flagged dropped) when it follows the previous one by more than this many periods.
 LATE_PERIODS = 1.5
 #: A continuous run of failed reads this long ends the take ("bus lost": a pulled cable, a dead adapter).
@@ -87,8 +91,10 @@ class TakeFiles(NamedTuple):
         keys_kept: Keys written over all tracks.
         samples: Raw samples (continuous) or captured keys (keyframes).
         dropped: Samples flagged dropped.
-        worst_deviation_deg: Worst deviation of the written curves from the raw samples (0 for keyframes).
+        worst_deviation_deg: Worst deviation of the written curves from the raw samples whose time is known (0 for
+            keyframes).
         duration_s: Take length (s).
+        uncertain: Of the dropped samples, those whose read stalled (kept raw, not fitted).
     """
 
     animation_path: Path
@@ -98,6 +104,7 @@ class TakeFiles(NamedTuple):
     dropped: int
     worst_deviation_deg: float
     duration_s: float
+    uncertain: int = 0
 
 
 class TeachResult(NamedTuple):
@@ -280,6 +287,7 @@ class TeachSession:
         last_good = 0.0
         capture_pending = False  # Enter was pressed on a tick whose read failed: capture on the next good one
         present = (math.nan,) * len(self.joints)
+        fastest_read = math.inf
         t0 = self._clock()
         k = 0
         while True:
@@ -305,8 +313,12 @@ class TeachSession:
                 return "bus lost"
             if continuous:
                 late = t - last_t > LATE_PERIODS * dt
-                flag = positions is None or (samples > 0 and late)
-                journal.append(t, positions, flag)
+                read_s = after - before
+                uncertain = positions is not None and read_s > 2.0 * fastest_read + UNCERTAIN_READ_S
+                if positions is not None:
+                    fastest_read = min(fastest_read, read_s)
+                flag = positions is None or (samples > 0 and late) or uncertain
+                journal.append(t, positions, flag, uncertain)
                 samples += 1
                 dropped += flag
                 last_t = t
@@ -474,9 +486,11 @@ def write_take(
     # Key times count from the first sample: a take starts at t = 0 where its first pose was read. (Measured
     # stamps start a few ms after the session clock; a gap there would read as a hold, then a sudden start.)
     times = [s.t - samples[0].t for s in samples]
-    # Each column in its track's unit (deg; mm for a slide joint): the tolerance applies in that unit.
+    # Each column in its track's unit (deg; mm for a slide joint): the tolerance applies in that unit. A sample
+    # whose time is uncertain is not fitted (NaN, as a failed read); the raw take keeps it.
     columns = {
-        name: [s.positions[j] / header.unit_of(j)[1] for s in samples] for j, name in enumerate(header.joints)
+        name: [math.nan if s.uncertain else s.positions[j] / header.unit_of(j)[1] for s in samples]
+        for j, name in enumerate(header.joints)
     }
     for name, column in columns.items():
         if not any(math.isfinite(v) for v in column):
@@ -493,7 +507,14 @@ def write_take(
     ]
     _write(out, animation_text(take_animation(tracks, str(out), _track_units(header)), comment))
     return TakeFiles(
-        out, raw_path, reduction.keys_kept, len(samples), dropped, reduction.worst_deviation, duration
+        out,
+        raw_path,
+        reduction.keys_kept,
+        len(samples),
+        dropped,
+        reduction.worst_deviation,
+        duration,
+        sum(s.uncertain for s in samples),
     )
 
 

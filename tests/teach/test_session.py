@@ -39,8 +39,13 @@ class FakeClock:
 class HandBackend(Backend):
     """Joint i follows ``motion(t)[i]`` (rad) while its torque is off; reads take ``read_s`` of fake time."""
 
-    def __init__(self, clock, motion, read_s=0.001, fail_at=(), slow_at=(), stale_at=()):
+    def __init__(
+        self, clock, motion, read_s=0.001, fail_at=(), slow_at=(), stale_at=(), stall_after_sample=False
+    ):
         self.stale_at = set(stale_at)
+        self.stall_after_sample = (
+            stall_after_sample  # a slow read stalls after the servo sampled (host wake-up)
+        )
         self.failed_ticks = 0
         self.last: JointState | None = None
         self.joint_names = ROBOT.joint_names
@@ -73,10 +78,12 @@ class HandBackend(Backend):
     def read(self) -> JointState:
         index = self.reads
         self.reads += 1
-        half = 0.5 * (self.read_s + self.slow_at.get(index, 0.0))
-        self.clock.sleep(half)  # the servo samples its position in the middle of the transaction
+        stall = self.slow_at.get(index, 0.0)
+        half = 0.5 * (self.read_s + stall)
+        before, after = (0.5 * self.read_s, half + 0.5 * stall) if self.stall_after_sample else (half, half)
+        self.clock.sleep(before)  # the servo samples its position in the middle of the transaction (or early)
         t = self.clock() - (self.t0 if self.t0 is not None else self.clock())
-        self.clock.sleep(half)
+        self.clock.sleep(after)
         if index in self.fail_at:
             raise BackendError("no reply")
         if index in self.stale_at and self.last is not None:  # like the Dynamixel backend: last good state
@@ -133,6 +140,7 @@ def test_continuous_take_measured_times_reduced_within_tolerance(tmp_path):
     assert raw.dtype.names == ("t_s", "shoulder_deg", "elbow_deg", "dropped")
     assert np.isnan(raw["shoulder_deg"][50]) and raw["dropped"][50] == 1
     assert np.flatnonzero(raw["dropped"]).tolist() == [50, 120, 121]
+    assert raw["dropped"][120] == 2 and files.uncertain == 1  # the stalled read: its time is not known well
     # Times are measured (mid-read), not scheduled: every read took 1 ms, so each sample sits 0.5 ms after its tick.
     assert raw["t_s"][1] == pytest.approx(0.0105, abs=1e-9)
     ok = np.isfinite(raw["elbow_deg"])
@@ -142,6 +150,30 @@ def test_continuous_take_measured_times_reduced_within_tolerance(tmp_path):
     replay = np.array([track.position_rad(t) for t in raw["t_s"][ok]])
     assert np.abs(np.degrees(replay) - truth).max() <= 0.3 + 1e-9
     assert len(track.curve.keys) < 0.2 * ok.sum()
+
+
+def test_a_read_that_stalled_is_kept_raw_but_not_fitted(tmp_path):
+    """A host that wakes late after the servo answered stamps the sample late: fitted, it would read as a jerk."""
+    clock = FakeClock()
+    stalls = {k: 0.03 for k in range(40, 260, 20)}  # 30 ms stalls after the sample, on 11 reads
+    backend = HandBackend(clock, _motion, slow_at=stalls, stall_after_sample=True)
+    files = _session(backend, clock, tmp_path, joints=["elbow"], duration_s=3.0).run().files
+    raw = np.genfromtxt(files.raw_path, delimiter=",", names=True)
+    stalled = raw["dropped"] == 2
+    assert files.uncertain == stalled.sum() == len(stalls)
+    truth = np.degrees([_motion(t)[2] for t in raw["t_s"]])
+    # The stalled samples are kept as read: their stamps are late by half the stall, 15 ms (0.45 deg at speed).
+    late_by = np.abs(raw["elbow_deg"] - truth)[stalled]
+    assert late_by.max() > 0.35
+    track = load_animation(tmp_path / "take.yaml").tracks["elbow"]
+    replay = np.degrees([track.position_rad(t) for t in raw["t_s"]])
+    assert np.abs(replay - raw["elbow_deg"])[~stalled].max() <= 0.3 + 1e-9
+    assert np.abs(replay - truth).max() <= 0.3 + 1e-9
+    # ...and as smooth as the hand: fitting the late stamps within 0.3 deg would bend it hard around each.
+    fine = np.arange(0.0, raw["t_s"][-1], 0.002)
+    accel = np.gradient(np.gradient(np.degrees([track.position_rad(t) for t in fine]), fine), fine)
+    hand = np.degrees(0.4 * 1.3**2)  # the hand's peak acceleration, deg/s^2
+    assert np.abs(accel).max() < 5 * hand, (np.abs(accel).max(), hand)
 
 
 def test_stale_answers_count_as_dropped_and_a_lost_bus_ends_the_take(tmp_path):
@@ -542,8 +574,11 @@ def test_continuous_teach_through_the_emulator_then_replay(tmp_path, capsys):
     for name in TAUGHT:
         # 2. The reduced curve stays within the tolerance of the raw take, with far fewer keys (key times
         #    count from the first sample).
+        #    Samples whose read stalled (flag 2: their time is uncertain) are kept raw but not fitted.
         curve_deg = np.degrees([take.tracks[name].position_rad(x - t[0]) for x in t])
-        assert np.nanmax(np.abs(curve_deg - raw[f"{name}_deg"])) <= 0.3 + 1e-9
+        known = raw["dropped"] != 2
+        assert known.mean() > 0.5  # a stalled read is the exception even on a loaded machine
+        assert np.nanmax(np.abs(curve_deg - raw[f"{name}_deg"])[known]) <= 0.3 + 1e-9
         assert len(take.tracks[name].curve.keys) < 0.25 * t.size
     # 3. Replay on the sim arm (soft start, limits, telemetry): the measured path follows the taught one.
     plain = _replay(out, tmp_path)
