@@ -142,7 +142,7 @@ def reduce_joint(
     if n == 1:
         value = rounded(raw.copy())
         return _frozen(tk.copy(), value, float(abs(value[0] - raw[0])))
-    candidate = rounded(smooth(raw, window))  # key values come from the filtered signal
+    candidate = rounded(smooth(raw, window, times=t))  # key values come from the filtered signal
     raw_key = rounded(raw)
     is_key = np.zeros(n, dtype=bool)
     is_key[[0, -1]] = True
@@ -167,19 +167,29 @@ def reduce_joint(
     return _frozen(tk[keys].copy(), value[keys].copy(), worst_deviation)
 
 
-def smooth(values: ArrayLike, window: int = SMOOTH_WINDOW, order: int = SMOOTH_ORDER) -> FloatArray:
+def smooth(
+    values: ArrayLike,
+    window: int = SMOOTH_WINDOW,
+    order: int = SMOOTH_ORDER,
+    *,
+    times: ArrayLike | None = None,
+) -> FloatArray:
     """Zero-phase Savitzky-Golay smoothing (numpy only), equal to ``scipy.signal.savgol_filter(mode='interp')``.
 
     Each interior sample becomes the value at the centre of the least-squares polynomial of degree ``order``
     over the ``window`` samples centred on it (Savitzky & Golay 1964); the first and last ``window // 2``
-    samples take the value of the polynomial fitted to the first or last window. Uniform spacing is assumed,
-    which absolute-deadline sampling gives. Signals shorter than the window are returned unchanged.
+    samples take the value of the polynomial fitted to the first or last window. Without ``times`` uniform
+    spacing is assumed. With ``times`` (the samples' measured times) each polynomial is fitted in time, so late
+    ticks and samples left out (failed or stalled reads) do not bend the result; on uniform times it is the same
+    filter. Signals shorter than the window are returned unchanged.
     """
     y = np.asarray(values, dtype=float)
     if window % 2 == 0 or window < 1:
         raise ValueError(f"`window` must be odd and >= 1, got {window}")
     if window == 1 or y.size < window or order >= window:
         return y.copy()
+    if times is not None:
+        return _smooth_in_time(y, np.asarray(times, dtype=float), window, order)
     half = window // 2
     offsets = np.arange(-half, half + 1, dtype=float)
     vandermonde = np.vander(offsets, order + 1, increasing=True)
@@ -195,6 +205,22 @@ def smooth(values: ArrayLike, window: int = SMOOTH_WINDOW, order: int = SMOOTH_O
         coefficients = projector @ segment
         out[target] = np.vander(positions, order + 1, increasing=True) @ coefficients
     return out
+
+
+def _smooth_in_time(y: FloatArray, t: FloatArray, window: int, order: int) -> FloatArray:
+    """:func:`smooth` with each window's polynomial fitted against the samples' times (all windows at once)."""
+    if t.shape != y.shape:
+        raise ValueError(f"{t.size} times for {y.size} values")
+    n, half = y.size, window // 2
+    first = np.clip(np.arange(n) - half, 0, n - window)  # the window of sample i: centred, or the first/last
+    index = first[:, None] + np.arange(window)[None, :]
+    offsets = t[index] - t[:, None]  # time from sample i to each sample of its window (s)
+    scale = np.maximum(np.abs(offsets).max(axis=1, keepdims=True), 1e-12)  # conditioning: offsets in [-1, 1]
+    powers = (offsets / scale)[:, :, None] ** np.arange(order + 1)[None, None, :]  # (n, window, order + 1)
+    normal = np.einsum("nwi,nwj->nij", powers, powers)
+    rhs = np.einsum("nwi,nw->ni", powers, y[index])
+    # The fitted polynomial's value at sample i's own time is its constant term.
+    return np.asarray(np.linalg.solve(normal, rhs[:, :, None])[:, 0, 0], dtype=float)
 
 
 def curve_values(x: FloatArray, y: FloatArray, t: FloatArray) -> FloatArray:

@@ -88,6 +88,24 @@ def test_smooth_matches_scipy_savgol(window, order):
     )
 
 
+@pytest.mark.parametrize("window, order", [(7, 2), (9, 3)])
+def test_smooth_in_time_on_uniform_times_is_savgol(window, order):
+    y = np.random.default_rng(3).normal(size=200).cumsum()
+    t = 5.0 + 0.01 * np.arange(y.size)
+    np.testing.assert_allclose(
+        smooth(y, window, order, times=t), savgol_filter(y, window, order, mode="interp"), atol=1e-9
+    )
+
+
+def test_smooth_in_time_keeps_a_quadratic_sampled_unevenly_where_index_smoothing_bends_it():
+    """Late ticks and left-out samples make the times uneven: a fit in time is still exact, one by index is not."""
+    rng = np.random.default_rng(4)
+    t = np.cumsum(rng.choice([0.01, 0.01, 0.01, 0.02, 0.013], size=300))
+    quadratic = 400 * t**2 - 30 * t + 2
+    np.testing.assert_allclose(smooth(quadratic, times=t), quadratic, atol=1e-8)
+    assert np.abs(smooth(quadratic) - quadratic).max() > 0.01  # the index-based filter is off on uneven times
+
+
 def test_smooth_is_zero_phase_and_keeps_quadratics():
     t = np.linspace(0, 1, 101)
     quadratic = 3 * t**2 - t + 2
