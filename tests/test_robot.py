@@ -330,3 +330,23 @@ def test_the_summary_keeps_a_long_joint_name_apart_from_its_unit(tmp_path, capsy
     assert main(["play", str(anim), "--robot", str(path), "--fast"]) == 0
     rows = {line.split()[0]: line.split() for line in capsys.readouterr().out.splitlines() if line.strip()}
     assert rows[long][1] == "deg" and rows["gripper"][1] == "mm"
+
+
+def test_a_pose_tracks_seed_for_a_slide_joint_is_in_the_robot_files_unit(tmp_path):
+    from player.animation import parse_animation
+    from player.kinematics.pose_compiler import _seed_in_si
+
+    robot = load_robot(_robot(tmp_path, JOINTS))
+    doc = {
+        "version": 1,
+        "units": "deg",
+        "poses": {
+            "tool": {
+                "seed": {"gripper": 10, "turn": 30},
+                "keys": [{"t": 0, "position": [0, 0, 0.05], "quat": [1, 0, 0, 0]}],
+            }
+        },
+    }
+    pose = parse_animation(doc, "a.yaml").poses["tool"]
+    seed = _seed_in_si(pose.seed, robot, math.pi / 180)
+    assert seed == pytest.approx({"gripper": 0.010, "turn": math.radians(30)})  # 10 mm, 30 deg

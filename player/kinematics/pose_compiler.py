@@ -8,7 +8,7 @@ the caller decides (the CLI refuses to play unless told to clamp).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -212,7 +212,7 @@ def compile_pose_tracks(
         pose = poses[site]
         columns = [joint_names.index(n) for n in solver.joint_names]
         limits = [robot.joint(n).velocity_limit / rate for n in solver.joint_names]
-        preferred = {**start, **(pose.seed or {})}
+        preferred = {**start, **_seed_in_si(pose.seed or {}, robot, animation.scale)}
         path = track_path(
             solver,
             _targets(pose, times),
@@ -313,3 +313,16 @@ def _branch_flips(
 
 
 __all__ = ["FLIP_MERGE_S", "CompiledPoses", "compile_pose_tracks"]
+
+
+def _seed_in_si(seed: Mapping[str, float], robot: Robot, file_scale: float) -> dict[str, float]:
+    """A pose track's seed in SI (rad; m for a slide joint).
+
+    The reader scaled every value by the file's angle unit, which never applies to a slide joint: its seed is in
+    the robot file's unit for it, as its joint track would be.
+    """
+    out = {}
+    for name, value in seed.items():
+        joint = robot.joint(name) if name in robot.joint_names else None
+        out[name] = value / file_scale * joint.scale if joint is not None and joint.kind == "slide" else value
+    return out
