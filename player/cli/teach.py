@@ -225,7 +225,7 @@ def _note_limits(take_path: str, robot: Robot, robot_arg: str | None) -> None:
 
 def _print_files(files: Any) -> None:
     if files.raw_path is not None:
-        stalled = f" ({files.uncertain} of them read too slowly to know when: kept raw, not fitted)"
+        stalled = f", {files.uncertain} read too slowly to know when (kept raw, not fitted)"
         print(
             f"raw take: {files.raw_path} ({files.samples} samples, {files.dropped} dropped"
             f"{stalled if files.uncertain else ''}, {files.duration_s:.2f} s)"

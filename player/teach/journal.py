@@ -84,7 +84,7 @@ class Sample(NamedTuple):
     Attributes:
         t: Measured time since the take started (s).
         positions: Joint positions (rad) in header joint order; NaN where the read failed.
-        dropped: True for a failed read, a late tick or an uncertain stamp.
+        dropped: True for a failed read or a late tick.
         uncertain: True when the read took so long that when it was taken is not known to within a fraction of a
             period (the host or the bus stalled during it): its positions are kept in the raw take, but the
             reduction does not fit them (a stamp off by a few ms at speed reads as a jerk).
@@ -197,7 +197,7 @@ class TakeJournal:
     ) -> None:
         """Append one sample; ``positions`` None (or NaN entries) for a failed read. Syncs when due.
 
-        The flag written is 0, 1 (dropped: a failed read or a late tick) or 2 (dropped, stamp uncertain).
+        The flag written holds bits: 1 dropped (a failed read or a late tick), 2 uncertain (the read stalled).
         """
         if self._file is None:
             raise ValueError("the journal is closed")
@@ -207,7 +207,7 @@ class TakeJournal:
             if len(positions) != len(self.joints):
                 raise ValueError(f"expected {len(self.joints)} positions, got {len(positions)}")
             values = [float(p) if math.isfinite(p) else None for p in positions]
-        flag = 2 if uncertain else int(bool(dropped))
+        flag = int(bool(dropped)) | (2 if uncertain else 0)
         self._file.write(json.dumps([float(t), *values, flag]) + "\n")
         self._dirty = True
         self.appended += 1
@@ -326,7 +326,10 @@ def read_journal(path: str | os.PathLike[str]) -> JournalContents:
                 )
         # The writer puts null for a failed read; a non-finite number (NaN, Infinity) means the same.
         values = tuple(math.nan if p is None or not math.isfinite(p) else float(p) for p in positions)
-        samples.append(Sample(float(t), values, bool(dropped), dropped == 2))
+        flag = (
+            int(dropped) if _is_number(dropped) else 1
+        )  # bits: 1 dropped, 2 uncertain (older journals: 0 or 1)
+        samples.append(Sample(float(t), values, bool(flag & 1), bool(flag & 2)))
     return JournalContents(header, tuple(samples), torn)
 
 
@@ -384,14 +387,15 @@ def _parse_header(raw: bytes, source: str) -> JournalHeader:
 def raw_take_csv(header: JournalHeader, samples: Sequence[Sample]) -> str:
     """The raw take as CSV text: ``t_s,<joint>_<unit>...,dropped``.
 
-    Units are degrees (mm or m for a slide joint); full float precision; empty cells for failed reads.
+    Units are degrees (mm or m for a slide joint); full float precision; empty cells for failed reads. The last
+    column holds the sample's flag bits: 1 dropped (a failed read or a late tick), 2 uncertain (the read stalled).
     """
     units = [header.unit_of(j) for j in range(len(header.joints))]
     lines = [",".join(["t_s", *(f"{name}_{units[j][0]}" for j, name in enumerate(header.joints)), "dropped"])]
     for sample in samples:
         cells = [repr(sample.t)]
         cells += ["" if math.isnan(p) else repr(p / units[j][1]) for j, p in enumerate(sample.positions)]
-        cells.append("2" if sample.uncertain else "1" if sample.dropped else "0")
+        cells.append(str(int(sample.dropped) | (2 if sample.uncertain else 0)))
         lines.append(",".join(cells))
     return "\n".join(lines) + "\n"
 

@@ -8,9 +8,10 @@ Two capture modes:
   multiple of S. ``u`` takes back the last key, ``q`` finishes.
 * ``continuous``: present positions are sampled on absolute deadlines t0 + k/rate, each stamped with the
   **measured** time (the midpoint of the monotonic clock just before and just after the read). A sample is
-  flagged ``dropped`` when its read failed (no positions), when it came more than 1.5 periods after the
-  previous one, or when its read took so long that its stamp is uncertain (more than twice the fastest read plus
-  :data:`UNCERTAIN_READ_S`): such a sample stays in the raw take, but the reduction does not fit it. Ends on ``q``, Ctrl-C, or after ``duration_s``.
+  flagged ``dropped`` when its read failed (no positions) or when it came more than 1.5 periods after the
+  previous one, and ``uncertain`` when its read took so long that its stamp is in doubt (more than twice the
+  fastest read plus :data:`UNCERTAIN_READ_S`): such a sample stays in the raw take, but the reduction does not
+  fit it (unless it is the first or last sample that holds a position). Ends on ``q``, Ctrl-C, or after ``duration_s``.
 
 Every sample (or key) is journaled as it is taken (:mod:`player.teach.journal`), so a crash loses at most the last
 0.5 s. When the session ends, the take is written atomically: ``TAKE.yaml`` (a version-1 animation in degrees,
@@ -94,7 +95,7 @@ class TakeFiles(NamedTuple):
         worst_deviation_deg: Worst deviation of the written curves from the raw samples whose time is known (0 for
             keyframes).
         duration_s: Take length (s).
-        uncertain: Of the dropped samples, those whose read stalled (kept raw, not fitted).
+        uncertain: Samples whose read stalled (kept raw, not fitted).
     """
 
     animation_path: Path
@@ -317,7 +318,7 @@ class TeachSession:
                 uncertain = positions is not None and read_s > 2.0 * fastest_read + UNCERTAIN_READ_S
                 if positions is not None:
                     fastest_read = min(fastest_read, read_s)
-                flag = positions is None or (samples > 0 and late) or uncertain
+                flag = positions is None or (samples > 0 and late)
                 journal.append(t, positions, flag, uncertain)
                 samples += 1
                 dropped += flag
@@ -487,11 +488,17 @@ def write_take(
     # stamps start a few ms after the session clock; a gap there would read as a hold, then a sudden start.)
     times = [s.t - samples[0].t for s in samples]
     # Each column in its track's unit (deg; mm for a slide joint): the tolerance applies in that unit. A sample
-    # whose time is uncertain is not fitted (NaN, as a failed read); the raw take keeps it.
-    columns = {
-        name: [math.nan if s.uncertain else s.positions[j] / header.unit_of(j)[1] for s in samples]
-        for j, name in enumerate(header.joints)
-    }
+    # whose time is uncertain is not fitted (NaN, as a failed read) unless it is a column's first or last
+    # position (the take starts and ends where it did); the raw take keeps it.
+    columns = {}
+    for j, name in enumerate(header.joints):
+        column = [s.positions[j] / header.unit_of(j)[1] for s in samples]
+        held = [i for i, v in enumerate(column) if math.isfinite(v)]
+        ends = {held[0], held[-1]} if held else set()
+        columns[name] = [
+            math.nan if s.uncertain and i not in ends else v
+            for i, (s, v) in enumerate(zip(samples, column, strict=True))
+        ]
     for name, column in columns.items():
         if not any(math.isfinite(v) for v in column):
             raise InputError(

@@ -140,7 +140,9 @@ def test_continuous_take_measured_times_reduced_within_tolerance(tmp_path):
     assert raw.dtype.names == ("t_s", "shoulder_deg", "elbow_deg", "dropped")
     assert np.isnan(raw["shoulder_deg"][50]) and raw["dropped"][50] == 1
     assert np.flatnonzero(raw["dropped"]).tolist() == [50, 120, 121]
-    assert raw["dropped"][120] == 2 and files.uncertain == 1  # the stalled read: its time is not known well
+    assert (
+        raw["dropped"][120] == 1 | 2 and files.uncertain == 1
+    )  # the stalled read (late, and its time unsure)
     # Times are measured (mid-read), not scheduled: every read took 1 ms, so each sample sits 0.5 ms after its tick.
     assert raw["t_s"][1] == pytest.approx(0.0105, abs=1e-9)
     ok = np.isfinite(raw["elbow_deg"])
@@ -159,7 +161,7 @@ def test_a_read_that_stalled_is_kept_raw_but_not_fitted(tmp_path):
     backend = HandBackend(clock, _motion, slow_at=stalls, stall_after_sample=True)
     files = _session(backend, clock, tmp_path, joints=["elbow"], duration_s=3.0).run().files
     raw = np.genfromtxt(files.raw_path, delimiter=",", names=True)
-    stalled = raw["dropped"] == 2
+    stalled = (raw["dropped"].astype(int) & 2) == 2
     assert files.uncertain == stalled.sum() == len(stalls)
     truth = np.degrees([_motion(t)[2] for t in raw["t_s"]])
     # The stalled samples are kept as read: their stamps are late by half the stall, 15 ms (0.45 deg at speed).
@@ -574,9 +576,9 @@ def test_continuous_teach_through_the_emulator_then_replay(tmp_path, capsys):
     for name in TAUGHT:
         # 2. The reduced curve stays within the tolerance of the raw take, with far fewer keys (key times
         #    count from the first sample).
-        #    Samples whose read stalled (flag 2: their time is uncertain) are kept raw but not fitted.
+        #    Samples whose read stalled (flag bit 2: their time is uncertain) are kept raw but not fitted.
         curve_deg = np.degrees([take.tracks[name].position_rad(x - t[0]) for x in t])
-        known = raw["dropped"] != 2
+        known = (raw["dropped"].astype(int) & 2) == 0
         assert known.mean() > 0.5  # a stalled read is the exception even on a loaded machine
         assert np.nanmax(np.abs(curve_deg - raw[f"{name}_deg"])[known]) <= 0.3 + 1e-9
         assert len(take.tracks[name].curve.keys) < 0.25 * t.size
@@ -871,3 +873,19 @@ def test_teach_says_when_play_would_refuse_the_take(tmp_path, capsys):
     calm.write_text("version: 1\ntracks:\n  elbow: {keys: [[0, 75], [2, 90], [3, 90]]}\n")
     _note_limits(str(calm), ROBOT, None)
     assert capsys.readouterr().out == ""
+
+
+def test_a_take_starts_and_ends_where_it_did_even_when_those_reads_stalled(tmp_path):
+    from player.teach.journal import JournalHeader, Sample
+    from player.teach.session import write_take
+
+    header = JournalHeader("continuous", "sim_arm", ("elbow",), "", 0.0, 100.0, ("deg",))
+    samples = [
+        Sample(k * 0.01, (math.radians(75 + 10 * k / 100),), False, k in (0, 100, 50)) for k in range(101)
+    ]
+    files = write_take(header, samples, tmp_path / "take.yaml", 0.3)
+    take = load_animation(tmp_path / "take.yaml")
+    assert files.uncertain == 3 and take.duration == pytest.approx(1.0)
+    track = take.tracks["elbow"]
+    assert math.degrees(track.position_rad(0.0)) == pytest.approx(75, abs=1e-3)
+    assert math.degrees(track.position_rad(1.0)) == pytest.approx(85, abs=1e-3)
