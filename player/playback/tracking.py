@@ -130,7 +130,7 @@ class TrackingWatch:
         self._ticks_needed = max(1, math.ceil(robot.tracking_time_s / dt - 1e-9))
         self._over = [0] * len(joints)
         self._reported = [False] * len(joints)
-        self._units = [(j.unit, j.scale) for j in joints]
+        self._units = [j.readable for j in joints]  # deg, or mm for a slide: as limit violations are told
         self._names = [j.name for j in joints]
         #: The largest |error| seen per joint (rad; m), against the delayed command.
         self.worst = [0.0] * len(joints)
