@@ -74,6 +74,11 @@ FLAGS = {
     "duration_s": "--duration",
     "spacing_s": "--spacing",
     "tolerance_deg": "--tolerance",
+    "frequency_hz": "--frequency",
+    "cycles": "--cycles",
+    "amplitude_rad": "--amplitude",
+    "amplitude_m": "--amplitude",
+    "hold_s": "--hold",
 }
 
 

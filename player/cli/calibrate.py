@@ -94,8 +94,9 @@ def register(subparsers: Any) -> None:
         "--amplitude",
         type=float,
         default=None,
-        metavar="DEG",
-        help="a hinge's amplitude, degrees (default: 8, less where the limits need it); slides use 5 mm",
+        metavar="A",
+        help="the sine's amplitude: degrees for a hinge, millimetres for a slide joint (default: 8 deg, 5 mm; "
+        "less where the limits need it)",
     )
     parser.add_argument(
         "--hold", type=float, default=1.0, metavar="S", help="hold before each sine, s (default: %(default)s)"
@@ -123,6 +124,7 @@ def run(args: argparse.Namespace) -> int:
         frequency_hz=args.frequency,
         cycles=args.cycles,
         amplitude_rad=None if args.amplitude is None else math.radians(args.amplitude),
+        amplitude_m=None if args.amplitude is None else args.amplitude / 1000.0,
         hold_s=args.hold,
         rate=args.rate,
     )

@@ -68,8 +68,9 @@ class ExcitationSettings:
     Attributes:
         frequency_hz: The sine's frequency (Hz).
         cycles: Full-amplitude periods measured.
-        amplitude_rad: Amplitude of a hinge (rad); None for :data:`HINGE_AMPLITUDE_RAD`. Slides use
-            :data:`SLIDE_AMPLITUDE_M`. Either is reduced to fit the joint's range and limits.
+        amplitude_rad: Amplitude of a hinge (rad); None for :data:`HINGE_AMPLITUDE_RAD`.
+        amplitude_m: Amplitude of a slide joint (m); None for :data:`SLIDE_AMPLITUDE_M`. Either is reduced to fit
+            the joint's range and limits.
         hold_s: Time held at the centre before the sine (s); its second half measures the gravity offset.
         settle_s: Time held at the centre after the sine, before the next joint (s).
         rate: The control rate (Hz).
@@ -78,6 +79,7 @@ class ExcitationSettings:
     frequency_hz: float = 0.5
     cycles: int = 4
     amplitude_rad: float | None = None
+    amplitude_m: float | None = None
     hold_s: float = 1.0
     settle_s: float = 0.3
     rate: float = 100.0
@@ -96,6 +98,13 @@ class ExcitationSettings:
             raise OptionError(
                 f"expected an amplitude above 0 and at most 30 deg, found {math.degrees(self.amplitude_rad):g} deg",
                 field="amplitude_rad",
+            )
+        if self.amplitude_m is not None and not (
+            math.isfinite(self.amplitude_m) and 0 < self.amplitude_m <= 0.03
+        ):
+            raise OptionError(
+                f"expected a slide amplitude above 0 and at most 30 mm, found {self.amplitude_m * 1e3:g} mm",
+                field="amplitude_m",
             )
         if not (self.hold_s >= 0.2 and self.settle_s >= 0):
             raise OptionError(f"expected a hold of at least 0.2 s, found {self.hold_s:g}", field="hold_s")
@@ -170,7 +179,11 @@ class Excitation:
 
 def _amplitude(joint: JointSpec, settings: ExcitationSettings) -> float:
     omega = 2 * math.pi * settings.frequency_hz
-    nominal = SLIDE_AMPLITUDE_M if joint.kind == "slide" else (settings.amplitude_rad or HINGE_AMPLITUDE_RAD)
+    nominal = (
+        (settings.amplitude_m or SLIDE_AMPLITUDE_M)
+        if joint.kind == "slide"
+        else (settings.amplitude_rad or HINGE_AMPLITUDE_RAD)
+    )
     return min(
         nominal,
         RANGE_SHARE * (joint.upper - joint.lower),

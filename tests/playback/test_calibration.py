@@ -179,3 +179,22 @@ def test_a_joint_counts_only_when_all_its_periods_ran_before_the_stop(offset_s, 
         assert result.joints[0].lag_s == pytest.approx(
             _discrete_servo_lag(1 - math.exp(-0.01 / 0.03), math.pi, 0.01), rel=0.01
         )
+
+
+def test_one_amplitude_is_degrees_for_a_hinge_and_millimetres_for_a_slide(tmp_path, capsys):
+    from player.cli import main
+
+    (tmp_path / "slide.xml").write_text(SLIDE_MODEL.format(m=0.2, b=8.0, kp=200.0))
+    (tmp_path / "slide.yaml").write_text(
+        "version: 1\nmodel: slide.xml\njoints:\n  rail:\n    type: slide\n    units: mm\n"
+        "    limits: {lower: 5, upper: 95, velocity: 100, acceleration: 1000}\n    home: 50\n"
+    )
+    robot = load_robot(tmp_path / "slide.yaml")
+    settings = ExcitationSettings(amplitude_rad=math.radians(3), amplitude_m=0.003)
+    (part,) = plan_excitation(robot, robot.home, None, settings).parts
+    assert part.amplitude == pytest.approx(0.003)  # 3 mm, not 3 degrees read as 52 mm
+    assert main(["calibrate", "--robot", str(tmp_path / "slide.yaml"), "--amplitude", "3", "--dry-run"]) == 0
+    row = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("rail"))
+    assert "3.00 mm" in row
+    assert main(["calibrate", "--amplitude", "40", "--dry-run"]) == 2
+    assert "--amplitude: expected an amplitude above 0 and at most 30 deg" in capsys.readouterr().err
