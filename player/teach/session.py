@@ -461,6 +461,7 @@ def write_take(
         raise InputError("is a folder; expected a file name for the take", source=str(out))
     dropped = sum(s.dropped for s in samples)
     duration = samples[-1].t if samples else 0.0
+    own_units = _track_units(header)  # the tracks not in degrees (a slide joint's mm)
     if header.mode == "keyframes":
         tracks = {}
         for j, name in enumerate(header.joints):
@@ -479,7 +480,7 @@ def write_take(
         comment = [
             f"Taught with `player teach` on {header.robot} ({header.start_wall_time}): {len(samples)} keys."
         ]
-        _write(out, animation_text(take_animation(tracks, str(out), _track_units(header)), comment))
+        _write(out, animation_text(take_animation(tracks, str(out), own_units), comment))
         kept = sum(len(keys) for keys in tracks.values())
         return TakeFiles(out, None, kept, len(samples), 0, 0.0, duration)
     raw_path = raw_path_for(out)
@@ -510,9 +511,9 @@ def write_take(
         f"Taught with `player teach --continuous` on {header.robot} ({header.start_wall_time}).",
         f"{len(samples)} samples ({dropped} dropped) reduced to {reduction.keys_kept} keys; worst deviation "
         f"{reduction.worst_deviation:.3f} deg from the raw take ({raw_path.name}), tolerance {tolerance_deg} deg"
-        + (" (mm for slide joints)." if _track_units(header) else "."),
+        + (" (mm for slide joints)." if own_units else "."),
     ]
-    _write(out, animation_text(take_animation(tracks, str(out), _track_units(header)), comment))
+    _write(out, animation_text(take_animation(tracks, str(out), own_units), comment))
     return TakeFiles(
         out,
         raw_path,
