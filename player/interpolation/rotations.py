@@ -405,7 +405,8 @@ def euler_from_quat(q: ArrayLike, seq: str) -> np.ndarray:
         second = second - np.pi / 2
 
     def wrap(x: np.ndarray) -> np.ndarray:
-        return (x + np.pi) % (2 * np.pi) - np.pi
+        wrapped: np.ndarray = (x + np.pi) % (2 * np.pi) - np.pi
+        return wrapped
 
     # The second angle is already in range; wrapping it would turn a symmetric sequence's pi into -pi.
     return np.stack(np.broadcast_arrays(wrap(first), second, wrap(third)), axis=-1)
