@@ -52,7 +52,7 @@ class Target:
         x = ratio if self.of == "ratio" else ours
         if x is None or not math.isfinite(x):
             return None
-        return x <= self.value if self.op == "<=" else x >= self.value
+        return bool(x <= self.value) if self.op == "<=" else bool(x >= self.value)
 
 
 @dataclass(frozen=True)
@@ -122,7 +122,7 @@ class Report:
             ours=float(ours),
             reference=ref,
             better=better,
-            ratio=ratio,
+            ratio=None if ratio is None else float(ratio),
             target=None if target is None else {"text": target.text(unit), "met": met},
             met=met,
             load_avg=self.load_avg,

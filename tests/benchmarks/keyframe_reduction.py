@@ -1,16 +1,19 @@
 """Keyframe reduction benchmark: keys kept and time, ours vs uniform key spacing and vs scipy's PCHIP evaluation.
 
-Run: ``.venv/bin/python tests/benchmarks/keyframe_reduction.py``. A 60 s take at 100 Hz of 6 joints (smooth random
+Run: ``python tests/benchmarks/keyframe_reduction.py [--quick] [--json FILE]``. A 60 s take at 100 Hz of 6 joints (smooth random
 motion, 0.05 degree noise, quantised to the XM430 encoder step) is reduced at 0.3 degree tolerance. The baseline
 is the coarsest UNIFORM key spacing (every n-th sample, per joint) whose monotone Hermite curve meets the same
-tolerance; the evaluation baseline is scipy.interpolate.PchipInterpolator on the same keys.
+tolerance; the evaluation baseline is scipy.interpolate.PchipInterpolator on the same keys. ``--quick``: a 10 s
+take, 3 evaluation repeats.
 """
 
 from __future__ import annotations
 
+import argparse
 import time
 
 import numpy as np
+from figures import Report, Target, add_options, print_figures
 from scipy.interpolate import PchipInterpolator
 
 from player.teach.reduction import curve_values, reduce_take, smooth
@@ -43,13 +46,20 @@ def uniform_keys(t, raw):
 
 
 def main() -> None:
-    t, positions = take()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_options(parser)
+    args = parser.parse_args()
+    report = Report("keyframe_reduction", args.quick)
+    seconds = 10.0 if args.quick else 60.0
+    t, positions = take(seconds=seconds)
     start = time.perf_counter()
     result = reduce_take(t, positions, TOLERANCE_DEG)
     ours_s = time.perf_counter() - start
     uniform = sum(uniform_keys(t, raw) for raw in positions.values())
     samples = t.size * len(positions)
-    print(f"take: {len(positions)} joints x {t.size} samples (60 s at 100 Hz), tolerance {TOLERANCE_DEG} deg")
+    print(
+        f"take: {len(positions)} joints x {t.size} samples ({seconds:g} s at 100 Hz), tolerance {TOLERANCE_DEG} deg"
+    )
     print(f"{'':28s}{'ours (greedy+prune)':>22s}{'uniform spacing':>18s}{'ratio':>8s}")
     print(f"{'keys kept':28s}{result.keys_kept:>22d}{uniform:>18d}{uniform / result.keys_kept:>7.2f}x")
     print(f"{'keys / samples':28s}{result.keys_kept / samples:>22.3%}{uniform / samples:>18.3%}")
@@ -57,7 +67,7 @@ def main() -> None:
 
     joint = result.joints["j0"]
     dense = np.linspace(t[0], t[-1], 100_000)
-    repeats = 20
+    repeats = 3 if args.quick else 20
     start = time.perf_counter()
     for _ in range(repeats):
         curve_values(joint.times, joint.values, dense)
@@ -68,6 +78,18 @@ def main() -> None:
     scipy_eval = (time.perf_counter() - start) / repeats
     print(f"{'build + evaluate 100k':28s}{ours_eval * 1e3:>19.2f} ms{scipy_eval * 1e3:>15.2f} ms (scipy)"
           f"{scipy_eval / ours_eval:>7.2f}x")  # fmt: skip
+    report.add("keys kept", result.keys_kept, "keys", reference=("uniform spacing", uniform))
+    report.add("worst deviation", result.worst_deviation, "deg", target=Target("<=", TOLERANCE_DEG))
+    report.add(f"reduction time, 6 x {t.size} samples", ours_s, "s")
+    report.add(
+        "build + evaluate 100k",
+        ours_eval * 1e3,
+        "ms",
+        reference=("scipy PchipInterpolator", scipy_eval * 1e3),
+    )
+    print()
+    print_figures(report)
+    report.write(args.json)
 
 
 if __name__ == "__main__":

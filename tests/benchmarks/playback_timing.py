@@ -1,15 +1,17 @@
 """Benchmark: real-time loop timing on the sim backend, fast-mode speed, and what --lead auto buys.
 
-Run: python tests/benchmarks/playback_timing.py [--seconds 10] [--skip-rt]
+Run: python tests/benchmarks/playback_timing.py [--seconds 10] [--skip-rt] [--quick] [--json FILE]
 
 Prints, measured in one run:
   1. p50 / p99 / p99.9 lateness, late and missed ticks, and CPU use of the playback loop (demo animation on the
      sim backend, MonotonicClock) at 500 Hz and 1 kHz, beside a plain `time.sleep(dt)` loop and a sleep-until-
      deadline loop at the same rates; with and without SCHED_FIFO (opt-in --rt-priority) where allowed.
-  2. Fast mode (FakeClock): simulated seconds per wall second for the 6-DOF arm at 500 Hz control.
+  2. Fast mode (FakeClock): simulated seconds per wall second for the 6-DOF arm at 500 Hz control, beside a
+     bare `mj_step` loop on the same model with the same steps per tick (what the physics alone costs).
   3. --lead auto on the demo: RMS error between the animation and the measured motion, without and with lead.
-Targets (issue 3): 500 Hz p99 lateness <= 50 us and <= 2 missed ticks in 10,000; fast >= 100x real time;
-lead auto cuts the RMS error >= 3x.
+Targets (issue 25): 500 Hz p99.9 lateness <= 100 us, <= 0.1 % late and <= 1 missed tick in 10,000; 1 kHz <= 2
+missed in 10,000; fast mode within 2.5x of bare `mj_step`; lead auto cuts the RMS error >= 3x.
+--quick: 1 s per loop, no SCHED_FIFO, 2 fast-mode runs of one pass.
 """
 
 from __future__ import annotations
@@ -21,7 +23,9 @@ import resource
 import time
 import warnings
 
+import mujoco
 import numpy as np
+from figures import Report, Target, add_options, print_figures
 
 from player.animation import load_animation
 from player.playback import Playback, PlaybackOptions
@@ -74,7 +78,7 @@ def player_loop(rate: float, seconds: float) -> tuple[np.ndarray, int, float]:
     options = PlaybackOptions(rate=rate, loops=max(1, math.ceil(seconds / animation.duration)))
     motion = build_motion(animation, robot, rate).motion
     backend = SimBackend(robot, dt=options.dt)
-    telemetry = Telemetry(robot.joint_names)
+    telemetry = Telemetry(robot.joint_names, keep_rows=True)  # the lateness of every tick, for percentiles
     limit = int(seconds * rate)
     with backend:
         playback = Playback(motion, robot, backend, MonotonicClock(), options, telemetry)
@@ -87,6 +91,8 @@ def player_loop(rate: float, seconds: float) -> tuple[np.ndarray, int, float]:
 
 
 def row(name: str, late: np.ndarray, missed: int, cpu: float, rate: float) -> str:
+    if late.size == 0:
+        raise RuntimeError(f"{name}: no tick was timed")
     us = late * 1e6
     p50, p99, p999 = np.percentile(us, [50, 99, 99.9])
     late_ticks = int(np.sum(late > 0.1 / rate))
@@ -96,7 +102,7 @@ def row(name: str, late: np.ndarray, missed: int, cpu: float, rate: float) -> st
     )
 
 
-def timing(seconds: float, skip_rt: bool) -> None:
+def timing(seconds: float, skip_rt: bool, report: Report) -> None:
     print(f"1. lateness over {seconds:g} s (us); late = more than 10% of a period; cpu = process CPU / wall")
     print("   time.sleep(dt): the plain loop, whose lateness against t0 + k*dt accumulates (drift);")
     print("   sleep to deadline: absolute deadlines, sleep only; player: absolute deadlines, sleep then spin")
@@ -115,20 +121,71 @@ def timing(seconds: float, skip_rt: bool) -> None:
                 continue
         for rate in (500.0, 1000.0):
             print(row(f"time.sleep(dt) {rate:g} Hz [{label}]", *sleep_loop(rate, seconds), rate))
-            print(row(f"sleep to deadline {rate:g} Hz [{label}]", *sleep_until_loop(rate, seconds), rate))
-            print(row(f"player on sim {rate:g} Hz [{label}]", *player_loop(rate, seconds), rate))
+            reference = sleep_until_loop(rate, seconds)
+            print(row(f"sleep to deadline {rate:g} Hz [{label}]", *reference, rate))
+            ours = player_loop(rate, seconds)
+            print(row(f"player on sim {rate:g} Hz [{label}]", *ours, rate))
+            loop_figures(report, f"{rate:g} Hz [{label}]", rate, ours, reference)
         if prio is not None:
             os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
 
 
-def fast_mode() -> None:
+def loop_figures(
+    report: Report,
+    label: str,
+    rate: float,
+    ours: tuple[np.ndarray, int, float],
+    reference: tuple[np.ndarray, int, float],
+) -> None:
+    """The loop's figures beside the sleep-to-deadline loop's, with issue 25's targets."""
+    late, missed, _ = ours
+    ref_late = reference[0]
+    p99, p999 = np.percentile(late * 1e6, [99, 99.9])
+    ref_p99, ref_p999 = np.percentile(ref_late * 1e6, [99, 99.9])
+    report.add(f"loop {label} p99 lateness", p99, "us", reference=("sleep to deadline", ref_p99))
+    p999_target = Target("<=", 100.0) if rate == 500.0 else None
+    report.add(
+        f"loop {label} p99.9 lateness",
+        p999,
+        "us",
+        reference=("sleep to deadline", ref_p999),
+        target=p999_target,
+    )
+    late_share = 100.0 * float(np.mean(late > 0.1 / rate))
+    ref_share = 100.0 * float(np.mean(ref_late > 0.1 / rate))
+    share_target = Target("<=", 0.1) if rate == 500.0 else None
+    report.add(
+        f"loop {label} late ticks",
+        late_share,
+        "%",
+        reference=("sleep to deadline", ref_share),
+        target=share_target,
+    )
+    per_10k = 1e4 * missed / max(1, late.size)
+    report.add(
+        f"loop {label} missed ticks", per_10k, "per 10k", target=Target("<=", 1.0 if rate == 500.0 else 2.0)
+    )
+
+
+def bare_mj_step(robot, options: PlaybackOptions, ticks: int) -> float:
+    """Wall seconds of ``ticks`` bare ``mj_step`` calls on the sim backend's own model, as many steps per tick."""
+    backend = SimBackend(robot, dt=options.dt)
+    model, data, substeps = backend.simulation.model, backend.simulation.data, backend.substeps
+    t0 = time.perf_counter()
+    for _ in range(ticks):
+        mujoco.mj_step(model, data, substeps)
+    return time.perf_counter() - t0
+
+
+def fast_mode(runs: int, loops: int, report: Report) -> None:
     robot = load_robot()
     animation = load_animation(DEMO)
     rate = 500.0
-    options = PlaybackOptions(rate=rate, loops=3)
+    options = PlaybackOptions(rate=rate, loops=loops)
     motion = build_motion(animation, robot, rate).motion
     factors = []
-    for _ in range(7):
+    bare = []
+    for _ in range(runs):  # interleaved with the reference, so both see the same machine
         backend = SimBackend(robot, dt=options.dt)
         with backend:
             playback = Playback(motion, robot, backend, FakeClock(), options)
@@ -136,13 +193,24 @@ def fast_mode() -> None:
             summary = playback.run()
             wall = time.perf_counter() - t0
         factors.append(summary.ticks * options.dt / wall)
+        bare.append(summary.ticks * options.dt / bare_mj_step(robot, options, summary.ticks))
+    ours, reference = float(np.median(factors)), float(np.median(bare))
     print(
-        f"2. fast mode, 6-DOF arm at {rate:g} Hz: {np.median(factors):.0f}x real time "
-        f"(runs: {', '.join(f'{f:.0f}x' for f in factors)}; target >= 100x)"
+        f"2. fast mode, 6-DOF arm at {rate:g} Hz: {ours:.0f}x real time "
+        f"(runs: {', '.join(f'{f:.0f}x' for f in factors)}); bare mj_step, same model and steps: "
+        f"{reference:.0f}x; ours takes {reference / ours:.2f}x its time (target <= 2.5x)"
+    )
+    report.add(
+        "fast mode, sim at 500 Hz",
+        ours,
+        "x real time",
+        better="higher",
+        reference=("bare mj_step", reference),
+        target=Target(">=", 1 / 2.5, of="ratio"),
     )
 
 
-def lead() -> None:
+def lead(report: Report) -> None:
     robot = load_robot()
     animation = load_animation(DEMO)
     rate = 100.0
@@ -155,7 +223,7 @@ def lead() -> None:
     )
     results = {}
     for label, options in variants:
-        telemetry = Telemetry(robot.joint_names)
+        telemetry = Telemetry(robot.joint_names, keep_rows=True)
         backend = SimBackend(robot, dt=options.dt, initial_positions=robot.home)
         with backend:
             Playback(motion, robot, backend, FakeClock(), options, telemetry).run()
@@ -171,6 +239,14 @@ def lead() -> None:
         print(f"{name:<14}{a:>14.3f}{b:>14.3f}{c:>14.3f}{a / b:>8.1f}x{a / c:>8.1f}x")
     a, b, c = (math.degrees(float(np.sqrt(np.mean(results[label] ** 2)))) for label, _ in variants)
     print(f"{'all joints':<14}{a:>14.3f}{b:>14.3f}{c:>14.3f}{a / b:>8.1f}x{a / c:>8.1f}x   (target >= 3x)")
+    report.add(
+        "RMS error, lead auto (demo, 100 Hz)",
+        b,
+        "deg",
+        reference=("no lead", a),
+        target=Target(">=", 3, of="ratio"),
+    )
+    report.add("RMS error, lead auto + gravity ff", c, "deg", reference=("no lead", a))
     print(
         "   (ratios: no lead / lead auto, and no lead / lead auto with --gravity-feedforward; the shoulder and"
     )
@@ -189,13 +265,19 @@ def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--seconds", type=float, default=10.0, help="seconds per timed loop (default 10)")
     parser.add_argument("--skip-rt", action="store_true", help="do not try SCHED_FIFO")
+    add_options(parser)
     args = parser.parse_args()
     warnings.simplefilter("ignore")
-    timing(args.seconds, args.skip_rt)
-    fast_mode()
-    lead()
+    report = Report("playback_timing", args.quick)
+    seconds = 1.0 if args.quick else args.seconds
+    timing(seconds, args.skip_rt or args.quick, report)
+    fast_mode(2 if args.quick else 7, 1 if args.quick else 3, report)
+    lead(report)
+    print()
+    print_figures(report)
+    report.write(args.json)
 
 
 if __name__ == "__main__":

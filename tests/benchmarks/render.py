@@ -1,6 +1,6 @@
 """Benchmark: ms per frame of `player render` (render, HUD, encode, physics) for both presets, and real-time factor.
 
-Run: python tests/benchmarks/render.py [--seconds 4] [--repeats 3]
+Run: python tests/benchmarks/render.py [--seconds 4] [--repeats 3] [--quick] [--json FILE]
 
 Prints, measured in one run, for the demo animation (its first --seconds, 30 fps, ghost on, PyAV encoder):
   1. per preset: render (scene update + rasterise + readback), HUD, encode (PyAV, x264 veryfast crf 23, on a
@@ -9,8 +9,9 @@ Prints, measured in one run, for the demo animation (its first --seconds, 30 fps
   2. beside each, the reference: MuJoCo's own `mujoco.Renderer` at the same frame size with the model's default
      quality (4x MSAA, 4096-square shadow map, shadows and reflection), as an app would get without presets,
      and the per-frame figures measured earlier on this kind of machine (shared/reference/preview.md 1.2, 1.5).
-Target (issue 13): draft at least 2x faster than real time (<= 16.7 ms per frame at 30 fps, all stages).
+Target (issue 25): draft at least 4x faster than real time on an idle machine (2x loaded), all stages.
 Medians of --repeats runs; the machine is shared, so ratios measured in one run hold better than absolutes.
+--quick: 1 s of the demo, one run per preset, a 5-frame reference.
 """
 
 from __future__ import annotations
@@ -22,12 +23,13 @@ import time
 from pathlib import Path
 
 import numpy as np
+from figures import Report, Target, add_options, print_figures
 
 from player.animation import load_animation
 from player.backends.registry import create_backend
 from player.kinematics import load_model
 from player.playback.loop import PlaybackOptions
-from player.playback.motion import build_motion
+from player.playback.session import plan
 from player.render.encoders import BackgroundEncoder, PyAVEncoder
 from player.render.frame_source import FrameSource
 from player.render.hud import Hud
@@ -47,9 +49,9 @@ def one_run(preset: RenderPreset, seconds: float) -> dict[str, float]:
     robot = load_robot(None)
     animation = load_animation(DEMO)
     options = PlaybackOptions()
-    motion = build_motion(animation, robot, options.rate).motion
+    the_plan = plan(animation, robot, options)
     with create_backend("sim", robot, dt=options.dt) as backend:
-        run = simulate_run(motion, robot, backend, options)  # the whole demo, as `player render` runs it
+        run = simulate_run(the_plan, backend)  # the whole demo, as `player render` runs it
     physics_per_frame_ms = 1e3 * run.physics_s / (animation.duration * FPS)
     frames = FrameSource(run.log, FPS, start=0.0, end=seconds)
     keys = [float(t) for track in animation.tracks.values() for t in track.curve.times]
@@ -105,7 +107,12 @@ def main() -> None:
     parser.add_argument(
         "--repeats", type=int, default=3, help="runs per preset; medians are printed (default 3)"
     )
+    add_options(parser)
     args = parser.parse_args()
+    if args.quick:
+        args.seconds, args.repeats = 1.0, 1
+    report = Report("render", args.quick)
+    reference_frames = 5 if args.quick else 30
     budget = 1e3 / FPS
     print(
         f"demo.yaml, first {args.seconds:g} s at {FPS:g} fps, ghost + HUD, PyAV; median of {args.repeats} runs"
@@ -115,17 +122,32 @@ def main() -> None:
     for preset in (DRAFT, REVIEW):
         runs = [one_run(preset, args.seconds) for _ in range(args.repeats)]
         med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
-        reference = statistics.median(reference_render_ms(preset) for _ in range(args.repeats))
+        reference = statistics.median(
+            reference_render_ms(preset, reference_frames) for _ in range(args.repeats)
+        )
         print(
             f"{preset.name:<8}{preset.width:>6}x{preset.height:<4}{med['render']:>9.1f}{med['hud']:>7.1f}"
             f"{med['encode']:>8.1f}{med['physics']:>9.2f}{med['total']:>8.1f}{budget / med['total']:>12.2f}x{med['cpu']:>7.1f}"
             f"{reference:>12.1f}{med['render'] / reference:>9.2f}x{PREVIEW_MD_RENDER_MS[preset.name]:>11.1f}"
         )
+        report.add(
+            f"{preset.name} render", med["render"], "ms/frame", reference=("mujoco.Renderer", reference)
+        )
+        report.add(
+            f"{preset.name} speed, all stages",
+            budget / med["total"],
+            "x real time",
+            better="higher",
+            target=Target(">=", 4.0) if preset is DRAFT else None,
+        )
     print(
-        "ms per frame (wall); 'x real time' = video seconds per wall second (target: draft >= 2x); 'cpu' = CPU ms"
+        "ms per frame (wall); 'x real time' = video seconds per wall second (target: draft >= 4x idle); 'cpu' = CPU ms"
         " per frame of the render loop, all threads;\n'ref render' = mujoco.Renderer at the model's default"
         " quality, same size; 'preview.md' = render ms measured earlier on this kind of machine"
     )
+    print()
+    print_figures(report)
+    report.write(args.json)
 
 
 if __name__ == "__main__":

@@ -8,8 +8,8 @@ of 2 ms; best of ``--repeat`` interleaved runs), ours vs the reference, their ra
 (they should be identical). Also the one-off cost of loading the model (``load_model``: parse, compile, and for
 ``base: fixed`` the MjSpec edit and a second compile) against a plain ``MjModel.from_xml_path``.
 
-Run: ``.venv/bin/python tests/benchmarks/sim_actuators.py [--ticks N] [--repeat N]``. Ratios printed in one run are comparable
-on a shared machine; absolute figures vary with its load.
+Run: ``python tests/benchmarks/sim_actuators.py [--ticks N] [--repeat N] [--quick] [--json FILE]``. Ratios printed in one run are comparable
+on a shared machine; absolute figures vary with its load. ``--quick``: 100 ticks, one run of each.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from figures import Report, add_options, print_figures
 
 from player.kinematics import load_model
 from player.robot import Robot, load_robot
@@ -72,7 +73,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ticks", type=int, default=1000, help="10 ms ticks per run (default 1000)")
     parser.add_argument("--repeat", type=int, default=5, help="runs of each, best kept (default 5)")
+    add_options(parser)
     args = parser.parse_args()
+    if args.quick:
+        args.ticks, args.repeat = 100, 1
+    report = Report("sim_actuators", args.quick)
     print(f"{'base':9} {'ours us/tick':>12} {'<position> us/tick':>18} {'ratio':>6} {'max |dq| rad':>12}")
     with tempfile.TemporaryDirectory() as tmp:
         for base in ("floating", "fixed"):
@@ -89,13 +94,26 @@ def main() -> None:
                 ref_us = min(ref_us, us)
             worst = float(np.max(np.abs(ours_q - ref_q)))
             print(f"{base:9} {ours_us:12.1f} {ref_us:18.1f} {ours_us / ref_us:6.2f} {worst:12.3g}")
+            report.add(
+                f"send, <motor> + gains, {base} base", ours_us, "us/tick", reference=("<position>", ref_us)
+            )
+            report.add(f"trajectory difference, {base} base", worst, "rad")
         for base in ("floating", "fixed"):
             robot = load_robot(DATA / f"humanoid20_{base}.yaml")
-            ours_ms = load_time_ms(lambda robot=robot: load_model(robot))
-            plain_ms = load_time_ms(lambda robot=robot: mujoco.MjModel.from_xml_path(str(robot.model_path)))
+            repeat = 1 if args.quick else 5
+            ours_ms = load_time_ms(lambda robot=robot: load_model(robot), repeat)
+            plain_ms = load_time_ms(
+                lambda robot=robot: mujoco.MjModel.from_xml_path(str(robot.model_path)), repeat
+            )
             print(
                 f"load_model ({base}): {ours_ms:.2f} ms vs from_xml_path {plain_ms:.2f} ms, ratio {ours_ms / plain_ms:.2f}"
             )
+            report.add(
+                f"load_model, {base} base", ours_ms, "ms", reference=("MjModel.from_xml_path", plain_ms)
+            )
+    print()
+    print_figures(report)
+    report.write(args.json)
 
 
 if __name__ == "__main__":
