@@ -20,6 +20,12 @@ the curve arrive at and leave every key with the same angular velocity. We take 
 Catmull-Rom) rate w_k = (r_{k-1} + r_k) / (h_{k-1} + h_k), the joint curves' ``catmull-rom`` rule, and at the end
 keys the end segments' slerp rates (a_0 = q_0, b_{n-2} = q_{n-1}).
 
+A repeated key holds: a key beside a segment that does not turn (|r| <= ``HOLD_ROTATION_RAD``) gets the rate 0, as
+the monotone Hermite rule gives a repeated joint key a zero slope. Then a_k = q_k and b_k = q_{k+1} on the still
+segment, which is exactly constant, and the curve stays C1 everywhere (both sides of every key share its rate).
+Without it, the chord rate of the key before a turn would swing the hold segment away and back (4.4 degrees in a 1 s
+hold before a 90 degree turn).
+
 On uniform times this is exactly Shoemake's squad, s_k = q_k exp(-(log(q_k^-1 q_{k+1}) + log(q_k^-1 q_{k-1}))/4).
 On non-uniform times Shoemake's squad is not C1 (about 7x relative rate jump, reference section 1.6).
 numpy-quaternion's ``squad`` instead takes the mean of the adjacent segment rates; that is C1 too while its control
@@ -57,6 +63,8 @@ Quat = tuple[float, float, float, float]
 # Central-difference step (in segment fraction u) for squad's angular velocity; the 4-point stencil's truncation
 # error ~ step**4 and its rounding error ~ 1e-16 / step are both ~1e-12 here.
 _SQUAD_DIFF_STEP = 1e-3
+#: A segment that turns by at most this (rad) is a hold: its end keys get the rate 0 under squad.
+HOLD_ROTATION_RAD = 1e-9
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:
@@ -265,6 +273,9 @@ class OrientationCurve:
         rate[0] = r[0] / h[0]
         rate[-1] = r[-1] / h[-1]
         rate[1:-1] = (r[:-1] + r[1:]) / (h[:-1] + h[1:])[:, None]
+        still = np.linalg.norm(r, axis=1) <= HOLD_ROTATION_RAD  # repeated keys hold (module docstring)
+        rate[:-1][still] = 0.0
+        rate[1:][still] = 0.0
         hh = h[:, None]
         a = quat_multiply(q[:-1], quat_from_rotvec((rate[:-1] * hh - r) / 2.0))
         b = quat_multiply(q[1:], quat_from_rotvec((r - rate[1:] * hh) / 2.0))

@@ -335,3 +335,44 @@ def test_keys_closer_than_a_finite_segment_rate_are_an_input_error() -> None:
         OrientationCurve([0.0, 1e-320], [[1, 0, 0, 0], [0, 1, 0, 0]])
     assert info.value.field == "keys[1].t"
     assert "too close" in info.value.problem
+
+
+# -- squad: a repeated key holds ----------------------------------------------------------------------------
+
+
+def keys_with_holds(seed: int) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """Random keys where some consecutive pairs repeat the same orientation (possibly with the other sign)."""
+    t, q = random_keys(9, seed)
+    rng = np.random.default_rng(seed + 1000)
+    holds = sorted(rng.choice(np.arange(len(q) - 1), size=3, replace=False).tolist())
+    for k in holds:
+        q[k + 1] = q[k] * rng.choice([-1.0, 1.0])  # the same orientation: q ~ -q
+    return t, q, holds
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_squad_holds_exactly_between_equal_keys_and_stays_c1(seed: int) -> None:
+    t, q, holds = keys_with_holds(seed)
+    curve = OrientationCurve(t, q, "squad")
+    for k in holds:
+        ts = np.linspace(t[k], t[k + 1], 201)
+        swing = quat_angle(curve(ts), curve.quats_wxyz[k])
+        assert np.max(swing) <= 1e-9, f"seed {seed}: segment {k} swings {np.degrees(np.max(swing))} deg"
+        assert all(quat_angle(curve.quat(float(x)), curve.quats_wxyz[k]) <= 1e-9 for x in ts)  # per-tick path
+        assert np.max(np.linalg.norm(curve.angular_velocity(ts), axis=1)) <= 1e-6
+    # C1 at every key: the rate is the same on both sides (zero beside a hold, the chord rate elsewhere).
+    left = curve.angular_velocity(t[1:-1] - 1e-9)
+    right = curve.angular_velocity(t[1:-1] + 1e-9)
+    scale = max(1.0, float(np.max(np.linalg.norm(right, axis=1))))
+    assert np.max(np.linalg.norm(left - right, axis=1)) < 1e-5 * scale
+
+
+def test_squad_hold_before_a_turn_does_not_swing_back() -> None:
+    # The issue's case: a 1 s hold, then a 90 degree turn about z.
+    turn = quat_from_axis_angle([0.0, 0.0, 1.0], math.pi / 2)
+    start = np.array([1.0, 0.0, 0.0, 0.0])
+    t = np.array([0.0, 1.0, 2.0, 3.0])
+    q = np.array([start, start, turn, turn])
+    ts = np.linspace(0.0, 1.0, 101)
+    assert np.max(quat_angle(OrientationCurve(t, q, "squad")(ts), start)) <= 1e-9
+    assert np.max(quat_angle(OrientationCurve(t, q, "slerp")(ts), start)) <= 1e-9
