@@ -135,5 +135,7 @@ def run_init(args: argparse.Namespace) -> int:
         print(f"  actuator not used: {actuator.name}: {actuator.reason}")
     if draft.free_joint is not None:
         print(f"  free joint {draft.free_joint}: base: floating (base: fixed holds it at home in the sim)")
+    for name in draft.scenery:
+        print(f"  free joint {name}: scenery (its body carries none of the robot's joints)")
     print(f"next: read and edit it, then `player check ANIM --robot {args.out}`")
     return 0

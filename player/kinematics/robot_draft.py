@@ -36,6 +36,7 @@ import mujoco
 import numpy as np
 
 from player.errors import RobotConfigError
+from player.kinematics.floating_base import floating_bases
 from player.kinematics.mjcf import load_mjcf, site_names
 from player.robot import PdGains
 
@@ -179,8 +180,9 @@ class RobotDraft:
         undriven: Joints left out (mimic fingers, joints without a usable actuator, ball joints).
         unused_actuators: Actuators that drive none of the joints, with why.
         sites: Site names (pose-track candidates).
-        free_joint: The free joint's name when the model floats, else None.
+        free_joint: The name of the free joint that carries the robot's joints (its floating base), else None.
         home_source: ``keyframe home`` or ``qpos0``.
+        scenery: Free joints of bodies that carry none of the robot's joints (loose objects, left to physics).
     """
 
     name: str
@@ -192,6 +194,7 @@ class RobotDraft:
     sites: tuple[str, ...]
     free_joint: str | None
     home_source: str
+    scenery: tuple[str, ...] = ()
 
 
 class _Actuation(NamedTuple):
@@ -224,15 +227,15 @@ def draft_robot(model_path: str | os.PathLike[str], rules: DraftRules | None = N
     gravity = data.qfrc_bias.copy()  # at rest (qvel = 0) the bias force is gravity alone
 
     actuations, unused = _actuations(model)
-    followers = _equality_followers(model)
+    followers = _equality_followers(model, set(actuations))
     joints: list[JointDraft] = []
     undriven: list[UndrivenJoint] = []
-    free_joint = None
+    free_joints: list[int] = []
     for joint in range(model.njnt):
         name = _name(model, mujoco.mjtObj.mjOBJ_JOINT, joint) or f"(unnamed joint #{joint})"
         jtype = int(model.jnt_type[joint])
         if jtype == int(mujoco.mjtJoint.mjJNT_FREE):
-            free_joint = name
+            free_joints.append(joint)
             continue
         if jtype == int(mujoco.mjtJoint.mjJNT_BALL):
             undriven.append(
@@ -284,6 +287,11 @@ def draft_robot(model_path: str | os.PathLike[str], rules: DraftRules | None = N
             "the model has no hinge or slide joint driven by a position, motor or general actuator",
             source=str(path),
         )
+    # The base is the free joint that carries the robot's joints; other free bodies are scenery (a table box).
+    bases = floating_bases(model, [j.name for j in joints])
+    free_names = {
+        j: _name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"(unnamed joint #{j})" for j in free_joints
+    }
     return RobotDraft(
         name=_model_name(model) or path.stem,
         model_path=path,
@@ -292,7 +300,8 @@ def draft_robot(model_path: str | os.PathLike[str], rules: DraftRules | None = N
         undriven=tuple(undriven),
         unused_actuators=tuple(unused),
         sites=site_names(model),
-        free_joint=free_joint,
+        free_joint=free_names[bases[0]] if bases else None,
+        scenery=tuple(free_names[j] for j in free_joints if j not in bases),
         home_source="keyframe home" if key >= 0 else "qpos0",
     )
 
@@ -347,13 +356,20 @@ def _actuations(model: mujoco.MjModel) -> tuple[dict[int, list[_Actuation]], lis
     return by_joint, unused
 
 
-def _equality_followers(model: mujoco.MjModel) -> dict[int, str]:
-    """Joints an ``<equality><joint>`` ties to another (or locks), with a sentence saying so."""
+def _equality_followers(model: mujoco.MjModel, actuated: set[int]) -> dict[int, str]:
+    """Joints an ``<equality><joint>`` ties to another (or locks), with a sentence saying so.
+
+    MuJoCo couples the pair both ways, so the order of ``joint1`` and ``joint2`` does not say which is driven: the
+    one an actuator drives is the leader (a gripper's servo), the other its mimic. When both or neither are
+    actuated, ``joint1`` follows ``joint2`` (the polynomial's own direction).
+    """
     followers: dict[int, str] = {}
     for eq in range(model.neq):
         if int(model.eq_type[eq]) != int(mujoco.mjtEq.mjEQ_JOINT) or not model.eq_active0[eq]:
             continue
         follower, leader = int(model.eq_obj1id[eq]), int(model.eq_obj2id[eq])
+        if leader >= 0 and follower in actuated and leader not in actuated:
+            follower, leader = leader, follower
         label = _name(model, mujoco.mjtObj.mjOBJ_EQUALITY, eq)
         label = f"equality {label}" if label else "an <equality><joint>"
         if leader < 0:

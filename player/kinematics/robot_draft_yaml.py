@@ -79,6 +79,11 @@ def format_robot_draft(draft: RobotDraft, out_path: str | os.PathLike[str], comm
     if draft.unused_actuators:
         lines.append("# Actuators not used:")
         lines += [f"#   {u.name}: {u.reason}" for u in draft.unused_actuators]
+    if draft.scenery:
+        lines.append(
+            "# Free bodies that carry none of the robot's joints (scenery, left to the physics, never the base): "
+            + ", ".join(draft.scenery)
+        )
     lines += ["version: 1", f"name: {_scalar(draft.name)}", f"model: {_scalar(model)}", "units: deg"]
     if draft.free_joint is not None:
         lines += [

@@ -303,3 +303,42 @@ def test_names_that_yaml_would_misread_are_quoted(tmp_path):
     assert robot.joint_names == ("on", "2nd joint")
     assert robot.joints[1].actuator == "act: 2"
     assert "model: m.xml" in out.read_text()  # beside the robot file: a relative path
+
+
+def test_the_actuated_joint_of_an_equality_pair_is_drafted_and_the_other_is_its_mimic(tmp_path):
+    # OpenManipulator-X / WidowX shape: the servo drives joint1 of the pair, the other finger follows.
+    body = """
+<body name="hand"><joint name="wrist" axis="0 1 0" range="-1 1"/><geom size="0.02" mass="0.2"/>
+  <body name="left"><joint name="gripper_left" type="slide" axis="0 1 0" range="-0.01 0.019"/>
+    <geom size="0.005" mass="0.02"/></body>
+  <body name="right"><joint name="gripper_right" type="slide" axis="0 -1 0" range="-0.01 0.019"/>
+    <geom size="0.005" mass="0.02"/></body>
+</body>"""
+    actuators = """
+<position name="wrist" joint="wrist" kp="5" forcerange="-1 1"/>
+<position name="gripper" joint="gripper_left" kp="50" forcerange="-5 5"/>"""
+    extra = """<equality><joint name="fingers" joint1="gripper_left" joint2="gripper_right"/></equality>"""
+    draft = draft_robot(write_model(tmp_path, body, actuators, extra))
+    assert [j.name for j in draft.joints] == ["wrist", "gripper_left"]
+    reasons = dict(draft.undriven)
+    assert set(reasons) == {"gripper_right"}
+    assert "tied to gripper_left by equality fingers" in reasons["gripper_right"]
+    assert "mimic" in reasons["gripper_right"]
+    assert not draft.unused_actuators
+
+
+def test_the_base_is_the_free_joint_that_carries_the_robot_and_other_free_bodies_are_scenery(tmp_path):
+    # Stretch shape: the robot's own free base, then a free table box in the scene.
+    body = """
+<body name="robot_base"><freejoint name="base_free"/><geom size="0.1" mass="5"/>
+  <body name="lift_link"><joint name="lift" type="slide" axis="0 0 1" range="0 1"/><geom size="0.02" mass="0.5"/></body>
+</body>
+<body name="table_box" pos="1 0 0"><freejoint name="box_free"/><geom type="box" size="0.1 0.1 0.1" mass="1"/></body>"""
+    actuators = """<position name="lift" joint="lift" kp="100" forcerange="-50 50"/>"""
+    path = write_model(tmp_path, body, actuators)
+    draft = draft_robot(path)
+    assert draft.free_joint == "base_free"
+    assert draft.scenery == ("box_free",)
+    text = format_robot_draft(draft, tmp_path / "r.yaml", "player robot init m.xml --out r.yaml")
+    assert "box_free" in text and "scenery" in text
+    assert "free joint (base_free)" in text
