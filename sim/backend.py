@@ -21,7 +21,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from player.backends.base import Backend, JointState
+from player.backends.base import Backend, Capabilities, JointState
 from player.errors import BackendError, NotSupportedError, UnknownNameError
 from player.robot import Robot
 from sim.simulation import ArmSimulation
@@ -82,6 +82,9 @@ class SimBackend(Backend):
 
     #: The simulated world moves only when sent a setpoint: one tick per send.
     steps_when_sent = True
+    #: It measures and goes limp; it has no current-based compliant mode and no watchdog (it never runs away).
+    capabilities = Capabilities(measures_position=True, can_go_limp=True, compliant=False, watchdog=False)
+    description = "the simulated arm"
 
     def set_tick_period(self, dt: float) -> None:
         """Advance ``dt`` of simulated time per send from now on (the substeps follow, as in the constructor).

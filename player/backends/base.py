@@ -28,11 +28,32 @@ class JointState(NamedTuple):
     stale: bool = False
 
 
+class Capabilities(NamedTuple):
+    """What a backend can do. Commands ask this, never which family a backend is.
+
+    Attributes:
+        measures_position: :meth:`Backend.read` returns measured positions (a PWM board can only echo commands).
+        can_go_limp: :meth:`Backend.set_torque` can switch torque off (teach by hand needs it).
+        compliant: :meth:`Backend.set_compliant` lets joints yield to a hand while holding their goal.
+        watchdog: The hardware stops by itself when the host goes silent (a crash leaves it safe).
+    """
+
+    measures_position: bool = True
+    can_go_limp: bool = False
+    compliant: bool = False
+    watchdog: bool = False
+
+
 class Backend(abc.ABC):
     """A place setpoints go: the MuJoCo arm, a Dynamixel bus, or a test double.
 
     Use it as a context manager: ``with backend: ...`` opens it and always closes it, leaving the hardware safe.
     """
+
+    #: What this backend can do (see :class:`Capabilities`); a subclass states its own.
+    capabilities: ClassVar[Capabilities] = Capabilities()
+    #: How a message names this backend to a person ("the simulated arm"), never a class name.
+    description: ClassVar[str] = "this backend"
 
     #: Joint names, in the order of every position tuple this backend takes or returns.
     joint_names: tuple[str, ...]
@@ -66,7 +87,7 @@ class Backend(abc.ABC):
         """
         from player.errors import NotSupportedError
 
-        raise NotSupportedError(f"{type(self).__name__} cannot switch torque")
+        raise NotSupportedError(f"{self.description} cannot switch torque off")
 
     def set_compliant(self, enabled: bool, joints: Sequence[str] | None = None) -> None:
         """Let joints yield to a hand while still holding their goal (all joints when ``joints`` is None).
@@ -76,7 +97,7 @@ class Backend(abc.ABC):
         """
         from player.errors import NotSupportedError
 
-        raise NotSupportedError(f"{type(self).__name__} has no compliant mode")
+        raise NotSupportedError(f"{self.description} has no compliant mode")
 
     def set_tick_period(self, dt: float) -> None:
         """Set the control tick (s) the backend expects between sends (a simulator advances this much per send).

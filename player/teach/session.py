@@ -31,7 +31,14 @@ from typing import NamedTuple
 
 from player.animation import Animation, animation_text, parse_animation
 from player.backends.base import Backend
-from player.errors import AnimationError, BackendError, InputError, OptionError, UnknownNameError
+from player.errors import (
+    AnimationError,
+    BackendError,
+    InputError,
+    NotSupportedError,
+    OptionError,
+    UnknownNameError,
+)
 from player.playback.clock import Clock, MonotonicClock
 from player.robot import Robot
 from player.teach.journal import (
@@ -219,7 +226,22 @@ class TeachSession:
 
         Raises:
             OptionError: Naming the parameter that is missing.
+            NotSupportedError: The backend cannot measure, go limp, or (with ``compliant``) yield to a hand.
         """
+        backend = self.backend
+        capabilities = backend.capabilities
+        if not capabilities.measures_position:
+            raise NotSupportedError(
+                f"{backend.description} cannot measure where the joints are, so it cannot record a take"
+            )
+        if self.compliant and not capabilities.compliant:
+            raise NotSupportedError(
+                f"{backend.description} has no compliant mode; teach with torque off instead"
+            )
+        if not self.compliant and not capabilities.can_go_limp:
+            raise NotSupportedError(
+                f"{backend.description} cannot switch torque off, so it cannot be hand-guided"
+            )
         if headless and self.duration_s is None:
             raise OptionError("without a keyboard, give a duration so the take can end", field="duration_s")
         if headless and self.mode == "keyframes" and self.spacing_s is None:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from player.animation import load_animation
-from player.backends.base import Backend, JointState
+from player.backends.base import Backend, Capabilities, JointState
 from player.errors import BackendError, InputError, NotSupportedError, UnknownNameError
 from player.robot import load_robot
 from player.teach.journal import journal_path_for, read_journal
@@ -38,6 +38,8 @@ class FakeClock:
 
 class HandBackend(Backend):
     """Joint i follows ``motion(t)[i]`` (rad) while its torque is off; reads take ``read_s`` of fake time."""
+
+    capabilities = Capabilities(can_go_limp=True)
 
     def __init__(
         self, clock, motion, read_s=0.001, fail_at=(), slow_at=(), stale_at=(), stall_after_sample=False
@@ -300,6 +302,8 @@ def test_failure_before_capture_leaves_no_journal(tmp_path):
 
 def test_compliant_uses_the_backend_mode(tmp_path):
     class Compliant(HandBackend):
+        capabilities = Capabilities(can_go_limp=True, compliant=True)
+
         def set_compliant(self, enabled, joints):
             self.compliant = list(joints)
             self.set_torque(False, joints)
@@ -889,3 +893,24 @@ def test_a_take_starts_and_ends_where_it_did_even_when_those_reads_stalled(tmp_p
     track = take.tracks["elbow"]
     assert math.degrees(track.position_rad(0.0)) == pytest.approx(75, abs=1e-3)
     assert math.degrees(track.position_rad(1.0)) == pytest.approx(85, abs=1e-3)
+
+
+def test_a_backend_that_cannot_measure_or_go_limp_is_refused_before_anything_is_released(tmp_path):
+    class EchoBoard(HandBackend):  # a PWM board: it only echoes the commands it was sent
+        capabilities = Capabilities(measures_position=False, can_go_limp=True)
+        description = "the PWM board"
+
+    class Stiff(HandBackend):
+        capabilities = Capabilities(can_go_limp=False)
+        description = "the stiff bus"
+
+    clock = FakeClock()
+    for backend, words in (
+        (EchoBoard(clock, _motion), "cannot measure"),
+        (Stiff(clock, _motion), "torque off"),
+    ):
+        session = _session(backend, clock, tmp_path, duration_s=1.0)
+        with pytest.raises(NotSupportedError, match=words):
+            session.check_ready(headless=True)
+        assert backend.limp == set()  # nothing was released
+        assert not journal_path_for(tmp_path / "take.yaml").exists()

@@ -33,7 +33,7 @@ import time
 import warnings
 from collections.abc import Sequence
 
-from player.backends.base import Backend, JointState
+from player.backends.base import Backend, Capabilities, JointState
 from player.backends.dynamixel.bus import ServoBus, SyncReader, SyncReadFailure, SyncWriter
 from player.backends.dynamixel.control_table import (
     BUS_WATCHDOG,
@@ -110,6 +110,11 @@ class DynamixelBackend(Backend):
         give_up_s: Time (s) of failed reads in a row before the safe stop; None = ``robot.bus.give_up_s`` (the
             robot file's ``bus.give_up_ms``, by default :data:`DEFAULT_GIVE_UP_S`).
     """
+
+    #: X-series servos report their position, go limp (torque off), yield to a hand in current-based position
+    #: mode, and stop on their own Bus Watchdog when the host falls silent.
+    capabilities = Capabilities(measures_position=True, can_go_limp=True, compliant=True, watchdog=True)
+    description = "the Dynamixel bus"
 
     def __init__(
         self,
