@@ -123,10 +123,11 @@ class JointTrack:
 
 @dataclass(frozen=True)
 class PoseTrack:
-    """An end-effector pose track on one site of the robot model.
+    """An end-effector pose track on one site (or body) of the robot model.
 
     Attributes:
-        site: The MJCF site name (for example ``tool``).
+        site: The MJCF site name (for example ``tool``), or a body's name: then the body's frame, moved by
+            ``offset``.
         position: x, y and z curves (metres), Hermite with the track's tangent rule.
         orientation: The orientation curve (``quat_wxyz``); with ``orientation_method == "none"`` it is squad
             through the keys' quaternions when they were given (shown, not solved for), else the identity.
@@ -136,6 +137,8 @@ class PoseTrack:
         seed: Joint positions (rad) to start the IK search from, by joint name (``seed:`` in the file), or
             ``None``; read-only.
         quats_given: Whether the keys carry quaternions (``False`` only for ``orientation: none``).
+        offset: For a track keyed on a body: the point (m, in the body's frame) that follows the keys; None for
+            the body's origin, or for a site.
     """
 
     site: str
@@ -146,6 +149,7 @@ class PoseTrack:
     constraint: PoseConstraint = field(default_factory=PoseConstraint)
     seed: Mapping[str, float] | None = None
     quats_given: bool = True
+    offset: tuple[float, float, float] | None = None
 
     def sample(self, t: float) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
         """Return ``(position_m, quat_wxyz)`` at animation time ``t`` (s)."""

@@ -42,6 +42,7 @@ MAX_TRACKS = 1024
 MAX_POSE_TRACKS = 64
 _TRACK_FIELDS = ("interpolation", "tangents", "tension", "continuity", "bias", "keys", "units")
 _POSE_FIELDS = (
+    "offset",
     "orientation",
     "weights",
     "align",
@@ -315,6 +316,10 @@ def _parse_pose(r: FieldReader, site: str, spec: Any, scale: float) -> PoseTrack
     )
     constraint = _parse_constraint(r, doc, field, method)
     seed = _parse_seed(r, doc, field, scale)
+    offset = None
+    if "offset" in doc:
+        x, y, z = _vector(r, doc["offset"], f"{field}.offset", 3, "[x, y, z] (m, in the body's frame)")
+        offset = (x, y, z)
     rule, shape = _parse_rule(r, doc, field)
     items = _key_list(r, doc, field)
     axis_keys: list[list[Key]] = [[], [], []]
@@ -386,6 +391,7 @@ def _parse_pose(r: FieldReader, site: str, spec: Any, scale: float) -> PoseTrack
         constraint=constraint,
         seed=seed,
         quats_given=quats_given,
+        offset=offset,
     )
 
 

@@ -102,6 +102,8 @@ def _pose_document(pose: PoseTrack, scale: float) -> dict[str, Any]:
         doc["align"] = {"axis": [float(c) for c in constraint.axis]}
     if pose.seed is not None:
         doc["seed"] = {name: float(value) / scale for name, value in pose.seed.items()}
+    if pose.offset is not None:
+        doc["offset"] = [float(c) for c in pose.offset]
     doc.update(_rule_document(x))
     keys = []
     for index, t in enumerate(x.times.tolist()):

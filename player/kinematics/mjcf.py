@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import re
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import mujoco
@@ -19,7 +20,7 @@ from player.kinematics.actuators import drive_with_gains
 from player.kinematics.floating_base import hold_floating_base
 from player.robot import Robot
 
-__all__ = ["load_mjcf", "load_model", "load_spec", "site_names"]
+__all__ = ["body_names", "load_mjcf", "load_model", "load_spec", "site_names"]
 
 _OPENING = re.compile(r"Error opening file '([^']*)'")
 
@@ -59,7 +60,7 @@ def load_mjcf(path: str | os.PathLike[str]) -> mujoco.MjModel:
     return compile_spec(load_spec(path), path)
 
 
-def load_model(robot: Robot) -> mujoco.MjModel:
+def load_model(robot: Robot, body_frames: Mapping[str, Sequence[float]] | None = None) -> mujoco.MjModel:
     """Load the robot's MJCF model as the sim drives it.
 
     With ``base: fixed``, the free joints that carry the robot's joints are removed and their bodies welded at the
@@ -67,11 +68,23 @@ def load_model(robot: Robot) -> mujoco.MjModel:
     servo of :mod:`player.kinematics.actuators`. Lenient about the robot's joints and actuators: the strict check
     is :func:`player.kinematics.robot_model.check_robot_model`.
 
+    Args:
+        robot: The robot description.
+        body_frames: Bodies to key pose tracks on, by name, each with an offset (m) in the body's frame: a site
+            of the same name is added there (most models have no site at the tool; a pose track may name the
+            body instead). A name that is already a site is left alone.
+
     Raises:
-        RobotConfigError: When MuJoCo cannot parse or compile it (see :func:`compile_spec`).
+        RobotConfigError: When MuJoCo cannot parse or compile it (see :func:`compile_spec`), or a body of
+            ``body_frames`` is not in the model.
     """
     path = robot.model_path
     spec = load_spec(path)
+    for name, offset in (body_frames or {}).items():
+        body = spec.body(name)
+        if body is None:
+            raise RobotConfigError(f"no body named {name!r} to key a pose track on", source=str(path))
+        body.add_site(name=name, pos=[float(x) for x in offset])
     model = compile_spec(spec, path)
     if robot.base == "fixed" and hold_floating_base(spec, model, robot.joint_names):
         model = compile_spec(spec, path)
@@ -84,6 +97,12 @@ def load_model(robot: Robot) -> mujoco.MjModel:
 def site_names(model: mujoco.MjModel) -> tuple[str, ...]:
     """Names of every named site of ``model``."""
     names = (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, i) for i in range(model.nsite))
+    return tuple(n for n in names if n)
+
+
+def body_names(model: mujoco.MjModel) -> tuple[str, ...]:
+    """Names of every named body of ``model`` but the world."""
+    names = (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, i) for i in range(1, model.nbody))
     return tuple(n for n in names if n)
 
 

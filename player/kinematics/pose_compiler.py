@@ -22,7 +22,7 @@ from player.kinematics.ik_solver import (
     POSITION_TOLERANCE,
     IKSolver,
 )
-from player.kinematics.mjcf import load_model, site_names
+from player.kinematics.mjcf import body_names, load_model, site_names
 from player.kinematics.path_tracker import TrackedPath, classify_miss, track_path
 from player.robot import Robot
 
@@ -153,18 +153,12 @@ def compile_pose_tracks(
     model = model if model is not None else load_model(robot)
     source = getattr(animation, "source", None)
     poses = dict(animation.poses)
-    known_sites = site_names(model)
+    frames = _body_frames(poses, model, robot, source)
+    if frames:
+        model = load_model(robot, frames)  # a site at each keyed body (and its offset)
     solvers: dict[str, IKSolver] = {}
     owner: dict[str, str] = {}
     for site in poses:
-        if not known_sites:
-            raise AnimationError(
-                f"unknown site {site!r}; the robot model {robot.model_path} has no named sites",
-                source=source,
-                field=f"poses.{site}",
-            )
-        if site not in known_sites:
-            raise UnknownNameError("site", site, known_sites, source=source, field=f"poses.{site}")
         solver = IKSolver(
             robot,
             site,
@@ -249,6 +243,41 @@ def _targets(pose: Any, times: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]
     positions = np.stack([axis(times) for axis in pose.position], axis=1)
     quats = pose.orientation(times)
     return list(zip(positions, quats, strict=True))
+
+
+def _body_frames(
+    poses: dict[str, Any], model: mujoco.MjModel, robot: Robot, source: str | None
+) -> dict[str, tuple[float, float, float]]:
+    """The pose tracks keyed on a body rather than a site, with their offsets (a site of that name wins).
+
+    Raises:
+        UnknownNameError: A name is neither a site nor a body of the model (both are listed).
+        AnimationError: An ``offset`` on a track keyed on a site (the site is the tool point already).
+    """
+    sites, bodies = site_names(model), body_names(model)
+    frames: dict[str, tuple[float, float, float]] = {}
+    for name, pose in poses.items():
+        offset = getattr(pose, "offset", None)
+        if name in sites:
+            if offset is not None:
+                raise AnimationError(
+                    f"offset applies to a pose track keyed on a body; {name!r} is a site of "
+                    f"{robot.model_path}, already at the tool point (move the site, or key its body)",
+                    source=source,
+                    field=f"poses.{name}.offset",
+                )
+            continue
+        if name in bodies:
+            frames[name] = offset if offset is not None else (0.0, 0.0, 0.0)
+            continue
+        if not sites and not bodies:
+            raise AnimationError(
+                f"unknown site or body {name!r}; the robot model {robot.model_path} has no named sites or bodies",
+                source=source,
+                field=f"poses.{name}",
+            )
+        raise UnknownNameError("site or body", name, (*sites, *bodies), source=source, field=f"poses.{name}")
+    return frames
 
 
 def _unreachable_intervals(

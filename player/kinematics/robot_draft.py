@@ -183,6 +183,8 @@ class RobotDraft:
         free_joint: The name of the free joint that carries the robot's joints (its floating base), else None.
         home_source: ``keyframe home`` or ``qpos0``.
         scenery: Free joints of bodies that carry none of the robot's joints (loose objects, left to physics).
+        tool_bodies: The named leaf bodies moved by a driven joint (the ends of the chains): where a tool is,
+            for pose tracks keyed on a body.
     """
 
     name: str
@@ -195,6 +197,7 @@ class RobotDraft:
     free_joint: str | None
     home_source: str
     scenery: tuple[str, ...] = ()
+    tool_bodies: tuple[str, ...] = ()
 
 
 class _Actuation(NamedTuple):
@@ -302,8 +305,28 @@ def draft_robot(model_path: str | os.PathLike[str], rules: DraftRules | None = N
         sites=site_names(model),
         free_joint=free_names[bases[0]] if bases else None,
         scenery=tuple(free_names[j] for j in free_joints if j not in bases),
+        tool_bodies=_chain_ends(model, [j.name for j in joints]),
         home_source="keyframe home" if key >= 0 else "qpos0",
     )
+
+
+def _chain_ends(model: mujoco.MjModel, joint_names: list[str]) -> tuple[str, ...]:
+    """Named bodies with no child body that a driven joint moves, in model order."""
+    driven = {
+        int(model.jnt_bodyid[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)]) for n in joint_names
+    }
+    parents = {int(p) for p in model.body_parentid[1:]}
+    ends = []
+    for body in range(1, model.nbody):
+        name = _name(model, mujoco.mjtObj.mjOBJ_BODY, body)
+        if body in parents or not name:
+            continue
+        ancestor = body
+        while ancestor > 0 and ancestor not in driven:
+            ancestor = int(model.body_parentid[ancestor])
+        if ancestor > 0:
+            ends.append(name)
+    return tuple(ends)
 
 
 def _model_name(model: mujoco.MjModel) -> str:

@@ -72,7 +72,12 @@ def format_robot_draft(draft: RobotDraft, out_path: str | os.PathLike[str], comm
             + ", ".join(draft.sites)
         )
     else:
-        lines.append("# Sites: none (add a <site> at the tool to give pose tracks a target)")
+        lines.append("# Sites: none (add a <site> at the tool, or key a pose track on a tool body below)")
+    if draft.tool_bodies:
+        lines.append(
+            "# Tool bodies (the ends of the chains: a pose track may name one, with `offset: [x, y, z]` in metres "
+            "in its frame): " + ", ".join(draft.tool_bodies)
+        )
     if draft.undriven:
         lines.append("# Joints not driven (left out of `joints:`):")
         lines += [f"#   {u.name}: {u.reason}" for u in draft.undriven]

@@ -453,7 +453,7 @@ def test_a_model_without_sites_says_so(tmp_path):
     animation = parse_animation(yaml.safe_load(POSE_ONLY), "a.yaml")
     with pytest.raises(
         AnimationError,
-        match=r"^a\.yaml: poses\.tool: unknown site 'tool'; the robot model .*arm\.xml has no named sites$",
+        match=r"^a\.yaml: poses\.tool: unknown site or body 'tool'; the robot model .*arm\.xml has no named sites or bodies$",
     ):
         compile_pose_tracks(animation, robot, 100.0)
 

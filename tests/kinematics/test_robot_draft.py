@@ -342,3 +342,20 @@ def test_the_base_is_the_free_joint_that_carries_the_robot_and_other_free_bodies
     text = format_robot_draft(draft, tmp_path / "r.yaml", "player robot init m.xml --out r.yaml")
     assert "box_free" in text and "scenery" in text
     assert "free joint (base_free)" in text
+
+
+def test_the_ends_of_the_chains_are_listed_as_tool_bodies(tmp_path):
+    body = """
+<body name="base_link"><joint name="yaw" axis="0 0 1" range="-1 1"/><geom size="0.02" mass="0.2"/>
+  <body name="upper"><joint name="pitch" axis="0 1 0" range="-1 1"/><geom size="0.02" mass="0.2"/>
+    <body name="gripper_link"><geom size="0.01" mass="0.05"/></body>
+    <body name="camera_link"><geom size="0.01" mass="0.05"/></body>
+  </body>
+</body>
+<body name="table"><geom type="box" size="0.2 0.2 0.01"/></body>"""
+    actuators = """<position name="yaw" joint="yaw" kp="5"/><position name="pitch" joint="pitch" kp="5"/>"""
+    draft = draft_robot(write_model(tmp_path, body, actuators))
+    assert draft.sites == ()
+    assert draft.tool_bodies == ("gripper_link", "camera_link")  # not the table: no driven joint moves it
+    text = format_robot_draft(draft, tmp_path / "r.yaml", "player robot init m.xml --out r.yaml")
+    assert "Tool bodies" in text and "gripper_link, camera_link" in text
