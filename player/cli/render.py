@@ -154,6 +154,7 @@ def run(args: argparse.Namespace) -> int:
             if end is None and animation is not None:
                 end = min(animation.duration, float(log.times[-1]))
         frames = FrameSource(log, args.fps, start=start, end=end)
+        renderer.frame_motion(frames.poses())  # no --camera and no `front`: keep the whole motion in frame
         # The HUD's timeline is the whole animation (or the whole logged run), also when a clip is rendered.
         whole_end = animation.duration if animation is not None else float(log.times[-1])
         hud = Hud(

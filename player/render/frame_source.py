@@ -93,6 +93,10 @@ class FrameSource:
     def __len__(self) -> int:
         return len(self.times)
 
+    def poses(self) -> np.ndarray:
+        """Every frame's measured and commanded joint positions, ``(2 * frames, joints)`` (rad): what is drawn."""
+        return np.vstack((self._measured, self._commanded))
+
     def __getitem__(self, index: int) -> VideoFrame:
         if not -len(self) <= index < len(self):
             raise IndexError(f"frame {index} out of range (the video has {len(self)})")

@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 
 from player.errors import RobotConfigError, UnknownNameError
+from player.render.framing import frame_reach
 from player.render.gl_context import open_gl_context
 from player.render.presets import RenderPreset
 
@@ -81,6 +82,8 @@ class OffscreenRenderer:
         _check_buffer(model, preset, source)
         self._qpos_adr = _qpos_addresses(model, joint_names, source)
         self._camera = _camera(model, camera, source)
+        #: Whether :meth:`frame_motion` moves the camera: no camera was named and the model has no ``front``.
+        self.frames_motion = camera is None and DEFAULT_CAMERA not in camera_names(model)
         model.vis.quality.offsamples = preset.offsamples
         model.vis.quality.shadowsize = preset.shadowsize
         model.vis.quality.numslices = preset.numslices
@@ -105,6 +108,15 @@ class OffscreenRenderer:
             self._gl.context.free()
             raise
         self._closed = False
+
+    def frame_motion(self, positions: Sequence[Sequence[float]] | np.ndarray) -> None:
+        """Keep the whole motion in frame, when no camera was named and the model has no ``front``.
+
+        The free camera then looks at the bounding sphere of the robot over ``positions`` (``(n, joints)``, rad,
+        see :mod:`player.render.framing`); otherwise nothing changes.
+        """
+        if self.frames_motion:
+            frame_reach(self.model, self._qpos_adr, np.asarray(positions, dtype=float), self._camera)
 
     def render(
         self, measured: Sequence[float] | np.ndarray, ghost: Sequence[float] | np.ndarray | None = None
