@@ -1,6 +1,6 @@
 """Benchmark: keyframe interpolation, ours vs scipy, measured side by side in one run.
 
-Run: ``.venv/bin/python tests/benchmarks/interpolation.py [--repeats N]``
+Run: ``.venv/bin/python tests/benchmarks/interpolation.py [--repeats N] [--quick] [--json FILE]``
 
 Data as in ``reference/interpolation.md`` §2.1: 20 keys at non-uniform times 0.3-0.9 s apart (about 12 s), 6 joints
 (monotone Hermite; scipy gets a ``CubicHermiteSpline`` over the 6 columns with our resolved tangents, so both
@@ -8,12 +8,14 @@ evaluate the same curves, checked before timing) and 20 keyframe quaternions on 
 (slerp; scipy ``Slerp``).
 
 1. Per tick (one fresh, increasing float t per call, as the playback loop does): 6 ``JointCurve.position`` calls
-   + 1 ``OrientationCurve.quat`` vs ``CubicHermiteSpline(t)`` + ``Slerp(t).as_quat()``. Target: ours >= 30x faster.
-2. Batch, 6 joints x 100k sorted times inside the key range: ``JointCurveBundle(curves)(times)`` vs
-   ``CubicHermiteSpline(times)``. Target: ours >= 1.0x scipy's throughput.
+   + 1 ``OrientationCurve.quat`` vs ``CubicHermiteSpline(t)`` + ``Slerp(t).as_quat()``. Target (issue 25): ours
+   <= 1.0 us a tick and >= 100x faster than scipy.
+2. Batch, 6 joints x 100k times inside the key range: ``JointCurveBundle(curves)(times)`` vs
+   ``CubicHermiteSpline(times)``. Target (issue 25): ours >= 5x scipy's throughput sorted, >= 2x unsorted.
 
 Each case runs ``--repeats`` times with gc disabled, alternating ours and scipy; the table shows medians and the
 ratio of the medians (scipy time / our time). Timings on a shared machine are noisy: read the ratios.
+``--quick`` runs every case the same way with 3 repeats and a tenth of the ticks (the batches keep their 100k).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+from figures import Report, Target, add_options, print_figures
 from scipy.interpolate import CubicHermiteSpline
 from scipy.spatial.transform import Rotation, Slerp
 
@@ -75,8 +78,11 @@ def compare(ours: Callable[[], object], theirs: Callable[[], object], repeats: i
 def main() -> None:
     """Build the curves, check ours against scipy, time both and print the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=9, help="runs per case (default %(default)s)")
+    parser.add_argument("--repeats", type=int, default=None, help="runs per case (default 9, 3 with --quick)")
+    add_options(parser)
     args = parser.parse_args()
+    repeats = args.repeats or (3 if args.quick else 9)
+    report = Report("interpolation", quick=args.quick)
 
     times, values, quats_wxyz = make_data()
     curves = [
@@ -97,7 +103,7 @@ def main() -> None:
     their_q = scipy_slerp(check_t).as_quat()[:, [3, 0, 1, 2]]
     quat_error = np.minimum(abs(ours_q - their_q).max(axis=1), abs(ours_q + their_q).max(axis=1)).max()
 
-    tick_count, scipy_tick_count = 20_000, 1_000
+    tick_count, scipy_tick_count = (2_000, 100) if args.quick else (20_000, 1_000)
     span = times[-1] - times[0]
     tick_times = (times[0] + span * (np.arange(tick_count) + 0.5) / tick_count).tolist()
     scipy_tick_times = tick_times[:: tick_count // scipy_tick_count]
@@ -143,25 +149,26 @@ def main() -> None:
     batch_times = np.linspace(times[0], times[-1], BATCH)
     shuffled = np.random.default_rng(2).permutation(batch_times)
 
+    per_tick = (Target("<=", 1.0), Target(">=", 100.0, of="ratio"))
     rows = []
-    for name, ours, theirs, n_ours, n_theirs, target in (
-        ("tick: 6 joints + slerp (us/tick)", ours_tick, scipy_tick, tick_count, scipy_tick_count, 30.0),
+    for name, ours, theirs, n_ours, n_theirs, targets in (
+        ("tick: 6 joints + slerp (us/tick)", ours_tick, scipy_tick, tick_count, scipy_tick_count, per_tick),
         (
             "tick: 6 joints only (us/tick)",
             ours_joints_tick,
             scipy_joints_tick,
             tick_count,
             scipy_tick_count,
-            None,
+            (),
         ),
-        ("tick: slerp only (us/tick)", ours_quat_tick, scipy_quat_tick, tick_count, scipy_tick_count, None),
+        ("tick: slerp only (us/tick)", ours_quat_tick, scipy_quat_tick, tick_count, scipy_tick_count, ()),
         (
             "batch 6 x 100k sorted (ms)",
             lambda: bundle(batch_times),
             lambda: scipy_joints(batch_times),
             1,
             1,
-            1.0,
+            (Target(">=", 5.0, of="ratio"),),
         ),
         (
             "batch 6 x 100k unsorted (ms)",
@@ -169,7 +176,7 @@ def main() -> None:
             lambda: scipy_joints(shuffled),
             1,
             1,
-            None,
+            (Target(">=", 2.0, of="ratio"),),
         ),
         (
             "batch 6 x 100k, 6 separate curves (ms)",
@@ -177,7 +184,7 @@ def main() -> None:
             lambda: scipy_joints(batch_times),
             1,
             1,
-            None,
+            (),
         ),
         (
             "batch slerp 100k sorted (ms)",
@@ -185,25 +192,44 @@ def main() -> None:
             lambda: scipy_slerp(batch_times).as_quat(),
             1,
             1,
-            None,
+            (),
         ),
     ):
-        ours_s, theirs_s = compare(ours, theirs, args.repeats)
-        unit = 1e6 if n_ours > 1 else 1e3
-        rows.append((name, ours_s / n_ours * unit, theirs_s / n_theirs * unit, target))
+        ours_s, theirs_s = compare(ours, theirs, repeats)
+        scale, unit = (1e6, "us") if n_ours > 1 else (1e3, "ms")
+        ours_value, their_value = ours_s / n_ours * scale, theirs_s / n_theirs * scale
+        case = name.rsplit(" (", 1)[0]
+        # One figure per target (a figure holds one): the per-tick case has a time and a ratio target.
+        figures = [
+            report.add(
+                case if k == 0 else f"{case}, ratio",
+                ours_value,
+                unit,
+                better="lower",
+                reference=("scipy", their_value),
+                target=target,
+            )
+            for k, target in enumerate(targets or (None,))
+        ]
+        rows.append((name, ours_value, their_value, figures))
 
     print(
-        f"interpolation benchmark: {KEYS} keys over {span:.1f} s, {JOINTS} joints, {args.repeats} repeats, medians"
+        f"interpolation benchmark: {KEYS} keys over {span:.1f} s, {JOINTS} joints, {repeats} repeats, medians"
     )
     print(
         f"agreement with scipy: joints scalar {joint_error:.1e}, joints batch {batch_error:.1e}, slerp {quat_error:.1e}"
     )
     print()
     print(f"{'case':<40} {'ours':>10} {'scipy':>10} {'scipy/ours':>11}  target")
-    for name, ours_value, their_value, target in rows:
+    for name, ours_value, their_value, figures in rows:
         ratio = their_value / ours_value
-        verdict = "" if target is None else f">= {target:g}x  {'met' if ratio >= target else 'NOT MET'}"
-        print(f"{name:<40} {ours_value:>10.3f} {their_value:>10.3f} {ratio:>10.1f}x  {verdict}")
+        verdict = ", ".join(
+            f"{f.target['text']}  {'met' if f.met else 'NOT MET'}" for f in figures if f.target is not None
+        )
+        print(f"{name:<40} {ours_value:>10.3f} {their_value:>10.3f} {ratio:>10.1f}x  {verdict}".rstrip())
+    print()
+    print_figures(report)
+    report.write(args.json)
 
 
 if __name__ == "__main__":
