@@ -1,6 +1,6 @@
 """Benchmark: IK on the shipped arm, ours vs mink: speed, the success table, and a full pose-track compile.
 
-Run: ``.venv/bin/python tests/benchmarks/ik.py [--poses N] [--paths N]``
+Run: ``.venv/bin/python tests/benchmarks/ik.py [--poses N] [--paths N] [--quick] [--json FILE]``
 
 Success table: ``--paths`` (200) random reachable paths made by forward kinematics of smooth joint paths (sums of
 slow sines around random centres across the joint ranges; a quarter of them swing to within 2 deg of a joint
@@ -17,7 +17,11 @@ iterate until the site is within 0.5 mm and 0.1 deg of the target (or 50 iterati
 ``tool`` site with the same orientation weight, ``ConfigurationLimit``, QP solver ``daqp``, LM damping 1e-12
 (its default), one ``solve_ik`` + ``integrate_inplace`` per iteration. The errors of both are measured the same
 way, from MuJoCo's site pose. Timings are wall-clock on a shared machine, best of 3 interleaved runs: read the
-ratio, measured in one run.
+ratio, measured in one run. Target (issue 25): ours >= 5x mink on the 500 Hz path; >= 2x on the 50 Hz one.
+
+Compile: the shipped 10 s pose demo through ``compile_pose_tracks`` at 500 Hz. Target: < 1 s.
+
+``--quick`` runs all three the same way on 200 poses and 3 paths (one of them near a limit).
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ import time
 
 import mujoco
 import numpy as np
+from figures import Report, Target, add_options, print_figures
 
 from player.kinematics import IKSolver, load_model
 from player.robot import load_robot
@@ -131,7 +136,7 @@ def compile_demo(robot, model: mujoco.MjModel) -> tuple[float, int, bool]:
     return time.perf_counter() - start, len(compiled.table), compiled.report.is_clean
 
 
-def compare(solver: IKSolver, count: int, rate: float) -> float:
+def compare(solver: IKSolver, count: int, rate: float, report: Report, target: Target) -> float:
     """Run both solvers on ``count`` poses of the smooth path sampled at ``rate``; print a table; return the ratio."""
     q_path = smooth_trajectory(count, rate=rate)
     targets = [tuple(a.copy() for a in solver.forward(q)) for q in q_path]
@@ -156,7 +161,15 @@ def compare(solver: IKSolver, count: int, rate: float) -> float:
             f"{err[:, 0].max() * 1000:7.3f} {math.degrees(err[:, 1].max()):7.3f} {failed:6d}"
         )
     ratio = mink_s / ours_s
-    print(f"ratio ours/mink: {ratio:.1f}x  (target >= 2x)")
+    report.add(
+        f"solve, {rate:g} Hz path",
+        ours_s / count * 1e6,
+        "us",
+        better="lower",
+        reference=("mink", mink_s / count * 1e6),
+        target=target,
+    )
+    print(f"ratio ours/mink: {ratio:.1f}x  (target {target.text('us').removeprefix('ratio ')})")
     return ratio
 
 
@@ -228,7 +241,7 @@ def mink_track(
     return q, errors
 
 
-def success_table(robot, solver: IKSolver, paths: int) -> None:
+def success_table(robot, solver: IKSolver, paths: int, report: Report) -> None:
     """Print the share of random reachable FK-made paths solved by ours and by mink, both from home."""
     from player.kinematics.path_tracker import track_path
 
@@ -282,6 +295,14 @@ def success_table(robot, solver: IKSolver, paths: int) -> None:
     if failures:
         print(f"ours failed on paths {failures}")
     print(f"target: ours 100 % -> {'met' if not failures else 'NOT met'}")
+    report.add(
+        "success table: share of paths solved",
+        100 * rows["ours"][0] / paths,
+        "%",
+        better="higher",
+        reference=("mink", 100 * rows["mink"][0] / paths),
+        target=Target(">=", 100.0),
+    )
 
 
 def _tally(row: list, ok: bool, near_limit: bool, seconds: float, errors: np.ndarray) -> None:
@@ -297,11 +318,20 @@ def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--poses", type=int, default=2000, help="number of poses (default %(default)s)")
     parser.add_argument(
-        "--paths", type=int, default=200, help="paths in the success table (default %(default)s; 0 skips it)"
+        "--poses", type=int, default=None, help="number of poses (default 2000, 200 with --quick)"
     )
+    parser.add_argument(
+        "--paths",
+        type=int,
+        default=None,
+        help="paths in the success table (default 200, 3 with --quick; 0 skips it)",
+    )
+    add_options(parser)
     args = parser.parse_args()
+    poses = args.poses if args.poses is not None else (200 if args.quick else 2000)
+    paths = args.paths if args.paths is not None else (3 if args.quick else 200)
+    report = Report("ik", quick=args.quick)
 
     robot = load_robot()
     model = load_model(robot)
@@ -309,16 +339,20 @@ def main() -> None:
     print(
         f"IK benchmark on {robot.name} (site 'tool', {len(solver.joint_names)} joints), mujoco {mujoco.__version__}"
     )
-    compare(solver, args.poses, RATE)
-    compare(solver, args.poses, 50.0)
-    if args.paths:
-        success_table(robot, solver, args.paths)
+    compare(solver, poses, RATE, report, Target(">=", 5.0, of="ratio"))
+    compare(solver, poses, 50.0, report, Target(">=", 2.0, of="ratio"))
+    if paths:
+        success_table(robot, solver, paths, report)
 
     seconds, samples, clean = compile_demo(robot, model)
     print(
         f"\ncompile_pose_tracks: configs/animations/pose_demo.yaml (10 s) at 500 Hz: {samples} samples in "
         f"{seconds:.3f} s ({samples / seconds:.0f} samples/s, report clean: {clean})  (target < 1 s)"
     )
+    report.add("compile_pose_tracks, pose_demo 10 s at 500 Hz", seconds, "s", target=Target("<=", 1.0))
+    print()
+    print_figures(report)
+    report.write(args.json)
 
 
 if __name__ == "__main__":
