@@ -16,7 +16,15 @@ read alone for teach), and the CPU time per tick of this process and of the emul
 Read per tick for play, in the player's order: read, then send; the Fast Sync Read alone for teach) with nothing else per tick: the reference for what
 the bus and SDK take.
 
-Run: ``.venv/bin/python tests/benchmarks/dynamixel_rate.py [--cycles N] [--many N] [--many-only]``. The machine is shared: the emulator
+Targets: the rate at 1 Mbps with Fast Sync Read >= 95 % of the wire-time limit at <= 0.1 ms host CPU a cycle
+(issue 25; the limit does not yet leave out the emulator's own reply time); >= 90 % in the other three modes; no
+missed tick in the many-servo case.
+
+``--quick`` runs the same loops on the same emulator with 50 cycles per mode and the many-servo motion 0.2 times
+as long (its swing shrunk so that velocities and accelerations stay within the limits).
+
+Run: ``.venv/bin/python tests/benchmarks/dynamixel_rate.py [--cycles N] [--many N] [--many-only] [--quick]
+[--json FILE]``. The machine is shared: the emulator
 is a Python process that the OS may schedule late, so figures vary; ratios printed in one run are comparable. The
 load average is printed before and after: figures taken with a load above the core count say little about the
 wire-time ratio (both loops then wait for the CPU, not for the wire).
@@ -34,7 +42,9 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import yaml
 from dynamixel_sdk import COMM_SUCCESS, GroupSyncRead, GroupSyncWrite, PacketHandler, PortHandler
+from figures import Report, Target, add_options, print_figures
 
 from player.backends.dynamixel.backend import DynamixelBackend
 from player.backends.dynamixel.control_table import GOAL_POSITION, PRESENT_VELOCITY_POSITION, encode_unsigned
@@ -48,6 +58,30 @@ from tests.backends.chain_robot import animation_yaml, hand_yaml, write_chain_ro
 #: The play loop's definition of a late tick (player.playback.loop.LATE_FRACTION).
 LATE_FRACTION = 0.1
 RATE_HZ = 100.0
+#: How much shorter the many-servo motion is with --quick.
+QUICK_TIME_SCALE = 0.2
+
+
+def rate_targets(baud: int, fast: bool) -> tuple[Target, Target | None]:
+    """The targets of one mode: (achieved rate / wire-time limit, host CPU ms per cycle or None)."""
+    if baud == 1_000_000 and fast:
+        return Target(">=", 0.95, of="ratio"), Target("<=", 0.1)
+    return Target(">=", 0.90, of="ratio"), None
+
+
+def many_animation(n: int, time_scale: float) -> str:
+    """The chain animation of :func:`animation_yaml`, its key times scaled by ``time_scale``.
+
+    The values are scaled by ``time_scale ** 2``, so that the accelerations stay as they are and the velocities
+    shrink: a shorter motion stays within the joints' limits.
+    """
+    text = animation_yaml(n)
+    if time_scale == 1.0:
+        return text
+    document = yaml.safe_load(text)
+    for track in document["tracks"].values():
+        track["keys"] = [[t * time_scale, v * time_scale**2] for t, v in track["keys"]]
+    return str(yaml.safe_dump(document, sort_keys=False))
 
 
 @dataclasses.dataclass
@@ -309,7 +343,7 @@ def stock_paced(robot: Robot, port_name: str, seconds: float, emulator_pid: int,
     return cpu.per_tick(_paced(durations, starts, failures, dt))
 
 
-def many_servos(n: int) -> None:
+def many_servos(n: int, report: Report, time_scale: float = 1.0) -> None:
     """Play and teach with ``n`` servos at 100 Hz, 1 Mbps: ours (the player's loops) beside the stock SDK."""
     baud = 1_000_000
     wire_ms = cycle_wire_time_s(n, baud, fast=True) * 1000
@@ -329,7 +363,7 @@ def many_servos(n: int) -> None:
         robot_path = write_chain_robot(folder, n)
         robot = load_robot(robot_path)
         animation = folder / "swing.yaml"
-        animation.write_text(animation_yaml(n))
+        animation.write_text(many_animation(n, time_scale))
         hand = folder / "hand.yaml"
         hand.write_text(hand_yaml(n))
         with start_emulator(robot_path, baud=baud, hand=hand) as emu:
@@ -338,12 +372,14 @@ def many_servos(n: int) -> None:
             seconds = mine.ticks / RATE_HZ
             stock = stock_paced(robot, emu.port, seconds, pid, with_send=True)
             _row("play", mine, stock)
+            _many_figures(report, f"{n} servos {RATE_HZ:g} Hz play", mine, stock)
             mine = ours_teach(robot, emu.port, seconds, folder / "take.yaml", pid)
         with start_emulator(
             robot_path, baud=baud, hand=hand
         ) as emu:  # torque is off after teach: a fresh bus
             stock = stock_paced(robot, emu.port, seconds, emu.process.pid, with_send=False)
             _row("teach", mine, stock)
+            _many_figures(report, f"{n} servos {RATE_HZ:g} Hz teach", mine, stock)
             print(f"{'':>6} emulator: {emu.stats()}")
 
 
@@ -359,6 +395,22 @@ def _row(what: str, mine: Paced, stock: Paced) -> None:
         )
 
 
+def _many_figures(report: Report, what: str, mine: Paced, stock: Paced) -> None:
+    """The figures of one many-servo row, each beside the stock SDK's paced loop."""
+    stock_sdk = "stock SDK"
+    report.add(
+        f"{what}: missed ticks",
+        mine.missed,
+        "ticks",
+        reference=(stock_sdk, stock.missed),
+        target=Target("<=", 0.0),
+    )
+    report.add(f"{what}: late ticks", mine.late, "ticks", reference=(stock_sdk, stock.late))
+    report.add(f"{what}: p50 bus time a tick", mine.p50_ms, "ms", reference=(stock_sdk, stock.p50_ms))
+    report.add(f"{what}: p99 bus time a tick", mine.p99_ms, "ms", reference=(stock_sdk, stock.p99_ms))
+    report.add(f"{what}: host CPU a tick", mine.host_cpu_ms, "ms", reference=(stock_sdk, stock.host_cpu_ms))
+
+
 def _load() -> str:
     try:
         return " ".join(open("/proc/loadavg").read().split()[:3])
@@ -371,7 +423,7 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument(
-        "--cycles", type=int, default=1500, help="cycles per measurement (default: %(default)s)"
+        "--cycles", type=int, default=None, help="cycles per measurement (default: 1500, 50 with --quick)"
     )
     parser.add_argument(
         "--many",
@@ -380,15 +432,20 @@ def main() -> None:
         help="servos of the many-servo case (default: %(default)s; 0 skips it)",
     )
     parser.add_argument("--many-only", action="store_true", help="run only the many-servo case")
+    add_options(parser)
     args = parser.parse_args()
+    cycles = args.cycles if args.cycles is not None else (50 if args.quick else 1500)
+    time_scale = QUICK_TIME_SCALE if args.quick else 1.0
+    report = Report("dynamixel_rate", quick=args.quick)
     robot = load_robot()
     n = len(robot.joints)
     print(f"load average before: {_load()} on {os.cpu_count()} cores")
     if args.many_only:
-        many_servos(args.many)
+        many_servos(args.many, report, time_scale)
         print(f"load average after: {_load()}")
+        _finish(report, args.json)
         return
-    print(f"{n} servos, goal 4 B, present velocity+position 8 B, return delay 0, {args.cycles} cycles each\n")
+    print(f"{n} servos, goal 4 B, present velocity+position 8 B, return delay 0, {cycles} cycles each\n")
     header = (
         f"{'baud':>9} {'read':>5} {'bytes':>6} {'wire limit':>11} | {'ours Hz':>8} {'ratio':>6} {'cpu ms':>7} "
         f"{'fail':>4} | {'stock SDK Hz':>12} {'ratio':>6} {'cpu ms':>7} {'fail':>4}"
@@ -400,23 +457,48 @@ def main() -> None:
             for fast in (False, True):
                 limit_hz = 1.0 / cycle_wire_time_s(n, baud, fast=fast)
                 total = cycle_bytes(n, fast=fast).total
-                mine = ours(robot, emu.port, baud, fast, args.cycles)
-                stock = stock_sdk(robot, emu.port, baud, fast, args.cycles)
+                mine = ours(robot, emu.port, baud, fast, cycles)
+                stock = stock_sdk(robot, emu.port, baud, fast, cycles)
                 print(
                     f"{baud:>9} {'FSR' if fast else 'SR':>5} {total:>6} {limit_hz:>8.0f} Hz | "
                     f"{mine.rate_hz:>8.0f} {mine.rate_hz / limit_hz:>6.1%} {mine.cpu_ms:>7.3f} {mine.failures:>4} | "
                     f"{stock.rate_hz:>12.0f} {stock.rate_hz / limit_hz:>6.1%} {stock.cpu_ms:>7.3f} {stock.failures:>4}",
                     flush=True,
                 )
+                mode = f"{n} servos {baud / 1e6:g} Mbps {'FSR' if fast else 'SR'}"
+                rate_target, cpu_target = rate_targets(baud, fast)
+                report.add(
+                    f"{mode}: rate",
+                    mine.rate_hz,
+                    "Hz",
+                    better="higher",
+                    reference=("wire-time limit", limit_hz),
+                    target=rate_target,
+                )
+                report.add(
+                    f"{mode}: host CPU a cycle",
+                    mine.cpu_ms,
+                    "ms",
+                    reference=("stock SDK", stock.cpu_ms),
+                    target=cpu_target,
+                )
             late = emu.stats().get("late_replies", 0)
             print(f"{'':>9} emulator replies written > 1 ms late (host CPU busy): {late}")
     if args.many:
-        many_servos(args.many)
+        many_servos(args.many, report, time_scale)
     print(f"load average after: {_load()}")
     print(
-        "\nratio = achieved rate / wire-time limit (target >= 90%); cpu ms = host CPU per cycle in this process;"
-        "\nfail = failed or retried reads. Stock SDK = PortHandler busy-wait + Group* classes, same bus, same run."
+        "\nratio = achieved rate / wire-time limit (target >= 95% and cpu <= 0.1 ms at 1 Mbps FSR, >= 90% otherwise);"
+        "\ncpu ms = host CPU per cycle in this process; fail = failed or retried reads."
+        "\nStock SDK = PortHandler busy-wait + Group* classes, same bus, same run."
     )
+    _finish(report, args.json)
+
+
+def _finish(report: Report, path: Path | None) -> None:
+    print()
+    print_figures(report)
+    report.write(path)
 
 
 if __name__ == "__main__":
