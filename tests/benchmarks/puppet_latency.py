@@ -11,10 +11,13 @@ Runs idle and with the other core loaded (busy-loop processes, one fewer than th
 reference prototype) and at 250 Hz (the tick phase, uniform over one period, dominates: the lever is the rate),
 and at 250 Hz with ``--rt-priority 50`` (SCHED_FIFO; needs root or CAP_SYS_NICE, else it runs as normal).
 Reference: the prototype measured in reference/puppeteering.md (same path, 100 Hz): idle p50 4.1 ms, p99 8.1
-ms; loaded p99 12 ms. Target: p50 <= 3 ms and p99 <= 8 ms loaded.
+ms; loaded p99 12 ms. Target (issue 25): p50 <= 1 ms and p99 <= 3 ms, loaded, at any rate (every row is judged).
 
-Run: ``.venv/bin/python tests/benchmarks/puppet_latency.py [--seconds S]``. The machine is shared: figures
-vary between runs; the ones printed together come from one run.
+``--quick`` runs every condition the same way for 0.5 s of sending each, the player outlasting the sender by
+0.75 s instead of 2 s (messages it misses would count as superseded).
+
+Run: ``.venv/bin/python tests/benchmarks/puppet_latency.py [--seconds S] [--quick] [--json FILE]``. The machine
+is shared: figures vary between runs; the ones printed together come from one run.
 """
 
 from __future__ import annotations
@@ -31,11 +34,12 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from figures import Report, Target, add_options, print_figures
 
 ROOT = Path(__file__).resolve().parents[2]
 SENDER = ROOT / "tests" / "puppet" / "osc_sender.py"
 REFERENCE = {"idle": (4.1, 8.1), "loaded": (None, 12.0)}
-TARGET_P50_MS, TARGET_P99_MS = 3.0, 8.0
+TARGET_P50_MS, TARGET_P99_MS = 1.0, 3.0
 
 RIG = """\
 version: 1
@@ -52,8 +56,13 @@ def free_udp_port() -> int:
         return int(s.getsockname()[1])
 
 
-def run_once(rate: float, seconds: float, folder: Path, rt: bool = False) -> tuple[np.ndarray, int]:
-    """One player run with one sender; returns the latencies (s) and the number of superseded messages."""
+def run_once(
+    rate: float, seconds: float, folder: Path, rt: bool = False, margin: float = 2.0
+) -> tuple[np.ndarray, int]:
+    """One player run with one sender; returns the latencies (s) and the number of superseded messages.
+
+    The player runs ``margin`` seconds longer than the sender sends.
+    """
     port = free_udp_port()
     rig = folder / f"rig_{port}.yaml"
     rig.write_text(RIG.format(port=port))
@@ -68,7 +77,7 @@ def run_once(rate: float, seconds: float, folder: Path, rt: bool = False) -> tup
             "--rate",
             str(rate),
             "--duration",
-            str(seconds + 2),
+            str(seconds + margin),
         ]
         + ["--log", str(log)]
         + (["--rt-priority", "50"] if rt else []),
@@ -93,7 +102,9 @@ def run_once(rate: float, seconds: float, folder: Path, rt: bool = False) -> tup
         text=True,
         check=True,
     )
-    player.communicate(timeout=120)
+    _, errors = player.communicate(timeout=120)
+    if player.returncode != 0:
+        raise RuntimeError(f"player puppet failed (exit {player.returncode}): {errors.strip()}")
     by_value = {}
     for line in sent.stdout.split():
         stamp, value = line.split(",")
@@ -114,19 +125,26 @@ def burners(n: int) -> list[subprocess.Popen[bytes]]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=8.0, help="sending time per run (default 8 s)")
+    parser.add_argument(
+        "--seconds", type=float, default=None, help="sending time per run (default 8 s, 0.5 s with --quick)"
+    )
+    add_options(parser)
     args = parser.parse_args()
+    seconds = args.seconds if args.seconds is not None else (0.5 if args.quick else 8.0)
+    margin = 0.75 if args.quick else 2.0
+    report = Report("puppet_latency", quick=args.quick)
     cores = os.cpu_count() or 2
     print(
         f"{'condition':<10}{'rate':>7}{'msgs':>7}{'super':>7}{'p50 ms':>8}{'p99 ms':>8}{'max ms':>8}"
-        f"{'ref p50':>9}{'ref p99':>9}{'p50/ref':>9}{'p99/ref':>9}  target (p50<=3, p99<=8 loaded)"
+        f"{'ref p50':>9}{'ref p99':>9}{'p50/ref':>9}{'p99/ref':>9}"
+        f"  target (p50<={TARGET_P50_MS:g}, p99<={TARGET_P99_MS:g} loaded)"
     )
     with tempfile.TemporaryDirectory() as tmp:
         for condition in ("idle", "loaded"):
             for rate, rt in ((100.0, False), (250.0, False), (250.0, True)):
                 load = burners(max(1, cores - 1)) if condition == "loaded" else []
                 try:
-                    lat, superseded = run_once(rate, args.seconds, Path(tmp), rt)
+                    lat, superseded = run_once(rate, seconds, Path(tmp), rt, margin)
                 finally:
                     for p in load:
                         p.kill()
@@ -141,6 +159,25 @@ def main() -> int:
                     f"{label:<10}{rate:>7.0f}{lat.size:>7}{superseded:>7}{p50:>8.2f}{p99:>8.2f}{worst:>8.2f}"
                     f"{(ref50 or float('nan')):>9.1f}{ref99:>9.1f}{r50}{r99}  {met}"
                 )
+                # The prototype was measured at 100 Hz only: the faster rates have no reference.
+                case = f"{condition} {rate:g} Hz{' rt' if rt else ''}"
+                report.add(
+                    f"{case}: p50",
+                    p50,
+                    "ms",
+                    reference=("prototype", ref50) if ref50 and rate == 100 else None,
+                    target=Target("<=", TARGET_P50_MS),
+                )
+                report.add(
+                    f"{case}: p99",
+                    p99,
+                    "ms",
+                    reference=("prototype", ref99) if rate == 100 else None,
+                    target=Target("<=", TARGET_P99_MS),
+                )
+    print()
+    print_figures(report)
+    report.write(args.json)
     return 0
 
 
