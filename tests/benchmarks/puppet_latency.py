@@ -14,7 +14,7 @@ Reference: the prototype measured in reference/puppeteering.md (same path, 100 H
 ms; loaded p99 12 ms. Target (issue 25): p50 <= 1 ms and p99 <= 3 ms, loaded, at any rate (every row is judged).
 
 ``--quick`` runs every condition the same way for 0.5 s of sending each, the player outlasting the sender by
-0.75 s instead of 2 s (messages it misses would count as superseded).
+0.5 s instead of 2 s (its start ramp adds to that; messages it missed would count as superseded).
 
 Run: ``.venv/bin/python tests/benchmarks/puppet_latency.py [--seconds S] [--quick] [--json FILE]``. The machine
 is shared: figures vary between runs; the ones printed together come from one run.
@@ -131,7 +131,7 @@ def main() -> int:
     add_options(parser)
     args = parser.parse_args()
     seconds = args.seconds if args.seconds is not None else (0.5 if args.quick else 8.0)
-    margin = 0.75 if args.quick else 2.0
+    margin = 0.5 if args.quick else 2.0
     report = Report("puppet_latency", quick=args.quick)
     cores = os.cpu_count() or 2
     print(
