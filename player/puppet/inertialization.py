@@ -12,9 +12,16 @@ as a linear crossfade's when the offset is opening at the switch (measured in re
 against 0.078 units/s per tick). The ``t1 <= -5 x0 / v0`` clamp is kept: it is exactly the condition that the
 linear factor keeps its sign up to t1, so the offset never crosses zero (no overshoot of the new source). With v0
 opening the linear factor never changes sign; the offset bulges outward first, which is the "inertia".
+
+The clamp has a floor, :data:`MIN_DURATION_S`: a tiny offset closing fast (x0 = -5e-324 rad, a subnormal) would
+give a t1 that underflows to zero, and every division by t1 would fail. Below the floor the offset may pass zero,
+by at most |v0| x :data:`MIN_DURATION_S` (1e-8 rad at 10 rad/s): nothing a servo can show.
 """
 
 from __future__ import annotations
+
+#: The shortest transition (s): far below a control tick, far above where t1 and x0 / t1 lose precision.
+MIN_DURATION_S = 1e-9
 
 
 class Inertialization:
@@ -31,7 +38,7 @@ class Inertialization:
             raise ValueError("duration must be positive")
         t1 = duration
         if x0 * v0 < 0:  # closing: keep the zero crossing at or after t1
-            t1 = min(t1, -5.0 * x0 / v0)
+            t1 = min(t1, max(-5.0 * x0 / v0, MIN_DURATION_S))
         self.x0 = x0
         self.v0 = v0
         self.t1 = t1
