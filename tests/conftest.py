@@ -1,14 +1,48 @@
-"""Shared fixtures: a small robot description and a first-order servo test double."""
+"""Shared fixtures: a small robot description and a first-order servo test double; the Hypothesis profiles."""
 
 from __future__ import annotations
 
 import math
+import os
+import random
 from collections.abc import Sequence
 
 import pytest
+from hypothesis import settings
 
 from player.backends.base import Backend, JointState
 from player.robot import BusConfig, JointSpec, Robot, ServoSpec
+
+# Hypothesis on CI (the environment variable CI is set). This replaces Hypothesis' own "ci" profile, which is
+# derandomized (the same draws forever, so a bug outside them is never found): no deadline (a loaded 2-core
+# machine is slow, not wrong), no example database (a fresh checkout replays nothing; the seed alone decides what
+# is drawn), and a seed drawn here, printed in the header, and taken from HYPOTHESIS_SEED or --hypothesis-seed
+# when given: a failure on CI is reproduced with `CI=1 HYPOTHESIS_SEED=<seed> python -m pytest <the test>`.
+settings.register_profile(
+    "ci", settings.get_profile("default"), derandomize=False, deadline=None, database=None, print_blob=True
+)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
+
+
+@pytest.hookimpl(
+    tryfirst=True
+)  # before Hypothesis' plugin reads --hypothesis-seed in its own pytest_configure
+def pytest_configure(config: pytest.Config) -> None:
+    if config.getoption("hypothesis_seed", None) is not None:
+        return
+    seed = os.environ.get("HYPOTHESIS_SEED")
+    if seed is None and os.environ.get("CI"):
+        seed = str(random.SystemRandom().randrange(2**32))
+    if seed is not None:
+        config.option.hypothesis_seed = seed
+
+
+def pytest_report_header(config: pytest.Config) -> str | None:
+    seed = config.getoption("hypothesis_seed", None)
+    if seed is None:
+        return None
+    return f"hypothesis seed {seed} (reproduce: CI=1 HYPOTHESIS_SEED={seed} python -m pytest ...)"
 
 
 def make_robot(
