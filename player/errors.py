@@ -120,14 +120,18 @@ class ServoHardwareError(BackendError):
         servo_id: The servo's bus ID.
         joint: The joint it drives.
         bits: The decoded Hardware Error Status bit names.
+        port: The serial port of its bus, or ``None``.
     """
 
-    def __init__(self, servo_id: int, joint: str, bits: tuple[str, ...]) -> None:
+    def __init__(self, servo_id: int, joint: str, bits: tuple[str, ...], port: str | None = None) -> None:
         self.servo_id = servo_id
         self.joint = joint
         self.bits = bits
+        self.port = port
+        # The error latches: only a reboot clears Hardware Error Status (e-manual, Shutdown (63)).
         super().__init__(
-            f"servo {servo_id} ({joint}) reported a hardware error: {', '.join(bits) or 'unknown'}"
+            f"servo {servo_id} ({joint}) reported a hardware error: {', '.join(bits) or 'unknown'}; it holds "
+            "until the servo reboots: power-cycle it, or send it the Reboot instruction"
         )
 
 

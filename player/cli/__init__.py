@@ -16,7 +16,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, NoReturn
 
-from player.errors import InputError, PlayerError, PlayerWarning
+from player.errors import InputError, PlayerError, PlayerWarning, ServoHardwareError
 
 #: Subcommand modules, in the order ``--help`` lists them.
 COMMANDS = (
@@ -261,7 +261,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         except PlayerError as exc:
             if debug:
                 raise
-            print(f"player {args.command}: error: {printable(str(as_flags(exc)))}", file=sys.stderr)
+            print(
+                f"player {args.command}: error: {printable(str(as_flags(exc)) + _hint(exc))}", file=sys.stderr
+            )
             return exc.exit_code
         except KeyboardInterrupt:
             print(f"player {args.command}: interrupted", file=sys.stderr)
@@ -274,6 +276,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 130
         except BrokenPipeError:
             return 0
+
+
+def _hint(error: PlayerError) -> str:
+    """The command that fixes ``error``, when there is one (the library names no commands)."""
+    if isinstance(error, ServoHardwareError) and error.port is not None:
+        return f" (`player doctor --port {error.port} --reboot {error.servo_id}`)"
+    return ""
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None):  # type: ignore[no-untyped-def]

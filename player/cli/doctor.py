@@ -10,6 +10,7 @@ import time
 from typing import TYPE_CHECKING
 
 from player.cli import common_options
+from player.errors import InputError
 
 if TYPE_CHECKING:
     from player.backends.dynamixel.bus import ServoBus
@@ -23,12 +24,16 @@ watchdog (a player that was killed while torque was on: the servo stopped, safe,
 watchdog is cleared; the next play or teach clears it on connect), the baud rate,
 the firmware needed for Fast Sync Read (X430/X540 >= 45, X330 >= 46), and the measured round trip of one
 control cycle (Sync Write + Sync Read, and + Fast Sync Read where supported) beside the wire-time limit.
+A servo whose Hardware Error Status is set (overload, overheating, input voltage, electrical shock, motor
+encoder) fails: the error latches, with torque off, until the servo reboots; power-cycle it, or give --reboot ID
+to send it the Reboot instruction before the checks (its RAM returns to defaults; nothing moves).
 The measurement writes each servo's own Profile Velocity back to it (same size as a goal): nothing moves.
 Exit status 1 when a check fails (warnings do not fail), 2 for bad input (e.g. --port naming no serial device).
 
 examples:
   player doctor --port /dev/ttyUSB0
-  player doctor --port /dev/ttyUSB0 --robot configs/robots/my_arm.yaml --rate 200
+  player doctor --port /dev/ttyUSB0 --robot my_arm.yaml --rate 200
+  player doctor --port /dev/ttyUSB0 --reboot 2      reboot servo 2 (clears its hardware error), then check
 """
 
 OK, WARN, FAIL, INFO = "ok", "warn", "FAIL", "info"
@@ -49,6 +54,14 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "--robot", help="robot description (default: the shipped sim arm, configs/robots/sim_arm.yaml)"
     )
     parser.add_argument("--baud", type=int, help="baud rate in bit/s (default: the robot file's bus.baud)")
+    parser.add_argument(
+        "--reboot",
+        type=int,
+        action="append",
+        default=[],
+        metavar="ID",
+        help="send servo ID the Reboot instruction first: clears a latched hardware error (repeatable)",
+    )
     parser.add_argument(
         "--rate",
         type=_positive_number,
@@ -117,52 +130,44 @@ def run(args: argparse.Namespace) -> int:
     from player.backends.dynamixel.bus import ServoBus
     from player.backends.dynamixel.control_table import (
         BUS_WATCHDOG,
+        HARDWARE_ERROR_STATUS,
         MODELS,
         RETURN_DELAY_TIME,
         RETURN_DELAY_UNIT_US,
         WATCHDOG_TRIPPED,
+        decode_hardware_error,
         model_name,
     )
     from player.backends.dynamixel.lock import PortLock
-    from player.backends.dynamixel.port import adapter_latency_ms, latency_timer_path
     from player.errors import CommunicationError
     from player.robot import load_robot
 
     robot = load_robot(args.robot)
     baud = args.baud or robot.bus.baud
-    report = Report()
-    print(f"robot {robot.name} ({robot.source}), {len(robot.joints)} servos, port {args.port}, {baud} baud")
-
-    latency = adapter_latency_ms(args.port)
-    sysfs = latency_timer_path(args.port)
-    if latency is None:
-        kind = (
-            "a pseudo-terminal (emulator?)"
-            if "/pts/" in os.path.realpath(args.port)
-            else "not a USB-serial adapter"
+    names = {j.require_servo().id: j.name for j in robot.joints}
+    unknown = [i for i in args.reboot if i not in names]
+    if unknown:
+        raise InputError(
+            f"servo {unknown[0]} is not in {robot.source}; expected one of: {', '.join(map(str, sorted(names)))}",
+            field="--reboot",
         )
-        report.line(INFO, "latency timer", f"none: {kind}, {sysfs} does not exist")
-    elif latency <= 1:
-        report.line(OK, "latency timer", f"{latency} ms ({sysfs})")
-    else:
-        report.line(
-            FAIL,
-            "latency timer",
-            f"{latency} ms: every reply waits up to {latency} ms in the adapter. Fix now: "
-            f"echo 1 | sudo tee {sysfs}; for good: the udev rule in README.md (U2D2 section)",
-        )
-
+    # Refuse a path that is no serial device (exit 2), and a bad baud, before printing anything.
     lock = PortLock(args.port)
-    lock.acquire()  # refuses a path that is no serial device (exit 2) before anything is created
+    lock.acquire()
     try:
-        bus = ServoBus(
-            args.port, baud, names={j.require_servo().id: j.name for j in robot.joints}
-        )  # checks the baud
+        bus = ServoBus(args.port, baud, names=names)
     except BaseException:
         lock.release()
         raise
+    report = Report()
     try:
+        print(
+            f"robot {robot.name} ({robot.source}), {len(robot.joints)} servos, port {args.port}, {baud} baud"
+        )
+        _check_latency_timer(args.port, report)
         bus.open()
+        for servo_id in args.reboot:
+            _reboot(bus, servo_id, report)
         present: list[int] = []
         wanted = robot.bus.return_delay_us
         firmware_ok = True
@@ -200,6 +205,18 @@ def run(args: argparse.Namespace) -> int:
                 )
                 continue
             present.append(servo_id)
+            try:
+                hardware_error = bus.read(servo_id, HARDWARE_ERROR_STATUS)
+            except CommunicationError:
+                hardware_error = 0
+            if hardware_error:
+                report.line(
+                    FAIL,
+                    "hardware",
+                    f"{label}: hardware error {', '.join(decode_hardware_error(hardware_error))} (Hardware Error "
+                    "Status 70): torque stays off until the servo reboots; power-cycle it, or run "
+                    f"`player doctor --port {args.port} --reboot {servo_id}`",
+                )
             try:
                 tripped = bus.read(servo_id, BUS_WATCHDOG) == WATCHDOG_TRIPPED
             except CommunicationError:
@@ -240,6 +257,52 @@ def run(args: argparse.Namespace) -> int:
         lock.release()
     print(report.result())
     return 1 if report.failed else 0
+
+
+def _check_latency_timer(port: str, report: Report) -> None:
+    from player.backends.dynamixel.port import adapter_latency_ms, latency_timer_path
+
+    latency = adapter_latency_ms(port)
+    sysfs = latency_timer_path(port)
+    if latency is None:
+        if "/pts/" in os.path.realpath(port):  # a pty has no sysfs entry: naming a path would mislead
+            report.line(INFO, "latency timer", "none: a pseudo-terminal (emulator?)")
+        else:
+            report.line(INFO, "latency timer", f"none: not a USB-serial adapter ({sysfs} does not exist)")
+    elif latency <= 1:
+        report.line(OK, "latency timer", f"{latency} ms ({sysfs})")
+    else:
+        report.line(
+            FAIL,
+            "latency timer",
+            f"{latency} ms: every reply waits up to {latency} ms in the adapter. Fix now: "
+            f'echo 1 | sudo tee {sysfs}; for good: a udev rule, ATTR{{device/latency_timer}}="1" (the README\'s '
+            "U2D2 section)",
+        )
+
+
+#: How long a rebooted servo may take to answer again (s); X-series servos boot in well under a second.
+REBOOT_WAIT_S = 3.0
+
+
+def _reboot(bus: ServoBus, servo_id: int, report: Report) -> None:
+    from player.backends.dynamixel.control_table import HARDWARE_ERROR_STATUS, decode_hardware_error
+    from player.errors import CommunicationError
+
+    label = bus.describe(servo_id)
+    try:
+        before = bus.read(servo_id, HARDWARE_ERROR_STATUS)
+        bus.reboot(servo_id)
+    except CommunicationError as exc:
+        report.line(FAIL, "reboot", f"{label}: {exc}")
+        return
+    deadline = time.monotonic() + REBOOT_WAIT_S
+    while bus.ping(servo_id) is None:
+        if time.monotonic() > deadline:
+            report.line(FAIL, "reboot", f"{label} sent Reboot but does not answer after {REBOOT_WAIT_S:g} s")
+            return
+    cleared = f", hardware error {', '.join(decode_hardware_error(before))} cleared" if before else ""
+    report.line(OK, "reboot", f"{label} rebooted (RAM back to defaults{cleared})")
 
 
 def _measure(

@@ -12,7 +12,7 @@ import pytest
 from player.backends.dynamixel import port as bus_port
 from player.backends.dynamixel.backend import DynamixelBackend
 from player.cli import main
-from player.robot import load_robot
+from player.robot import configs_dir, load_robot
 from sim.bus.testing import EmulatorHandle, start_emulator
 
 #: Tests of other checks ask for a rate any loaded machine reaches: the round trip is measured, not assumed.
@@ -254,7 +254,7 @@ def test_scan_says_a_reversed_id_range_is_reversed(
 KILLED_PLAYER = """
 import sys, time
 from player.backends.dynamixel.backend import DynamixelBackend
-from player.robot import load_robot
+from player.robot import configs_dir, load_robot
 DynamixelBackend(load_robot(), port=sys.argv[1]).open()
 print("open", flush=True)
 time.sleep(60)
@@ -317,3 +317,64 @@ def test_a_servo_that_answers_late_is_named_as_late_with_the_delay_measured(
     assert late >= 6.0 > allowed
     out = capsys.readouterr().out
     assert "does not answer" not in out
+
+
+def test_doctor_fails_on_a_hardware_error_and_its_reboot_clears_it(
+    emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]
+) -> None:
+    emu.raise_hardware_error(2, "overload")
+    try:
+        assert main(["doctor", "--port", emu.port, "--cycles", "5", *ANY_RATE]) == 1
+        out = capsys.readouterr().out
+        assert "servo 2 (shoulder): hardware error overload" in out
+        assert f"power-cycle it, or run `player doctor --port {emu.port} --reboot 2`" in out
+        assert [line for line in _failures_but_the_round_trip(out) if "hardware" not in line] == []
+        # play refuses it, and says the same two ways to clear it.
+        assert (
+            main(
+                [
+                    "play",
+                    str(configs_dir() / "animations" / "wave.yaml"),
+                    "--backend",
+                    "dynamixel",
+                    "--port",
+                    emu.port,
+                ]
+            )
+            == 1
+        )
+        err = capsys.readouterr().err
+        assert "servo 2 (shoulder) reported a hardware error: overload" in err
+        assert "power-cycle it" in err and f"`player doctor --port {emu.port} --reboot 2`" in err
+        assert emu.servo_state(2)["hardware_error"]  # still latched: neither doctor nor play cleared it
+        # What doctor says clears it does: the emulated servo reboots (Protocol 2.0 Reboot) and its error is gone.
+        main(["doctor", "--port", emu.port, "--cycles", "5", "--reboot", "2", *ANY_RATE])
+        out = capsys.readouterr().out
+        assert (
+            "[  ok] reboot         servo 2 (shoulder) rebooted (RAM back to defaults, hardware error overload cleared)"
+            in out
+        )
+        assert "hardware error overload (Hardware" not in out
+        assert not emu.servo_state(2)["hardware_error"]
+    finally:
+        main(["doctor", "--port", emu.port, "--cycles", "1", "--reboot", "2", *ANY_RATE])
+        capsys.readouterr()
+
+
+def test_doctor_reboot_of_a_servo_the_robot_lacks_is_bad_input(
+    emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["doctor", "--port", emu.port, "--reboot", "9"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert (
+        "--reboot: servo 9 is not in" in captured.err and "expected one of: 1, 2, 3, 4, 5, 6" in captured.err
+    )
+
+
+def test_doctor_prints_nothing_before_its_error_for_a_missing_port(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["doctor", "--port", "/dev/nonexistent-serial-port"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1

@@ -566,7 +566,7 @@ class DynamixelBackend(Backend):
                 self._stop(error)
 
     def _hardware_error(self, servo_id: int, status: int) -> ServoHardwareError:
-        return hardware_error(self._plans[self._ids.index(servo_id)], status)
+        return hardware_error(self._plans[self._ids.index(servo_id)], status, self.port_name)
 
     def _stop(self, error: PlayerError) -> None:
         """Safe stop per ``robot.bus.on_fault``, remember the fault, raise it."""

@@ -388,6 +388,33 @@ class ServoBus:
             f"could not write {register.name} = {value} to {self.describe(servo_id)}: {reason}"
         )
 
+    def reboot(self, servo_id: int, attempts: int = 3) -> None:
+        """Send the Reboot instruction (0x08) to one servo: it answers, then restarts with its RAM at defaults.
+
+        A reboot is what clears a latched Hardware Error Status short of a power cycle (Protocol 2.0, Reboot).
+        The servo takes a moment to boot; :meth:`ping` it until it answers.
+
+        Raises:
+            CommunicationError: No status after ``attempts`` tries.
+        """
+        reason = "no reply"
+        for _ in range(attempts):
+            self._feed_watchdogs()
+            reply = self._sdk(self.packet_handler.reboot, self.port, servo_id)
+            if reply is None:
+                reason = "short reply"
+                continue
+            result, error = reply
+            if result != COMM_SUCCESS:
+                reason = describe_result(result)
+                continue
+            if error & 0x7F:
+                raise CommunicationError(
+                    f"{self.describe(servo_id)} refused Reboot: {describe_status_error(error)}"
+                )
+            return
+        raise CommunicationError(f"could not reboot {self.describe(servo_id)}: {reason}")
+
     def write_unacknowledged(self, servo_id: int, register: Register, value: int) -> None:
         """Write one register without waiting for a status packet (for items that decide whether one comes).
 

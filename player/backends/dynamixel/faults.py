@@ -14,9 +14,9 @@ from player.backends.dynamixel.setup import ServoPlan
 from player.errors import CommunicationError, PlayerError, ServoHardwareError
 
 
-def hardware_error(plan: ServoPlan, status: int) -> ServoHardwareError:
-    """The error for a nonzero Hardware Error Status of the servo in ``plan``."""
-    return ServoHardwareError(plan.servo_id, plan.joint, decode_hardware_error(status))
+def hardware_error(plan: ServoPlan, status: int, port: str | None = None) -> ServoHardwareError:
+    """The error for a nonzero Hardware Error Status of the servo in ``plan``, on the bus at ``port``."""
+    return ServoHardwareError(plan.servo_id, plan.joint, decode_hardware_error(status), port)
 
 
 def diagnose_read_failure(
@@ -46,7 +46,7 @@ def diagnose_read_failure(
         except CommunicationError:
             continue
         if status:
-            return hardware_error(plan, status)
+            return hardware_error(plan, status, bus.port_name)
     if silent or garbled:
         parts = []
         if silent:
