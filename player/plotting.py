@@ -28,8 +28,8 @@ _MAX_KEY_LINES = 30
 _MAX_SAMPLES = 50_000
 #: Line style per comparison method: colour, label.
 _METHOD_STYLE = {
-    "slerp": ("tab:blue", "slerp (default)"),
-    "squad": ("tab:green", "squad"),
+    "slerp": ("tab:blue", "slerp"),
+    "squad": ("tab:green", "squad (default)"),
     "nlerp": ("tab:orange", "nlerp"),
     "euler": ("tab:red", "Euler-angle lerp"),
     "axis-angle": ("tab:purple", "axis-angle lerp"),
@@ -63,7 +63,10 @@ def plot_rotation_comparison(animation: Animation, path: str | os.PathLike[str])
 
     poses = list(animation.poses.values())
     figure = _figure(
-        len(poses), 3, title="rotation interpolation compared: why slerp is the default", row_height=3.4
+        len(poses),
+        3,
+        title="rotation interpolation compared: why squad (the default) and slerp",
+        row_height=3.4,
     )
     axes = figure.subplots(len(poses), 3, sharex=True, squeeze=False)
     times = _times(animation.duration)
