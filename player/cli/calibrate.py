@@ -8,7 +8,7 @@ import sys
 import threading
 from typing import Any
 
-from player.errors import InputError
+from player.errors import InputError, UnknownNameError
 
 DESCRIPTION = """\
 Measure each joint's servo lag (what `play --lead auto` sends ahead by) and its static gravity offset, one joint
@@ -120,6 +120,9 @@ def run(args: argparse.Namespace) -> int:
     joints = [j.strip() for j in args.joints.split(",") if j.strip()] if args.joints else None
     if args.joints is not None and not joints:
         raise InputError("expected joint names separated by commas", field="--joints")
+    for name in joints or ():  # before anything else names a field of the robot file for it
+        if name not in robot.joint_names:
+            raise UnknownNameError("joint", name, robot.joint_names, field="--joints")
     settings = ExcitationSettings(
         frequency_hz=args.frequency,
         cycles=args.cycles,

@@ -82,7 +82,7 @@ def _first_sentence(exc: Exception) -> str:
 
 def _create(backend: str, width: int, height: int) -> Any:
     if backend not in _KNOWN:
-        raise ValueError(f"unknown GL backend {backend!r}")
+        raise ValueError(f"unknown GL backend {backend!r}; expected one of: {', '.join(sorted(_KNOWN))}")
     library = _LIBRARIES.get(backend)
     if library is not None and ctypes.util.find_library(library) is None:
         # Checked first: MuJoCo's wrappers fail later, and half-built contexts then complain on garbage collection.

@@ -135,3 +135,19 @@ def test_calibrate_over_a_bus_refuses_a_rate_the_wire_cannot_carry_before_the_po
     err = capsys.readouterr().err
     assert "highest rate that fits is 32 Hz" in err and "/dev/nonexistent-x" not in err
     assert robot.read_text() == SHIPPED
+
+
+def test_an_unknown_joint_names_the_option_and_lists_the_joints_before_anything_runs(tmp_path, capsys):
+    path = _uncalibrated_copy(tmp_path)
+    before = path.read_text()
+    for robot in (["--robot", str(path)], []):  # a user's file (would be written) and the shipped one
+        assert main(["calibrate", *robot, "--joints", "elbow,shouldr"]) == 2
+        out, err = capsys.readouterr()
+        assert out == ""  # nothing started
+        assert err.count("\n") == 1
+        assert (
+            "--joints: unknown joint 'shouldr'; expected one of: base, shoulder, elbow, wrist_pitch, wrist_roll, "
+            "wrist_yaw" in err
+        )
+        assert "joints.shouldr" not in err and str(path) not in err
+    assert path.read_text() == before
