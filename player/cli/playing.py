@@ -15,7 +15,7 @@ from pathlib import Path
 
 from player.cli import check_output, ik_progress
 from player.errors import InputError, LimitViolationError, PlayerWarning
-from player.playback.loop import PlaybackSummary
+from player.playback.loop import LATE_TICKS, PlaybackSummary, describe_missed
 from player.playback.options import END_POSES, PlaybackOptions
 from player.playback.session import Plan, plan
 from player.robot import TRACKING_POLICIES, Robot, load_robot
@@ -271,6 +271,8 @@ def print_summary(summary: PlaybackSummary, log: str | None, lead: bool, robot: 
         f"worst lateness {summary.worst_lateness_s * 1e3:.3f} ms",
         file=out,
     )
+    if summary.missed_causes:
+        print(f"missed ticks: {describe_missed(summary.missed_causes)}", file=out)
     name_width = max([13, *(len(tr.name) for tr in summary.tracking)]) + 1  # a long joint name stays readable
     header = f"{'joint':<{name_width}}{'unit':<6}{'rms err':>10}{'max err':>10}{'lag ms':>9}"  # measured vs command
     if lead:
@@ -415,9 +417,18 @@ def run_playback(
         print(f"player: error: {summary.tracking_events[0].describe()}", file=sys.stderr)
         return 1
     if summary.overrun_s:
+        host = (
+            max(summary.missed_causes, key=summary.missed_causes.__getitem__, default=LATE_TICKS)
+            == LATE_TICKS
+        )
+        fix = (
+            "lower --rate"
+            if host
+            else "check the bus's cabling, power and termination (`player doctor` measures it), or lower --rate"
+        )
         print(
             f"player: error: the loop could not keep {the_plan.options.rate:g} Hz for {summary.overrun_s} s "
-            f"({summary.missed_ticks} ticks missed); lower --rate",
+            f"({summary.missed_ticks} ticks missed: {describe_missed(summary.missed_causes)}); {fix}",
             file=sys.stderr,
         )
         return 1

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import threading
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 from player.backends.base import Backend
@@ -31,6 +31,30 @@ OVERRUN_SHARE = 0.25
 OVERRUN_SECONDS = 3
 
 
+#: Why ticks were missed, told from the backend's counters (``Backend.stats``) over the tick that overran, in
+#: order of precedence: a late servo reply also fails the read it was late for.
+MISSED_CAUSES = (
+    ("late_replies", "a servo answering late"),
+    ("failed_ticks", "bus reads that failed (dropped or corrupt replies)"),
+    ("read_retries", "bus reads retried (dropped or corrupt replies)"),
+)
+#: The cause when no backend counter moved: the host itself was late.
+LATE_TICKS = "late ticks (the host fell behind)"
+
+
+def missed_cause(before: Mapping[str, float], after: Mapping[str, float]) -> str:
+    """Why a tick overran, from the backend's counters before and after it: one of :data:`MISSED_CAUSES`."""
+    for key, cause in MISSED_CAUSES:
+        if after.get(key, 0.0) > before.get(key, 0.0):
+            return cause
+    return LATE_TICKS
+
+
+def describe_missed(causes: Mapping[str, int]) -> str:
+    """``55 after bus reads that failed (...), 3 after late ticks (...)``: most first."""
+    return ", ".join(f"{n} after {cause}" for cause, n in sorted(causes.items(), key=lambda c: -c[1]))
+
+
 @dataclass(frozen=True)
 class PlaybackSummary:
     """What happened during a run.
@@ -49,6 +73,7 @@ class PlaybackSummary:
         tracking_events: Joints that stayed beyond their tracking tolerance (see
             :mod:`player.playback.tracking`), in the order reported.
         tracking_stop: True when such a joint stopped the run (``on_tracking_error: stop``).
+        missed_causes: Missed ticks per cause (:data:`MISSED_CAUSES` or :data:`LATE_TICKS`).
     """
 
     ticks: int
@@ -62,6 +87,7 @@ class PlaybackSummary:
     overrun_s: int = 0
     tracking_events: tuple[TrackingEvent, ...] = ()
     tracking_stop: bool = False
+    missed_causes: dict[str, int] = field(default_factory=dict)
 
 
 class Playback:
@@ -126,10 +152,19 @@ class Playback:
         worst = 0.0
         per_second = max(1, round(1.0 / dt))
         second_start, second_missed, behind, overrun_s = 0, 0, 0, 0
+        causes: dict[str, int] = {}
+        cause = ""
+        counters = backend.stats()
         while True:
             tick = ticker.wait()
             missed += tick.missed
             second_missed += tick.missed
+            # The counters as this tick starts, against those as the last one started: what its work ran into.
+            now = backend.stats()
+            if tick.missed:
+                cause = missed_cause(counters, now)
+                causes[cause] = causes.get(cause, 0) + tick.missed
+            counters = now
             if tick.number - second_start >= per_second:  # a second of deadlines has passed: judge it
                 behind = behind + 1 if second_missed > OVERRUN_SHARE * (tick.number - second_start) else 0
                 if behind >= OVERRUN_SECONDS:
@@ -137,7 +172,7 @@ class Playback:
                     if behind == OVERRUN_SECONDS and overrun_s == OVERRUN_SECONDS:
                         warnings.warn(
                             f"falling behind: more than {OVERRUN_SHARE:.0%} of the ticks missed for {behind} s at "
-                            f"{1.0 / dt:g} Hz (the host or the bus cannot keep this rate)",
+                            f"{1.0 / dt:g} Hz ({describe_missed(causes)})",
                             PlayerWarning,
                             stacklevel=2,
                         )
@@ -147,7 +182,7 @@ class Playback:
                 break
             measured = backend.read().positions
             # A stall skips animation time: the target jumps, and a limited setpoint then says why.
-            safety.cause = f"after {tick.missed} missed tick(s): the host fell behind" if tick.missed else ""
+            safety.cause = f"after {tick.missed} missed tick(s): {cause}" if tick.missed else ""
             command = safety.apply(step.target)
             backend.send(command)
             for event in watch.update(step.t, command, measured):  # nothing on a normal tick
@@ -173,6 +208,7 @@ class Playback:
             tracking=telemetry.tracking(),
             backend_stats=backend.stats(),
             overrun_s=overrun_s,
+            missed_causes=causes,
             tracking_events=tuple(watch.events),
             tracking_stop=tracking_stop,
         )

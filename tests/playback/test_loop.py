@@ -1,5 +1,6 @@
 import math
 import random
+import re
 import warnings
 
 import pytest
@@ -417,3 +418,44 @@ def test_a_rate_the_host_cannot_keep_is_reported_as_it_starts_and_in_the_summary
         warnings.simplefilter("error")  # a host that keeps up: no word of it
         summary = Playback(motion, robot3, backend, FakeClock(), opts, Telemetry(robot3.joint_names)).run()
     assert summary.overrun_s == 0
+
+
+@pytest.mark.parametrize(
+    "counter, cause",
+    [
+        (None, "late ticks (the host fell behind)"),
+        ("failed_ticks", "bus reads that failed (dropped or corrupt replies)"),
+        ("read_retries", "bus reads retried (dropped or corrupt replies)"),
+        ("late_replies", "a servo answering late"),
+    ],
+)
+def test_missed_ticks_name_their_cause_from_the_backend_counters(robot3, counter, cause):
+    """One stall of 20 ticks at t = 0.6 s: in the host (no counter moves) or in a read (its counter moves)."""
+    clock = FakeClock()
+
+    class StallingServo(LagServo):
+        def __init__(self, *args):
+            super().__init__(*args)
+            self.counts = {"failed_ticks": 0, "read_retries": 0, "late_replies": 0}
+            self.stalled = False
+
+        def read(self):
+            if not self.stalled and clock.now() > 0.6:
+                self.stalled = True
+                clock.advance(0.2)  # the read (or the host, with no counter) took 20 periods
+                if counter is not None:
+                    self.counts[counter] += 1
+                    if counter == "late_replies":
+                        self.counts["failed_ticks"] += 1  # a late reply fails its read too: still "late"
+            return super().read()
+
+        def stats(self):
+            return {k: float(v) for k, v in self.counts.items()}
+
+    motion = SineMotion(robot3.joint_names, duration=2.0)
+    opts = PlaybackOptions()
+    backend = StallingServo(robot3, opts.dt, motion.positions(0.0))
+    with pytest.warns(UserWarning, match=re.escape(f"missed tick(s): {cause}")):
+        summary = Playback(motion, robot3, backend, clock, opts, Telemetry(robot3.joint_names)).run()
+    assert summary.missed_causes == {cause: summary.missed_ticks}
+    assert 19 <= summary.missed_ticks <= 21

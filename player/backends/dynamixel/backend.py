@@ -709,6 +709,8 @@ class DynamixelBackend(Backend):
         """Counters: ticks, sends, read_retries, failed_ticks, clamped_setpoints, hardware_checks, ... ."""
         out = {k: float(v) for k, v in self._counts.items()}
         out["fast_sync_read"] = float(self._fast)
+        if self._bus is not None:
+            out["late_replies"] = float(self._bus.late_reply_count)
         return out
 
 

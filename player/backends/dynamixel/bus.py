@@ -142,6 +142,10 @@ class ServoBus:
         self.reply_allowance_ms = 0.0
         #: Every late reply so far: (servo ID, ms after the request, allowance ms), for the caller to report.
         self.late_replies: list[tuple[int, float, float]] = []
+        #: Replies that came after their request's timeout, counted for the whole session: those a single read
+        #: waited for (:attr:`late_replies`) and those a sync read found in the way of its own (a servo answering
+        #: late, not a lost reply).
+        self.late_reply_count = 0
         #: See :meth:`keep_watchdogs_fed`.
         self._feed: Callable[[], None] | None = None
         self._feed_after_ms = 0.0
@@ -319,6 +323,7 @@ class ServoBus:
         late = port.getCurrentTime() - sent_ms
         self.late_reply_ms, self.reply_allowance_ms = late, allowance_ms
         self.late_replies.append((servo_id, late, allowance_ms))
+        self.late_reply_count += 1
         # allowance = wire + 2 x latency + slack: make it cover this reply, with the same again as margin
         port.latency_ms = min(MAX_LATENCY_MS, max(port.latency_ms, late))
         return reply
@@ -557,6 +562,7 @@ class SyncReader:
                 break
             servo_id, error = packet[PKT_ID], packet[PKT_ERROR]
             if servo_id not in wanted:
+                bus.late_reply_count += 1  # a reply to an earlier request, after its timeout
                 continue
             if error & STATUS_ALERT_BIT:
                 bus.alerts.add(servo_id)
@@ -593,6 +599,7 @@ class SyncReader:
                 reason = describe_result(result) if result != COMM_RX_TIMEOUT or not partial else reason
                 break
             if packet[PKT_ID] != BROADCAST_ID:
+                bus.late_reply_count += 1  # a reply to an earlier request, after its timeout
                 continue
             ids = packet[PKT_PARAMETER0 + 1 : len(packet) - 2 : step]
             if len(packet) == expected and tuple(ids) == self.ids:
