@@ -28,6 +28,7 @@ COMMANDS = (
     "sample",
     "plot",
     "info",
+    "listing",
     "teach",
     "puppet",
     "emulate",
@@ -40,15 +41,17 @@ DESCRIPTION = """\
 Play keyframe animations on Dynamixel servos or on a simulated MuJoCo arm.
 
 Start with `player demo` (plays the shipped demo on the simulated arm), then `player play ANIM`.
-Animations are YAML files (see README.md): joint tracks in degrees by default, pose tracks in metres.
+Animations are YAML files: joint tracks in degrees by default, pose tracks in metres. `player list` prints
+the shipped robots, animations and rigs (each usable by name from any folder, or copied as a start).
 """
 
 EPILOG = """\
 examples:
   player demo                                   play the demo animation on the simulated arm
-  player sample configs/animations/wave.yaml    print the interpolated tracks as CSV (100 Hz)
-  player check configs/animations/wave.yaml     list every limit violation before anything moves
-  player play configs/animations/wave.yaml --fast --log run.csv
+  player sample wave                            print the interpolated tracks as CSV (100 Hz)
+  player check wave                             list every limit violation before anything moves
+  player play wave --fast --log run.csv         as fast as the simulation goes, with a per-tick log
+  player list                                   the shipped files, with their paths
   player emulate                                serve an emulated Dynamixel bus on a pseudo-terminal
 
 exit codes: 0 success, 1 failure (or violations found by `check`), 2 bad input (nothing moved).
@@ -257,6 +260,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         warnings.simplefilter("always", PlayerWarning)
         warnings.showwarning = _show_warning
         try:
+            _resolve_shipped(args)
             return int(args.run(args))
         except PlayerError as exc:
             if debug:
@@ -276,6 +280,27 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 130
         except BrokenPipeError:
             return 0
+
+
+#: Arguments that name a file of a kind that ships (``player play wave``, ``--robot sim_arm``, ``puppet osc_arm``).
+SHIPPED_ARGUMENTS = {
+    "animation": "animation",
+    "robot": "robot",
+    "rig": "rig",
+    "clip": "animation",
+    "hand": "animation",
+}
+
+
+def _resolve_shipped(args: argparse.Namespace) -> None:
+    from player.shipped import resolve
+
+    for name, kind in SHIPPED_ARGUMENTS.items():
+        value = getattr(args, name, None)
+        if isinstance(value, str):
+            setattr(args, name, resolve(value, kind))
+        elif isinstance(value, list):
+            setattr(args, name, [resolve(v, kind) if isinstance(v, str) else v for v in value])
 
 
 def _hint(error: PlayerError) -> str:

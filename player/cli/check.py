@@ -10,7 +10,7 @@ from player.errors import InputError
 
 EPILOG = """\
 examples:
-  player check configs/animations/wave.yaml
+  player check wave
   player check my_anim.yaml --robot my_robot.yaml --rate 500 --speed 1.5
   player check my_anim.yaml --robot my_robot.yaml --backend dynamixel    also what a servo bus refuses
 

@@ -10,7 +10,7 @@ from player.robot import configs_dir
 
 EPILOG = """\
 examples:
-  player demo              play configs/animations/demo.yaml on the simulated arm with a live status line
+  player demo              play the shipped demo animation on the simulated arm with a live status line
   player demo --view       the same in MuJoCo's viewer (needs a display)
   player demo --fast --log demo.csv
 """

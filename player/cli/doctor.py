@@ -51,7 +51,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     parser.add_argument("--port", required=True, help="serial device, e.g. /dev/ttyUSB0")
     parser.add_argument(
-        "--robot", help="robot description (default: the shipped sim arm, configs/robots/sim_arm.yaml)"
+        "--robot", help="robot description (default: the shipped simulated arm, sim_arm (`player list`))"
     )
     parser.add_argument("--baud", type=int, help="baud rate in bit/s (default: the robot file's bus.baud)")
     parser.add_argument(
@@ -276,8 +276,7 @@ def _check_latency_timer(port: str, report: Report) -> None:
             FAIL,
             "latency timer",
             f"{latency} ms: every reply waits up to {latency} ms in the adapter. Fix now: "
-            f'echo 1 | sudo tee {sysfs}; for good: a udev rule, ATTR{{device/latency_timer}}="1" (the README\'s '
-            "U2D2 section)",
+            f'echo 1 | sudo tee {sysfs}; for good: a udev rule that sets ATTR{{device/latency_timer}}="1"',
         )
 
 

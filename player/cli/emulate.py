@@ -12,7 +12,7 @@ examples:
   player emulate                                   the default sim arm at 1 Mbps; prints `port: /dev/pts/N`
   player emulate --baud 4000000 --faults drop=0.01,latency_ms=1
   player emulate --faults remove=3,hw_error=2:overload,seed=1
-  player emulate --hand configs/animations/wave.yaml     limp joints follow the animation (teach tests)
+  player emulate --hand wave                             limp joints follow the animation (teach tests)
   player emulate --control /tmp/emu.sock           accept run-time fault changes and state queries (JSON lines)
 
 then, in another shell:  player play ANIM --backend dynamixel --port /dev/pts/N

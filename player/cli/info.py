@@ -17,8 +17,8 @@ acceleration it takes at that rate; info marks step and linear tracks. Range is 
 reached.
 
 examples:
-  player info configs/animations/demo.yaml
-  player info configs/animations/pose_demo.yaml
+  player info demo
+  player info pose_demo
 """
 
 #: Sampling step for ranges and pose-track peaks (s).

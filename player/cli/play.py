@@ -9,9 +9,9 @@ from player.cli.playing import add_play_arguments, add_timing_arguments, prepare
 
 EPILOG = """\
 examples:
-  player play configs/animations/wave.yaml                    real time on the simulated arm
-  player play configs/animations/wave.yaml --fast --log run.csv
-  player play configs/animations/wave.yaml --lead auto        cancel the servos' lag (audio sync)
+  player play wave                                            real time on the simulated arm
+  player play wave --fast --log run.csv
+  player play wave --lead auto        cancel the servos' lag (audio sync)
   player play take.yaml --backend dynamixel --port /dev/ttyUSB0
 
 Before anything moves, the whole animation is checked against the robot's limits at the control rate; a

@@ -26,7 +26,7 @@ def add_robot_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--robot",
         metavar="FILE",
-        help="robot description (YAML); default: the shipped simulated arm, configs/robots/sim_arm.yaml",
+        help="robot description (YAML); default: the shipped simulated arm, sim_arm (`player list`)",
     )
 
 

@@ -21,10 +21,10 @@ the tracking error, then the tick lateness (ms). The soft start (t < 0) and the 
 shaded; given ANIM too, its keys are marked and its end bounds the motion.
 
 examples:
-  player plot configs/animations/demo.yaml --out demo.png
-  player plot configs/animations/pose_demo.yaml --compare-rotations --out rotations.png
-  player play configs/animations/demo.yaml --fast --log run.csv && player plot --log run.csv --out run.png
-  player plot configs/animations/demo.yaml --log run.csv --out run.png
+  player plot demo --out demo.png
+  player plot pose_demo --compare-rotations --out rotations.png
+  player play demo --fast --log run.csv && player plot --log run.csv --out run.png
+  player plot demo --log run.csv --out run.png
 """
 
 

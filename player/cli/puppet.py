@@ -21,14 +21,14 @@ if TYPE_CHECKING:
 
 EPILOG = """\
 examples:
-  player puppet configs/rigs/osc_arm.yaml                       live on the simulated arm until Ctrl-C
-  player puppet configs/rigs/osc_arm.yaml --clip configs/animations/wave.yaml --log live.csv
-  player puppet configs/rigs/osc_arm.yaml --duration 10 --record take.yaml
-  player puppet configs/rigs/osc_arm.yaml --clip take.yaml --record-channels elbow --record take2.yaml
+  player puppet osc_arm                                         live on the simulated arm until Ctrl-C
+  player puppet osc_arm --clip wave --log live.csv
+  player puppet osc_arm --duration 10 --record take.yaml
+  player puppet osc_arm --clip take.yaml --record-channels elbow --record take2.yaml
   player play take.yaml                                         replay what was recorded
   player puppet --recover take.yaml.journal --record take.yaml  a take cut short by a crash
 
-The rig file (YAML, version 1; see README "Puppeteering") maps each input to a joint: input range, output
+The rig file (YAML, version 1; the shipped osc_arm is a commented example, `player list` prints its path) maps each input to a joint: input range, output
 range in joint units (deg by default), curve, dead zone, 1-euro filter, override or add on the clip, and what
 to do when input stops (hold, clip, home after timeout_s). Every command passes the same safety filter as
 `player play`; the run starts with a soft ramp and ends (Ctrl-C, SIGTERM or --duration) with a smooth stop.

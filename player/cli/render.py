@@ -19,11 +19,11 @@ if TYPE_CHECKING:
 
 EPILOG = """\
 examples:
-  player render configs/animations/demo.yaml --out demo.mp4 --ghost
-  player render configs/animations/demo.yaml --out demo.mp4 --preset review --start 3 --end 7
+  player render demo --out demo.mp4 --ghost
+  player render demo --out demo.mp4 --preset review --start 3 --end 7
   player render --log run.csv --out run.mp4                       a recorded run (servos or sim)
-  player render configs/animations/demo.yaml --log run.csv --out run.mp4   ... with the keys marked
-  player render configs/animations/wave.yaml --out frames/        PNG frames into a folder
+  player render demo --log run.csv --out run.mp4   ... with the keys marked
+  player render wave --out frames/        PNG frames into a folder
 
 The animation is played exactly as `player play ANIM --fast` plays it (soft start, pre-flight check, safety
 filter, MuJoCo physics on a simulated clock) and the video shows what was measured, frame by frame, at the
@@ -61,7 +61,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     parser.add_argument(
         "--robot",
         metavar="FILE",
-        help="robot description (YAML) whose MJCF is drawn; default: configs/robots/sim_arm.yaml",
+        help="robot description (YAML) whose MJCF is drawn; default: the shipped simulated arm, sim_arm",
     )
     parser.add_argument(
         "--preset", choices=tuple(PRESETS), default="draft", help="frame size and quality (default: draft)"

@@ -33,9 +33,9 @@ with --joints, instead:
                          of the IK report are printed as warnings on stderr)
 
 examples:
-  player sample configs/animations/wave.yaml                 CSV at 100 Hz on stdout
-  player sample configs/animations/demo.yaml --rate 50 --out demo.csv
-  player sample configs/animations/pose_demo.yaml --joints   joint angles the pose track becomes (sim arm)
+  player sample wave                                         CSV at 100 Hz on stdout
+  player sample demo --rate 50 --out demo.csv
+  player sample pose_demo --joints   joint angles the pose track becomes (sim arm)
 """
 
 
@@ -62,7 +62,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     parser.add_argument(
         "--robot",
         metavar="ROBOT.yaml",
-        help="robot description for --joints (default: the simulated arm, configs/robots/sim_arm.yaml)",
+        help="robot description for --joints (default: the shipped simulated arm, sim_arm)",
     )
     parser.set_defaults(run=run)
 
