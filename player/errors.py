@@ -153,6 +153,27 @@ class NotSupportedError(PlayerError):
     exit_code = 2
 
 
+def install_hint(extra: str) -> str:
+    """The one way every message says how to install an optional extra."""
+    return f"pip install 'servo-player[{extra}]'"
+
+
+class MissingDependencyError(NotSupportedError):
+    """An optional dependency is not installed (exit 2, like all that is missing before anything runs).
+
+    Attributes:
+        package: The missing distribution, e.g. ``av``.
+        extra: The extra of servo-player that installs it, e.g. ``preview``.
+    """
+
+    def __init__(self, what: str, package: str, extra: str, alternative: str = "") -> None:
+        self.package = package
+        self.extra = extra
+        super().__init__(
+            f"{what} needs {package}, which is not installed: {install_hint(extra)}{alternative}"
+        )
+
+
 class RenderError(PlayerError):
     """A preview cannot be rendered or encoded here: no offscreen OpenGL, no video encoder, an encoder failure."""
 

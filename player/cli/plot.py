@@ -7,7 +7,7 @@ from types import ModuleType
 
 from player.animation import load_animation
 from player.cli import common_options
-from player.errors import InputError, NotSupportedError
+from player.errors import InputError, MissingDependencyError
 
 EPILOG = """\
 The default figure has one row per joint track (two per pose track): position on the left, velocity on the
@@ -64,9 +64,7 @@ def require_plotting() -> ModuleType:
     try:
         import matplotlib  # noqa: F401
     except ModuleNotFoundError:
-        raise NotSupportedError(
-            "plotting needs matplotlib, which is not installed: pip install 'servo-player[plot]'"
-        ) from None
+        raise MissingDependencyError("plotting", "matplotlib", "plot") from None
     from player import plotting
 
     return plotting

@@ -34,7 +34,7 @@ in sim; teach replays too), measured solid and commanded as the ghost.
 
 presets: draft 640x360, no shadows (fast); review 1280x720 with shadows (needs the model's offscreen buffer:
 <visual><global offwidth="1280" offheight="720"/></visual>).
-encoders: PyAV (pip install -e '.[preview]'), else a system ffmpeg on PATH, else --out DIR/ for PNG frames.
+encoders: PyAV (pip install 'servo-player[preview]'), else a system ffmpeg on PATH, else --out DIR/ for PNG frames.
 Rendering is headless: MUJOCO_GL=egl is tried, then osmesa (set MUJOCO_GL to choose one).
 """
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-from player.errors import InputError, NotSupportedError
+from player.errors import InputError, MissingDependencyError, NotSupportedError, install_hint
 from player.puppet.input_event import InputEvent
 
 
@@ -32,7 +32,7 @@ class MidiParser:
         try:
             import mido
         except ImportError:
-            raise NotSupportedError("MIDI input needs mido: pip install 'servo-player[puppet]'") from None
+            raise MissingDependencyError("MIDI input", "mido", "midi") from None
         self._parser = mido.Parser()
         self._wanted = set(wanted)
         self._msb: dict[tuple[int, int], int] = {}
@@ -104,7 +104,8 @@ class MidiInput:
             raise
         except (ImportError, OSError, SystemError, RuntimeError) as exc:
             raise NotSupportedError(
-                f"cannot open MIDI ({exc}); python-rtmidi with ALSA or JACK is needed"
+                f"cannot open MIDI ({exc}); real MIDI ports need python-rtmidi ({install_hint('midi')}) and ALSA or "
+                "JACK"
             ) from None
         self._closed = False
 

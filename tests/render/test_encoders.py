@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from player.errors import InputError, RenderError
+from player.errors import InputError, MissingDependencyError, RenderError
 from player.render.encoders import (
     BackgroundEncoder,
     Encoder,
@@ -141,11 +141,12 @@ def test_choice(tmp_path, monkeypatch):
     monkeypatch.setattr(choice, "FfmpegPipeEncoder", lambda *a: "ffmpeg pipe")
     assert open_encoder(tmp_path / "b.mp4", 64, 48, 30) == "ffmpeg pipe"
     monkeypatch.setattr(choice, "find_ffmpeg", lambda: None)
-    with pytest.raises(RenderError) as info:
+    with pytest.raises(MissingDependencyError) as info:
         open_encoder(tmp_path / "c.mp4", 64, 48, 30)
     message = str(info.value)
-    assert "PyAV is not installed (pip install -e '.[preview]')" in message
-    assert "no ffmpeg on PATH" in message and "--out DIR/" in message
+    assert "needs PyAV, which is not installed: pip install 'servo-player[preview]'" in message
+    assert info.value.exit_code == 2  # a missing optional dependency is bad input, as everywhere
+    assert "a system ffmpeg on PATH" in message and "--out DIR/" in message
     assert not any(p.suffix == ".mp4" for p in Path(tmp_path).iterdir())
     assert os.listdir(existing) == []
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from player.errors import InputError, RenderError, UnknownNameError
+from player.errors import InputError, MissingDependencyError, UnknownNameError
 from player.render.encoders.encoder import Encoder
 from player.render.encoders.ffmpeg_pipe import FfmpegPipeEncoder, find_ffmpeg
 from player.render.encoders.png_folder import PngFolderEncoder
@@ -59,7 +59,9 @@ def open_encoder(
         return PyAVEncoder(out, width, height, fps)
     if kind == "ffmpeg" or find_ffmpeg() is not None:
         return FfmpegPipeEncoder(out, width, height, fps)
-    raise RenderError(
-        f"cannot encode {os.fspath(out)}: no H.264 encoder: PyAV is not installed (pip install -e '.[preview]') "
-        "and there is no ffmpeg on PATH (apt install ffmpeg); or pass --out DIR/ to write PNG frames"
+    raise MissingDependencyError(
+        f"encoding {os.fspath(out)} (H.264)",
+        "PyAV",
+        "preview",
+        "; or a system ffmpeg on PATH (apt install ffmpeg); or pass --out DIR/ to write PNG frames",
     )

@@ -1,6 +1,6 @@
 """PyAVEncoder: H.264 MP4 in-process through PyAV (FFmpeg's libraries), the preferred encoder.
 
-PyAV is the optional extra ``preview`` (``pip install -e '.[preview]'``): 37 MB, no system packages, and as fast
+PyAV is the optional extra ``preview`` (``pip install 'servo-player[preview]'``): 37 MB, no system packages, and as fast
 as a pipe to ``ffmpeg`` (``shared/reference/preview.md`` section 1.4).
 """
 
@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from player.errors import RenderError
+from player.errors import MissingDependencyError, RenderError
 from player.render.encoders.encoder import CRF, X264_PRESET, Encoder, partial_path
 
 __all__ = ["PyAVEncoder", "pyav_available"]
@@ -49,7 +49,7 @@ class PyAVEncoder(Encoder):
         try:
             import av
         except ImportError:
-            raise RenderError("PyAV is not installed; pip install -e '.[preview]'") from None
+            raise MissingDependencyError("encoding MP4 with PyAV", "PyAV", "preview") from None
         self.path = Path(path)
         self._partial = partial_path(self.path)
         self._rate = Fraction(fps).limit_denominator(1001)
