@@ -120,14 +120,18 @@ class ServoHardwareError(BackendError):
         servo_id: The servo's bus ID.
         joint: The joint it drives.
         bits: The decoded Hardware Error Status bit names.
+        port: The serial port of its bus, or ``None``.
     """
 
-    def __init__(self, servo_id: int, joint: str, bits: tuple[str, ...]) -> None:
+    def __init__(self, servo_id: int, joint: str, bits: tuple[str, ...], port: str | None = None) -> None:
         self.servo_id = servo_id
         self.joint = joint
         self.bits = bits
+        self.port = port
+        # The error latches: only a reboot clears Hardware Error Status (e-manual, Shutdown (63)).
         super().__init__(
-            f"servo {servo_id} ({joint}) reported a hardware error: {', '.join(bits) or 'unknown'}"
+            f"servo {servo_id} ({joint}) reported a hardware error: {', '.join(bits) or 'unknown'}; it holds "
+            "until the servo reboots: power-cycle it, or send it the Reboot instruction"
         )
 
 
@@ -147,6 +151,27 @@ class NotSupportedError(PlayerError):
     """The backend or servo cannot do what was asked (for example compliant mode on a servo without it)."""
 
     exit_code = 2
+
+
+def install_hint(extra: str) -> str:
+    """The one way every message says how to install an optional extra."""
+    return f"pip install 'servo-player[{extra}]'"
+
+
+class MissingDependencyError(NotSupportedError):
+    """An optional dependency is not installed (exit 2, like all that is missing before anything runs).
+
+    Attributes:
+        package: The missing distribution, e.g. ``av``.
+        extra: The extra of servo-player that installs it, e.g. ``preview``.
+    """
+
+    def __init__(self, what: str, package: str, extra: str, alternative: str = "") -> None:
+        self.package = package
+        self.extra = extra
+        super().__init__(
+            f"{what} needs {package}, which is not installed: {install_hint(extra)}{alternative}"
+        )
 
 
 class RenderError(PlayerError):

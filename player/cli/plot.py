@@ -7,7 +7,7 @@ from types import ModuleType
 
 from player.animation import load_animation
 from player.cli import common_options
-from player.errors import InputError, NotSupportedError
+from player.errors import InputError, MissingDependencyError
 
 EPILOG = """\
 The default figure has one row per joint track (two per pose track): position on the left, velocity on the
@@ -21,10 +21,10 @@ the tracking error, then the tick lateness (ms). The soft start (t < 0) and the 
 shaded; given ANIM too, its keys are marked and its end bounds the motion.
 
 examples:
-  player plot configs/animations/demo.yaml --out demo.png
-  player plot configs/animations/pose_demo.yaml --compare-rotations --out rotations.png
-  player play configs/animations/demo.yaml --fast --log run.csv && player plot --log run.csv --out run.png
-  player plot configs/animations/demo.yaml --log run.csv --out run.png
+  player plot demo --out demo.png
+  player plot pose_demo --compare-rotations --out rotations.png
+  player play demo --fast --log run.csv && player plot --log run.csv --out run.png
+  player plot demo --log run.csv --out run.png
 """
 
 
@@ -64,9 +64,7 @@ def require_plotting() -> ModuleType:
     try:
         import matplotlib  # noqa: F401
     except ModuleNotFoundError:
-        raise NotSupportedError(
-            "plotting needs matplotlib, which is not installed: pip install 'servo-player[plot]'"
-        ) from None
+        raise MissingDependencyError("plotting", "matplotlib", "plot") from None
     from player import plotting
 
     return plotting

@@ -571,7 +571,7 @@ class DynamixelBackend(Backend):
                 self._stop(error)
 
     def _hardware_error(self, servo_id: int, status: int) -> ServoHardwareError:
-        return hardware_error(self._plans[self._ids.index(servo_id)], status)
+        return hardware_error(self._plans[self._ids.index(servo_id)], status, self.port_name)
 
     def _stop(self, error: PlayerError) -> None:
         """Safe stop per ``robot.bus.on_fault``, remember the fault, raise it."""
@@ -714,6 +714,8 @@ class DynamixelBackend(Backend):
         """Counters: ticks, sends, read_retries, failed_ticks, clamped_setpoints, hardware_checks, ... ."""
         out = {k: float(v) for k, v in self._counts.items()}
         out["fast_sync_read"] = float(self._fast)
+        if self._bus is not None:
+            out["late_replies"] = float(self._bus.late_reply_count)
         return out
 
 

@@ -142,6 +142,10 @@ class ServoBus:
         self.reply_allowance_ms = 0.0
         #: Every late reply so far: (servo ID, ms after the request, allowance ms), for the caller to report.
         self.late_replies: list[tuple[int, float, float]] = []
+        #: Replies that came after their request's timeout, counted for the whole session: those a single read
+        #: waited for (:attr:`late_replies`) and those a sync read found in the way of its own (a servo answering
+        #: late, not a lost reply).
+        self.late_reply_count = 0
         #: See :meth:`keep_watchdogs_fed`.
         self._feed: Callable[[], None] | None = None
         self._feed_after_ms = 0.0
@@ -319,6 +323,7 @@ class ServoBus:
         late = port.getCurrentTime() - sent_ms
         self.late_reply_ms, self.reply_allowance_ms = late, allowance_ms
         self.late_replies.append((servo_id, late, allowance_ms))
+        self.late_reply_count += 1
         # allowance = wire + 2 x latency + slack: make it cover this reply, with the same again as margin
         port.latency_ms = min(MAX_LATENCY_MS, max(port.latency_ms, late))
         return reply
@@ -387,6 +392,33 @@ class ServoBus:
         raise CommunicationError(
             f"could not write {register.name} = {value} to {self.describe(servo_id)}: {reason}"
         )
+
+    def reboot(self, servo_id: int, attempts: int = 3) -> None:
+        """Send the Reboot instruction (0x08) to one servo: it answers, then restarts with its RAM at defaults.
+
+        A reboot is what clears a latched Hardware Error Status short of a power cycle (Protocol 2.0, Reboot).
+        The servo takes a moment to boot; :meth:`ping` it until it answers.
+
+        Raises:
+            CommunicationError: No status after ``attempts`` tries.
+        """
+        reason = "no reply"
+        for _ in range(attempts):
+            self._feed_watchdogs()
+            reply = self._sdk(self.packet_handler.reboot, self.port, servo_id)
+            if reply is None:
+                reason = "short reply"
+                continue
+            result, error = reply
+            if result != COMM_SUCCESS:
+                reason = describe_result(result)
+                continue
+            if error & 0x7F:
+                raise CommunicationError(
+                    f"{self.describe(servo_id)} refused Reboot: {describe_status_error(error)}"
+                )
+            return
+        raise CommunicationError(f"could not reboot {self.describe(servo_id)}: {reason}")
 
     def write_unacknowledged(self, servo_id: int, register: Register, value: int) -> None:
         """Write one register without waiting for a status packet (for items that decide whether one comes).
@@ -530,6 +562,7 @@ class SyncReader:
                 break
             servo_id, error = packet[PKT_ID], packet[PKT_ERROR]
             if servo_id not in wanted:
+                bus.late_reply_count += 1  # a reply to an earlier request, after its timeout
                 continue
             if error & STATUS_ALERT_BIT:
                 bus.alerts.add(servo_id)
@@ -566,6 +599,7 @@ class SyncReader:
                 reason = describe_result(result) if result != COMM_RX_TIMEOUT or not partial else reason
                 break
             if packet[PKT_ID] != BROADCAST_ID:
+                bus.late_reply_count += 1  # a reply to an earlier request, after its timeout
                 continue
             ids = packet[PKT_PARAMETER0 + 1 : len(packet) - 2 : step]
             if len(packet) == expected and tuple(ids) == self.ids:
