@@ -17,7 +17,13 @@ def test_every_package_in_the_tree_is_listed_in_pyproject():
         for top in ("player", "sim")
         for init in (ROOT / top).rglob("__init__.py")
     }
-    assert found | {"player.configs"} == listed
+    # Each folder of configs/ with shipped files is a data package of its own (no __init__.py).
+    data = {
+        f"player.configs.{folder.name}"
+        for folder in (ROOT / "configs").iterdir()
+        if folder.is_dir() and any(folder.glob("*.yaml"))
+    }
+    assert found | {"player.configs"} | data == listed
 
 
 def test_the_shipped_files_are_package_data_and_the_shipped_robot_finds_its_model_from_anywhere(tmp_path):
