@@ -282,7 +282,7 @@ def print_summary(summary: PlaybackSummary, log: str | None, lead: bool, robot: 
         unit, per_unit = _display_unit(robot, tr.name)
         line = (
             f"{tr.name:<{name_width}}{unit:<6}{tr.rms_error / per_unit:>10.3f}{tr.max_error / per_unit:>10.3f}"
-            f"{tr.lag_s * 1e3:>9.1f}"
+            + (f"{tr.lag_s * 1e3:>9.1f}" if tr.lag_measured else f"{'not measured':>13}")
         )
         if lead and tr.rms_error_vs_target is not None:
             line += f"{tr.rms_error_vs_target / per_unit:>13.3f}"

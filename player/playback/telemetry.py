@@ -40,8 +40,10 @@ class JointTracking:
         name: Joint name.
         rms_error: RMS of measured minus command (rad), over the animation (t >= 0).
         max_error: Largest |measured - command| (rad).
-        lag_s: The delay that best aligns measured with command (s).
+        lag_s: The delay that best aligns measured with command (s); 0 when it could not be measured.
         rms_error_vs_target: RMS of measured minus the un-led animation target (rad), when a lead was used.
+        lag_measured: Whether ``lag_s`` was measured: False for a joint whose command did not move (no motion
+            to align) or a run of fewer than 4 ticks.
     """
 
     name: str
@@ -49,6 +51,7 @@ class JointTracking:
     max_error: float
     lag_s: float
     rms_error_vs_target: float | None = None
+    lag_measured: bool = True
 
 
 def open_log(path: Path, header: Sequence[str]) -> TextIO:
@@ -267,9 +270,9 @@ class Telemetry:
             vs_target = (
                 math.sqrt(float(self._target_sq[j]) / self._target_count) if self._target_count else None
             )
-            moved = float(self._cmd_max[j] - self._cmd_min[j]) >= 1e-3
-            lag = self._lag(j) if moved and n >= 4 else 0.0
-            out.append(JointTracking(name, rms, float(self._err_max[j]), lag, vs_target))
+            measurable = float(self._cmd_max[j] - self._cmd_min[j]) >= 1e-3 and n >= 4
+            lag = self._lag(j) if measurable else 0.0
+            out.append(JointTracking(name, rms, float(self._err_max[j]), lag, vs_target, measurable))
         return out
 
     def _lag(self, joint: int) -> float:

@@ -365,3 +365,18 @@ def test_demo_with_a_viewer_but_no_display_says_so_before_anything_else(capsys, 
     assert main(["demo", "--view"]) == 2
     out, err = capsys.readouterr()
     assert "playing" not in out and "needs a display" in err
+
+
+def test_a_joint_that_did_not_move_has_its_lag_not_measured(tmp_path, capsys):
+    anim = tmp_path / "one.yaml"
+    anim.write_text("version: 1\nunits: deg\ntracks:\n  base: {keys: [[0, 0], [1, 20], [2, 0]]}\n")
+    assert main(["play", str(anim), "--fast"]) == 0
+    out = capsys.readouterr().out
+    rows = {
+        line.split()[0]: line
+        for line in out.splitlines()
+        if line.split() and line.split()[0] in ("base", "elbow")
+    }
+    assert "not measured" not in rows["base"]  # it moved: its lag is a number of ms
+    float(rows["base"].split()[-1])
+    assert rows["elbow"].rstrip().endswith("not measured")  # held still: no motion to align, no 0.0 ms
