@@ -111,6 +111,8 @@ class DraftRules:
 DEFAULT_LIMITS = {"hinge": (math.radians(90.0), math.radians(360.0)), "slide": (0.05, 0.2)}
 #: The servo travel a joint's limits may span in position mode (one turn, 4096 pulses, less a 10 % margin).
 SERVO_TRAVEL_RAD = 0.9 * 2.0 * math.pi
+#: Half of the servo's one-turn position range either side of its centre (2048 pulses), less one pulse.
+SERVO_HALF_TURN_RAD = math.pi * (1.0 - 1.0 / 2048)
 #: The servo assumed when nothing in the model says which (stated in the joint's notes).
 DEFAULT_SERVO = "XM430-W350"
 
@@ -136,7 +138,8 @@ class JointDraft:
         servo_id: Bus ID.
         servo_model: Servo model name.
         servo_scale: Servo radians per joint SI unit (1 for a hinge, 1/pinion radius for a slide).
-        servo_offset: Joint position at the servo's centre (the middle of a slide's travel, else 0).
+        servo_offset: Joint position at the servo's centre (the middle of a slide's travel, or of a hinge range
+            lopsided past half a turn; else 0).
         gains: The sim's PD for a torque actuator, else None.
         notes: Why a number is what it is, where it departs from the rules (defaults, clamps).
     """
@@ -483,10 +486,29 @@ def _draft_joint(
         servo_id=servo_id,
         servo_model=rating.model,
         servo_scale=1.0 / servo_torque_arm,
-        servo_offset=0.5 * (lower + upper) if kind == "slide" else 0.0,
+        servo_offset=_servo_offset(lower, upper, kind, notes),
         gains=gains,
         notes=tuple(notes),
     )
+
+
+def _servo_offset(lower: float, upper: float, kind: str, notes: list[str]) -> float:
+    """The joint position at the servo's centre (2048 pulses).
+
+    A slide's travel is centred on the servo. A hinge keeps 0 (servo centre = joint zero, as servos are
+    assembled) while its limits fit within half a turn either side; a lopsided range that does not (a wrist at
+    -10..300 deg) gets the middle of its range, rounded to 0.1 deg, so that the bus accepts it.
+    """
+    if kind == "slide":
+        return 0.5 * (lower + upper)
+    if -SERVO_HALF_TURN_RAD <= lower and upper <= SERVO_HALF_TURN_RAD:
+        return 0.0
+    centre = math.radians(round(math.degrees(0.5 * (lower + upper)), 1))
+    notes.append(
+        f"servo offset {_show(centre, kind)}: the range is lopsided past half a servo turn from 0, so the servo's "
+        "centre is put at its middle (mount the horn there, or measure the real offset)"
+    )
+    return centre
 
 
 def _limits(

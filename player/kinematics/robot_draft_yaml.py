@@ -141,7 +141,8 @@ def _joint_lines(joint: JointDraft) -> list[str]:
         servo += f", offset: {_number(offset)}, scale: {_number(round(joint.servo_scale / per_unit, 6))}"
         lines.append(servo + "}  # scale: servo radians per mm")
     else:
-        lines.append(servo + ", offset: 0, direction: 1}")
+        offset = round(joint.servo_offset * per_unit, 1)
+        lines.append(servo + f", offset: {_number(offset)}, direction: 1}}")
     return lines
 
 

@@ -359,3 +359,45 @@ def test_the_ends_of_the_chains_are_listed_as_tool_bodies(tmp_path):
     assert draft.tool_bodies == ("gripper_link", "camera_link")  # not the table: no driven joint moves it
     text = format_robot_draft(draft, tmp_path / "r.yaml", "player robot init m.xml --out r.yaml")
     assert "Tool bodies" in text and "gripper_link, camera_link" in text
+
+
+def test_a_range_lopsided_past_half_a_turn_gets_a_centring_servo_offset_the_bus_accepts(tmp_path):
+    from player.backends.dynamixel.backend import DynamixelBackend
+
+    body = """
+<body name="a"><joint name="wrist_yaw" axis="0 0 1" range="-0.3 5.2"/><geom size="0.02" mass="0.1"/>
+  <body name="b"><joint name="centred" axis="0 1 0" range="-1.5 1.5"/><geom size="0.02" mass="0.1"/></body>
+</body>"""
+    actuators = """<position name="wrist_yaw" joint="wrist_yaw" kp="5" forcerange="-1 1"/>
+<position name="centred" joint="centred" kp="5" forcerange="-1 1"/>"""
+    model = write_model(tmp_path, body, actuators)
+    draft = draft_robot(model)
+    wrist, centred = draft.joints
+    assert centred.servo_offset == 0.0  # fits half a turn either side of 0: the servo centre stays at zero
+    assert math.degrees(wrist.servo_offset) == pytest.approx(
+        math.degrees((wrist.lower + wrist.upper) / 2), abs=0.05
+    )
+    assert any("servo offset" in note for note in wrist.notes)
+    out = tmp_path / "r.yaml"
+    out.write_text(format_robot_draft(draft, out, "player robot init m.xml --out r.yaml"))
+    robot = load_robot(out)
+    assert math.degrees(robot.joint("wrist_yaw").servo.offset_rad) == pytest.approx(
+        math.degrees(wrist.servo_offset), abs=0.06
+    )
+    DynamixelBackend(robot, port="/dev/null")  # the bus takes its limits: nothing is refused before the port
+
+
+def test_the_bus_refusal_of_lopsided_limits_says_which_offset_would_fit(tmp_path):
+    from player.backends.dynamixel.backend import DynamixelBackend
+
+    body = """<body name="a"><joint name="wrist_yaw" axis="0 0 1" range="-0.3 5.2"/><geom size="0.02" mass="0.1"/></body>"""
+    actuators = """<position name="wrist_yaw" joint="wrist_yaw" kp="5" forcerange="-1 1"/>"""
+    model = write_model(tmp_path, body, actuators)
+    out = tmp_path / "r.yaml"
+    out.write_text(format_robot_draft(draft_robot(model), out, "x").replace("offset: 140.4", "offset: 0"))
+    assert "offset: 0," in out.read_text()
+    with pytest.raises(
+        RobotConfigError,
+        match=r"joints\.wrist_yaw\.limits: .* deg map to pulses .*servo\.offset: 140\.4 deg centres them",
+    ):
+        DynamixelBackend(load_robot(out), port="/dev/null")

@@ -145,7 +145,8 @@ class DynamixelBackend(Backend):
         self._maps = tuple(_mapping(j) for j in robot.joints)
         # Validated now, so that a bad robot file fails before the port is touched.
         self._limits = tuple(
-            m.pulse_limits(j.lower, j.upper, j.name) for m, j in zip(self._maps, robot.joints, strict=True)
+            m.pulse_limits(j.lower, j.upper, j.name, (j.unit, j.scale))
+            for m, j in zip(self._maps, robot.joints, strict=True)
         )
         self._plans = tuple(
             ServoPlan(j.require_servo().id, j.name, model, low, high)

@@ -382,23 +382,45 @@ class PositionMapping:
         """Velocity register value (0.229 rpm units, rounded) for a joint velocity."""
         return round(self.direction * self.scale * joint_rad_s / RAD_S_PER_VELOCITY_UNIT)
 
-    def pulse_limits(self, lower_rad: float, upper_rad: float, joint: str = "") -> tuple[int, int]:
+    def pulse_limits(
+        self,
+        lower_rad: float,
+        upper_rad: float,
+        joint: str = "",
+        unit: tuple[str, float] = ("deg", math.pi / 180),
+    ) -> tuple[int, int]:
         """Min and Max Position Limit (pulses) for the joint limits.
 
         A reversed servo swaps them. Limits may overshoot the position-mode range by one pulse (rounding of
         +-pi); beyond that the joint cannot be driven in position mode.
 
+        Args:
+            lower_rad: Lower limit (rad, m for a slide).
+            upper_rad: Upper limit.
+            joint: The joint's name, for the message.
+            unit: The robot file's unit for the joint and its SI size (``("mm", 0.001)``), for the message.
+
         Raises:
-            RobotConfigError: When the limits map outside 0..4095 pulses.
+            RobotConfigError: When the limits map outside 0..4095 pulses; the message says which
+                ``servo.offset`` would centre them, or that they span more than the servo's travel.
         """
         a, b = self.pulses(lower_rad), self.pulses(upper_rad)
         low, high = min(a, b), max(a, b)
         lo_valid, hi_valid = POSITION_MODE_PULSES
         if low < lo_valid - 1 or high > hi_valid + 1:
+            name, size = unit
+            travel = (hi_valid - lo_valid) * RAD_PER_PULSE / self.scale  # joint units the servo's turn covers
+            if upper_rad - lower_rad <= travel:
+                centre = 0.5 * (lower_rad + upper_rad)
+                fix = f"servo.offset: {centre / size:.4g} {name} centres them in the servo's travel"
+            else:
+                fix = (
+                    f"they span more than the servo's one-turn travel ({travel / size:.4g} {name}): narrow them, "
+                    "or change servo.scale"
+                )
             raise RobotConfigError(
-                f"limits [{math.degrees(lower_rad):g}, {math.degrees(upper_rad):g}] deg map to pulses "
-                f"[{low}, {high}], outside the one-turn position mode range [{lo_valid}, {hi_valid}] "
-                f"(check servo.offset and servo.direction)",
+                f"limits [{lower_rad / size:.4g}, {upper_rad / size:.4g}] {name} map to pulses "
+                f"[{low}, {high}], outside the one-turn position mode range [{lo_valid}, {hi_valid}]; {fix}",
                 field=f"joints.{joint}.limits" if joint else None,
             )
         return max(low, lo_valid), min(high, hi_valid)
