@@ -9,7 +9,8 @@ repeated in the file's comments, so that a person can read where it came from an
   at one end, so a short stroke keeps 80 % of its travel.
 * **velocity**: half the no-load speed. The no-load speed is the actuator's force range over the joint's
   damping (a Dynamixel's back-EMF: stall torque / no-load speed is what the models in ``tests/robots`` and
-  ``sim/`` put in ``damping``); without damping, the chosen servo's datasheet no-load speed. Half leaves half
+  ``sim/`` put in ``damping``), but never more than the chosen servo's datasheet no-load speed (through the
+  pinion for a slide); without damping, that datasheet speed. Half leaves half
   of the torque for acceleration and gravity (following at speed v costs a position servo ``damping * v``).
 * **acceleration**: a quarter of what is left of the force range after gravity at home, over the effective
   inertia at home (the diagonal of ``mj_fullM``, which already holds the joint's ``armature``), and at most
@@ -451,10 +452,17 @@ def _draft_joint(
         )
     else:
         damping = float(model.dof_damping[model.jnt_dofadr[joint]])
+        servo_no_load = rating.no_load_speed * servo_torque_arm  # the servo's speed at the joint (rad/s; m/s)
         if damping > 0.0:
             no_load = force / damping
+            if no_load > servo_no_load:
+                notes.append(
+                    f"velocity capped by the {rating.model}'s no-load speed (the model's force / damping gives "
+                    f"{_show(no_load, kind)}/s)"
+                )
+                no_load = servo_no_load
         else:
-            no_load = rating.no_load_speed * servo_torque_arm
+            no_load = servo_no_load
             notes.append(f"no joint damping in the model: velocity from the {rating.model}'s no-load speed")
         velocity = rules.velocity_fraction * no_load
         spare = force - abs(gravity)

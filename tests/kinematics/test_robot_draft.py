@@ -103,7 +103,9 @@ def test_velocity_and_acceleration_from_force_damping_gravity_and_inertia(tmp_pa
     gravity = mass * G * length
     assert joint.inertia == pytest.approx(inertia, rel=1e-6)
     assert abs(joint.gravity) == pytest.approx(gravity, rel=1e-6)
-    velocity = 0.5 * force / damping
+    # Half the no-load speed: force / damping, capped by the XM430-W350's datasheet 46 rpm (4.817 rad/s, a hair
+    # under the model's 4.82).
+    velocity = 0.5 * min(force / damping, 46 * 2 * math.pi / 60)
     assert joint.velocity_limit == pytest.approx(velocity)
     acceleration = 0.25 * (force - gravity) / inertia  # 8.6 rad/s^2: below the ramp cap velocity / 0.1 s
     assert acceleration < velocity / 0.1
@@ -401,3 +403,25 @@ def test_the_bus_refusal_of_lopsided_limits_says_which_offset_would_fit(tmp_path
         match=r"joints\.wrist_yaw\.limits: .* deg map to pulses .*servo\.offset: 140\.4 deg centres them",
     ):
         DynamixelBackend(load_robot(out), port="/dev/null")
+
+
+@pytest.mark.parametrize("kind", ["hinge", "slide"])
+def test_a_light_damping_cannot_draft_a_speed_the_servo_cannot_reach(tmp_path, kind):
+    # A Stretch-like lift (slide) and a wrist whose damping is tiny: force / damping is 15-18x the servo's speed.
+    joint = (
+        '<joint name="j" type="slide" axis="0 0 1" range="0 0.05" damping="0.05"/>'
+        if kind == "slide"
+        else '<joint name="j" axis="0 0 1" range="-1.5 1.5" damping="0.005"/>'
+    )
+    body = f'<body name="a">{joint}<geom size="0.02" mass="0.1"/></body>'
+    model = write_model(tmp_path, body, '<position name="j" joint="j" kp="50" forcerange="-3 3"/>')
+    drafted = draft_robot(model).joints[0]
+    from player.kinematics.robot_draft import SERVO_TABLE
+
+    rating = next(r for r in SERVO_TABLE if r.model == drafted.servo_model)
+    servo_speed = rating.no_load_speed / drafted.servo_scale  # at the joint: rad/s, or m/s through the pinion
+    assert drafted.velocity_limit == pytest.approx(0.5 * servo_speed)
+    assert (
+        3.0 / (0.05 if kind == "slide" else 0.005) > 10 * servo_speed
+    )  # the model alone would draft far more
+    assert any("capped by the" in note for note in drafted.notes)
