@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -228,7 +229,9 @@ def _save(figure: Figure, path: str | os.PathLike[str]) -> None:
     figure.savefig(path, dpi=110, format=image_format(path))
 
 
-def run_figure(log: RunLog, animation: Animation | None = None) -> Figure:
+def run_figure(
+    log: RunLog, animation: Animation | None = None, units: Mapping[str, tuple[str, float]] | None = None
+) -> Figure:
     """The figure of a run: per joint, command and measured position and the tracking error; the tick lateness.
 
     Phases are shaded: the soft start (``t < 0``, or before the animation's first key time when it starts
@@ -238,8 +241,11 @@ def run_figure(log: RunLog, animation: Animation | None = None) -> Figure:
     Args:
         log: The run (see :func:`player.render.run_log.read_run_log`).
         animation: The animation that was played, for its keys and its end; optional.
+        units: Per joint, the unit to draw it in and its SI size (``("mm", 0.001)`` for a slide, see
+            :attr:`player.robot.JointSpec.readable`); degrees for a joint not named.
     """
     joints = log.joint_names
+    units = units or {}
     rows = len(joints) + 1
     figure = _figure(rows, 2, title=f"{os.path.basename(log.source)}  ({len(log.times)} ticks)")
     axes = figure.subplots(rows, 2, sharex=True, squeeze=False)
@@ -248,18 +254,17 @@ def run_figure(log: RunLog, animation: Animation | None = None) -> Figure:
     key_times = _animation_key_times(animation)
     for j, name in enumerate(joints):
         position_ax, error_ax = axes[j]
-        position_ax.plot(t, np.degrees(log.commands[:, j]), color="tab:blue", lw=1.3, label="command")
-        position_ax.plot(
-            t, np.degrees(log.measured[:, j]), color="tab:orange", lw=1.1, ls="--", label="measured"
-        )
-        position_ax.set_ylabel(f"{name} (deg)")
-        error = np.degrees(log.errors[:, j])
+        unit, size = units.get(name, ("deg", math.pi / 180.0))
+        position_ax.plot(t, log.commands[:, j] / size, color="tab:blue", lw=1.3, label="command")
+        position_ax.plot(t, log.measured[:, j] / size, color="tab:orange", lw=1.1, ls="--", label="measured")
+        position_ax.set_ylabel(f"{name} ({unit})")
+        error = log.errors[:, j] / size
         error_ax.plot(t, error, color="tab:red", lw=1.1)
         error_ax.axhline(0.0, color="0.6", lw=0.6)
-        error_ax.set_ylabel("error (deg)")
+        error_ax.set_ylabel(f"error ({unit})")
         _label(
             error_ax,
-            f"rms {np.sqrt(np.mean(error[t >= starts_at] ** 2)) if np.any(t >= starts_at) else 0.0:.2f} deg",
+            f"rms {np.sqrt(np.mean(error[t >= starts_at] ** 2)) if np.any(t >= starts_at) else 0.0:.2f} {unit}",
         )
     lateness_ax, _ = axes[-1]
     lateness_ax.plot(t, log.lateness_s * 1e3, color="tab:purple", lw=1.0)
@@ -282,9 +287,14 @@ def run_figure(log: RunLog, animation: Animation | None = None) -> Figure:
     return figure
 
 
-def plot_run(log: RunLog, path: str | os.PathLike[str], animation: Animation | None = None) -> None:
+def plot_run(
+    log: RunLog,
+    path: str | os.PathLike[str],
+    animation: Animation | None = None,
+    units: Mapping[str, tuple[str, float]] | None = None,
+) -> None:
     """Draw :func:`run_figure` and save it (PNG, or the format the suffix names)."""
-    _save(run_figure(log, animation), path)
+    _save(run_figure(log, animation, units), path)
 
 
 def run_phases(log: RunLog, animation: Animation | None = None) -> tuple[float, float]:

@@ -16,8 +16,8 @@ and the angular speed under slerp, squad, nlerp, Euler-angle lerp and axis-angle
 matrix lerp strays from a rotation (max |R^T R - I|).
 
 --log RUN.csv draws a run from its telemetry log instead (`player play --log`, on servos or in sim; teach
-replays and puppet runs write the same columns): per joint the command and the measured position (deg) and
-the tracking error, then the tick lateness (ms). The soft start (t < 0) and the part after the motion are
+replays and puppet runs write the same columns): per joint the command and the measured position and the
+tracking error, in the joint's unit (deg, or mm for a slide joint of --robot), then the tick lateness (ms). The soft start (t < 0) and the part after the motion are
 shaded; given ANIM too, its keys are marked and its end bounds the motion.
 
 examples:
@@ -25,6 +25,7 @@ examples:
   player plot pose_demo --compare-rotations --out rotations.png
   player play demo --fast --log run.csv && player plot --log run.csv --out run.png
   player plot demo --log run.csv --out run.png
+  player plot --log lift_run.csv --robot my_robot.yaml --out lift.png
 """
 
 
@@ -51,6 +52,11 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "--log",
         metavar="RUN.csv",
         help="plot a recorded run (a telemetry log from `player play --log`) instead",
+    )
+    parser.add_argument(
+        "--robot",
+        metavar="FILE",
+        help="with --log: the robot that ran it, for each joint's unit (deg, mm for a slide); default: sim_arm",
     )
     parser.set_defaults(run=run)
 
@@ -108,12 +114,22 @@ def _run_log(args: argparse.Namespace) -> int:
     for given in (args.log, args.animation):
         if given is not None:
             refuse_overwriting_input(args.out, given)
+    from player.errors import UnknownNameError
+    from player.robot import load_robot
+
     log = read_run_log(args.log)
+    robot = load_robot(args.robot)
+    for name in log.joint_names:
+        if name not in robot.joint_names:
+            raise UnknownNameError(
+                "joint", name, robot.joint_names, source=args.log, field=f"{name}.command (give --robot)"
+            )
+    units = {name: robot.joint(name).readable for name in log.joint_names}
     animation = load_animation(args.animation) if args.animation is not None else None
     plotting = require_plotting()
     plotting.image_format(args.out)
     try:
-        plotting.plot_run(log, args.out, animation)
+        plotting.plot_run(log, args.out, animation, units)
     except OSError as exc:
         raise InputError(f"cannot write: {exc}", source=args.out) from None
     print(f"wrote {args.out}")

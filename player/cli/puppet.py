@@ -239,7 +239,8 @@ def _print_listening(inputs: list[InputSource]) -> None:
 class LiveStatus:
     """A live one-line status on stderr (only on a terminal), refreshed at most 10 times a second.
 
-    Per channel: its input and output (deg) and its state (live, clip, lost, wait).
+    Per channel: its input and output (in the joint's unit: deg, or mm for a slide) and its state (live, clip,
+    lost, wait).
     """
 
     def __init__(self, enabled: bool) -> None:
@@ -262,14 +263,16 @@ class LiveStatus:
             and gate.worst_joint is not None
             and math.isfinite(gate.worst_gap)
         ):
-            name = loop.robot.joints[gate.worst_joint].name
-            parts.append(f"gate: {name} {math.degrees(gate.worst_gap):.0f} deg from its leader")
+            joint = loop.robot.joints[gate.worst_joint]
+            unit, size = joint.readable
+            parts.append(f"gate: {joint.name} {gate.worst_gap / size:.0f} {unit} from its leader")
         layers = loop.layers
         for j, channel in loop.channels.items():
-            value = "   --" if channel.input is None else f"{math.degrees(channel.input):6.1f}"
-            out = f"{math.degrees(layers.outputs[j]):6.1f}" if layers is not None else "   --"
+            unit, size = loop.robot.joints[j].readable
+            value = "   --" if channel.input is None else f"{channel.input / size:6.1f}"
+            out = f"{layers.outputs[j] / size:6.1f}" if layers is not None else "   --"
             state = layers.sources[j] if layers is not None and channel.state == "live" else channel.state
-            parts.append(f"{channel.spec.joint} {value}>{out} {state}")
+            parts.append(f"{channel.spec.joint} {value}>{out} {unit} {state}")
         sys.stderr.write("\r" + " | ".join(parts) + "\x1b[K")
         sys.stderr.flush()
 

@@ -236,6 +236,12 @@ def _print_files(files: Any) -> None:
     print(f"wrote {files.animation_path}")
 
 
+def _joint_value(name: str, value: float, unit: tuple[str, float]) -> str:
+    """``name 17.00 mm`` (or ``name 12.50 deg``); ``---`` for a position not read."""
+    label, size = unit
+    return f"{name}    --- {label}" if math.isnan(value) else f"{name} {value / size:7.2f} {label}"
+
+
 class _Display:
     """The live status line (degrees; mm for a slide joint) on a terminal; on a pipe only key events are printed."""
 
@@ -253,8 +259,7 @@ class _Display:
             return
         self._last = now
         angles = "  ".join(
-            f"{name} {'   ---' if math.isnan(p) else f'{p / self._robot.joint(name).readable[1]:7.2f}'}"
-            f"{' mm' if self._robot.joint(name).kind == 'slide' else ''}"
+            _joint_value(name, p, self._robot.joint(name).readable)
             for name, p in zip(status.joints, status.positions, strict=True)
         )
         count = (
@@ -262,7 +267,7 @@ class _Display:
             if status.samples
             else f"{status.keys} keys"
         )
-        sys.stdout.write(f"\r{status.elapsed_s:7.2f} s  {angles} deg  {count}\x1b[K")
+        sys.stdout.write(f"\r{status.elapsed_s:7.2f} s  {angles}  {count}\x1b[K")
         sys.stdout.flush()
         self._shown = True
 

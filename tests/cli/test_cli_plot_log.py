@@ -98,3 +98,41 @@ def test_bad_combinations(tmp_path, capsys):
     assert main(["plot", "--log", str(tmp_path / "none.csv"), "--out", str(png)]) == 2
     assert "cannot read the log" in capsys.readouterr().err
     assert main(["plot", "--log", str(log), "--out", str(log)]) == 2
+
+
+def test_a_slide_joint_is_drawn_in_mm_and_a_log_of_another_robot_needs_its_robot(tmp_path, capsys):
+    model = Path(__file__).resolve().parents[1] / "robots" / "slide_gripper" / "model.xml"
+    robot_file, anim, log_path, png = (tmp_path / n for n in ("r.yaml", "a.yaml", "run.csv", "run.png"))
+    assert main(["robot", "init", str(model), "--out", str(robot_file)]) == 0
+    anim.write_text("version: 1\ntracks:\n  finger: {units: mm, keys: [[0, 5], [1, 15], [2, 5]]}\n")
+    args = ["play", str(anim), "--robot", str(robot_file), "--fast", "--quiet", "--log", str(log_path)]
+    assert main(args) == 0
+    capsys.readouterr()
+    assert main(["plot", "--log", str(log_path), "--out", str(png)]) == 2  # the shipped arm has no finger
+    err = capsys.readouterr().err
+    assert "unknown joint 'base_yaw'" in err and "--robot" in err and len(err.strip().splitlines()) == 1
+    assert main(["plot", "--log", str(log_path), "--robot", str(robot_file), "--out", str(png)]) == 0
+    from player.robot import load_robot
+
+    robot = load_robot(robot_file)
+    log = read_run_log(log_path)
+    units = {name: robot.joint(name).readable for name in log.joint_names}
+    figure = run_figure(log, None, units)
+    axes = [ax for ax in figure.axes if ax.get_visible()]
+    j = log.joint_names.index("finger")
+    position, error = axes[2 * j], axes[2 * j + 1]
+    assert position.get_ylabel() == "finger (mm)" and error.get_ylabel() == "error (mm)"
+    assert np.allclose(lines_of(position)["command"].get_ydata(), log.commands[:, j] * 1e3)
+    assert (
+        4.0 < float(np.max(lines_of(position)["command"].get_ydata())) <= 15.0 + 1e-6
+    )  # mm, not metres or deg
+    hinge = log.joint_names.index("shoulder")
+    assert axes[2 * hinge].get_ylabel() == "shoulder (deg)"
+
+
+def test_the_teach_status_says_each_joints_own_unit():
+    from player.cli.teach import _joint_value
+
+    assert _joint_value("finger", 0.017, ("mm", 1e-3)) == "finger   17.00 mm"
+    assert _joint_value("elbow", np.radians(12.5), ("deg", np.pi / 180)) == "elbow   12.50 deg"
+    assert _joint_value("elbow", float("nan"), ("deg", np.pi / 180)) == "elbow    --- deg"

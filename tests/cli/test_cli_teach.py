@@ -37,3 +37,28 @@ def test_every_backend_states_what_it_can_do():
     assert DynamixelBackend.capabilities == Capabilities(True, True, True, True)
     for cls in (SimBackend, DynamixelBackend):
         assert cls.description.startswith("the ") and "Backend" not in cls.description
+
+
+def test_the_puppet_status_line_shows_a_slide_channel_in_mm(capsys):
+    from types import SimpleNamespace
+
+    from player.cli.puppet import LiveStatus
+
+    hinge = SimpleNamespace(name="pan", readable=("deg", 3.141592653589793 / 180))
+    lift = SimpleNamespace(name="lift", readable=("mm", 1e-3))
+    channel = SimpleNamespace(input=0.017, state="live", spec=SimpleNamespace(joint="lift"))
+    pan = SimpleNamespace(input=0.5, state="live", spec=SimpleNamespace(joint="pan"))
+    loop = SimpleNamespace(
+        phase="live",
+        t=1.0,
+        gate=None,
+        robot=SimpleNamespace(joints=[hinge, lift]),
+        layers=SimpleNamespace(outputs=[0.5, 0.0175], sources=["live", "live"]),
+        channels={0: pan, 1: channel},
+    )
+    status = LiveStatus(False)
+    status.enabled = True
+    status(loop)
+    line = capsys.readouterr().err
+    assert "lift   17.0>  17.5 mm live" in line
+    assert "pan   28.6>  28.6 deg live" in line

@@ -346,9 +346,10 @@ class DynamixelBackend(Backend):
             present, goal = torque_on_where_it_stands(bus, plan, self._watchdog, abs(slow))
             if goal != present:
                 returning[plan.servo_id] = goal
+                unit, size = self.robot.joints[i].readable
                 warnings.warn(
-                    f"dynamixel: joint {plan.joint} is at {math.degrees(self._maps[i].rad(present)):.1f} deg, outside "
-                    f"its limits; bringing it back to {math.degrees(self._maps[i].rad(goal)):.1f} deg slowly before "
+                    f"dynamixel: joint {plan.joint} is at {self._maps[i].rad(present) / size:.1f} {unit}, outside "
+                    f"its limits; bringing it back to {self._maps[i].rad(goal) / size:.1f} {unit} slowly before "
                     "playing",
                     PlayerWarning,
                     stacklevel=4,
