@@ -250,8 +250,10 @@ def run(args: argparse.Namespace) -> int:
             )
         else:
             report.line(OK, "baud", f"{baud} baud")
+        fast = firmware_ok and robot.bus.fast_sync_read
+        _check_rate(len(robot.joints), baud, fast, wanted, args.rate, report)
         if present:
-            _measure(bus, present, baud, firmware_ok and robot.bus.fast_sync_read, wanted, args, report)
+            _measure(bus, present, baud, fast, wanted, args, report)
     finally:
         bus.close()
         lock.release()
@@ -304,6 +306,23 @@ def _reboot(bus: ServoBus, servo_id: int, report: Report) -> None:
     report.line(OK, "reboot", f"{label} rebooted (RAM back to defaults{cleared})")
 
 
+def _check_rate(
+    servos: int, baud: int, fast: bool, return_delay_us: int, rate: float, report: Report
+) -> None:
+    """The pre-flight's rate rule, as ``play`` applies it: FAIL exactly where ``play`` would refuse the rate."""
+    from player.backends.dynamixel.wire_time import highest_rate_hz, rate_refusal
+
+    mode = "Fast Sync Read" if fast else "Sync Read"
+    why = rate_refusal(servos, baud, rate, fast=fast, return_delay_us=return_delay_us)
+    if why is not None:
+        report.line(
+            FAIL, "rate", f"{rate:g} Hz: {why} ({mode}); play refuses it: lower --rate or raise the baud"
+        )
+        return
+    highest = highest_rate_hz(servos, baud, fast=fast, return_delay_us=return_delay_us)
+    report.line(OK, "rate", f"{rate:g} Hz fits: up to {highest:.0f} Hz for {servos} servos with {mode}")
+
+
 def _measure(
     bus: ServoBus,
     ids: list[int],
@@ -347,19 +366,19 @@ def _measure(
         p99 = percentile(times, 0.99)
         achievable = 1.0 / mean
         failed_share = failures / args.cycles
-        status = (
-            FAIL
-            if achievable < args.rate or (failed_share > 0.05 and failures > 2)
-            else WARN
-            if failures
-            else OK
-        )
+        # The verdict on the rate is the pre-flight's rule (the "rate" line); a measurement only warns: it runs
+        # at the servos' present return delay, and plain Sync Read is measured also where play uses Fast.
+        played = fast_ok == fast
+        slow = played and achievable < args.rate
+        lossy = failed_share > 0.05 and failures > 2  # dropped or corrupt replies: cabling, termination, baud
+        status = FAIL if lossy else WARN if failures or slow else OK
+        note = "; slower than the rate: play may miss ticks" if slow else ""
         report.line(
             status,
             "round trip",
             f"{name}: mean {mean * 1000:.2f} ms, p99 {p99 * 1000:.2f} ms, {failures} failed of {args.cycles} -> "
             f"~{achievable:.0f} Hz achievable (wire-time limit {1 / limit_s:.0f} Hz = {achievable * limit_s:.0%}; "
-            f"needed {args.rate:g} Hz)",
+            f"needed {args.rate:g} Hz){note}",
         )
         if rdt_us != wanted_rdt_us:
             projected = cycle_wire_time_s(len(ids), baud, fast=fast, return_delay_us=wanted_rdt_us)

@@ -326,19 +326,15 @@ def check_bus(robot: Robot, rate: float, baud: int | None) -> None:
 
 def _check_bus_rate(robot: Robot, rate: float, baud: int | None) -> None:
     """Refuse a control rate the bus cannot carry for these servos at this baud, saying the highest that fits."""
-    from player.backends.dynamixel.wire_time import cycle_wire_time_s, highest_rate_hz
+    from player.backends.dynamixel.wire_time import rate_refusal
 
     baud = baud or robot.bus.baud
-    servos = len(robot.joints)
-    fast, delay = robot.bus.fast_sync_read, robot.bus.return_delay_us
-    highest = highest_rate_hz(servos, baud, fast=fast, return_delay_us=delay)
-    if rate > highest:
-        wire_ms = cycle_wire_time_s(servos, baud, fast=fast, return_delay_us=delay) * 1e3
-        raise InputError(
-            f"at {baud} bit/s one cycle for {servos} servos takes {wire_ms:.1f} ms on the wire, so the highest "
-            f"rate that fits is {highest:.0f} Hz; lower --rate or raise the bus's baud rate",
-            field="--rate",
-        )
+    bus = robot.bus
+    why = rate_refusal(
+        len(robot.joints), baud, rate, fast=bus.fast_sync_read, return_delay_us=bus.return_delay_us
+    )
+    if why is not None:
+        raise InputError(f"{why}; lower --rate or raise the bus's baud rate", field="--rate")
 
 
 def run_playback(

@@ -12,6 +12,8 @@ import pytest
 from player.backends.dynamixel import port as bus_port
 from player.backends.dynamixel.backend import DynamixelBackend
 from player.cli import main
+from player.cli.playing import _check_bus_rate
+from player.errors import InputError
 from player.robot import configs_dir, load_robot
 from sim.bus.testing import EmulatorHandle, start_emulator
 
@@ -104,7 +106,36 @@ def test_doctor_fails_when_the_rate_cannot_be_reached(
     emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]
 ) -> None:
     assert main(["doctor", "--port", emu.port, "--cycles", "10", "--rate", "100000"]) == 1
-    assert "[FAIL] round trip" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    # The same rule and the same numbers as play's pre-flight refusal.
+    rate_line = next(line for line in out.splitlines() if line.startswith("[FAIL] rate"))
+    assert "the highest rate that fits is" in rate_line and "play refuses it" in rate_line
+    robot = load_robot()
+    with pytest.raises(InputError) as refused:
+        _check_bus_rate(robot, 100000.0, None)
+    assert refused.value.problem.split(";")[0] in rate_line
+
+
+def test_doctor_passes_a_23_servo_bus_that_play_runs_at_100_hz(
+    tmp_path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from tests.backends.chain_robot import write_chain_robot
+
+    robot_path = write_chain_robot(tmp_path, 23)
+    _check_bus_rate(load_robot(robot_path), 100.0, None)  # the pre-flight lets play run at 100 Hz
+    with start_emulator(robot_path) as handle:
+        code = main(
+            ["doctor", "--port", handle.port, "--robot", str(robot_path), "--cycles", "10", "--rate", "100"]
+        )
+    out = capsys.readouterr().out
+    assert "[  ok] rate           100 Hz fits" in out
+    assert not _failures_but_the_round_trip(out), out
+    # A round trip fails only for lost cycles (a loaded machine may lose some), never for its measured speed.
+    for line in out.splitlines():
+        if line.startswith("[FAIL] round trip"):
+            failed = int(line.split(" failed of ")[0].rsplit(" ", 1)[1])
+            assert failed > 0.05 * 10, line
+    assert code == (1 if "[FAIL]" in out else 0)
 
 
 @pytest.mark.parametrize(

@@ -60,3 +60,19 @@ WIRE_SHARE = 0.8
 def highest_rate_hz(servos: int, baud: int, *, fast: bool, return_delay_us: int = 0) -> float:
     """The highest control rate (Hz) whose cycle fits in :data:`WIRE_SHARE` of a tick at ``baud``."""
     return WIRE_SHARE / cycle_wire_time_s(servos, baud, fast=fast, return_delay_us=return_delay_us)
+
+
+def rate_refusal(servos: int, baud: int, rate: float, *, fast: bool, return_delay_us: int = 0) -> str | None:
+    """Why ``rate`` (Hz) cannot be carried for ``servos`` servos at ``baud``, or None when it fits.
+
+    The one rule the pre-flight (``play``, ``check --backend dynamixel``) and ``doctor`` share: the cycle must fit
+    in :data:`WIRE_SHARE` of a tick.
+    """
+    highest = highest_rate_hz(servos, baud, fast=fast, return_delay_us=return_delay_us)
+    if rate <= highest:
+        return None
+    wire_ms = cycle_wire_time_s(servos, baud, fast=fast, return_delay_us=return_delay_us) * 1e3
+    return (
+        f"at {baud} bit/s one cycle for {servos} servos takes {wire_ms:.1f} ms on the wire, so the highest rate "
+        f"that fits is {highest:.0f} Hz"
+    )
