@@ -38,6 +38,7 @@ import numpy as np
 
 from player.animation.pose_constraint import PoseConstraint
 from player.errors import KinematicsError, UnknownNameError
+from player.kinematics.couplings import joint_couplings
 from player.kinematics.floating_base import home_qpos
 from player.kinematics.mjcf import load_model, site_names
 from player.robot import Robot
@@ -82,6 +83,7 @@ def chain_joint_names(model: mujoco.MjModel, robot: Robot, site: str) -> tuple[s
     site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
     if site_id < 0:
         raise UnknownNameError("site", site, site_names(model), source=str(robot.model_path))
+    couplings = joint_couplings(model, robot.joint_names)
     found: set[str] = set()
     body = int(model.site_bodyid[site_id])
     while body > 0:
@@ -90,9 +92,13 @@ def chain_joint_names(model: mujoco.MjModel, robot: Robot, site: str) -> tuple[s
             if int(model.jnt_type[j]) not in (_HINGE, _SLIDE):
                 continue  # a floating base or a ball joint: held where it is
             if name not in robot.joint_names:
+                if j in couplings:  # a follower: IK moves the robot joint it follows
+                    found.add(couplings[j].leader)
+                    continue
                 raise KinematicsError(
                     f"site {site!r}: joint {name!r} moves the site but is not in the robot description "
-                    f"{robot.source} (joints: {', '.join(robot.joint_names)})"
+                    f"{robot.source}, nor tied to one of its joints by an <equality><joint> "
+                    f"(joints: {', '.join(robot.joint_names)})"
                 )
             found.add(name)
         body = int(model.body_parentid[body])
@@ -172,10 +178,17 @@ class IKSolver:
                 raise ValueError(f"held_qpos needs the model's {m.nq} qpos values, got {len(held_qpos)}")
             self.data.qpos[:] = held_qpos
         n = len(ids)
+        # Followers on the site's chain (<equality><joint> to a chain joint): (qpos index, dof index, the chain
+        # index of the joint they follow, the coupling), set from it at every step (couplings module).
+        self._followers = [
+            (int(m.jnt_qposadr[f]), int(m.jnt_dofadr[f]), self.joint_names.index(c.leader), c)
+            for f, c in joint_couplings(m, robot.joint_names).items()
+            if c.leader in self.joint_names
+        ]
         # Working memory, allocated once. The chain's dofs are usually the model's first n: then the Jacobian
         # is used in place, otherwise its chain columns are gathered into _jc.
         self._jac = np.zeros((6, m.nv))
-        self._gather = not np.array_equal(self._dof_index, np.arange(m.nv))
+        self._gather = bool(self._followers) or not np.array_equal(self._dof_index, np.arange(m.nv))
         self._jc = np.zeros((6, n)) if self._gather else self._jac
         c = self.constraint
         wp2 = c.position_weight**2
@@ -220,6 +233,7 @@ class IKSolver:
     def forward(self, q: Sequence[float] | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Forward kinematics: the site's (position (m), quat_wxyz) in the world frame for chain positions ``q``."""
         self.data.qpos[self._qpos_index] = q
+        self._set_followers(list(q))
         mujoco.mj_kinematics(self.model, self.data)
         quat = np.zeros(4)
         mujoco.mju_mat2Quat(quat, self._site_xmat)
@@ -283,8 +297,11 @@ class IKSolver:
         best_cost = best_p2 = best_o2 = math.inf
         stalled = 0
         iterations = 0
+        followers = self._followers
         while True:
             qpos[qslice] = q
+            if followers:
+                self._set_followers(q)
             mujoco.mj_kinematics(m, d)
             mujoco.mju_sub3(e_pos, target_pos, site_xpos)
             if align:
@@ -315,6 +332,8 @@ class IKSolver:
             mujoco.mj_jacSite(m, d, jac[:3], jac[3:], sid)
             if gather:
                 np.take(jac, didx, axis=1, out=jc)
+                for _, dof, leader, coupling in followers:  # chain rule: the follower moves with its leader
+                    jc[:, leader] += jac[:, dof] * coupling.slope(q[leader])
             if align:
                 self._to_axis_frame(axis_site, jc, e_rot)
             # Normal equations of the weighted problem: (J^T W J + lambda I) dq = J^T W e.
@@ -345,6 +364,12 @@ class IKSolver:
         converged = best_p2 <= tol_p2 and best_o2 <= tol_o2
         o_err = math.sqrt(best_o2) if self.constraint.constrains_orientation else 0.0
         return IKResult(tuple(best_q), math.sqrt(best_p2), o_err, converged, iterations)
+
+    def _set_followers(self, q: Sequence[float]) -> None:
+        """Place each follower joint where its coupling puts it for the chain positions ``q``."""
+        qpos = self.data.qpos
+        for address, _, leader, coupling in self._followers:
+            qpos[address] = coupling.value(q[leader])
 
     @staticmethod
     def _axis_error(axis_site: np.ndarray, axis_target: np.ndarray, e_rot: np.ndarray) -> float:
