@@ -12,6 +12,12 @@ The recipe, per joint:
    terminates: at worst every sample is a key holding its raw value.
 3. **Prune**: try removing each interior key in turn and keep the removal when the curve still stays within
    ``tolerance``; greedy insertion sometimes leaves keys that later insertions made redundant.
+4. **Keep within the rate limits** (when given): a curve through few keys can bend harder between them than
+   the take did. The saved curve is sampled as the pre-flight samples it (at the control rate, velocity and
+   acceleration by finite differences over one tick); wherever it goes past the joint's limits, the samples
+   around the offending ticks become keys, until it is within the limits or every sample there is a key. Where
+   the take's samples are the ticks (a puppet pass records its commands at their tick times), the curve through
+   every sample is the take itself, so a take that obeyed the limits is accepted by ``player play``.
 
 Keys are chosen **per joint** (each joint gets its own key times): a joint that rests needs two keys while a busy
 one needs many, so this keeps far fewer keys than shared key times would. The tolerance is measured against the
@@ -41,6 +47,10 @@ FloatArray = NDArray[np.float64]
 #: Default filter window (samples, odd) and polynomial order of :func:`smooth`.
 SMOOTH_WINDOW = 7
 SMOOTH_ORDER = 2
+#: The share of a limit the saved curve may use: room for key rounding and for sampling at other phases.
+RATE_MARGIN = 0.98
+#: The control rate (Hz) at which the saved curve's rates are checked unless told otherwise (play's default).
+CHECK_RATE_HZ = 100.0
 
 
 class JointReduction(NamedTuple):
@@ -80,6 +90,8 @@ def reduce_take(
     *,
     window: int = SMOOTH_WINDOW,
     decimals: int | None = 4,
+    rate_limits: Mapping[str, tuple[float, float]] | None = None,
+    check_rate: float = CHECK_RATE_HZ,
 ) -> Reduction:
     """Reduce a continuous take to the fewest monotone-Hermite keys within ``tolerance`` of the raw samples.
 
@@ -89,6 +101,10 @@ def reduce_take(
         tolerance: Largest allowed deviation from the raw samples (caller's unit), > 0.
         window: Filter window in samples (odd; 1 disables filtering).
         decimals: Round key times and values to this many decimals (None: no rounding).
+        rate_limits: Joint name -> ``(velocity, acceleration)`` limits (caller's unit per s and per s^2) the
+            saved curve must stay within (keys are added where it would not); a joint not named is not held.
+        check_rate: The control rate (Hz) at which those limits are checked, as ``player play`` checks them
+            (finite differences over one tick).
 
     Returns:
         The keys per joint, the number kept and the worst deviation from the raw samples.
@@ -114,7 +130,10 @@ def reduce_take(
         t, y = t_all[keep], y_all[keep]
         if t.size == 0:
             raise ValueError(f"joint {name!r} has no finite sample")
-        joints[name] = reduce_joint(t, y, tolerance, window=window, decimals=decimals)
+        limits = None if rate_limits is None else rate_limits.get(name)
+        joints[name] = reduce_joint(
+            t, y, tolerance, window=window, decimals=decimals, rate_limits=limits, check_rate=check_rate
+        )
         used = max(used, t.size)
     return Reduction(
         joints=joints,
@@ -125,11 +144,20 @@ def reduce_take(
 
 
 def reduce_joint(
-    t: FloatArray, raw: FloatArray, tolerance: float, *, window: int = SMOOTH_WINDOW, decimals: int | None = 4
+    t: FloatArray,
+    raw: FloatArray,
+    tolerance: float,
+    *,
+    window: int = SMOOTH_WINDOW,
+    decimals: int | None = 4,
+    rate_limits: tuple[float, float] | None = None,
+    check_rate: float = CHECK_RATE_HZ,
 ) -> JointReduction:
     """Reduce one joint's samples (finite ``raw``, ``t`` strictly increasing also once rounded); see :func:`reduce_take`.
 
     Keys sit at sample times rounded to ``decimals``; deviations are measured at the samples' own times.
+    ``rate_limits`` is ``(velocity, acceleration)`` in the caller's unit per s and per s^2 (step 4), checked as the
+    pre-flight does at ``check_rate`` (Hz).
     """
     n = t.size
 
@@ -147,12 +175,32 @@ def reduce_joint(
     is_key = np.zeros(n, dtype=bool)
     is_key[[0, -1]] = True
     value = candidate.copy()  # value[i] is the key value used if sample i is a key
-    curve = curve_values(tk[is_key], value[is_key], t)
-    error = np.abs(curve - raw)
+    _insert_until_within(t, tk, raw, raw_key, is_key, value, tolerance)
+    error = np.abs(curve_values(tk[is_key], value[is_key], t) - raw)
+    _prune(t, tk, raw, is_key, value, error, tolerance)
+    # Keys added for the rates move their neighbours' tangents: insert again for the tolerance, until both hold.
+    while rate_limits is not None and _add_rate_keys(t, tk, is_key, value, *rate_limits, check_rate):
+        _insert_until_within(t, tk, raw, raw_key, is_key, value, tolerance)
+    keys = np.flatnonzero(is_key)
+    worst_deviation = float(np.max(np.abs(curve_values(tk[keys], value[keys], t) - raw)))
+    return _frozen(tk[keys].copy(), value[keys].copy(), worst_deviation)
+
+
+def _insert_until_within(
+    t: FloatArray,
+    tk: FloatArray,
+    raw: FloatArray,
+    raw_key: FloatArray,
+    is_key: NDArray[np.bool_],
+    value: FloatArray,
+    tolerance: float,
+) -> None:
+    """Step 2: add a key at the worst sample until every sample is within ``tolerance`` (or holds its raw value)."""
+    error = np.abs(curve_values(tk[is_key], value[is_key], t) - raw)
     while True:
         worst = int(np.argmax(error))
         if error[worst] <= tolerance:
-            break
+            return
         if is_key[worst]:
             if value[worst] == raw_key[worst]:  # already the raw value: nothing better here, give up on it
                 error[worst] = -np.inf
@@ -160,11 +208,6 @@ def reduce_joint(
             value[worst] = raw_key[worst]
         is_key[worst] = True
         _update(t, tk, raw, is_key, value, error, worst)
-    error = np.abs(curve_values(tk[is_key], value[is_key], t) - raw)
-    _prune(t, tk, raw, is_key, value, error, tolerance)
-    keys = np.flatnonzero(is_key)
-    worst_deviation = float(np.max(np.abs(curve_values(tk[keys], value[keys], t) - raw)))
-    return _frozen(tk[keys].copy(), value[keys].copy(), worst_deviation)
 
 
 def smooth(
@@ -299,6 +342,55 @@ def _prune(
             is_key[index] = True
 
 
+def tick_rates(x: FloatArray, y: FloatArray, rate: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The curve through keys ``(x, y)`` sampled as ``player play`` samples it, at ``k / rate`` from its first key.
+
+    Returns:
+        The tick times, the velocities and the accelerations by finite differences over one tick (the
+        pre-flight's measure): velocity ``i`` spans ticks ``i, i + 1``, acceleration ``i`` ticks ``i .. i + 2``.
+    """
+    ticks = x[0] + np.arange(int(np.floor((x[-1] - x[0]) * rate + 1e-9)) + 1) / rate
+    q = curve_values(x, y, ticks)
+    v = np.diff(q) * rate
+    return ticks, v, np.diff(v) * rate
+
+
+def _add_rate_keys(
+    t: FloatArray,
+    tk: FloatArray,
+    is_key: NDArray[np.bool_],
+    value: FloatArray,
+    velocity: float,
+    acceleration: float,
+    rate: float,
+) -> bool:
+    """Step 4: where the saved curve, sampled at ``rate``, goes past the limits, make the nearby samples keys.
+
+    Returns:
+        Whether any key was added.
+    """
+    if not (velocity > 0.0 and acceleration > 0.0) or t.size < 3:
+        return False
+    added = False
+    while True:
+        keys = np.flatnonzero(is_key)
+        ticks, v, a = tick_rates(tk[keys], value[keys], rate)
+        fast = np.flatnonzero(np.abs(v) > RATE_MARGIN * velocity)
+        hard = np.flatnonzero(np.abs(a) > RATE_MARGIN * acceleration)
+        # The ticks each offending difference spans, and the samples on either side of each of them.
+        spans = np.unique(np.concatenate([fast, fast + 1, hard, hard + 1, hard + 2]))
+        if spans.size == 0:
+            return added
+        right = np.clip(np.searchsorted(t, ticks[spans]), 0, t.size - 1)
+        left = np.clip(right - 1, 0, t.size - 1)
+        new = np.unique(np.concatenate([left, right]))
+        new = new[~is_key[new]]
+        if new.size == 0:
+            return added  # every sample there is a key: the curve is the take itself, as fast as it was
+        is_key[new] = True
+        added = True
+
+
 def _usable(t: FloatArray, y: FloatArray) -> NDArray[np.bool_]:
     """Mask of the finite samples whose (rounded) time strictly increases over every earlier kept sample."""
     keep = np.isfinite(t) & np.isfinite(y)
@@ -326,6 +418,7 @@ __all__: Sequence[str] = (
     "Reduction",
     "keys_as_pairs",
     "curve_values",
+    "tick_rates",
     "reduce_joint",
     "reduce_take",
     "smooth",

@@ -216,3 +216,62 @@ def test_sixty_second_take_of_six_joints_stays_within_tolerance():
     t, positions = _random_take(5, seconds=60.0, joints=6)
     result = reduce_take(t, positions, 0.3)
     assert result.worst_deviation <= 0.3
+
+
+def limited_take(
+    seed: int, vmax: float = 60.0, amax: float = 300.0, rate: float = 100.0, seconds: float = 8.0
+):
+    """A take that obeys the limits as the safety filter makes commands obey them: per-tick velocity and
+    acceleration clipped while chasing random step targets (deg, s): bang-bang moves with sharp corners."""
+    rng = np.random.default_rng(seed)
+    dt = 1.0 / rate
+    n = int(seconds * rate)
+    q, v = 0.0, 0.0
+    target = rng.uniform(-60, 60)
+    out = np.empty(n)
+    for k in range(n):
+        if k % 150 == 0:
+            target = rng.uniform(-60, 60)
+        # Brake to stop at the target: the speed that can still stop in the distance left.
+        distance = target - q
+        wanted = np.sign(distance) * min(vmax, np.sqrt(2 * amax * abs(distance)))
+        v = v + np.clip(wanted - v, -amax * dt, amax * dt)
+        q += v * dt
+        out[k] = q
+    return np.arange(n) * dt, out
+
+
+def tick_rates(times: np.ndarray, values: np.ndarray, rate: float) -> tuple[float, float]:
+    """Peak |velocity| and |acceleration| by finite differences at the control rate, as the pre-flight finds them."""
+    from player.interpolation import JointCurve, Key
+
+    curve = JointCurve([Key(float(a), float(b)) for a, b in zip(times, values, strict=True)])
+    q = curve(np.arange(round(times[-1] * rate) + 1) / rate)
+    v = np.diff(q) * rate
+    return float(np.max(np.abs(v))), float(np.max(np.abs(np.diff(v) * rate)))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_with_rate_limits_the_saved_curve_stays_within_them(seed):
+    vmax, amax = 60.0, 300.0
+    t, q = limited_take(seed, vmax, amax)
+    # Commands, not measurements: no noise to filter (window 1), as a puppet pass is recorded.
+    free = reduce_take(t, {"j": q}, 0.3, window=1).joints["j"]
+    held = reduce_take(t, {"j": q}, 0.3, window=1, rate_limits={"j": (vmax, amax)}).joints["j"]
+    free_v, free_a = tick_rates(free.times, free.values, 100.0)
+    v, a = tick_rates(held.times, held.values, 100.0)
+    from player.teach.reduction import tick_rates as library_rates
+
+    _, v_lib, a_lib = library_rates(held.times, held.values, 100.0)
+    assert float(np.max(np.abs(v_lib))) == pytest.approx(v) and float(np.max(np.abs(a_lib))) == pytest.approx(
+        a
+    )
+    assert (
+        free_a > amax * 1.02 or free_v > vmax * 1.02
+    )  # the keys alone bend past the limits: the case exists
+    # What `player play` checks (finite differences at the control rate, 100 Hz by default) is within the limits,
+    # up to the keys' rounding to 1e-4 deg (at most 2 x 0.5e-4 deg over a tick, 4 x 0.5e-4 over two).
+    rate = 100.0
+    assert v <= vmax + 2 * 0.5e-4 * rate and a <= amax + 4 * 0.5e-4 * rate**2
+    assert held.worst_deviation <= 0.3 + 1e-9  # still within tolerance of the take
+    assert held.times.size > free.times.size  # by adding keys, not by moving them
