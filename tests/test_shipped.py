@@ -60,10 +60,12 @@ def test_list_prints_every_shipped_file_with_a_path_that_exists(capsys):
 def test_help_names_no_checkout_paths_and_no_readme(capsys):
     from player.cli import COMMANDS
 
+    NAMES = {"listing": "list", "osc_send": "osc-send"}  # modules named otherwise than their subcommand
+
     texts = []
     for command in [None, *COMMANDS]:
         with pytest.raises(SystemExit):
-            main(["--help"] if command is None else ["list" if command == "listing" else command, "--help"])
+            main(["--help"] if command is None else [NAMES.get(command, command), "--help"])
         texts.append(capsys.readouterr().out)
     text = "\n".join(texts)
     assert "configs/" not in text and "README" not in text

@@ -31,6 +31,7 @@ COMMANDS = (
     "listing",
     "teach",
     "puppet",
+    "osc_send",
     "emulate",
     "scan",
     "doctor",
@@ -82,6 +83,10 @@ FLAGS = {
     "amplitude_rad": "--amplitude",
     "amplitude_m": "--amplitude",
     "hold_s": "--hold",
+    "sine_hz": "--sine",
+    "value_range": "--range",
+    "seconds": "--seconds",
+    "host": "--host",
 }
 
 

@@ -6,7 +6,8 @@ The parts, one concept per module: :mod:`~player.puppet.rig` (the rig file), :mo
 :mod:`~player.puppet.layers` (live over clip, velocity-continuous transitions), :mod:`~player.puppet.clip_deck`
 (clips), the inputs (:mod:`~player.puppet.osc_input`, :mod:`~player.puppet.midi_input`), the loop
 (:mod:`~player.puppet.live_loop`), its log (:mod:`~player.puppet.puppet_log`) and the recorder
-(:mod:`~player.puppet.recorder`).
+(:mod:`~player.puppet.recorder`); and a test signal for a rig, :mod:`~player.puppet.sine_sender` (OSC messages
+encoded by :mod:`~player.puppet.osc_message`).
 """
 
 from player.puppet.channel import Channel
@@ -19,6 +20,7 @@ from player.puppet.mapping import AxisMap
 from player.puppet.one_euro import OneEuroFilter
 from player.puppet.puppet_log import PuppetLog
 from player.puppet.rig import ChannelSpec, Rig, load_rig, parse_rig
+from player.puppet.sine_sender import Sine, SineSender
 from player.puppet.spring import CriticallyDampedSpring
 
 __all__ = [
@@ -38,6 +40,8 @@ __all__ = [
     "PuppetSummary",
     "Rig",
     "ScriptedInput",
+    "Sine",
+    "SineSender",
     "load_rig",
     "parse_rig",
 ]
