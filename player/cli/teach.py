@@ -22,7 +22,8 @@ DESCRIPTION = """\
 Switch torque off on the taught joints, move the arm by hand, and save a take as a version-1 animation.
 
 keyframes (default): Enter captures the present pose as a key at the elapsed time; with --spacing S key i
-  goes at i*S seconds instead (pose to pose). u takes back the last key, q finishes.
+  goes at i*S seconds instead (pose to pose). u takes back the last key, q finishes. The take starts at its
+  first key (t = 0; the others keep their spacing); --keep-lead-in keeps the time before the first Enter.
 continuous (--continuous): records present positions at --rate Hz with measured timestamps until q, Ctrl-C or
   --duration seconds; the raw take is kept as TAKE.raw.csv and reduced to the fewest keys whose monotone Hermite
   curve stays within --tolerance degrees of the raw samples (keys kept and worst deviation are printed).
@@ -90,6 +91,11 @@ def register(subparsers: Any) -> None:
         help="keyframes: key i at i*S seconds (headless: one key every S s)",
     )
     parser.add_argument(
+        "--keep-lead-in",
+        action="store_true",
+        help="keyframes: keep the time before the first key (by default the take starts at its first key, t = 0)",
+    )
+    parser.add_argument(
         "--tolerance",
         metavar="DEG",
         type=float,
@@ -116,7 +122,13 @@ def run(args: argparse.Namespace) -> int:
     from player.teach.session import recover
 
     if args.recover:
-        files = recover(args.recover, args.out, args.tolerance, keep_journal=args.keep_journal)
+        files = recover(
+            args.recover,
+            args.out,
+            args.tolerance,
+            keep_journal=args.keep_journal,
+            keep_lead_in=args.keep_lead_in,
+        )
         _print_files(files)
         if not args.keep_journal:
             print(f"removed the journal {args.recover}")
@@ -132,6 +144,12 @@ def _teach(args: argparse.Namespace) -> int:
 
     if args.continuous and args.spacing is not None:
         raise InputError("--spacing is for keyframe capture; drop it or --continuous", field="--spacing")
+    if args.continuous and args.keep_lead_in:
+        raise InputError(
+            "--keep-lead-in is for keyframe capture (a continuous take starts at its first sample); drop it or "
+            "--continuous",
+            field="--keep-lead-in",
+        )
     headless = args.duration is not None
     if not headless and not sys.stdin.isatty():
         raise InputError(
@@ -165,6 +183,7 @@ def _teach(args: argparse.Namespace) -> int:
             spacing_s=args.spacing,
             tolerance_deg=args.tolerance,
             compliant=args.compliant,
+            keep_lead_in=args.keep_lead_in,
             on_status=on_status,
         )
         session.check_ready(headless=headless)  # every option checked before a word is printed

@@ -5,7 +5,9 @@ Two capture modes:
 * ``keyframes``: each captured pose becomes a key. A capture happens when the user presses Enter (key time = the
   elapsed time since the session started), or with ``spacing_s`` S the i-th key is placed at i*S seconds; without
   a keyboard (``poll_key=None``, the headless ``--duration`` case) a key is then captured automatically at every
-  multiple of S. ``u`` takes back the last key, ``q`` finishes.
+  multiple of S. ``u`` takes back the last key, ``q`` finishes. The take starts at its first key (t = 0, the
+  others shifted by as much), unless ``keep_lead_in``: the time before the first Enter was the person getting
+  ready, and kept it replays as stillness.
 * ``continuous``: present positions are sampled on absolute deadlines t0 + k/rate, each stamped with the
   **measured** time (the midpoint of the monotonic clock just before and just after the read). A sample is
   flagged ``dropped`` when its read failed (no positions) or when it came more than 1.5 periods after the
@@ -161,6 +163,8 @@ class TeachSession:
         spacing_s: Keyframe mode: key i at i * spacing_s.
         tolerance_deg: Reduction tolerance for a continuous take (degrees, against the raw samples).
         compliant: Use the backend's compliant (current-based) mode instead of switching torque off.
+        keep_lead_in: Keyframe mode: keep the key times as captured (the first key at its elapsed time) instead
+            of starting the take at its first key.
         clock: The time source (:class:`~player.playback.clock.MonotonicClock` by default; a fake clock makes
             a session deterministic in tests).
         on_status: Called once per tick with a :class:`TeachStatus` (the live display).
@@ -180,6 +184,7 @@ class TeachSession:
         spacing_s: float | None = None,
         tolerance_deg: float = DEFAULT_TOLERANCE_DEG,
         compliant: bool = False,
+        keep_lead_in: bool = False,
         clock: Clock | None = None,
         on_status: Callable[[TeachStatus], None] | None = None,
         sync_interval_s: float = 0.25,
@@ -210,6 +215,7 @@ class TeachSession:
         self.spacing_s = spacing_s
         self.tolerance_deg = tolerance_deg
         self.compliant = compliant
+        self.keep_lead_in = keep_lead_in
         self._time = MonotonicClock() if clock is None else clock
         self._clock = self._time.now
         self._on_status = on_status
@@ -283,7 +289,13 @@ class TeachSession:
         if not contents.samples:
             journal.remove()
             return TeachResult(None, reason)
-        files = write_take(contents.header, contents.samples, self.out_path, self.tolerance_deg)
+        files = write_take(
+            contents.header,
+            contents.samples,
+            self.out_path,
+            self.tolerance_deg,
+            keep_lead_in=self.keep_lead_in,
+        )
         journal.remove()
         return TeachResult(files, reason)
 
@@ -472,8 +484,14 @@ def write_take(
     samples: Sequence[Sample],
     out_path: str | os.PathLike[str],
     tolerance_deg: float = DEFAULT_TOLERANCE_DEG,
+    *,
+    keep_lead_in: bool = False,
 ) -> TakeFiles:
     """Write a take from journaled samples: reduce a continuous take (and keep it raw), or write captured keys.
+
+    Both kinds start at t = 0: a continuous take at its first sample, a keyframe take at its first key (every key
+    shifted by the same amount, so the spacing is kept) unless ``keep_lead_in``, which keeps the captured times.
+    The journal and the raw take keep the times as measured.
 
     Raises:
         InputError: When no sample holds a position for some joint.
@@ -482,16 +500,18 @@ def write_take(
     if out.is_dir():  # checked before the raw take is written beside it
         raise InputError("is a folder; expected a file name for the take", source=str(out))
     dropped = sum(s.dropped for s in samples)
-    duration = samples[-1].t if samples else 0.0
     own_units = _track_units(header)  # the tracks not in degrees (a slide joint's mm)
     if header.mode == "keyframes":
+        # The wait before the first Enter is not motion: replayed, it was seconds of stillness. One shift for all
+        # joints (the first key of any joint), so a joint whose first read failed stays in step with the others.
+        lead_in = 0.0 if keep_lead_in or not samples else samples[0].t
         tracks = {}
         for j, name in enumerate(header.joints):
             # A key without a position for this joint (a failed read) is left out of its track: a NaN key
             # would make the whole take unloadable.
             per_unit = header.unit_of(j)[1]
             tracks[name] = [
-                [round(s.t, DECIMALS), round(s.positions[j] / per_unit, DECIMALS)]
+                [round(s.t - lead_in, DECIMALS), round(s.positions[j] / per_unit, DECIMALS)]
                 for s in samples
                 if math.isfinite(s.positions[j])
             ]
@@ -504,7 +524,9 @@ def write_take(
         ]
         _write(out, animation_text(take_animation(tracks, str(out), own_units), comment))
         kept = sum(len(keys) for keys in tracks.values())
+        duration = samples[-1].t - lead_in if samples else 0.0
         return TakeFiles(out, None, kept, len(samples), 0, 0.0, duration)
+    duration = samples[-1].t if samples else 0.0
     raw_path = raw_path_for(out)
     _write(raw_path, raw_take_csv(header, samples))
     # Key times count from the first sample: a take starts at t = 0 where its first pose was read. (Measured
@@ -554,10 +576,12 @@ def recover(
     tolerance_deg: float = DEFAULT_TOLERANCE_DEG,
     *,
     keep_journal: bool = False,
+    keep_lead_in: bool = False,
 ) -> TakeFiles:
     """Turn the journal of an interrupted take into a take (a torn last line is dropped).
 
-    The journal is deleted once the take is written, unless ``keep_journal``.
+    The journal is deleted once the take is written, unless ``keep_journal``; ``keep_lead_in`` is as for
+    :func:`write_take`.
 
     Raises:
         InputError: When the journal is unreadable or holds no sample.
@@ -572,7 +596,7 @@ def recover(
     contents = read_journal(journal_path)
     if not contents.samples:
         raise InputError("the journal holds no sample; nothing to recover", source=str(journal_path))
-    files = write_take(contents.header, contents.samples, out_path, tolerance_deg)
+    files = write_take(contents.header, contents.samples, out_path, tolerance_deg, keep_lead_in=keep_lead_in)
     if not keep_journal:
         Path(journal_path).unlink(missing_ok=True)
     return files

@@ -218,10 +218,7 @@ def test_keyframes_with_spacing_headless(tmp_path):
     assert sum(s.event == "key" for s in statuses) == 5 and result.files.raw_path is None
 
 
-def test_keyframes_enter_undo_quit(tmp_path):
-    clock = FakeClock()
-    backend = HandBackend(clock, _motion)
-    script = {0.30: "\n", 0.70: "\r", 1.00: "u", 1.20: "\n", 1.21: "\n", 1.50: "x", 1.80: "q"}
+def _scripted_keys(clock, script):
     pending = sorted(script.items())
 
     def poll(timeout_s: float) -> str | None:
@@ -233,13 +230,40 @@ def test_keyframes_enter_undo_quit(tmp_path):
         clock.sleep(timeout_s)
         return None
 
-    result = _session(backend, clock, tmp_path, mode="keyframes").run(poll)
+    return poll
+
+
+ENTER_UNDO_QUIT = {0.30: "\n", 0.70: "\r", 1.00: "u", 1.20: "\n", 1.21: "\n", 1.50: "x", 1.80: "q"}
+
+
+def test_keyframes_enter_undo_quit(tmp_path):
+    clock = FakeClock()
+    backend = HandBackend(clock, _motion)
+    statuses = []
+    session = _session(backend, clock, tmp_path, mode="keyframes", on_status=statuses.append)
+    result = session.run(_scripted_keys(clock, ENTER_UNDO_QUIT))
     assert result.stop_reason == "q"
-    keys = load_animation(tmp_path / "take.yaml").tracks["base"].curve.keys
-    times = [k.t for k in keys]
-    assert len(times) == 3 and np.all(np.diff(times) > 0)
-    assert times[0] == pytest.approx(0.30, abs=0.012) and times[1] == pytest.approx(1.20, abs=0.012)
-    assert times[2] == pytest.approx(1.21, abs=0.012)
+    animation = load_animation(tmp_path / "take.yaml")
+    captured = [s.elapsed_s for s in statuses if s.event == "key"]
+    assert captured[0] == pytest.approx(0.30, abs=0.012) and len(captured) == 4  # one was undone
+    for name in ROBOT.joint_names:
+        times = animation.tracks[name].curve.times
+        # The take starts at its first key (the 0.3 s before the first Enter would replay as stillness), and
+        # the keys keep their spacing: 1.2 - 0.3 and 1.21 - 0.3.
+        assert times[0] == 0.0 and len(times) == 3
+        assert np.diff(times) == pytest.approx([0.90, 0.01], abs=0.012)
+        assert times.tolist() == pytest.approx(
+            [t - captured[0] for t in (captured[0], *captured[2:])], abs=1e-4
+        )
+    assert result.files.duration_s == pytest.approx(0.91, abs=0.012)
+
+
+def test_keep_lead_in_keeps_the_captured_times(tmp_path):
+    clock = FakeClock()
+    session = _session(HandBackend(clock, _motion), clock, tmp_path, mode="keyframes", keep_lead_in=True)
+    session.run(_scripted_keys(clock, ENTER_UNDO_QUIT))
+    times = load_animation(tmp_path / "take.yaml").tracks["base"].curve.times
+    assert times.tolist() == pytest.approx([0.30, 1.20, 1.21], abs=0.012)
 
 
 def test_ctrl_c_finishes_the_take(tmp_path):
@@ -367,6 +391,54 @@ def test_cli_continuous_on_the_sim_arm(tmp_path, capsys):
     raw = np.genfromtxt(raw_path_for(out), delimiter=",", names=True)
     # The limp elbow falls under gravity while the others hold: the take shows it moving.
     assert np.ptp(raw["elbow_deg"]) > 1.0
+
+
+def test_cli_keyframes_on_the_sim_arm_start_at_the_first_key(tmp_path, capsys, monkeypatch):
+    import re
+    import time
+    from contextlib import contextmanager
+
+    import player.cli.teach
+    from player.cli import main
+
+    script = [(0.4, "\n"), (0.6, "\n"), (0.9, "\n"), (1.0, "q")]  # seconds after the first poll
+
+    @contextmanager
+    def keyboard(enabled):
+        start = None
+
+        def poll(timeout_s):
+            nonlocal start
+            now = time.monotonic()
+            start = now if start is None else start
+            if script and now - start >= script[0][0]:
+                return script.pop(0)[1]
+            time.sleep(timeout_s)
+            return None
+
+        yield poll
+
+    monkeypatch.setattr("sys.stdin.isatty", lambda: True)
+    monkeypatch.setattr(player.cli.teach, "_keyboard", keyboard)
+    out = tmp_path / "take.yaml"
+    code = main(["teach", "--backend", "sim", "--joints", "elbow", "--out", str(out)])
+    printed = capsys.readouterr().out
+    assert code == 0, printed
+    captured = [float(t) for t in re.findall(r"^key at ([0-9.]+) s", printed, re.MULTILINE)]
+    assert len(captured) == 3 and captured[0] >= 0.35, printed  # the first Enter came 0.4 s in
+    times = load_animation(out).tracks["elbow"].curve.times
+    assert times[0] == 0.0
+    assert times.tolist() == pytest.approx([t - captured[0] for t in captured], abs=2e-3)  # printed to 1 ms
+    assert f"last at {times[-1]:.3f} s" in printed
+
+
+def test_cli_keep_lead_in_is_for_keyframes(tmp_path, capsys):
+    from player.cli import main
+
+    argv = ["teach", "--backend", "sim", "--continuous", "--keep-lead-in", "--duration", "1"]
+    assert main([*argv, "--out", str(tmp_path / "t.yaml")]) == 2
+    err = capsys.readouterr().err
+    assert "--keep-lead-in" in err and len(err.strip().splitlines()) == 1
 
 
 def test_cli_needs_a_terminal_or_a_duration(tmp_path, capsys, monkeypatch):
@@ -759,23 +831,37 @@ def test_recover_leaves_a_key_without_a_position_out_of_that_joint_only(tmp_path
     path = _journal_with(
         tmp_path, "keyframes", [(0.5, [0.1, 0.2]), (1.0, [math.nan, 0.3]), (1.5, [0.3, 0.1])]
     )
+    recover(path, tmp_path / "take.yaml", keep_journal=True)
+    animation = load_animation(tmp_path / "take.yaml")
+    assert animation.tracks["base"].curve.times.tolist() == [0.0, 1.0]
+    assert animation.tracks["elbow"].curve.times.tolist() == [0.0, 0.5, 1.0]
+    recover(path, tmp_path / "kept.yaml", keep_lead_in=True)
+    assert load_animation(tmp_path / "kept.yaml").tracks["elbow"].curve.times.tolist() == [0.5, 1.0, 1.5]
+
+
+def test_one_shift_for_every_joint_when_a_joints_first_key_has_no_position(tmp_path):
+    path = _journal_with(
+        tmp_path, "keyframes", [(2.4, [math.nan, 0.2]), (3.0, [0.1, 0.3]), (3.5, [0.3, 0.1])]
+    )
     recover(path, tmp_path / "take.yaml")
     animation = load_animation(tmp_path / "take.yaml")
-    assert animation.tracks["base"].curve.times.tolist() == [0.5, 1.5]
-    assert animation.tracks["elbow"].curve.times.tolist() == [0.5, 1.0, 1.5]
+    assert animation.tracks["elbow"].curve.times.tolist() == [0.0, 0.6, 1.1]
+    assert animation.tracks["base"].curve.times.tolist() == [0.6, 1.1]  # in step with elbow
 
 
 @pytest.mark.parametrize(
-    ("mode", "rows", "message"),
+    ("rows", "keep_lead_in", "message"),
     [
-        ("keyframes", [(0.5, [0.1, 0.2]), (0.50001, [0.2, 0.3])], "expected a time greater than 0.5"),
-        ("keyframes", [(-1.0, [0.1, 0.2]), (0.5, [0.2, 0.3])], "expected a time >= 0 s"),
+        ([(0.5, [0.1, 0.2]), (0.50001, [0.2, 0.3])], False, r"expected a time greater than 0\b"),
+        ([(0.5, [0.1, 0.2]), (0.50001, [0.2, 0.3])], True, "expected a time greater than 0.5"),
+        # Without --keep-lead-in a negative first key is shifted to 0 like any other (a valid take).
+        ([(-1.0, [0.1, 0.2]), (0.5, [0.2, 0.3])], True, "expected a time >= 0 s"),
     ],
 )
-def test_recover_refuses_a_journal_that_would_give_an_unloadable_take(tmp_path, mode, rows, message):
-    path = _journal_with(tmp_path, mode, rows)
+def test_recover_refuses_a_journal_that_would_give_an_unloadable_take(tmp_path, rows, keep_lead_in, message):
+    path = _journal_with(tmp_path, "keyframes", rows)
     with pytest.raises(InputError, match="the take would not be a valid animation .*" + message):
-        recover(path, tmp_path / "take.yaml")
+        recover(path, tmp_path / "take.yaml", keep_lead_in=keep_lead_in)
     assert path.exists() and not (tmp_path / "take.yaml").exists()
 
 
