@@ -137,9 +137,9 @@ def test_no_encoder_is_one_line_with_the_ways_out(made, capsys, monkeypatch):
     monkeypatch.setattr(choice, "pyav_available", lambda: False)
     monkeypatch.setattr(choice, "find_ffmpeg", lambda: None)
     out = made["folder"] / "none.mp4"
-    assert main(["render", str(made["anim"]), "--out", str(out), "--end", "0.2"]) == 1
+    assert main(["render", str(made["anim"]), "--out", str(out), "--end", "0.2"]) == 2  # a missing optional dependency is exit 2, as everywhere
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "no H.264 encoder" in err and ".[preview]" in err and "--out DIR/" in err
+    assert err.count("\n") == 1 and "needs PyAV" in err and "system ffmpeg" in err and "servo-player[preview]" in err and "--out DIR/" in err
     assert not out.exists()
 
 
