@@ -100,6 +100,8 @@ def common_options() -> argparse.ArgumentParser:
 
 def check_writable(path: str, option: str) -> None:
     """Fail before anything moves when ``path`` could not be written at the end of the run."""
+    if is_stream(path):  # a FIFO or a terminal: nothing is created beside it
+        return
     folder = Path(path).resolve().parent
     if not folder.is_dir():
         raise InputError(f"folder {folder} does not exist", source=path, field=option)
@@ -114,6 +116,7 @@ def check_output(
     option: str,
     reads: Sequence[str | os.PathLike[str] | None] = (),
     force: bool | None = None,
+    stream: bool = False,
 ) -> None:
     """Fail before anything moves when an output could not be written or would destroy something.
 
@@ -123,12 +126,22 @@ def check_output(
         reads: Files this command reads: an output may never replace one of them.
         force: None when the output may replace an earlier one (a log); False when an existing file is data the
             user keeps (a take) and is refused; True when the user said ``--force``.
+        stream: True for a log streamed as the run goes (it may be a FIFO or a terminal, see
+            :func:`player.files.open_stream`); False for a file replaced atomically at the end, which must be a
+            regular file or new (:func:`player.files.output_target`).
 
     Raises:
         InputError: Naming the flag and what is wrong.
     """
+    from player.files import output_target
+
     if path is None:
         return
+    if not stream:
+        try:
+            output_target(path)
+        except InputError as exc:
+            raise exc.with_field(option) from None
     check_writable(path, option)
     for read in reads:
         if read is not None and _same_file(path, read):
@@ -139,6 +152,17 @@ def check_output(
         raise InputError(
             "exists; choose another file, or pass --force to replace it", source=path, field=option
         )
+
+
+def is_stream(path: str) -> bool:
+    """True when ``path`` is a FIFO or a character device (a pipe, a terminal, ``/dev/stdout``)."""
+    import stat
+
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return False
+    return stat.S_ISFIFO(mode) or stat.S_ISCHR(mode)
 
 
 def _same_file(a: str | os.PathLike[str], b: str | os.PathLike[str]) -> bool:
@@ -256,8 +280,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     with warnings.catch_warnings():
         warnings.simplefilter("always", PlayerWarning)
         warnings.showwarning = _show_warning
+        real_stdout, stdout = sys.stdout, _Stdout(sys.stdout)
+        sys.stdout = stdout
         try:
-            return int(args.run(args))
+            code = int(args.run(args))
+            stdout.flush()  # a full device fails here, not in the interpreter's exit
+            return code
         except PlayerError as exc:
             if debug:
                 raise
@@ -273,7 +301,59 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"player {args.command}: interrupted", file=sys.stderr)
             return 130
         except BrokenPipeError:
+            _silence_stdout(real_stdout)
             return 0
+        except OSError as exc:
+            if debug or exc is not stdout.error:
+                raise
+            _silence_stdout(real_stdout)
+            print(
+                f"player {args.command}: error: cannot write to stdout: {exc.strerror or exc}",
+                file=sys.stderr,
+            )
+            return 1
+        finally:
+            sys.stdout = real_stdout
+
+
+class _Stdout:
+    """``sys.stdout`` as the commands see it: the same stream, remembering a write error it raised.
+
+    So that a full device behind stdout (``player sample ANIM > /dev/full``) is told apart from any other OSError.
+    """
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+        self.error: OSError | None = None
+
+    def write(self, text: str) -> int:
+        """Write ``text`` to the stream."""
+        try:
+            return int(self._stream.write(text))
+        except OSError as exc:
+            self.error = exc
+            raise
+
+    def flush(self) -> None:
+        """Flush the stream."""
+        try:
+            self._stream.flush()
+        except OSError as exc:
+            self.error = exc
+            raise
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
+def _silence_stdout(stream: Any) -> None:
+    """Point stdout at /dev/null, so that the interpreter's own flush at exit adds no second message."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, stream.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):
+        pass
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None):  # type: ignore[no-untyped-def]

@@ -14,7 +14,7 @@ from typing import TextIO
 import numpy as np
 
 from player.animation import Animation, load_animation
-from player.cli import common_options
+from player.cli import check_output, common_options
 from player.errors import InputError
 
 #: Most rows `player sample` writes (about 11 days at 100 Hz): more is a typo in a key time or in --rate.
@@ -53,7 +53,12 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     parser.add_argument(
         "--rate", type=float, default=100.0, metavar="HZ", help="samples per second (default: %(default)s Hz)"
     )
-    parser.add_argument("--out", metavar="FILE.csv", help="write the CSV to this file (default: stdout)")
+    parser.add_argument(
+        "--out",
+        metavar="FILE.csv",
+        help="write the CSV to this file, replaced atomically (a regular file or a new one; a symlink is written "
+        "through to its target); `-` or none: stdout",
+    )
     parser.add_argument(
         "--joints",
         action="store_true",
@@ -72,23 +77,25 @@ def run(args: argparse.Namespace) -> int:
     rate = check_rate(args.rate)
     if args.robot is not None and not args.joints:
         raise InputError("applies only with --joints", field="--robot")
-    refuse_overwriting_input(args.out, args.animation)
+    out = None if args.out == "-" else args.out
+    refuse_overwriting_input(out, args.animation)
+    check_output(out, "--out")
     animation = load_animation(args.animation)
     row_count(animation, rate)  # fail before writing anything
     if args.joints:
         write: Callable[[TextIO], None] = _joint_writer(animation, rate, args.robot)
     else:
         write = partial(write_csv, animation, rate)
-    if args.out is None:
+    if out is None:
         write(sys.stdout)
         return 0
     from player.files import atomic_write
 
     try:
-        with atomic_write(args.out) as handle:  # streamed: memory stays bounded however long the CSV
+        with atomic_write(out) as handle:  # streamed: memory stays bounded however long the CSV
             write(handle)
     except OSError as exc:
-        raise InputError(f"cannot write: {exc.strerror or exc}", source=args.out) from None
+        raise InputError(f"cannot write: {exc.strerror or exc}", source=out, field="--out") from None
     return 0
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from player.errors import RenderError
+from player.files import output_target
 from player.render.encoders.encoder import CRF, X264_PRESET, Encoder, partial_path
 
 __all__ = ["FfmpegPipeEncoder", "find_ffmpeg"]
@@ -60,7 +61,8 @@ class FfmpegPipeEncoder(Encoder):
         if executable is None:
             raise RenderError("no ffmpeg on PATH (apt install ffmpeg)")
         self.path = Path(path)
-        self._partial = partial_path(self.path)
+        self._target = output_target(self.path)  # a symlink's target, refused unless regular or new
+        self._partial = partial_path(self._target)
         self._shape = (height, width, 3)
         self._log = tempfile.TemporaryFile()
         command = ffmpeg_command(
@@ -105,7 +107,7 @@ class FfmpegPipeEncoder(Encoder):
         if code != 0 or not self._partial.exists():
             self._partial.unlink(missing_ok=True)
             raise RenderError(f"ffmpeg failed (exit {code}): {message or 'no message'}")
-        os.replace(self._partial, self.path)
+        os.replace(self._partial, self._target)
 
     def abort(self) -> None:
         """Stop ffmpeg and remove the partial file."""

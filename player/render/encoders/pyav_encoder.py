@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from player.errors import RenderError
+from player.files import output_target
 from player.render.encoders.encoder import CRF, X264_PRESET, Encoder, partial_path
 
 __all__ = ["PyAVEncoder", "pyav_available"]
@@ -51,7 +52,8 @@ class PyAVEncoder(Encoder):
         except ImportError:
             raise RenderError("PyAV is not installed; pip install -e '.[preview]'") from None
         self.path = Path(path)
-        self._partial = partial_path(self.path)
+        self._target = output_target(self.path)  # a symlink's target, refused unless regular or new
+        self._partial = partial_path(self._target)
         self._rate = Fraction(fps).limit_denominator(1001)
         self._count = 0
         try:
@@ -87,7 +89,7 @@ class PyAVEncoder(Encoder):
         except Exception as exc:
             self._partial.unlink(missing_ok=True)
             raise RenderError(f"PyAV failed to finish the video: {exc}") from exc
-        os.replace(self._partial, self.path)
+        os.replace(self._partial, self._target)
 
     def abort(self) -> None:
         """Close and remove the partial file."""
