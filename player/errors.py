@@ -153,5 +153,19 @@ class RenderError(PlayerError):
     """A preview cannot be rendered or encoded here: no offscreen OpenGL, no video encoder, an encoder failure."""
 
 
+class WriteFailedError(PlayerError):
+    """A file written as the work goes (a take's journal) failed mid-way: a full disk, a drive pulled out.
+
+    Attributes:
+        source: The file.
+        reason: The operating system's words (``No space left on device``).
+    """
+
+    def __init__(self, source: str, reason: str) -> None:
+        self.source = source
+        self.reason = reason
+        super().__init__(f"{source}: cannot write: {reason}")
+
+
 class PlayerWarning(UserWarning):
     """Something the user should know that does not stop the work (a normalised quaternion, a clamp)."""

@@ -68,3 +68,58 @@ class LagServo(Backend):
 @pytest.fixture
 def robot3() -> Robot:
     return make_robot(3)
+
+
+class FullDisk:
+    """A text file that takes ``writes`` writes, then fails every write and flush with ENOSPC (a full disk).
+
+    It wraps a real file, so what the first writes wrote can be read back.
+    """
+
+    def __init__(self, real, writes: int) -> None:
+        self.real = real
+        self.left = writes
+        self.failures = 0
+
+    def _fail(self) -> None:
+        import errno
+
+        self.failures += 1
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    def write(self, text: str) -> int:
+        if self.left <= 0:
+            self._fail()
+        self.left -= 1
+        return int(self.real.write(text))
+
+    def flush(self) -> None:
+        if self.left <= 0:
+            self._fail()
+        self.real.flush()
+
+    def fileno(self) -> int:
+        return int(self.real.fileno())
+
+    def close(self) -> None:
+        self.real.close()
+
+
+@pytest.fixture
+def full_disk_logs(monkeypatch):
+    """Make every log stream a :class:`FullDisk` that takes ``writes`` writes; returns the ones made."""
+    made: list[FullDisk] = []
+
+    def install(writes: int) -> list[FullDisk]:
+        from player.files import open_stream
+        from player.playback import log_stream
+
+        def failing(path):
+            handle, regular = open_stream(path)
+            made.append(FullDisk(handle, writes))
+            return made[-1], regular
+
+        monkeypatch.setattr(log_stream, "open_stream", failing)
+        return made
+
+    return install

@@ -256,8 +256,17 @@ class StatusLine:
             sys.stderr.flush()
 
 
-def print_summary(summary: PlaybackSummary, log: str | None, lead: bool, robot: Robot | None = None) -> None:
-    """Print the end-of-run summary for people: each joint in its own unit (deg, or mm for a slide), ms."""
+def print_summary(
+    summary: PlaybackSummary,
+    log: str | None,
+    lead: bool,
+    robot: Robot | None = None,
+    log_failure: str | None = None,
+) -> None:
+    """Print the end-of-run summary for people: each joint in its own unit (deg, or mm for a slide), ms.
+
+    ``log_failure`` is why the log stopped being written mid-run (it then holds only the rows before).
+    """
     out = sys.stdout
     state = (
         "stopped early by the tracking watch (safe stop)"
@@ -295,7 +304,9 @@ def print_summary(summary: PlaybackSummary, log: str | None, lead: bool, robot: 
         print(event.describe(), file=out)
     if summary.backend_stats:
         print("backend: " + ", ".join(f"{k} {v:g}" for k, v in summary.backend_stats.items()), file=out)
-    if log:
+    if log and log_failure is not None:
+        print(f"log INCOMPLETE: {Path(log)} holds the rows before the write failed ({log_failure})", file=out)
+    elif log:
         print(f"log written to {Path(log)}", file=out)
 
 
@@ -362,7 +373,7 @@ def run_playback(
     if args.rt_priority is not None and not 1 <= args.rt_priority <= 99:  # with --fast too: bad input is bad
         raise InputError(f"expected a priority from 1 to 99, found {args.rt_priority}", field="--rt-priority")
     robot = the_plan.robot
-    check_output(args.log, "--log", reads=[animation_path, robot.source, robot.model_path])
+    check_output(args.log, "--log", reads=[animation_path, robot.source, robot.model_path], stream=True)
     for moving in the_plan.moving_at_end:
         warnings.warn(f"{animation_path}: {moving.describe()}", PlayerWarning, stacklevel=2)
     backend_name = getattr(args, "backend", "sim")
@@ -407,16 +418,20 @@ def run_playback(
                 status.close()
     if not args.quiet:
         compensating = the_plan.options.lead_s is not None or the_plan.options.gravity_feedforward
-        print_summary(summary, args.log, lead=compensating, robot=the_plan.robot)
+        print_summary(
+            summary, args.log, lead=compensating, robot=the_plan.robot, log_failure=telemetry.log_failure
+        )
     # Stopped by a signal: the shell's convention, 128 + its number (130 for Ctrl-C, 143 for SIGTERM).
     if signals:
         return 128 + signals[0]
     if summary.tracking_stop:
-        print(f"player: error: {summary.tracking_events[0].describe()}", file=sys.stderr)
+        print(f"player {args.command}: error: {summary.tracking_events[0].describe()}", file=sys.stderr)
+        return 1
+    if telemetry.log_failure is not None:  # said once, by its warning mid-run, and in the summary
         return 1
     if summary.overrun_s:
         print(
-            f"player: error: the loop could not keep {the_plan.options.rate:g} Hz for {summary.overrun_s} s "
+            f"player {args.command}: error: the loop could not keep {the_plan.options.rate:g} Hz for {summary.overrun_s} s "
             f"({summary.missed_ticks} ticks missed); lower --rate",
             file=sys.stderr,
         )

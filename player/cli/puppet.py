@@ -136,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
     if args.backend != "sim" and args.view:
         raise InputError("--view shows the simulated arm only", field="--view")
     reads = [args.rig, robot.source, robot.model_path, *(args.clip or [])]
-    check_output(args.log, "--log", reads=[*reads, args.record])
+    check_output(args.log, "--log", reads=[*reads, args.record], stream=True)
     check_output(args.record, "--record", reads=reads, force=args.force)
     live_joints = _record_channels(args, rig)
     recorded = list(live_joints) if live_joints is not None else [c.joint for c in rig.channels]
@@ -197,9 +197,20 @@ def run(args: argparse.Namespace) -> int:
                 animations[0] if (animations and live_joints is not None) else None, tolerance
             )
     if not args.quiet:
-        _print_summary(summary, args.log, take)
+        _print_summary(summary, args.log, take, log.log_failure)
     # Stopped by a signal: the shell's convention, 128 + its number (130 for Ctrl-C, 143 for SIGTERM).
-    return 128 + signals[0] if signals else 0
+    if signals:
+        return 128 + signals[0]
+    if recorder is not None and recorder.failure is not None:  # said by its warning mid-run
+        journal = recorder.journal.path
+        print(
+            f"player puppet: error: {journal}: the take's journal could not be written ({recorder.failure}); no "
+            f"take was written. Make room, then `player puppet --recover {journal} --record {args.record}` saves "
+            "what reached the disk",
+            file=sys.stderr,
+        )
+        return 1
+    return 1 if log.log_failure is not None else 0  # a failed log: said by its warning, and in the summary
 
 
 def _record_channels(args: argparse.Namespace, rig: Rig) -> list[str] | None:
@@ -280,7 +291,9 @@ class LiveStatus:
             sys.stderr.flush()
 
 
-def _print_summary(s: PuppetSummary, log: str | None, take: RecordedTake | None) -> None:
+def _print_summary(
+    s: PuppetSummary, log: str | None, take: RecordedTake | None, log_failure: str | None = None
+) -> None:
     state = "stopped (safe stop)" if s.stopped else "finished"
     print(
         f"{state}: {s.ticks} ticks ({s.live_ticks} live), {s.late_ticks} late, {s.missed_ticks} missed, "
@@ -307,7 +320,9 @@ def _print_summary(s: PuppetSummary, log: str | None, take: RecordedTake | None)
         print("limited by the safety filter: " + ", ".join(f"{k} ({v} ticks)" for k, v in s.clamps.items()))
     if s.backend_stats:
         print("backend: " + ", ".join(f"{k} {v:g}" for k, v in s.backend_stats.items()))
-    if log:
+    if log and log_failure is not None:
+        print(f"log INCOMPLETE: {Path(log)} holds the rows before the write failed ({log_failure})")
+    elif log:
         print(f"log written to {Path(log)}")
     if take is not None:
         files = take.files

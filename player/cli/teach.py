@@ -128,6 +128,7 @@ def _teach(args: argparse.Namespace) -> int:
     from player.backends.registry import create_backend
     from player.cli import check_output
     from player.robot import load_robot
+    from player.teach.journal import journal_path_for
     from player.teach.session import BUS_LOST_S, TeachSession, TeachStatus, raw_path_for
 
     if args.continuous and args.spacing is not None:
@@ -181,6 +182,15 @@ def _teach(args: argparse.Namespace) -> int:
             result = session.run(poll_key)
     display.done()
     print(f"stopped: {result.stop_reason}")
+    if result.journal_failure is not None:
+        journal = journal_path_for(args.out)
+        print(
+            f"player teach: error: {journal}: cannot write the take journal ({result.journal_failure}); the take "
+            f"stopped there, torque stays OFF on {', '.join(session.joints)}. Make room, then "
+            f"`player teach --recover {journal} --out {args.out}` saves what reached the disk",
+            file=sys.stderr,
+        )
+        return 1
     if result.files is None:
         print("nothing captured; no file written")
         print(f"torque stays OFF on {', '.join(session.joints)}")

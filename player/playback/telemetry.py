@@ -15,11 +15,10 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TextIO
 
 import numpy as np
 
-from player.errors import InputError
+from player.playback.log_stream import LogStream
 
 #: Largest lag (s) the lag estimate searches.
 MAX_LAG_S = 0.3
@@ -51,21 +50,6 @@ class JointTracking:
     rms_error_vs_target: float | None = None
 
 
-def open_log(path: Path, header: Sequence[str]) -> TextIO:
-    """Create a CSV log and write its header line now, so an unwritable path fails before anything moves.
-
-    Raises:
-        InputError: The file cannot be created.
-    """
-    try:
-        handle = path.open("w", encoding="utf-8", newline="")
-    except OSError as exc:
-        raise InputError(f"cannot write the log: {exc.strerror or exc}", source=str(path)) from None
-    handle.write(",".join(header) + "\n")
-    handle.flush()
-    return handle
-
-
 class Telemetry:
     """Streams one row per tick to the CSV log and keeps running statistics for the summary.
 
@@ -77,6 +61,9 @@ class Telemetry:
 
     Raises:
         InputError: The log cannot be created (before anything moves).
+
+    A write error later (a full disk) ends the log, not the run: see :class:`~player.playback.log_stream.LogStream`
+    and :attr:`log_failure`.
     """
 
     def __init__(
@@ -94,16 +81,18 @@ class Telemetry:
         self.commands: list[Sequence[float]] = []
         self.measured: list[Sequence[float]] = []
         self.targets: list[Sequence[float] | None] = []
-        self._file: TextIO | None = None
+        self._file: LogStream | None = None
         if self.path is not None:
-            self._file = self._open(self.path)
+            header = ["t", "lateness_s"]
+            for name in self.joint_names:
+                header += [f"{name}.command", f"{name}.measured"]
+            self._file = LogStream(self.path, header)
         self.begin(0.01, 0.0)
 
-    def _open(self, path: Path) -> TextIO:
-        header = ["t", "lateness_s"]
-        for name in self.joint_names:
-            header += [f"{name}.command", f"{name}.measured"]
-        return open_log(path, header)
+    @property
+    def log_failure(self) -> str | None:
+        """Why the log stopped being written mid-run (it holds the rows before), or None."""
+        return None if self._file is None else self._file.failure
 
     def begin(self, dt: float, start: float) -> None:
         """Start the summary's statistics for a run with tick ``dt`` whose animation begins at ``start``."""
@@ -147,7 +136,7 @@ class Telemetry:
             self.measured.append(measured)
             self.targets.append(target)
         row = (t, lateness, command, measured, target)
-        if self._file is not None:
+        if self._file is not None and self._file.open:
             self._unwritten.append(row)
             if len(self._unwritten) >= self._chunk or time.monotonic() >= self._next_flush:
                 self._flush()
@@ -168,8 +157,7 @@ class Telemetry:
             for c, m in zip(cmd, meas, strict=True):
                 cells += [repr(float(c)), repr(float(m))]
             lines.append(",".join(cells))
-        self._file.write("\n".join(lines) + "\n")
-        self._file.flush()
+        self._file.write_lines(lines)
 
     def _fold(self) -> None:
         """Fold the unfolded rows into the running statistics."""
@@ -235,18 +223,10 @@ class Telemetry:
         self._tail = history[-(shifts - 1) :] if shifts > 1 else history[:0]
 
     def write(self) -> None:
-        """Write what is pending, then flush and close the log (if there is one)."""
+        """Write what is pending, then flush, fsync and close the log (if there is one; see :attr:`log_failure`)."""
         self._flush()
-        if self._file is None:
-            return
-        try:
-            self._file.flush()
-            os.fsync(self._file.fileno())
-        except OSError as exc:
-            raise InputError(f"cannot write the log: {exc.strerror or exc}", source=str(self.path)) from None
-        finally:
+        if self._file is not None:
             self._file.close()
-            self._file = None
 
     close = write
 

@@ -16,10 +16,9 @@ import os
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TextIO
 
-from player.errors import InputError
-from player.playback.telemetry import FLUSH_S, Telemetry, open_log
+from player.playback.log_stream import LogStream
+from player.playback.telemetry import FLUSH_S, Telemetry
 
 
 class PuppetLog:
@@ -50,12 +49,17 @@ class PuppetLog:
         self.inputs: list[Sequence[float | None]] = []
         self._rows: list[str] = []
         self._next_flush = time.monotonic() + FLUSH_S
-        self._file: TextIO | None = None
+        self._file: LogStream | None = None
         if self.path is not None:
             header = ["t", "wall_s", "lateness_s"]
             for name in self.joint_names:
                 header += [f"{name}.input", f"{name}.command", f"{name}.measured"]
-            self._file = open_log(self.path, header)
+            self._file = LogStream(self.path, header)
+
+    @property
+    def log_failure(self) -> str | None:
+        """Why the file stopped being written mid-run (a full disk: it holds the rows before), or None."""
+        return None if self._file is None else self._file.failure
 
     def begin(self, dt: float) -> None:
         """Start the statistics for a run with tick ``dt`` (the live part, t >= 0)."""
@@ -75,7 +79,7 @@ class PuppetLog:
         if self.keep_rows:
             self.wall.append(wall_s)
             self.inputs.append(inputs)
-        if self._file is None:
+        if self._file is None or not self._file.open:
             return
         cells = [repr(round(t, 6)), f"{wall_s:.6f}", repr(float(lateness))]
         for i, c, m in zip(inputs, command, measured, strict=True):
@@ -86,24 +90,13 @@ class PuppetLog:
 
     def _flush(self) -> None:
         self._next_flush = time.monotonic() + FLUSH_S
-        if self._file is not None and self._rows:
-            self._file.write("\n".join(self._rows) + "\n")
-            self._file.flush()
+        if self._file is not None:
+            self._file.write_lines(self._rows)
         self._rows = []
 
     def write(self) -> None:
-        """Write what is pending, then fsync and close the file (if there is one).
-
-        Raises:
-            InputError: When the file cannot be written.
-        """
+        """Write what is pending, then fsync (a regular file) and close the file (see :attr:`log_failure`)."""
         if self._file is None:
             return
-        try:
-            self._flush()
-            os.fsync(self._file.fileno())
-        except OSError as exc:
-            raise InputError(f"cannot write the log: {exc.strerror or exc}", source=str(self.path)) from None
-        finally:
-            self._file.close()
-            self._file = None
+        self._flush()
+        self._file.close()

@@ -17,11 +17,13 @@ for the other joints, so a performer can redo one channel at a time and replay t
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import NamedTuple
 
 from player.animation import Animation, load_animation, save_animation
+from player.errors import PlayerWarning, WriteFailedError
 from player.playback.clock import Clock
 from player.playback.motion import RobotFrame, build_motion
 from player.playback.safety import preflight
@@ -83,10 +85,27 @@ class TakeRecorder:
             take_units=take_units(robot, self.joints),
             clock=clock,
         )
+        #: Why the journal could not be written mid-run (the recording then stopped), or None.
+        self.failure: str | None = None
 
     def append(self, t: float, command: Sequence[float]) -> None:
-        """Journal the commanded positions (rad) at measured live time ``t`` (s)."""
-        self.journal.append(t, [command[i] for i in self._columns])
+        """Journal the commanded positions (rad) at measured live time ``t`` (s).
+
+        A journal that cannot be written (a full disk) ends the recording, not the run: it is reported once (a
+        :class:`~player.errors.PlayerWarning`), :attr:`failure` says why, and the journal keeps what reached the
+        disk.
+        """
+        if self.failure is not None:
+            return
+        try:
+            self.journal.append(t, [command[i] for i in self._columns])
+        except WriteFailedError as exc:
+            self.failure = exc.reason
+            warnings.warn(
+                f"{exc.source}: cannot write the take's journal: {exc.reason}; the run goes on without recording",
+                PlayerWarning,
+                stacklevel=2,
+            )
 
     def finish(
         self, clip: Animation | None = None, tolerance_deg: float = DEFAULT_TOLERANCE_DEG
@@ -98,6 +117,8 @@ class TakeRecorder:
                 (when its units are those of the take, degrees).
             tolerance_deg: Largest deviation of the written keys from what was commanded (deg).
         """
+        if self.failure is not None:  # no room for a take either; the journal is kept for --recover
+            return None
         self.journal.close()
         contents = read_journal(self.journal.path)
         if not contents.samples:

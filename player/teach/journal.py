@@ -22,6 +22,9 @@ on each tick of the recorder) and on close. A crash can tear the last
 line; :func:`read_journal` drops a torn last line and reports it. Final files are written with
 :func:`write_atomic` (temporary file in the same folder, fsync, ``os.replace``), and a journal is deleted only
 after the final take is on disk.
+
+A write or sync that fails (a full disk) raises :class:`~player.errors.WriteFailedError` once and closes the
+journal: the lines already synced stay on disk, for :func:`read_journal` (``--recover``) once there is room.
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, NamedTuple
 
-from player.errors import InputError
+from player.errors import InputError, WriteFailedError
 from player.files import fsync_directory, write_text_atomic
 from player.playback.clock import Clock, MonotonicClock
 
@@ -132,6 +135,7 @@ class TakeJournal:
 
     Raises:
         InputError: When the journal already exists or cannot be created.
+        WriteFailedError: From an append, an undo or a sync that could not write (the journal is then closed).
     """
 
     def __init__(
@@ -159,6 +163,8 @@ class TakeJournal:
         self._sync_interval_s = sync_interval_s
         self.syncs = 0
         self.appended = 0
+        #: Why a write failed (the journal is then closed), or None.
+        self.failure: str | None = None
         self._dirty = False
         try:
             self._file: IO[str] | None = open(self.path, "x", encoding="utf-8")  # noqa: SIM115 (lifecycle object)
@@ -183,8 +189,12 @@ class TakeJournal:
             "rate_hz": float(rate_hz),
             "take_units": units,
         }
-        self._file.write(json.dumps(header) + "\n")
-        self.sync()
+        try:
+            self._write(json.dumps(header) + "\n")
+            self.sync()
+        except WriteFailedError as exc:  # nothing recorded yet: bad output, before anything moves
+            self.path.unlink(missing_ok=True)
+            raise InputError(f"cannot write the take journal: {exc.reason}", source=str(self.path)) from None
         fsync_directory(self.path.parent)
 
     @property
@@ -208,7 +218,7 @@ class TakeJournal:
                 raise ValueError(f"expected {len(self.joints)} positions, got {len(positions)}")
             values = [float(p) if math.isfinite(p) else None for p in positions]
         flag = int(bool(dropped)) | (2 if uncertain else 0)
-        self._file.write(json.dumps([float(t), *values, flag]) + "\n")
+        self._write(json.dumps([float(t), *values, flag]) + "\n")
         self._dirty = True
         self.appended += 1
         self.sync_if_due()
@@ -217,7 +227,7 @@ class TakeJournal:
         """Record that the last key was taken back (keyframe mode)."""
         if self._file is None:
             raise ValueError("the journal is closed")
-        self._file.write('{"undo": 1}\n')
+        self._write('{"undo": 1}\n')
         self._dirty = True
         self.sync_if_due()
 
@@ -225,11 +235,32 @@ class TakeJournal:
         """Flush Python's buffer and ``os.fsync`` the file now."""
         if self._file is None:
             return
-        self._file.flush()
-        os.fsync(self._file.fileno())
+        try:
+            self._file.flush()
+            os.fsync(self._file.fileno())
+        except OSError as exc:
+            raise self._failed(exc) from None
         self._last_sync = self._clock()
         self._dirty = False
         self.syncs += 1
+
+    def _write(self, line: str) -> None:
+        assert self._file is not None
+        try:
+            self._file.write(line)
+        except OSError as exc:
+            raise self._failed(exc) from None
+
+    def _failed(self, exc: OSError) -> WriteFailedError:
+        """Close the journal after a write error (what its buffer held is lost) and return the error to raise."""
+        handle, self._file = self._file, None
+        self.failure = exc.strerror or str(exc)
+        if handle is not None:
+            try:
+                handle.close()
+            except OSError:
+                pass
+        return WriteFailedError(str(self.path), self.failure)
 
     def close(self) -> None:
         """Sync and close (idempotent). The file stays until :meth:`remove`."""

@@ -31,7 +31,14 @@ from typing import NamedTuple
 
 from player.animation import Animation, animation_text, parse_animation
 from player.backends.base import Backend
-from player.errors import AnimationError, BackendError, InputError, OptionError, UnknownNameError
+from player.errors import (
+    AnimationError,
+    BackendError,
+    InputError,
+    OptionError,
+    UnknownNameError,
+    WriteFailedError,
+)
 from player.playback.clock import Clock, MonotonicClock
 from player.robot import Robot
 from player.teach.journal import (
@@ -113,11 +120,16 @@ class TeachResult(NamedTuple):
 
     Attributes:
         files: What was written, or None when nothing was captured.
-        stop_reason: ``"duration"``, ``"q"``, ``"Ctrl-C"``, ``"stop requested"`` or ``"bus lost"``.
+        stop_reason: ``"duration"``, ``"q"``, ``"Ctrl-C"``, ``"stop requested"``, ``"bus lost"`` or
+            ``"journal failed"``.
+        journal_failure: When the journal could not be written (a full disk): the operating system's words. The
+            session then stopped, wrote no take and kept the journal as far as it reached the disk, for
+            ``--recover`` once there is room.
     """
 
     files: TakeFiles | None
     stop_reason: str
+    journal_failure: str | None = None
 
 
 def raw_path_for(out_path: str | os.PathLike[str]) -> Path:
@@ -250,6 +262,8 @@ class TeachSession:
             hold = list(self.backend.read().positions)
             self._release()
             reason = self._capture(journal, poll_key, hold)
+        except WriteFailedError as exc:  # the take is the session's purpose: stop now, keep what is on disk
+            return TeachResult(None, "journal failed", exc.reason)
         except BaseException:
             if journal.appended:
                 journal.close()  # kept on disk: `player teach --recover` turns it into a take

@@ -114,3 +114,55 @@ def test_layered_recording_keeps_the_clips_other_tracks(tmp_path):
         wave.tracks["shoulder"].position_rad(2.0)
     )
     assert merged.tracks["elbow"].position_rad(0.5) == pytest.approx(recorded.position_rad(0.5))
+
+
+def test_a_journal_and_a_log_that_fill_the_disk_end_themselves_not_the_pass(
+    tmp_path, monkeypatch, full_disk_logs
+):
+    """Issue 22.5: the run goes on (every tick of the duration), each failure is reported once."""
+    import builtins
+    import warnings
+
+    from player.backends.registry import create_backend
+    from player.errors import PlayerWarning
+    from player.puppet import PuppetLog
+    from player.teach import journal as journal_module
+    from player.teach.journal import read_journal
+    from tests.conftest import FullDisk
+
+    monkeypatch.setattr(
+        journal_module,
+        "open",
+        lambda path, mode, **kw: FullDisk(builtins.open(path, mode, **kw), 40),
+        raising=False,
+    )
+    made = full_disk_logs(writes=2)
+    robot = load_robot()
+    clock = FakeClock()
+    out = tmp_path / "take.yaml"
+    recorder = TakeRecorder(out, robot, ["elbow"], 100.0, clock=clock)
+    log = PuppetLog(robot.joint_names, tmp_path / "live.csv")
+    with warnings.catch_warnings(record=True) as caught, create_backend("sim", robot, dt=DT) as backend:
+        warnings.simplefilter("always")
+        loop = PuppetLoop(
+            parse_rig(RIG, "<test>"),
+            robot,
+            backend,
+            clock,
+            [performance(clock)],
+            PuppetOptions(duration=3.0),
+            log=log,
+            recorder=recorder,
+        )
+        summary = loop.run()
+    told = [
+        str(w.message)
+        for w in caught
+        if issubclass(w.category, PlayerWarning) and "No space" in str(w.message)
+    ]
+    assert len(told) == 2, told  # one for the journal, one for the log
+    assert summary.ticks >= 300 and not summary.stopped  # the pass went on to its end
+    assert recorder.failure == "No space left on device" and log.log_failure == "No space left on device"
+    assert made[0].failures == 1
+    assert recorder.finish() is None and not out.exists()
+    assert 0 < len(read_journal(journal_path_for(out)).samples) < 40  # kept for --recover
