@@ -256,13 +256,22 @@ PACKAGE_SCHEME = "package://"
 
 
 def resolve_model_path(value: str, base_dir: Path) -> Path:
-    """The MJCF file a robot file's ``model`` names: ``package://PACKAGE/PATH``, or a path relative to the file."""
+    """The MJCF file a robot file's ``model`` names: ``package://PACKAGE/PATH``, or a path relative to the file.
+
+    Raises:
+        ValueError: When a ``package://`` path leaves its package (``package://sim/../../etc/passwd``): it names
+            a file shipped in the package, or nothing.
+    """
     if value.startswith(PACKAGE_SCHEME):
         package, _, relative = value[len(PACKAGE_SCHEME) :].partition("/")
         try:
-            return package_path(package, relative).resolve()
+            root = package_path(package).resolve()
+            resolved = (root / relative).resolve()
         except (ModuleNotFoundError, TypeError, ValueError):
             return Path(value)  # reported as not found, naming what was asked for
+        if not resolved.is_relative_to(root):
+            raise ValueError(f"{value!r} leaves the package {package!r} ({root}); expected a file inside it")
+        return resolved
     return (base_dir / value).resolve()
 
 
@@ -316,7 +325,10 @@ def parse_robot(data: Any, source: str, base_dir: Path) -> Robot:
     name = r.string(doc.get("name", Path(source).stem), "name")
     units = r.choice(doc.get("units", "deg"), "units", UNITS, "unit")
     model_rel = r.string(r.required(doc, "model", None), "model")
-    model_path = resolve_model_path(model_rel, base_dir)
+    try:
+        model_path = resolve_model_path(model_rel, base_dir)
+    except ValueError as exc:
+        raise r.fail("model", str(exc)) from None
     if not model_path.is_file():
         raise r.fail("model", f"MJCF file not found: {model_path}")
     base = r.choice(doc.get("base", "floating"), "base", BASE_MODES, "base")
@@ -450,7 +462,7 @@ def _parse_bus(r: FieldReader, value: Any) -> BusConfig:
     )
     return BusConfig(
         port=r.string(doc.get("port", default.port), "bus.port"),
-        baud=r.integer(doc.get("baud", default.baud), "bus.baud", lower=9600, upper=4_500_000),
+        baud=_baud(r, doc.get("baud", default.baud)),
         watchdog_s=r.number(
             doc.get("watchdog_ms", default.watchdog_s * 1000), "bus.watchdog_ms", non_negative=True
         )
@@ -474,6 +486,20 @@ def _parse_bus(r: FieldReader, value: Any) -> BusConfig:
             r, doc.get("torque_off_on_close", default.torque_off_on_close), "bus.torque_off_on_close"
         ),
     )
+
+
+#: The baud rates a Dynamixel X-series servo can be set to (its Baud Rate register, address 8; e-manual).
+DYNAMIXEL_BAUDS = (9600, 57600, 115200, 1_000_000, 2_000_000, 3_000_000, 4_000_000, 4_500_000)
+
+
+def _baud(r: FieldReader, value: Any) -> int:
+    baud = r.integer(value, "bus.baud")
+    if baud not in DYNAMIXEL_BAUDS:
+        raise r.fail(
+            "bus.baud",
+            f"{baud} is not a Dynamixel baud rate; expected one of {', '.join(map(str, DYNAMIXEL_BAUDS))} (bit/s)",
+        )
+    return baud
 
 
 def _boolean(r: FieldReader, value: Any, field: str) -> bool:

@@ -350,3 +350,58 @@ def test_a_pose_tracks_seed_for_a_slide_joint_is_in_the_robot_files_unit(tmp_pat
     pose = parse_animation(doc, "a.yaml").poses["tool"]
     seed = _seed_in_si(pose.seed, robot, math.pi / 180)
     assert seed == pytest.approx({"gripper": 0.010, "turn": math.radians(30)})  # 10 mm, 30 deg
+
+
+# --- issue 22.12: every robot-file error names the robot file and its field ------------------------------------
+
+SIM_ARM = configs_dir() / "robots" / "sim_arm.yaml"
+WAVE = configs_dir() / "animations" / "wave.yaml"
+LIMITS = "limits: {lower: -10, upper: 10, velocity: 10, acceleration: 10}"
+
+
+def _variant(tmp_path, **changes):
+    import yaml
+
+    doc = yaml.safe_load(SIM_ARM.read_text())
+    doc["model"] = str(configs_dir().parent / "sim" / "scene.xml")
+    for key, value in changes.items():
+        doc[key] = yaml.safe_load(value)
+    path = tmp_path / "robot.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("changes", "field", "says"),
+    [
+        ({"joints": f"{{nosuch: {{{LIMITS}}}}}"}, "joints.nosuch", "no joint 'nosuch'"),
+        ({"joints": f"{{base: {{actuator: zz, {LIMITS}}}}}"}, "joints.base.actuator", "no actuator 'zz'"),
+        ({"joints": f"{{base: {{type: slide, {LIMITS}}}}}"}, "joints.base.type", "hinge joint in the model"),
+        ({"joints": f"{{base: {{actuator: grip, {LIMITS}}}}}"}, "joints.base.actuator", "no actuator"),
+        ({"model": "/etc/hostname"}, "model", "/etc/hostname: cannot load the MJCF model"),
+        (
+            {"bus": "{baud: 12345}"},
+            "bus.baud",
+            "12345 is not a Dynamixel baud rate; expected one of 9600, 57600",
+        ),
+        ({"model": "package://sim/../../../../etc/passwd"}, "model", "leaves the package 'sim'"),
+    ],
+)
+def test_check_names_the_robot_file_and_field(tmp_path, capsys, changes, field, says):
+    robot = _variant(tmp_path, **changes)
+    assert main(["check", str(WAVE), "--robot", str(robot)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert err.startswith(f"player check: error: {robot}: {field}: "), err
+    assert says in err and "--rate" not in err
+
+
+def test_every_valid_dynamixel_baud_rate_is_accepted():
+    from player.backends.dynamixel.control_table import X_SERIES_BAUDS
+    from player.robot import DYNAMIXEL_BAUDS
+
+    assert DYNAMIXEL_BAUDS == X_SERIES_BAUDS  # the robot file's list is the control table's
+
+
+def test_a_package_path_inside_its_package_still_loads(tmp_path):
+    assert load_robot(_variant(tmp_path, model="package://sim/scene.xml")).model_path.name == "scene.xml"

@@ -71,8 +71,11 @@ def load_model(robot: Robot) -> mujoco.MjModel:
         RobotConfigError: When MuJoCo cannot parse or compile it (see :func:`compile_spec`).
     """
     path = robot.model_path
-    spec = load_spec(path)
-    model = compile_spec(spec, path)
+    try:
+        spec = load_spec(path)
+        model = compile_spec(spec, path)
+    except RobotConfigError as exc:  # the robot file's `model` names a file MuJoCo refuses: say both
+        raise RobotConfigError(f"{path}: {exc.problem}", source=robot.source, field="model") from None
     if robot.base == "fixed" and hold_floating_base(spec, model, robot.joint_names):
         model = compile_spec(spec, path)
     drive_with_gains(

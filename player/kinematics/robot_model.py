@@ -41,6 +41,7 @@ def resolve_joints(
     actuator_names: Sequence[str] | None = None,
     kinds: Sequence[str] | None = None,
     gains: Sequence[PdGains | None] | None = None,
+    robot_source: str | None = None,
 ) -> ResolvedJoints:
     """Find each joint and the actuator that drives it, and check that the sim can drive it.
 
@@ -54,31 +55,41 @@ def resolve_joints(
         actuator_names: Each joint's actuator (default: named like the joint).
         kinds: Each joint's type as the robot file states it (``hinge`` or ``slide``), checked when given.
         gains: Each joint's PD gains from the robot file (None: none given).
+        robot_source: The robot file the names come from: when given, an error names it and the joint's field
+            there (``joints.<name>``, ``.actuator``, ``.type``), and the model in its text.
 
     Raises:
         RobotConfigError: Naming the joint or actuator that is missing or not what it should be.
     """
     actuator_names = list(joint_names) if actuator_names is None else list(actuator_names)
+
+    def fail(problem: str, name: str, field: str = "") -> RobotConfigError:
+        if robot_source is None:
+            return RobotConfigError(problem, source=source)
+        return RobotConfigError(f"{problem} (in {source})", source=robot_source, field=f"joints.{name}{field}")
+
     qpos, dof, actuators = [], [], []
     for index, name in enumerate(joint_names):
         joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
         if joint < 0:
-            raise RobotConfigError(f"the model has no joint {name!r}", source=source)
+            raise fail(f"the model has no joint {name!r}", name)
         kind = _KINDS.get(int(model.jnt_type[joint]))
         if kind is None:
-            raise RobotConfigError(f"joint {name!r} is not a hinge or slide joint", source=source)
+            raise fail(f"joint {name!r} is not a hinge or slide joint", name)
         if kinds is not None and kinds[index] != kind:
-            raise RobotConfigError(
+            raise fail(
                 f"joint {name!r} is a {kind} joint in the model, but the robot file says type: {kinds[index]}",
-                source=source,
+                name,
+                ".type",
             )
         actuator_name = actuator_names[index]
         actuator = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, actuator_name)
         if actuator < 0:
-            raise RobotConfigError(
+            raise fail(
                 f"the model has no actuator {actuator_name!r} for joint {name!r} (give the joint `actuator:` in "
                 "the robot file when its name differs)",
-                source=source,
+                name,
+                ".actuator",
             )
         why = refusal(model, actuator, joint, gains is not None and gains[index] is not None)
         if why is not None:
@@ -87,7 +98,8 @@ def resolve_joints(
                 f"actuator {actuator_name!r} of joint {name!r} {why}; the sim drives a <position> actuator, or a "
                 f"<motor>/<general> (joint transmission, no activation dynamics) through the PD of the joint's "
                 f"`gains: {{kp: ..., kd: ...}}` in the robot file (kp in {unit[0]}, kd in {unit[1]})",
-                source=source,
+                name,
+                ".actuator",
             )
         qpos.append(int(model.jnt_qposadr[joint]))
         dof.append(int(model.jnt_dofadr[joint]))
@@ -120,4 +132,5 @@ def resolve_robot_joints(model: mujoco.MjModel, robot: Robot) -> ResolvedJoints:
         [j.actuator for j in robot.joints],
         [j.kind for j in robot.joints],
         [j.gains for j in robot.joints],
+        robot_source=robot.source,
     )
