@@ -66,7 +66,9 @@ def resolve_joints(
     def fail(problem: str, name: str, field: str = "") -> RobotConfigError:
         if robot_source is None:
             return RobotConfigError(problem, source=source)
-        return RobotConfigError(f"{problem} (in {source})", source=robot_source, field=f"joints.{name}{field}")
+        return RobotConfigError(
+            f"{problem} (in {source})", source=robot_source, field=f"joints.{name}{field}"
+        )
 
     qpos, dof, actuators = [], [], []
     for index, name in enumerate(joint_names):
@@ -94,7 +96,7 @@ def resolve_joints(
         why = refusal(model, actuator, joint, gains is not None and gains[index] is not None)
         if why is not None:
             unit = ("N/m", "N s/m") if kind == "slide" else ("N m/rad", "N m s/rad")
-            raise RobotConfigError(
+            raise fail(
                 f"actuator {actuator_name!r} of joint {name!r} {why}; the sim drives a <position> actuator, or a "
                 f"<motor>/<general> (joint transmission, no activation dynamics) through the PD of the joint's "
                 f"`gains: {{kp: ..., kd: ...}}` in the robot file (kp in {unit[0]}, kd in {unit[1]})",
