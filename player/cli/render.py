@@ -138,6 +138,8 @@ def run(args: argparse.Namespace) -> int:
 
         animation = load_animation(args.animation)
     log = read_run_log(args.log) if args.log is not None else None
+    if log is not None:
+        _check_log(log, robot, args)
     joint_names = log.joint_names if log is not None else robot.joint_names
     model = load_model(robot)
     # The renderer first: a missing GL or a small offscreen buffer fails before any simulation.
@@ -237,6 +239,29 @@ def _key_times(animation: object) -> list[float]:
     for pose in animation.poses.values():  # type: ignore[attr-defined]
         times += [float(t) for t in pose.times]
     return times
+
+
+#: Most frames a render makes (over 9 hours at 30 fps): a longer log is a typo or a hostile row, as for a run's ticks.
+MAX_FRAMES = 1_000_000
+
+
+def _check_log(log: Any, robot: Any, args: argparse.Namespace) -> None:
+    """Refuse a log whose joints the robot lacks (naming the log's header) or whose span is too many frames."""
+    from player.errors import UnknownNameError
+
+    for name in log.joint_names:
+        if name not in robot.joint_names:
+            raise UnknownNameError("joint", name, robot.joint_names, source=args.log, field="header")
+    first = float(log.times[0]) if args.start is None else max(float(log.times[0]), args.start)
+    last = float(log.times[-1]) if args.end is None else min(float(log.times[-1]), args.end)
+    frames = (last - first) * args.fps
+    if frames > MAX_FRAMES:
+        raise InputError(
+            f"from t = {first:g} to {last:g} s is {frames:,.0f} frames at {args.fps:g} fps, more than "
+            f"{MAX_FRAMES:,}; is a time a typo? (--start/--end render a part)",
+            source=args.log,
+            field="t",
+        )
 
 
 def _check_out(args: argparse.Namespace) -> None:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import csv
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -80,21 +80,41 @@ def read_run_log(path: str | os.PathLike[str]) -> RunLog:
     Raises:
         InputError: The file cannot be read, lacks the ``t`` column or a joint's ``.command``/``.measured`` pair,
             has a cell that is not a finite number (the message gives its line and column), has fewer than two
-            rows, or its times go backwards.
+            rows or more than :data:`MAX_ROWS`, or its times do not increase. The file is streamed (a chunk of
+            rows at a time), and a byte-order mark before the header is skipped.
     """
     source = os.fspath(path)
     try:
-        with open(source, newline="") as f:
-            rows = list(csv.reader(f))
+        # utf-8-sig: a CSV saved by a spreadsheet starts with a byte-order mark; it is not part of the "t" header.
+        with open(source, newline="", encoding="utf-8-sig") as f:
+            values, header, joints = _read_rows(csv.reader(f), source)
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(
             f"cannot read the log: {getattr(exc, 'strerror', None) or exc}", source=source
         ) from None
-    if not rows:
+    if len(values) < 2:
+        raise InputError(f"expected at least 2 rows of ticks, found {len(values)}", source=source)
+    times = values[:, 0]
+    offset = 2 if "lateness_s" in header else 1
+    lateness = values[:, 1] if offset == 2 else np.zeros(len(times))
+    pairs = values[:, offset:].reshape(len(times), len(joints), 2)
+    return RunLog(tuple(joints), times, lateness, pairs[:, :, 0], pairs[:, :, 1], source)
+
+
+#: Most rows a log may have (as many as a run may have ticks): more is a hostile or a broken file.
+MAX_ROWS = 10_000_000
+#: Rows parsed into one array at a time: the file is streamed, never held whole as text.
+_CHUNK = 65_536
+
+
+def _read_rows(reader: Iterator[list[str]], source: str) -> tuple[np.ndarray, list[str], list[str]]:
+    """The wanted columns of every row as floats, the header and the joints; rows checked as they stream past."""
+    first = next(reader, None)
+    if first is None:
         raise InputError(
             "empty file; expected a telemetry log (t,lateness_s,<joint>.command,...)", source=source
         )
-    header = [h.strip() for h in rows[0]]
+    header = [h.strip() for h in first]
     if "t" not in header:
         raise InputError(
             f"no 't' column; expected a telemetry log from `player play --log` (found: {', '.join(header)})",
@@ -112,8 +132,15 @@ def read_run_log(path: str | os.PathLike[str]) -> RunLog:
     for j in joints:
         wanted += [f"{j}.command", f"{j}.measured"]
     columns = [header.index(name) for name in wanted]
-    values = np.empty((len(rows) - 1, len(columns)))
-    for i, row in enumerate(rows[1:]):
+    chunks: list[np.ndarray] = []
+    chunk = np.empty((_CHUNK, len(columns)))
+    filled = 0
+    last_t = -math.inf
+    for i, row in enumerate(reader):
+        if i >= MAX_ROWS:
+            raise InputError(
+                f"more than {MAX_ROWS:,} rows (a run has at most that many ticks)", source=source
+            )
         for k, column in enumerate(columns):
             try:
                 value = float(row[column])
@@ -126,18 +153,19 @@ def read_run_log(path: str | os.PathLike[str]) -> RunLog:
                     source=source,
                     field=f"line {i + 2}, {wanted[k]}",
                 )
-            values[i, k] = value
-    if len(values) < 2:
-        raise InputError(f"expected at least 2 rows of ticks, found {len(values)}", source=source)
-    times = values[:, 0]
-    if np.any(np.diff(times) < 0):
-        line = int(np.argmax(np.diff(times) < 0)) + 3
-        raise InputError(
-            "the times go backwards; expected one row per tick in order",
-            source=source,
-            field=f"line {line}, t",
-        )
-    offset = 2 if "lateness_s" in header else 1
-    lateness = values[:, 1] if offset == 2 else np.zeros(len(times))
-    pairs = values[:, offset:].reshape(len(times), len(joints), 2)
-    return RunLog(tuple(joints), times, lateness, pairs[:, :, 0], pairs[:, :, 1], source)
+            chunk[filled, k] = value
+        t = chunk[filled, 0]
+        if not t > last_t:
+            how = "the times go backwards" if t < last_t else "a time repeats"
+            raise InputError(
+                f"{how} (t = {t!r} after {last_t!r}); expected one row per tick in order, times increasing",
+                source=source,
+                field=f"line {i + 2}, t",
+            )
+        last_t = t
+        filled += 1
+        if filled == _CHUNK:
+            chunks.append(chunk)
+            chunk, filled = np.empty((_CHUNK, len(columns))), 0
+    chunks.append(chunk[:filled])
+    return np.concatenate(chunks), header, joints
