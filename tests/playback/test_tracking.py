@@ -112,7 +112,7 @@ def test_stop_stops_smoothly_and_exits_1(tmp_path, capsys):
     assert main(["play", anim, "--robot", robot, "--fast", "--log", log]) == 1
     captured = capsys.readouterr()
     assert "stopped early by the tracking watch" in captured.out
-    assert "player: error: tracking: swing" in captured.err
+    assert "player play: error: tracking: swing" in captured.err
     data = np.genfromtxt(log, delimiter=",", names=True)
     assert data["t"][-1] < 1.5  # it did not play on to the end
     dt = 0.01
