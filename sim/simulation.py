@@ -39,6 +39,7 @@ class ArmSimulation:
         model: An already prepared model (:func:`player.kinematics.load_model`, which applies the robot file's
             gains and ``base``); ``model_path`` is then only named in messages. It becomes this simulation's own
             (``timestep`` and torque-off edit it).
+        robot_source: The robot file the names come from, named (with the joint's field) in errors.
 
     Raises:
         RobotConfigError: When the model does not load, or lacks a hinge/slide joint or an actuator for one of
@@ -56,6 +57,7 @@ class ArmSimulation:
         actuator_names: Sequence[str] | None = None,
         gains: Sequence[PdGains | None] | None = None,
         model: mujoco.MjModel | None = None,
+        robot_source: str | None = None,
     ) -> None:
         self.model_path = Path(model_path)
         self.joint_names = tuple(joint_names)
@@ -72,7 +74,12 @@ class ArmSimulation:
             self.model.opt.timestep = timestep
         self.data = mujoco.MjData(self.model)
         qpos_adr, dof_adr, actuators = resolve_joints(
-            self.model, str(self.model_path), self.joint_names, actuator_names, gains=gains
+            self.model,
+            str(self.model_path),
+            self.joint_names,
+            actuator_names,
+            gains=gains,
+            robot_source=robot_source,
         )
         self._qpos_adr = np.asarray(qpos_adr, dtype=int)
         self._dof_adr = np.asarray(dof_adr, dtype=int)
@@ -141,6 +148,7 @@ class ArmSimulation:
             actuator_names=[j.actuator for j in robot.joints],
             gains=[j.gains for j in robot.joints],
             model=load_model(robot),
+            robot_source=robot.source,
         )
 
     def set_targets(self, positions: Sequence[float]) -> None:
