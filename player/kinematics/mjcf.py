@@ -79,13 +79,16 @@ def load_model(robot: Robot, body_frames: Mapping[str, Sequence[float]] | None =
             ``body_frames`` is not in the model.
     """
     path = robot.model_path
-    spec = load_spec(path)
-    for name, offset in (body_frames or {}).items():
-        body = spec.body(name)
-        if body is None:
-            raise RobotConfigError(f"no body named {name!r} to key a pose track on", source=str(path))
-        body.add_site(name=name, pos=[float(x) for x in offset])
-    model = compile_spec(spec, path)
+    try:
+        spec = load_spec(path)
+        for name, offset in (body_frames or {}).items():
+            body = spec.body(name)
+            if body is None:
+                raise RobotConfigError(f"no body named {name!r} to key a pose track on", source=str(path))
+            body.add_site(name=name, pos=[float(x) for x in offset])
+        model = compile_spec(spec, path)
+    except RobotConfigError as exc:  # the robot file's `model` names a file MuJoCo refuses: say both
+        raise RobotConfigError(f"{path}: {exc.problem}", source=robot.source, field="model") from None
     if robot.base == "fixed" and hold_floating_base(spec, model, robot.joint_names):
         model = compile_spec(spec, path)
     drive_with_gains(
