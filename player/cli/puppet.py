@@ -292,6 +292,13 @@ def _print_summary(s: PuppetSummary, log: str | None, take: RecordedTake | None)
         print(f"{c.joint:<14}{c.source:<24}{c.received:>9}{c.rejected:>9}{c.losses:>7}  {c.state}")
     for name, count in s.ignored.items():
         print(f"ignored on {name}: {count} message(s) for no channel")
+    for name, kinds in s.malformed.items():
+        if kinds:
+            shown = ", ".join(f"{n} ({kind})" for kind, n in sorted(kinds.items()))
+            print(f"malformed on {name}: {sum(kinds.values())} packet(s) refused: {shown}")
+    for name, count in s.dropped.items():
+        if count:
+            print(f"dropped on {name}: {count} message(s) in a flood (more than one tick can take)")
     if s.leader_coupled is not None:
         if s.leader_coupled:
             print("leader arm: coupled")

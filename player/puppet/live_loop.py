@@ -122,6 +122,8 @@ class PuppetSummary:
         backend_stats: Counters from the backend.
         leader_coupled: Whether the leader arm's start gate opened (None without a leader).
         leader_gap_rad: While it stayed closed, the largest gap it saw last (rad), and on which joint.
+        malformed: Per input that parses packets (OSC), the packets refused as malformed, per kind of fault.
+        dropped: Per input that caps its messages per tick (OSC), the messages dropped in a flood.
     """
 
     ticks: int
@@ -139,6 +141,8 @@ class PuppetSummary:
     backend_stats: dict[str, float] = field(default_factory=dict)
     leader_coupled: bool | None = None
     leader_gap_rad: tuple[str, float] | None = None
+    malformed: dict[str, dict[str, int]] = field(default_factory=dict)
+    dropped: dict[str, int] = field(default_factory=dict)
 
 
 class PuppetLoop:
@@ -308,6 +312,9 @@ class PuppetLoop:
             backend_stats=backend.stats(),
             leader_coupled=None if self.gate is None else self.gate.open,
             leader_gap_rad=self._gap(),
+            # Only inputs that parse packets have these counters (OscInput); the others have nothing to count.
+            malformed={s.name: dict(s.malformed_kinds) for s in self.inputs if hasattr(s, "malformed_kinds")},
+            dropped={s.name: int(s.dropped) for s in self.inputs if hasattr(s, "dropped")},
         )
 
     def _gap(self) -> tuple[str, float] | None:
