@@ -292,6 +292,8 @@ def _print_summary(s: PuppetSummary, log: str | None, take: RecordedTake | None)
         print(f"{c.joint:<14}{c.source:<24}{c.received:>9}{c.rejected:>9}{c.losses:>7}  {c.state}")
     for name, count in s.ignored.items():
         print(f"ignored on {name}: {count} message(s) for no channel")
+    for name, count in s.unknown_clips.items():
+        print(f"/player/clip for no clip: {name!r} ({count} message(s))")
     for name, kinds in s.malformed.items():
         if kinds:
             shown = ", ".join(f"{n} ({kind})" for kind, n in sorted(kinds.items()))

@@ -95,7 +95,11 @@ class Layers:
         self.sources = [""] * len(self.outputs)
 
     def couple(self, joint: int, speed_rad_s: float) -> None:
-        """Make the next transition of ``joint`` slow enough to peak at ``speed_rad_s`` (a leader's coupling)."""
+        """Make every transition of ``joint`` into live slow enough to peak at ``speed_rad_s`` (a leader's coupling).
+
+        Every time, not only the first: a leader channel switched off and on again, or back after a loss, is
+        brought over at the coupling speed too.
+        """
         self._couple_speed[joint] = speed_rad_s
 
     def set_fade(self, seconds: float) -> None:
@@ -146,7 +150,7 @@ class Layers:
                 predicted = self.outputs[j] + self.velocities[j] * dt
                 x0, v0 = predicted - d, self.velocities[j] - dv
                 duration = transition_time(x0, v0, self.fade_s, *self._limits[j])
-                speed = self._couple_speed.pop(j, None) if source == "live" else None
+                speed = self._couple_speed.get(j) if source == "live" else None
                 if speed is not None:
                     # The quintic from rest peaks at 2.11 |x0| / t1 (at t1 / 4).
                     duration = max(duration, 2.11 * abs(x0) / speed)

@@ -19,12 +19,13 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
 from player.backends.base import Backend
-from player.errors import InputError, PlayerError
+from player.errors import InputError, PlayerWarning, excerpt
 from player.playback.clock import Clock, Ticker
 from player.playback.safety import SafetyFilter, ramp, stop_ramp
 from player.playback.telemetry import JointTracking
@@ -33,7 +34,7 @@ from player.puppet.clip_deck import ClipDeck
 from player.puppet.input_event import InputEvent, InputSource
 from player.puppet.layers import Layers
 from player.puppet.puppet_log import PuppetLog
-from player.puppet.rig import DEFAULT_COUPLE_SPEED_RAD_S, DEFAULT_GATE_RAD, Rig
+from player.puppet.rig import DEFAULT_COUPLE_SPEED_RAD_S, DEFAULT_GATE_RAD, MAX_FADE_S, Rig
 from player.puppet.start_gate import StartGate
 from player.robot import Robot
 
@@ -42,6 +43,9 @@ MIN_RATE_HZ = 10.0
 #: A tick is counted late when it starts more than this fraction of a period after its deadline.
 LATE_FRACTION = 0.1
 CONTROL_PREFIX = "osc:/player/"
+#: Unknown ``/player/clip`` names warned about (once each) and kept apart in the summary; a sender cycling
+#: through random names cannot grow the table or the warnings without bound.
+MAX_CLIP_WARNINGS = 20
 
 
 class Recorder(Protocol):
@@ -122,6 +126,7 @@ class PuppetSummary:
         backend_stats: Counters from the backend.
         leader_coupled: Whether the leader arm's start gate opened (None without a leader).
         leader_gap_rad: While it stayed closed, the largest gap it saw last (rad), and on which joint.
+        unknown_clips: ``/player/clip`` names that are no clip, and how often each came.
         malformed: Per input that parses packets (OSC), the packets refused as malformed, per kind of fault.
         dropped: Per input that caps its messages per tick (OSC), the messages dropped in a flood.
     """
@@ -141,6 +146,7 @@ class PuppetSummary:
     backend_stats: dict[str, float] = field(default_factory=dict)
     leader_coupled: bool | None = None
     leader_gap_rad: tuple[str, float] | None = None
+    unknown_clips: dict[str, int] = field(default_factory=dict)
     malformed: dict[str, dict[str, int]] = field(default_factory=dict)
     dropped: dict[str, int] = field(default_factory=dict)
 
@@ -211,6 +217,9 @@ class PuppetLoop:
             self._routes.setdefault(channel.spec.source.address, []).append(channel)
         self.ignored = {source.name: 0 for source in self.inputs}
         self.controls = 0
+        #: ``/player/clip`` names that are no clip, and how often each came (kept to :data:`MAX_CLIP_WARNINGS`
+        #: names; later names count under ``"..."``).
+        self.unknown_clips: dict[str, int] = {}
         self.t = 0.0
         self.phase = "start"
         self.layers: Layers | None = None
@@ -312,6 +321,7 @@ class PuppetLoop:
             backend_stats=backend.stats(),
             leader_coupled=None if self.gate is None else self.gate.open,
             leader_gap_rad=self._gap(),
+            unknown_clips=dict(self.unknown_clips),
             # Only inputs that parse packets have these counters (OscInput); the others have nothing to count.
             malformed={s.name: dict(s.malformed_kinds) for s in self.inputs if hasattr(s, "malformed_kinds")},
             dropped={s.name: int(s.dropped) for s in self.inputs if hasattr(s, "dropped")},
@@ -333,6 +343,28 @@ class PuppetLoop:
             for j in self.gate.joints:
                 self.channels[j].enabled = self._gated_live[j]
                 self.layers.couple(j, self.gate.speed_rad_s)
+
+    def _unknown_clip(self, name: str) -> None:
+        """Count a ``/player/clip`` for no clip; warn once per name, listing the names there are."""
+        shown = excerpt(name, 60)
+        if shown not in self.unknown_clips and len(self.unknown_clips) >= MAX_CLIP_WARNINGS:
+            shown = "..."
+        count = self.unknown_clips.get(shown, 0)
+        self.unknown_clips[shown] = count + 1
+        if count == 0 and shown != "...":
+            valid = (
+                ", ".join([*self.deck.names, "stop"]) if self.deck is not None else "none (no clip is loaded)"
+            )
+            warnings.warn(
+                f"/player/clip: unknown clip {shown!r}; the clips are: {valid}", PlayerWarning, stacklevel=3
+            )
+
+    def _set_live(self, j: int, on: bool) -> None:
+        """Switch channel ``j``'s live layer; a leader channel goes live only through the start gate."""
+        if self.gate is not None and j in self._gated_live and not self.gate.open:
+            self._gated_live[j] = on  # applied when the gate opens, through the coupling transition
+        else:
+            self.channels[j].enabled = on
 
     def _first_frame(self, present: Sequence[float]) -> tuple[list[float], list[float]]:
         """Where the layers begin (the clip at t = 0 where it has tracks, else the present pose) and its speed."""
@@ -363,20 +395,23 @@ class PuppetLoop:
         command = event.address[len(CONTROL_PREFIX) :]
         values = event.values
         if command == "live" and len(values) == 2 and isinstance(values[0], str):
-            matches = [c for c in self.channels.values() if c.spec.joint == values[0]]
-            if not matches or not isinstance(values[1], int | float):
+            matches = [j for j, c in self.channels.items() if c.spec.joint == values[0]]
+            on = values[1]
+            # 0 or 1 only: not NaN, not OSC's T (True), not a fader's 0.7.
+            if not matches or isinstance(on, bool) or not isinstance(on, int | float) or on not in (0, 1):
                 return False
-            matches[0].enabled = bool(values[1])
-        elif command == "clip" and len(values) == 1 and isinstance(values[0], str) and self.deck is not None:
+            self._set_live(matches[0], on == 1)
+        elif command == "clip" and len(values) == 1 and isinstance(values[0], str):
             name = values[0]
-            try:
-                self.deck.play(None if name == "stop" else name, t)
-            except PlayerError:
+            if self.deck is None or (name != "stop" and name not in self.deck.names):
+                self._unknown_clip(name)
                 return False
+            self.deck.play(None if name == "stop" else name, t)
         elif command == "fade" and len(values) == 1 and isinstance(values[0], int | float):
-            if not (math.isfinite(values[0]) and values[0] > 0) or self.layers is None:
-                return False
-            self.layers.set_fade(float(values[0]))
+            seconds = values[0]
+            if isinstance(seconds, bool) or not (0 < seconds <= MAX_FADE_S) or self.layers is None:
+                return False  # NaN fails the comparison too
+            self.layers.set_fade(float(seconds))
         else:
             return False
         self.controls += 1

@@ -47,8 +47,10 @@ DEFAULT_TIMEOUT_S = 0.25
 DEFAULT_MIN_CUTOFF_HZ = 1.0
 DEFAULT_BETA = 5.0
 DEFAULT_D_CUTOFF_HZ = 1.0
-#: Default duration of transitions (entering and leaving live, loss, clip switches), s.
+#: Default duration of transitions (entering and leaving live, loss, clip switches), s, and the longest one
+#: (a rig or ``/player/fade`` value beyond it is refused: 9.2e18 s is a transition that never ends).
 DEFAULT_FADE_S = 0.5
+MAX_FADE_S = 60.0
 #: The leader arm's start gate (GELLO's 0.8 rad) and the speed the follower is brought over at (rad/s).
 DEFAULT_GATE_RAD = 0.8
 DEFAULT_COUPLE_SPEED_RAD_S = 0.5
@@ -202,6 +204,8 @@ def parse_rig(data: Any, source: str) -> Rig:
     units = r.choice(doc.get("units", "deg"), "units", UNITS, "units")
     scale = UNITS[units]
     fade_s = r.number(doc.get("fade_s", DEFAULT_FADE_S), "fade_s", positive=True)
+    if fade_s > MAX_FADE_S:
+        raise r.fail("fade_s", f"expected at most {MAX_FADE_S:g} s, found {fade_s!r}")
     inputs = _inputs(r, r.mapping(doc.get("inputs", {}), "inputs"))
     channels_doc = r.mapping(r.required(doc, "channels", None), "channels")
     if not channels_doc:
@@ -223,7 +227,12 @@ def _inputs(r: FieldReader, doc: Mapping[str, Any]) -> dict[str, Mapping[str, An
         r.unknown_keys(settings, _INPUT_KEYS[kind], field)
         if kind == "osc":
             r.integer(settings.get("port", 9000), f"{field}.port", lower=1, upper=65535)
-            r.string(settings.get("host", "127.0.0.1"), f"{field}.host")
+            if not r.string(settings.get("host", "127.0.0.1"), f"{field}.host"):
+                # The socket layer reads "" as every interface: say 0.0.0.0 if that is meant.
+                raise r.fail(
+                    f"{field}.host",
+                    "expected an address (127.0.0.1, or 0.0.0.0 for every interface), found ''",
+                )
         elif kind == "midi":
             if ("port" in settings) == ("virtual" in settings):
                 raise r.fail(field, "expected either port (a substring of a port name) or virtual (a name)")

@@ -22,19 +22,43 @@ def leader_rig(**settings):
     )
 
 
-def run_gate(leader_deg, **settings):
+def run_gate(leader_deg, controls=(), duration=3.5, **settings):
     robot = make_robot(3)
     clock = FakeClock()
-    events = [(k * DT, "leader:j0", (leader_deg,)) for k in range(400)]
+    events = [(k * DT, "leader:j0", (leader_deg,)) for k in range(int(duration / DT) + 100)]
+    events += [(t, "osc:/player/live", values) for t, values in controls]
     loop = PuppetLoop(
         leader_rig(**settings),
         robot,
         LagServo(robot, DT),
         clock,
         [ScriptedInput(events, clock.now, name="leader")],
-        PuppetOptions(duration=3.5),
+        PuppetOptions(duration=duration),
     )
     return loop, loop.run()
+
+
+def test_live_on_does_not_bypass_a_closed_gate():
+    """Issue 22.3: `/player/live j0 1` with the gate closed jumped the follower 85 deg; the summary said
+    "never coupled"."""
+    loop, summary = run_gate(50.0, controls=[(1.0, ("j0", 1)), (1.5, ("j0", 1.0))])
+    assert summary.controls == 2
+    assert summary.leader_coupled is False
+    assert max(abs(c[0]) for c in loop.log.telemetry.commands) == 0.0
+
+
+def test_every_way_into_live_for_a_leader_channel_is_at_the_coupling_speed():
+    """Coupled, switched off (back to the clip's pose), switched on again: it comes back at the coupling speed."""
+    loop, summary = run_gate(40.0, controls=[(3.0, ("j0", 0)), (5.0, ("j0", 1))], duration=8.0)
+    assert summary.leader_coupled is True and summary.controls == 2
+    times = loop.log.telemetry.times
+    q = [c[0] for c in loop.log.telemetry.commands]
+    back_on = next(i for i, t in enumerate(times) if t >= 5.0 - 1e-9)
+    assert abs(q[back_on]) < math.radians(1.0)  # it had gone back to where the follower started
+    again = q[back_on:]
+    speed = max(abs(b - a) / DT for a, b in zip(again, again[1:], strict=False))
+    assert speed <= 0.5 * 1.01
+    assert math.degrees(q[-1]) == pytest.approx(40.0, abs=1e-6)
 
 
 def test_gate_refuses_a_far_leader():

@@ -5,6 +5,7 @@ import math
 import pytest
 
 from player.animation import load_animation
+from player.errors import PlayerWarning
 from player.playback.clock import FakeClock
 from player.playback.motion import build_motion
 from player.puppet import ClipDeck, PuppetLog, PuppetLoop, PuppetOptions, ScriptedInput, parse_rig
@@ -170,7 +171,8 @@ def test_unknown_addresses_and_controls_are_ignored_and_counted(tmp_path):
         (0.8, "osc:/a", ("not a number",)),
         (0.9, "osc:/player/fade", (0.2,)),
     ]
-    loop, summary, _ = run(events, duration=1.0, tmp_path=tmp_path)
+    with pytest.warns(PlayerWarning, match="unknown clip 'no_such_clip'"):
+        loop, summary, _ = run(events, duration=1.0, tmp_path=tmp_path)
     assert summary.ignored == {"osc": 3}
     assert summary.controls == 1
     assert loop.layers.fade_s == pytest.approx(0.2)
@@ -223,3 +225,44 @@ def test_log_csv_columns(tmp_path):
     assert row["j1.input"] == ""  # a channel without input yet
     assert float(row["wall_s"]) > 1.6e9
     assert len(lines) == 1 + len(loop.log.telemetry.times)
+
+
+@pytest.mark.parametrize("value", [math.nan, True, False, 0.5, 2, "1", math.inf])
+def test_live_switch_takes_0_or_1_only(tmp_path, value):
+    """`/player/live j0 NaN` and `/player/live j0 T` (True) were taken as on."""
+    events = [(0.5, "osc:/player/live", ("j0", 0)), (0.8, "osc:/player/live", ("j0", value))]
+    loop, summary, _ = run(events + stream("osc:/a", 0.5, 0.0, 1.5), duration=1.5, tmp_path=tmp_path)
+    assert summary.controls == 1 and summary.ignored == {"osc": 1}
+    assert loop.channels[0].state == "clip"  # still off
+
+
+@pytest.mark.parametrize("seconds", [9.2e18, math.inf, math.nan, 61.0, 0.0, -1.0, True])
+def test_fade_out_of_bounds_is_refused(tmp_path, seconds):
+    loop, summary, _ = run([(0.5, "osc:/player/fade", (seconds,))], duration=1.0, tmp_path=tmp_path)
+    assert summary.controls == 0 and summary.ignored == {"osc": 1}
+    assert loop.layers.fade_s == 0.5
+
+
+def test_unknown_clip_is_counted_and_warned_once_per_name_with_the_clip_names(tmp_path):
+    """Issue 20, defect 7: an unknown /player/clip NAME was silently ignored."""
+    events = [(0.5 + 0.01 * k, "osc:/player/clip", ("nope" if k % 2 else "nada",)) for k in range(6)]
+    with pytest.warns(PlayerWarning) as caught:
+        _, summary, _ = run(events, duration=1.0, tmp_path=tmp_path)
+    shown = [str(w.message) for w in caught if issubclass(w.category, PlayerWarning)]
+    assert shown == [
+        "/player/clip: unknown clip 'nada'; the clips are: clip, other, stop",
+        "/player/clip: unknown clip 'nope'; the clips are: clip, other, stop",
+    ]
+    assert summary.unknown_clips == {"nada": 3, "nope": 3}
+    assert summary.ignored == {"osc": 6} and summary.controls == 0
+
+
+def test_unknown_clip_names_are_bounded(tmp_path):
+    from player.puppet.live_loop import MAX_CLIP_WARNINGS
+
+    events = [(0.5 + 0.001 * k, "osc:/player/clip", (f"c{k}",)) for k in range(3 * MAX_CLIP_WARNINGS)]
+    with pytest.warns(PlayerWarning) as caught:
+        _, summary, _ = run(events, duration=1.0, tmp_path=tmp_path, clip=True)
+    assert len(caught) == MAX_CLIP_WARNINGS
+    assert len(summary.unknown_clips) == MAX_CLIP_WARNINGS + 1
+    assert summary.unknown_clips["..."] == 2 * MAX_CLIP_WARNINGS
