@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from contextlib import ExitStack
 
+from player.errors import UnknownNameError
 from player.puppet.input_event import InputSource
 from player.puppet.rig import Rig
 
@@ -21,23 +22,37 @@ def open_inputs(rig: Rig, stack: ExitStack) -> list[InputSource]:
         if kind == "osc":
             from player.puppet.osc_input import OscInput
 
-            source = OscInput(int(settings.get("port", 9000)), str(settings.get("host", "127.0.0.1")))
+            source = OscInput(
+                int(settings.get("port", 9000)), str(settings.get("host", "127.0.0.1")), source=rig.source
+            )
         elif kind == "midi":
             from player.puppet.midi_input import MidiInput
 
             wanted = [c.source.address for c in rig.channels if c.source.kind == "midi"]
-            source = MidiInput(port=settings.get("port"), virtual=settings.get("virtual"), wanted=wanted)
+            source = MidiInput(
+                port=settings.get("port"), virtual=settings.get("virtual"), wanted=wanted, source=rig.source
+            )
         elif kind == "gamepad":
             from player.puppet.gamepad_input import GamepadInput
 
             wanted = [c.source.address for c in rig.channels if c.source.kind == "gamepad"]
-            source = GamepadInput(int(settings.get("index", 0)), wanted)
+            source = GamepadInput(int(settings.get("index", 0)), wanted, source=rig.source)
         elif kind == "leader":
             from player.backends.registry import create_backend
             from player.puppet.leader_input import LeaderInput, leader_robot_path
             from player.robot import UNITS, load_robot
 
             leader = load_robot(leader_robot_path(rig.source, str(settings["robot"])))
+            for channel in rig.channels:  # before the leader's bus is opened
+                name = channel.source.address.split(":", 1)[1]
+                if channel.source.kind == "leader" and name not in leader.joint_names:
+                    raise UnknownNameError(
+                        f"joint of the leader ({leader.source})",
+                        name,
+                        leader.joint_names,
+                        source=rig.source,
+                        field=f"channels.{channel.joint}.source",
+                    )
             backend = create_backend(
                 "dynamixel", leader, port=str(settings["port"]), baud=settings.get("baud")
             )

@@ -21,6 +21,7 @@ class GamepadInput:
     Args:
         index: SDL's device index (0 for the first pad plugged in).
         wanted: The addresses the rig uses (``gamepad:axis/N``, ``gamepad:button/N``).
+        source: The file that asked for this input (the rig), named in errors.
 
     Raises:
         NotSupportedError: PySDL2 or its SDL binaries are missing, or SDL's joystick subsystem does not start.
@@ -29,7 +30,7 @@ class GamepadInput:
 
     name = "gamepad"
 
-    def __init__(self, index: int = 0, wanted: Iterable[str] = ()) -> None:
+    def __init__(self, index: int = 0, wanted: Iterable[str] = (), *, source: str | None = None) -> None:
         try:
             import sdl2
         except ImportError:
@@ -39,11 +40,16 @@ class GamepadInput:
         self._sdl = sdl2
         sdl2.SDL_SetHint(sdl2.SDL_HINT_JOYSTICK_ALLOW_BACKGROUND_EVENTS, b"1")
         if sdl2.SDL_InitSubSystem(sdl2.SDL_INIT_JOYSTICK) != 0:
-            raise NotSupportedError(f"SDL joystick subsystem: {sdl2.SDL_GetError().decode(errors='replace')}")
+            where = f"{source}: inputs.gamepad: " if source else ""
+            raise NotSupportedError(
+                f"{where}SDL joystick subsystem: {sdl2.SDL_GetError().decode(errors='replace')}"
+            )
         count = sdl2.SDL_NumJoysticks()
         if not 0 <= index < count:
             sdl2.SDL_QuitSubSystem(sdl2.SDL_INIT_JOYSTICK)
-            raise InputError(f"no gamepad with index {index}; {count} found", field="inputs.gamepad.index")
+            raise InputError(
+                f"no gamepad with index {index}; {count} found", source=source, field="inputs.gamepad.index"
+            )
         self._joystick = sdl2.SDL_JoystickOpen(index)
         self.device_name = (sdl2.SDL_JoystickName(self._joystick) or b"").decode(errors="replace")
         self._axes: list[tuple[str, int]] = []

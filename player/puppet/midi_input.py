@@ -73,6 +73,7 @@ class MidiInput:
         port: A substring of the input port's name (the first match is opened).
         virtual: Open a virtual input port with this name instead (other programs connect to it).
         wanted: The addresses the rig uses (see :class:`MidiParser`).
+        source: The file that asked for this input (the rig), named in errors.
 
     Raises:
         InputError: No port matches (the message lists the ports there are).
@@ -83,7 +84,12 @@ class MidiInput:
     name = "midi"
 
     def __init__(
-        self, port: str | None = None, virtual: str | None = None, wanted: Iterable[str] = ()
+        self,
+        port: str | None = None,
+        virtual: str | None = None,
+        wanted: Iterable[str] = (),
+        *,
+        source: str | None = None,
     ) -> None:
         self._parser = MidiParser(wanted)
         import mido
@@ -97,14 +103,16 @@ class MidiInput:
                 if not matches:
                     raise InputError(
                         f"no MIDI input port matches {port!r}; ports: {', '.join(names) or 'none'}",
+                        source=source,
                         field="inputs.midi.port",
                     )
                 self._port = mido.open_input(matches[0])
         except InputError:
             raise
         except (ImportError, OSError, SystemError, RuntimeError) as exc:
+            where = f"{source}: inputs.midi: " if source else ""
             raise NotSupportedError(
-                f"cannot open MIDI ({exc}); python-rtmidi with ALSA or JACK is needed"
+                f"{where}cannot open MIDI ({exc}); python-rtmidi with ALSA or JACK is needed"
             ) from None
         self._closed = False
 

@@ -139,3 +139,56 @@ def test_cli_bad_options_are_one_line_exit_2(tmp_path, capsys, options, field):
     assert main(["puppet", str(path), "--duration", "1", *options]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and field in err[0]
+
+
+ROBOT = Path(__file__).resolve().parents[2] / "configs" / "robots" / "sim_arm.yaml"
+
+
+def one_line_error(capsys, path, *options):
+    assert main(["puppet", str(path), "--duration", "1", "--quiet", *options]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    return err
+
+
+def test_osc_bind_failure_names_the_rig(tmp_path, capsys):
+    """Issue 22.12: input failures named no file."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
+        taken.bind(("127.0.0.1", 0))
+        path = write(tmp_path, GOOD.replace("osc: {port: 9000}", f"osc: {{port: {taken.getsockname()[1]}}}"))
+        err = one_line_error(capsys, path)
+    assert err.startswith(f"player puppet: error: {path}: inputs.osc: cannot listen on UDP 127.0.0.1:")
+
+
+def test_midi_failure_names_the_rig(tmp_path, capsys):
+    pytest.importorskip("mido")
+    text = GOOD.replace("osc: {port: 9000}", "midi: {port: no-such-port-anywhere}").replace(
+        "osc:/arm/elbow", "midi:cc/1/7"
+    )
+    err = one_line_error(capsys, write(tmp_path, text))
+    assert f"{tmp_path / 'rig.yaml'}: inputs.midi" in err
+
+
+def test_gamepad_failure_names_the_rig(tmp_path, capsys):
+    pytest.importorskip("sdl2")
+    text = GOOD.replace("osc: {port: 9000}", "gamepad: {index: 7}").replace(
+        "osc:/arm/elbow", "gamepad:axis/0"
+    )
+    err = one_line_error(capsys, write(tmp_path, text))
+    assert f"{tmp_path / 'rig.yaml'}: inputs.gamepad" in err
+
+
+def test_unknown_leader_joint_names_the_rig_and_channel_before_the_bus_opens(tmp_path, capsys):
+    text = GOOD.replace("osc: {port: 9000}", f"leader: {{robot: {ROBOT}, port: /nonexistent/tty}}").replace(
+        "osc:/arm/elbow", "leader:no_such_joint"
+    )
+    err = one_line_error(capsys, write(tmp_path, text))
+    assert f"{tmp_path / 'rig.yaml'}: channels.elbow.source: unknown joint of the leader" in err
+    assert "'no_such_joint'; expected one of: base" in err
+
+
+def test_empty_osc_host_is_refused(tmp_path):
+    with pytest.raises(InputError, match=r"inputs\.osc\.host: expected an address .*0\.0\.0\.0"):
+        load_rig(write(tmp_path, GOOD.replace("osc: {port: 9000}", 'osc: {port: 9000, host: ""}')))
