@@ -303,6 +303,26 @@ def test_a_host_that_was_silent_rearms_the_watchdogs_it_tripped_and_plays_on(
     assert not emu.servo_state(1)["watchdog_tripped"]  # close() cleared it (write 0)
 
 
+def test_a_lost_reply_does_not_starve_the_armed_watchdogs(emu: EmulatorHandle, robot: Robot) -> None:
+    """Issue 22.4: after a lost reply the bus listened 100 ms for it, sending nothing: the watchdog period.
+
+    Every servo already armed tripped, and the next watchdog poll blamed the cabling. The wait now ends in time
+    for the keep-alive broadcast, so no servo hears a silence as long as its watchdog.
+    """
+    with backend(robot, emu) as b:
+        b.send(list(robot.home))
+        b.read()
+        port = b._require_bus().port
+        port.reset_broadcast_gap()
+        emu.drop_next(1)  # the status packet of the acknowledged write below is lost, then retried
+        b.set_torque(False, ["elbow"])
+        b.send(list(robot.home))  # a broadcast: the gap measured so far ends here
+        assert emu.stats()["dropped"] == 1
+        tripped = [j.name for j in robot.joints if emu.servo_state(j.servo.id)["watchdog_tripped"]]
+        assert tripped == []
+        assert port.longest_broadcast_gap_ms < 1000 * robot.bus.watchdog_s * 0.75
+
+
 def test_a_watchdog_that_trips_while_the_host_kept_sending_is_a_fault_naming_the_gap(
     emu: EmulatorHandle, robot: Robot
 ) -> None:

@@ -79,3 +79,20 @@ def test_demo_over_the_emulated_bus_tracks_like_the_sim_backend(tmp_path, capsys
     for name in sim:
         assert abs(bus[name][0] - sim[name][0]) < math.radians(0.3), (name, punctual)
         assert abs(bus[name][1] - sim[name][1]) < math.radians(1.0), (name, punctual)
+
+
+@pytest.mark.parametrize("seed", [3, pytest.param(1, marks=pytest.mark.slow)])
+def test_the_readmes_lossy_bus_example_plays_through(seed, capsys):
+    """Issue 22.4: `player emulate --faults drop=0.05` (README) stopped play in 2.5 s, "bus watchdog expired".
+
+    Seeds 1 and 3 did so every time: a lost reply during connecting or re-arming was waited for as long as the
+    watchdog period. Now the play finishes, and what was lost is counted as failed ticks, not a fault.
+    """
+    wave = configs_dir() / "animations" / "wave.yaml"
+    with start_emulator(faults=f"drop=0.05,seed={seed}") as emu:
+        code = main(["play", str(wave), "--backend", "dynamixel", "--port", emu.port])
+        stats = emu.stats()
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    assert "watchdog expired" not in err
+    assert stats["dropped"] > 0 and "failed_ticks" in out

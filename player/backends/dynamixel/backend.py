@@ -422,8 +422,9 @@ class DynamixelBackend(Backend):
                 self._note_clamp(i)
             pulses.append(p)
         if self._first_send:
-            self._rearm_watchdog_if_tripped()
-            self._first_send = False
+            # Until the watchdogs were read once: a lost reply must not leave a trip of the pause before
+            # playback to the periodic poll, which would blame the bus for it.
+            self._first_send = not self._rearm_watchdog_if_tripped()
         elif self._host_was_silent():
             self._counts["host_stalls"] += 1
             self._rearm_watchdog_if_tripped()
@@ -593,24 +594,30 @@ class DynamixelBackend(Backend):
             gap_s = port.getCurrentTime() / 1000.0 - port.last_broadcast_ms / 1000.0
         return gap_s >= self.robot.bus.watchdog_s - WATCHDOG_MARGIN_S
 
-    def _rearm_watchdog_if_tripped(self) -> None:
-        """Re-arm watchdogs the host's own silence tripped: a pause between open() and playback, a stalled host."""
+    def _rearm_watchdog_if_tripped(self) -> bool:
+        """Re-arm watchdogs the host's own silence tripped: a pause between open() and playback, a stalled host.
+
+        Returns False when the watchdogs could not be read (a lost reply): nothing was re-armed.
+        """
         try:
             values = self._polls[BUS_WATCHDOG].read()
         except SyncReadFailure:
-            return  # the watchdog poll of the next ticks looks again
+            self._counts["check_failures"] += 1
+            return False
         self._rearm(
             [i for i, d in zip(self._ids, values, strict=True) if BUS_WATCHDOG.decode(d) == WATCHDOG_TRIPPED]
         )
+        return True
 
     def _rearm(self, servo_ids: Sequence[int]) -> None:
         """Clear and re-arm the watchdog of ``servo_ids`` (acknowledged); the gap measurement starts afresh."""
         bus = self._require_bus()
+        # Measure afresh from before the writes: a silence during them (a lost reply waited for) is the host's.
+        bus.port.reset_broadcast_gap()
         for servo_id in servo_ids:
             bus.write(servo_id, BUS_WATCHDOG, 0)
             bus.write(servo_id, BUS_WATCHDOG, self._watchdog)
             self._counts["watchdog_rearms"] += 1
-        bus.port.reset_broadcast_gap()
 
     def _check_usable(self) -> None:
         if self._fault is not None:

@@ -78,6 +78,11 @@ _WRITE_AND_STATUS_BYTES = 12 + 11
 #: After an acknowledged request timed out, listen this much longer for its reply: a servo that answers late is not
 #: a missing one, and its late reply must not be taken for the answer to the next request.
 LATE_REPLY_WAIT_MS = 100.0
+#: While armed watchdogs are being fed, the wait for a late reply ends this many keep-alive periods after the
+#: last broadcast: a 100 ms wait after a lost reply is 100 ms in which no servo hears a packet, as long as the
+#: default watchdog period, so every servo already armed tripped (issue 22.4: ``--faults drop=0.05`` stopped
+#: ``play`` with "bus watchdog expired"). Two quarter-periods leave half the watchdog period for the keep-alive.
+LATE_REPLY_FEED_PERIODS = 2.0
 #: A late reply widens the port's latency allowance to cover it, up to this (ms): a host or an emulator descheduled
 #: on a loaded machine, an adapter latency timer above 1 ms.
 MAX_LATENCY_MS = 50.0
@@ -290,6 +295,18 @@ class ServoBus:
                 return Ping(rx[p + 1] | rx[p + 2] << 8, rx[p + 3])
         return None
 
+    def _late_wait_ms(self, wait_ms: float) -> float:
+        """How long to wait for a late reply: ``wait_ms``, shortened while watchdogs are fed.
+
+        Armed watchdogs must get their keep-alive in time (see :data:`LATE_REPLY_FEED_PERIODS`); the next
+        request then sends the keep-alive first.
+        """
+        port = self.port
+        if self._feed is None or not port.last_broadcast_ms:
+            return wait_ms
+        silent_ms = port.getCurrentTime() - port.last_broadcast_ms
+        return min(wait_ms, LATE_REPLY_FEED_PERIODS * self._feed_after_ms - silent_ms)
+
     def _late_reply(self, servo_id: int, length: int | None, wait_ms: float = LATE_REPLY_WAIT_MS) -> Any:
         """After a timed-out request to ``servo_id``: wait ``wait_ms`` more for its status packet.
 
@@ -299,6 +316,9 @@ class ServoBus:
         cover it (up to :data:`MAX_LATENCY_MS`). None when nothing came.
         """
         port = self.port
+        wait_ms = self._late_wait_ms(wait_ms)
+        if wait_ms <= 0.0:
+            return None
         sent_ms, allowance_ms = port.packet_start_time, port.allowance_ms
         port.setPacketTimeoutMillis(wait_ms)
         if length is not None:
