@@ -14,7 +14,6 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-import yaml
 
 from player.animation.model import (
     DEFAULT_ORIENTATION,
@@ -76,8 +75,8 @@ def load_animation(path: str | os.PathLike[str]) -> Animation:
         AnimationError: Naming the file, the field (track, key index) and what was expected.
     """
     source = str(path)
-    root, data = parse_yaml_node(read_text(path, AnimationError), source, AnimationError)
-    _check_duplicate_names(root, source)
+    # parse_yaml_node refuses repeated keys, as for every file read (YAML would keep the last silently).
+    _, data = parse_yaml_node(read_text(path, AnimationError), source, AnimationError)
     return parse_animation(data, source)
 
 
@@ -493,29 +492,6 @@ def _nudge_to_fixed(row: np.ndarray) -> np.ndarray:
                 if _is_fixed(candidate[None, :])[0]:
                     return candidate
     return row  # not found: the round trip is then exact to an ulp only
-
-
-def _check_duplicate_names(root: yaml.Node | None, source: str) -> None:
-    """Reject a mapping that repeats a name (YAML keeps the last silently: a whole track would vanish)."""
-    stack: list[tuple[yaml.Node, str | None]] = [(root, None)] if root is not None else []
-    while stack:
-        node, path = stack.pop()
-        if isinstance(node, yaml.MappingNode):
-            seen: dict[str, int] = {}
-            for key_node, value_node in node.value:
-                name = str(key_node.value)
-                child = _join(path, name)
-                line = key_node.start_mark.line + 1
-                if name in seen and name != "<<":
-                    raise AnimationError(
-                        f"duplicate name {name!r} (line {line}; first given at line {seen[name]})",
-                        source=source,
-                        field=child,
-                    )
-                seen[name] = line
-                stack.append((value_node, child))
-        elif isinstance(node, yaml.SequenceNode):
-            stack.extend((item, f"{path}[{i}]") for i, item in enumerate(node.value))
 
 
 def _join(field: str | None, key: str | None) -> str | None:

@@ -126,23 +126,47 @@ _Loader.add_implicit_resolver(
 )
 
 
-def load_yaml(path: str | os.PathLike[str], error_type: type[InputError] = InputError) -> Any:
+def load_yaml(
+    path: str | os.PathLike[str], error_type: type[InputError] = InputError, *, max_bytes: int | None = None
+) -> Any:
     """Load a YAML (or JSON) file safely: no object construction, syntax errors with line numbers.
 
+    Args:
+        path: The file.
+        error_type: The :class:`InputError` subclass to raise.
+        max_bytes: Refuse a file larger than this before parsing it (see :func:`read_text`).
+
     Raises:
-        InputError: (of ``error_type``) when the file cannot be read or parsed.
+        InputError: (of ``error_type``) when the file cannot be read or parsed, or repeats a key.
     """
-    return parse_yaml(read_text(path, error_type), str(path), error_type)
+    return parse_yaml(read_text(path, error_type, max_bytes=max_bytes), str(path), error_type)
 
 
-def read_text(path: str | os.PathLike[str], error_type: type[InputError] = InputError) -> str:
+def read_text(
+    path: str | os.PathLike[str], error_type: type[InputError] = InputError, *, max_bytes: int | None = None
+) -> str:
     """The UTF-8 text of a file.
 
+    Args:
+        path: The file.
+        error_type: The :class:`InputError` subclass to raise.
+        max_bytes: When given, a file larger than this is refused after reading at most one byte more (a
+            special file such as ``/dev/zero`` included), before any parsing.
+
     Raises:
-        InputError: (of ``error_type``) when the file cannot be read.
+        InputError: (of ``error_type``) when the file cannot be read, or is larger than ``max_bytes``.
     """
     source = str(path)
     try:
+        if max_bytes is not None:
+            with open(path, "rb") as f:
+                data = f.read(max_bytes + 1)
+            if len(data) > max_bytes:
+                raise error_type(
+                    f"larger than {max_bytes:,} bytes; expected a smaller file (is it the right one?)",
+                    source=source,
+                )
+            return data.decode("utf-8")
         return Path(path).read_text(encoding="utf-8")
     except FileNotFoundError:
         raise error_type("file not found", source=source) from None
@@ -170,6 +194,8 @@ def parse_yaml_node(
         node = loader.get_single_node()
         if node is not None and "&" in text:  # no anchor, no alias: nothing can expand
             _check_expansion(node, source, error_type)
+        if node is not None:
+            _check_duplicate_keys(node, source, error_type)
         return node, (None if node is None else loader.construct_document(node))
     except ValueError as exc:  # int() of a number with more digits than Python converts (4300)
         raise error_type(
@@ -229,6 +255,36 @@ def _check_expansion(root: yaml.Node, source: str, error_type: type[InputError])
             f"{MAX_ALIAS_GROWTH}x what is written (write the values out, or use fewer aliases)",
             source=source,
         )
+
+
+def _check_duplicate_keys(root: yaml.Node, source: str, error_type: type[InputError]) -> None:
+    """Refuse a mapping that repeats a key: YAML keeps the last one silently (a whole track or channel vanishes).
+
+    Every file format reads through here, so one rule holds for animations, robots and rigs alike. A node
+    reached twice through aliases is checked once.
+    """
+    seen_nodes: set[int] = set()
+    stack: list[tuple[yaml.Node, str | None]] = [(root, None)]
+    while stack:
+        node, path = stack.pop()
+        if id(node) in seen_nodes:
+            continue
+        seen_nodes.add(id(node))
+        if isinstance(node, yaml.MappingNode):
+            first: dict[str, int] = {}
+            for key_node, value_node in node.value:
+                name = str(key_node.value)
+                line = key_node.start_mark.line + 1
+                if name in first and name != "<<":  # "<<" is YAML's merge key, repeatable
+                    raise error_type(
+                        f"duplicate name {excerpt(repr(name))} (line {line}; first given at line {first[name]})",
+                        source=source,
+                        field=_join(path, name),
+                    )
+                first[name] = line
+                stack.append((value_node, _join(path, name)))
+        elif isinstance(node, yaml.SequenceNode):
+            stack.extend((item, f"{path or ''}[{i}]") for i, item in enumerate(node.value))
 
 
 def _children(node: yaml.Node) -> list[yaml.Node]:

@@ -55,6 +55,13 @@ MAX_FADE_S = 60.0
 DEFAULT_GATE_RAD = 0.8
 DEFAULT_COUPLE_SPEED_RAD_S = 0.5
 
+#: The largest rig file read (bytes) and the most channels: a rig drives one robot's joints, tens of them; a
+#: 50 MB file of 1.2 million channels took minutes and gigabytes before its error (issue 22.13).
+MAX_RIG_BYTES = 1_000_000
+MAX_CHANNELS = 1024
+#: A spring's halflife, if any, from 0.1 ms (shorter is no smoothing at all, and 1e-300 made it NaN) to 10 s.
+SPRING_MS_RANGE = (0.1, 10_000.0)
+
 #: Half the span of the one-to-one mapping of a leader channel without range and to (rig units).
 IDENTITY_SPAN = 1.0e4
 
@@ -190,7 +197,7 @@ def load_rig(path: str | os.PathLike[str]) -> Rig:
     Raises:
         InputError: Naming the file and the field when anything is wrong.
     """
-    return parse_rig(load_yaml(path, InputError), str(path))
+    return parse_rig(load_yaml(path, InputError, max_bytes=MAX_RIG_BYTES), str(path))
 
 
 def parse_rig(data: Any, source: str) -> Rig:
@@ -199,8 +206,8 @@ def parse_rig(data: Any, source: str) -> Rig:
     doc = r.mapping(data, None)
     r.unknown_keys(doc, _TOP_KEYS, None)
     version = r.required(doc, "version", None)
-    if version != RIG_VERSION:
-        raise r.fail("version", f"expected {RIG_VERSION}, found {version!r}")
+    if isinstance(version, bool) or not isinstance(version, int) or version != RIG_VERSION:
+        raise r.fail("version", f"expected the integer {RIG_VERSION}, found {version!r}")
     units = r.choice(doc.get("units", "deg"), "units", UNITS, "units")
     scale = UNITS[units]
     fade_s = r.number(doc.get("fade_s", DEFAULT_FADE_S), "fade_s", positive=True)
@@ -210,6 +217,8 @@ def parse_rig(data: Any, source: str) -> Rig:
     channels_doc = r.mapping(r.required(doc, "channels", None), "channels")
     if not channels_doc:
         raise r.fail("channels", "expected at least one channel")
+    if len(channels_doc) > MAX_CHANNELS:
+        raise r.fail("channels", f"expected at most {MAX_CHANNELS} channels, found {len(channels_doc):,}")
     channels = tuple(
         _channel(r, name, r.mapping(spec, f"channels.{name}"), scale, inputs)
         for name, spec in channels_doc.items()
@@ -272,7 +281,7 @@ def _channel(
     low, high = _pair(r, doc.get("range", default_range), f"{field}.range")
     if low == high:
         raise r.fail(f"{field}.range", f"expected two different values, found [{low}, {high}]")
-    center = r.number(doc.get("center", 0.5 * (low + high)), f"{field}.center")
+    center = r.number(doc.get("center", 0.5 * low + 0.5 * high), f"{field}.center")  # no overflow
     if not min(low, high) < center < max(low, high):
         raise r.fail(
             f"{field}.center", f"expected a value strictly inside the range [{low}, {high}], found {center}"
@@ -347,7 +356,10 @@ def _pair(r: FieldReader, value: Any, field: str) -> tuple[float, float]:
     items = r.sequence(value, field)
     if len(items) != 2:
         raise r.fail(field, f"expected [low, high], found {len(items)} values")
-    return r.number(items[0], f"{field}[0]"), r.number(items[1], f"{field}[1]")
+    low, high = r.number(items[0], f"{field}[0]"), r.number(items[1], f"{field}[1]")
+    if not math.isfinite(high - low):  # [-1.7e308, 1.7e308]: the span overflows and the mapping gives NaN
+        raise r.fail(field, f"expected a span below 1.8e308, found [{low!r}, {high!r}]")
+    return low, high
 
 
 def _curve(r: FieldReader, value: Any, field: str) -> tuple[str, float]:
@@ -384,5 +396,13 @@ def _filter(r: FieldReader, value: Any, field: str) -> FilterSpec:
         ),
         beta=r.number(doc.get("beta", DEFAULT_BETA), f"{field}.beta", non_negative=True),
         d_cutoff=r.number(doc.get("d_cutoff", DEFAULT_D_CUTOFF_HZ), f"{field}.d_cutoff", positive=True),
-        spring_halflife_s=r.number(doc.get("spring_ms", 0.0), f"{field}.spring_ms", non_negative=True) / 1e3,
+        spring_halflife_s=_spring_ms(r, doc.get("spring_ms", 0.0), f"{field}.spring_ms") / 1e3,
     )
+
+
+def _spring_ms(r: FieldReader, value: Any, field: str) -> float:
+    spring_ms = r.number(value, field, non_negative=True)
+    low, high = SPRING_MS_RANGE
+    if spring_ms and not low <= spring_ms <= high:
+        raise r.fail(field, f"expected 0 (no spring) or {low:g} to {high:g} ms, found {spring_ms!r}")
+    return spring_ms

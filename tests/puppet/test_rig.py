@@ -86,6 +86,15 @@ BAD = [
     ("version: 1\ninputs: {osc: {}}\nchannels: {}\n", "channels"),
     ("- 1\n- 2\n", None),
     ("version: 1\nchannels: {elbow: {source: osc:/a, to: [0, 1]}\n", "line"),
+    # Issue 22.10: values that turned a channel into NaN while the summary said live.
+    (GOOD.replace("to: [-45, 45]", "to: [-1.7e308, 1.7e308]"), "channels.elbow.to"),
+    (GOOD.replace("range: [0, 1]", "range: [-1.7e308, 1.7e308]"), "channels.elbow.range"),
+    (GOOD + "    filter: {type: none, spring_ms: 1e-300}\n", "channels.elbow.filter.spring_ms"),
+    (GOOD + "    filter: {type: none, spring_ms: 1e300}\n", "channels.elbow.filter.spring_ms"),
+    (GOOD.replace("version: 1", "version: true"), "version"),
+    (GOOD.replace("version: 1", "version: 1.0"), "version"),
+    (GOOD + "  elbow:\n    source: osc:/other\n    to: [0, 1]\n", "channels.elbow"),
+    (GOOD.replace("units: deg", "fade_s: 9.2e18"), "fade_s"),
 ]
 
 
@@ -192,3 +201,59 @@ def test_unknown_leader_joint_names_the_rig_and_channel_before_the_bus_opens(tmp
 def test_empty_osc_host_is_refused(tmp_path):
     with pytest.raises(InputError, match=r"inputs\.osc\.host: expected an address .*0\.0\.0\.0"):
         load_rig(write(tmp_path, GOOD.replace("osc: {port: 9000}", 'osc: {port: 9000, host: ""}')))
+
+
+def test_nan_makers_and_duplicates_are_one_line_errors(tmp_path):
+    for text, expected in [
+        (GOOD.replace("to: [-45, 45]", "to: [-1.7e308, 1.7e308]"), "channels.elbow.to: expected a span"),
+        (
+            GOOD + "    filter: {spring_ms: 1e-300}\n",
+            "channels.elbow.filter.spring_ms: expected 0 (no spring)",
+        ),
+        (GOOD.replace("version: 1", "version: true"), "version: expected the integer 1, found True"),
+        (
+            GOOD + "  elbow: {source: osc:/b, to: [0, 1]}\n",
+            "channels.elbow: duplicate name 'elbow' (line 10;",
+        ),
+    ]:
+        with pytest.raises(InputError) as info:
+            load_rig(write(tmp_path, text))
+        message = str(info.value)
+        assert "\n" not in message and message.startswith(f"{tmp_path / 'rig.yaml'}: {expected}"), message
+
+
+def test_duplicate_keys_are_refused_in_every_file_we_read(tmp_path):
+    """One mechanism (the shared YAML loader) for animations, robots and rigs."""
+    from player.animation import load_animation
+    from player.errors import AnimationError, RobotConfigError
+
+    robot_text = (ROBOT).read_text()
+    name_line = next(line for line in robot_text.splitlines() if line.startswith("name:"))
+    robot = tmp_path / "robot.yaml"
+    robot.write_text(robot_text.replace(name_line, f"{name_line}\n{name_line}", 1))
+    with pytest.raises(RobotConfigError, match=r"name: duplicate name 'name'"):
+        load_robot(robot)
+    animation = tmp_path / "anim.yaml"
+    animation.write_text("version: 1\nunits: deg\nunits: rad\ntracks: {}\n")
+    with pytest.raises(
+        AnimationError, match=r"units: duplicate name 'units' \(line 3; first given at line 2\)"
+    ):
+        load_animation(animation)
+
+
+def test_oversized_rigs_and_channel_counts_are_refused_before_any_work(tmp_path):
+    """Issue 22.13: a 50 MB rig of 1.2 million channels took 4 min and 4.9 GB before its error."""
+    from player.puppet.rig import MAX_CHANNELS, MAX_RIG_BYTES
+
+    big = write(tmp_path, GOOD + "#" * MAX_RIG_BYTES + "\n")
+    with pytest.raises(InputError, match=f"larger than {MAX_RIG_BYTES:,} bytes"):
+        load_rig(big)
+    channels = "".join(f"  j{i}: {{source: osc:/{i}, to: [0, 1]}}\n" for i in range(MAX_CHANNELS + 1))
+    many = write(tmp_path, "version: 1\ninputs: {osc: {}}\nchannels:\n" + channels)
+    with pytest.raises(InputError, match=f"channels: expected at most {MAX_CHANNELS} channels, found 1,025"):
+        load_rig(many)
+
+
+def test_a_special_file_is_refused_after_reading_a_bounded_amount():
+    with pytest.raises(InputError, match="larger than"):
+        load_rig("/dev/zero")
