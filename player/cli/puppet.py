@@ -199,7 +199,16 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:
         _print_summary(summary, args.log, take)
     # Stopped by a signal: the shell's convention, 128 + its number (130 for Ctrl-C, 143 for SIGTERM).
-    return 128 + signals[0] if signals else 0
+    if signals:
+        return 128 + signals[0]
+    if summary.overrun_s:  # the rule of `player play`: the rate was not kept
+        print(
+            f"player puppet: error: the loop could not keep {options.rate:g} Hz for {summary.overrun_s} s "
+            f"({summary.missed_ticks} ticks missed); lower --rate",
+            file=sys.stderr,
+        )
+        return 1
+    return 0
 
 
 def _record_channels(args: argparse.Namespace, rig: Rig) -> list[str] | None:

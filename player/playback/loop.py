@@ -17,6 +17,7 @@ from player.errors import PlayerWarning
 from player.playback.clock import Clock, Ticker
 from player.playback.motion import Motion
 from player.playback.options import PlaybackOptions
+from player.playback.overrun import OverrunWatch
 from player.playback.safety import SafetyFilter
 from player.playback.schedule import Schedule
 from player.playback.telemetry import JointTracking, Telemetry
@@ -25,10 +26,6 @@ from player.robot import Robot
 
 #: A tick is counted late when it starts more than this fraction of a period after its deadline.
 LATE_FRACTION = 0.1
-#: Falling behind: a second of ticks in which more than this share were missed...
-OVERRUN_SHARE = 0.25
-#: ...this many seconds in a row is an overrun, reported as it starts (a brief stall of the host is not).
-OVERRUN_SECONDS = 3
 
 
 @dataclass(frozen=True)
@@ -44,7 +41,7 @@ class PlaybackSummary:
         clamps: Per joint, how many ticks the safety filter changed the setpoint.
         tracking: Per-joint tracking error and lag.
         backend_stats: Counters from the backend (retries...).
-        overrun_s: Seconds of the run spent in a sustained overrun (see :data:`OVERRUN_SHARE`): the rate was
+        overrun_s: Seconds of the run spent in a sustained overrun (see :mod:`~player.playback.overrun`): the rate was
             more than the host or the bus could keep. 0 when the loop kept up.
         tracking_events: Joints that stayed beyond their tracking tolerance (see
             :mod:`player.playback.tracking`), in the order reported.
@@ -124,24 +121,12 @@ class Playback:
         late_limit = LATE_FRACTION * dt
         ticks = late = missed = 0
         worst = 0.0
-        per_second = max(1, round(1.0 / dt))
-        second_start, second_missed, behind, overrun_s = 0, 0, 0, 0
+        overrun = OverrunWatch(dt)
         while True:
             tick = ticker.wait()
             missed += tick.missed
-            second_missed += tick.missed
-            if tick.number - second_start >= per_second:  # a second of deadlines has passed: judge it
-                behind = behind + 1 if second_missed > OVERRUN_SHARE * (tick.number - second_start) else 0
-                if behind >= OVERRUN_SECONDS:
-                    overrun_s += OVERRUN_SECONDS if behind == OVERRUN_SECONDS else 1
-                    if behind == OVERRUN_SECONDS and overrun_s == OVERRUN_SECONDS:
-                        warnings.warn(
-                            f"falling behind: more than {OVERRUN_SHARE:.0%} of the ticks missed for {behind} s at "
-                            f"{1.0 / dt:g} Hz (the host or the bus cannot keep this rate)",
-                            PlayerWarning,
-                            stacklevel=2,
-                        )
-                second_start, second_missed = tick.number, 0
+            if overrun.tick(tick.number, tick.missed):
+                warnings.warn(overrun.describe(), PlayerWarning, stacklevel=2)
             step = schedule.step(tick.number, safety, stop.is_set())
             if step is None:
                 break
@@ -172,7 +157,7 @@ class Playback:
             clamps={j.name: c for j, c in zip(self.robot.joints, safety.clamp_counts, strict=True) if c},
             tracking=telemetry.tracking(),
             backend_stats=backend.stats(),
-            overrun_s=overrun_s,
+            overrun_s=overrun.overrun_s,
             tracking_events=tuple(watch.events),
             tracking_stop=tracking_stop,
         )

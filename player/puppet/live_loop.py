@@ -27,6 +27,7 @@ from typing import Protocol
 from player.backends.base import Backend
 from player.errors import InputError, PlayerWarning, excerpt
 from player.playback.clock import Clock, Ticker
+from player.playback.overrun import OverrunWatch
 from player.playback.safety import SafetyFilter, ramp, stop_ramp
 from player.playback.telemetry import JointTracking
 from player.puppet.channel import Channel
@@ -117,6 +118,8 @@ class PuppetSummary:
         missed_ticks: Ticks skipped because the loop fell a whole period or more behind.
         worst_lateness_s: The largest lateness (s).
         stopped: True when a stop request (not ``duration``) ended the run.
+        overrun_s: Seconds spent in a sustained overrun (see :mod:`~player.playback.overrun`): the rate was
+            not kept, as ``play`` judges it.
         clamps: Per joint, how many ticks the safety filter changed the setpoint.
         channels: Per channel counts.
         ignored: Per input, messages for no channel (unknown addresses, unknown control messages).
@@ -137,6 +140,7 @@ class PuppetSummary:
     missed_ticks: int
     worst_lateness_s: float
     stopped: bool
+    overrun_s: int
     clamps: dict[str, int]
     channels: list[ChannelSummary]
     ignored: dict[str, int]
@@ -258,10 +262,13 @@ class PuppetLoop:
         worst = 0.0
         stopped = False
         live_t0: float | None = None
+        overrun = OverrunWatch(dt)  # the same rule as play's
         while True:
             tick = ticker.wait()
             k = tick.number
             missed += tick.missed
+            if overrun.tick(k, tick.missed):
+                warnings.warn(overrun.describe(), PlayerWarning, stacklevel=2)
             t = (k - n_ramp) * dt
             if tail is None and (self._stop_requested or (duration is not None and t > duration + 1e-9)):
                 stopped = self._stop_requested
@@ -309,6 +316,7 @@ class PuppetLoop:
             missed_ticks=missed,
             worst_lateness_s=worst,
             stopped=stopped,
+            overrun_s=overrun.overrun_s,
             clamps={j.name: c for j, c in zip(joints, safety.clamp_counts, strict=True) if c},
             channels=[
                 ChannelSummary(c.spec.joint, c.spec.source.address, c.received, c.rejected, c.losses, c.state)

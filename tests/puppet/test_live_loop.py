@@ -266,3 +266,53 @@ def test_unknown_clip_names_are_bounded(tmp_path):
     assert len(caught) == MAX_CLIP_WARNINGS
     assert len(summary.unknown_clips) == MAX_CLIP_WARNINGS + 1
     assert summary.unknown_clips["..."] == 2 * MAX_CLIP_WARNINGS
+
+
+class SlowHost(FakeClock):
+    """Every tick's work takes 1.6 periods: more than half the deadlines are missed (as in play's test)."""
+
+    def sleep_until(self, deadline):
+        super().sleep_until(deadline)
+        self.advance(0.016)
+
+
+def test_a_rate_the_host_cannot_keep_is_an_overrun_by_plays_rule(tmp_path):
+    """Issue 22.7: puppet exited 0 with 58 % of its ticks missed, where play exits 1."""
+    robot = make_robot(3)
+    clock = SlowHost()
+    loop = PuppetLoop(
+        rig(),
+        robot,
+        LagServo(robot, DT),
+        clock,
+        [ScriptedInput([], clock.now, name="osc")],
+        PuppetOptions(duration=6),
+    )
+    with pytest.warns(PlayerWarning, match="falling behind"):
+        summary = loop.run()
+    assert summary.missed_ticks > 0.4 * (summary.ticks + summary.missed_ticks)
+    # The oracle, by hand: every second of deadlines had more than 25 % missed, so each one judged from the
+    # third on counts (play's rule: 3 s for the first overrun, then 1 s each).
+    judged = (summary.ticks + summary.missed_ticks) // round(1 / DT)
+    assert judged >= 5 and summary.overrun_s == judged
+    _, kept, _ = run([], duration=2.0, tmp_path=tmp_path)
+    assert kept.overrun_s == 0
+
+
+def test_cli_puppet_exits_1_when_the_rate_is_not_kept(tmp_path, monkeypatch, capsys):
+    import socket
+
+    import player.playback.clock
+    from player.cli import main
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    path = tmp_path / "rig.yaml"
+    path.write_text(
+        f"version: 1\ninputs: {{osc: {{port: {port}}}}}\nchannels:\n  elbow: {{source: osc:/a, to: [0, 90]}}\n"
+    )
+    monkeypatch.setattr(player.playback.clock, "MonotonicClock", SlowHost)
+    assert main(["puppet", str(path), "--duration", "5", "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "player puppet: error: the loop could not keep 100 Hz for" in err and "lower --rate" in err
