@@ -197,7 +197,7 @@ def run(args: argparse.Namespace) -> int:
                 animations[0] if (animations and live_joints is not None) else None, tolerance
             )
     if not args.quiet:
-        _print_summary(summary, args.log, take)
+        _print_summary(summary, args.log, take, 0.3 if args.tolerance is None else args.tolerance)
     # Stopped by a signal: the shell's convention, 128 + its number (130 for Ctrl-C, 143 for SIGTERM).
     if signals:
         return 128 + signals[0]
@@ -229,12 +229,21 @@ def _record_channels(args: argparse.Namespace, rig: Rig) -> list[str] | None:
 
 
 def _recover(args: argparse.Namespace) -> int:
-    from player.teach.session import recover
+    """The normal end's work on a journal left by a crash: the same limit check and tolerance tightening."""
+    from player.puppet.recorder import recover_take
+    from player.robot import load_robot
 
     if args.record is None:
         raise InputError("--recover needs --record TAKE.yaml, the take to write", field="--recover")
-    files = recover(args.recover, args.record, 0.3 if args.tolerance is None else args.tolerance)
-    print(f"take written to {files.animation_path} ({files.keys_kept} keys from {files.samples} samples)")
+    check_output(args.record, "--record", reads=[args.recover], force=args.force)
+    robot = load_robot(args.robot)
+    tolerance = 0.3 if args.tolerance is None else args.tolerance
+    try:
+        take = recover_take(args.recover, args.record, robot, tolerance)
+    except InputError as exc:
+        raise (exc.with_field("--robot") if exc.field == "robot" else exc) from None
+    print(f"recovered {args.recover}, checked against the limits of {robot.name} ({robot.source})")
+    _print_take(take, tolerance)
     return 0
 
 
@@ -289,7 +298,9 @@ class LiveStatus:
             sys.stderr.flush()
 
 
-def _print_summary(s: PuppetSummary, log: str | None, take: RecordedTake | None) -> None:
+def _print_summary(
+    s: PuppetSummary, log: str | None, take: RecordedTake | None, tolerance_deg: float
+) -> None:
     state = "stopped (safe stop)" if s.stopped else "finished"
     print(
         f"{state}: {s.ticks} ticks ({s.live_ticks} live), {s.late_ticks} late, {s.missed_ticks} missed, "
@@ -328,13 +339,22 @@ def _print_summary(s: PuppetSummary, log: str | None, take: RecordedTake | None)
     if log:
         print(f"log written to {Path(log)}")
     if take is not None:
-        files = take.files
+        _print_take(take, tolerance_deg)
+
+
+def _print_take(take: RecordedTake, asked_deg: float | None) -> None:
+    files = take.files
+    tightened = (
+        f", tightened from {asked_deg:g} deg to pass the limit check"
+        if asked_deg is not None and take.tolerance_deg < asked_deg
+        else ""
+    )
+    print(
+        f"take written to {files.animation_path}: {files.keys_kept} keys from {files.samples} samples, "
+        f"worst deviation {files.worst_deviation_deg:.3f} deg (tolerance {take.tolerance_deg:g} deg{tightened})"
+    )
+    if take.violations:
         print(
-            f"take written to {files.animation_path}: {files.keys_kept} keys from {files.samples} samples, "
-            f"worst deviation {files.worst_deviation_deg:.3f} deg (tolerance {take.tolerance_deg:g} deg)"
+            f"the take still breaks the robot's limits at {take.violations} place(s): replay it with "
+            f"`player play {files.animation_path} --clamp`, or record with more filtering (spring_ms)"
         )
-        if take.violations:
-            print(
-                f"the take still breaks the robot's limits at {take.violations} place(s): replay it with "
-                f"`player play {files.animation_path} --clamp`, or record with more filtering (spring_ms)"
-            )

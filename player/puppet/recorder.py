@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from player.animation import Animation, load_animation, save_animation
+from player.errors import InputError
 from player.playback.clock import Clock
 from player.playback.motion import RobotFrame, build_motion
 from player.playback.safety import preflight
@@ -103,37 +104,96 @@ class TakeRecorder:
         if not contents.samples:
             self.journal.remove()
             return None
-        first = None
-        for step in TOLERANCE_STEPS:
-            result = self._write(contents.header, contents.samples, tolerance_deg * step, clip)
-            if result.violations == 0:
-                break
-            first = first or result
-        else:
-            # Tighter keys did not help (the motion itself is at the limits, or ticks ran late): keep the
-            # tolerance asked for, with its fewer keys, and say what remains.
-            assert first is not None
-            result = self._write(contents.header, contents.samples, first.tolerance_deg, clip)
+        result = write_checked_take(
+            contents.header, contents.samples, self.out_path, self.robot, self.rate_hz, tolerance_deg, clip
+        )
         self.journal.remove()
         return result
 
-    def _write(
-        self, header: JournalHeader, samples: Sequence[Sample], tolerance: float, clip: Animation | None
-    ) -> RecordedTake:
-        files = write_take(header, samples, self.out_path, tolerance)
-        if clip is not None:
-            merge_clip(self.out_path, clip, self.joints)
-        return RecordedTake(files, tolerance, self._violations())
 
-    def _violations(self) -> int:
-        """How many limit violations the pre-flight check of ``player play`` finds in the take as written."""
-        take = load_animation(self.out_path)
-        motion = build_motion(take, self.robot, self.rate_hz).motion
-        dt = 1.0 / self.rate_hz
-        times = [k * dt for k in range(int(take.duration / dt) + 1)]
-        return len(
-            preflight(RobotFrame(motion, self.robot, hold=self.robot.home), self.robot.joints, times, dt)
+def write_checked_take(
+    header: JournalHeader,
+    samples: Sequence[Sample],
+    out_path: Path,
+    robot: Robot,
+    rate_hz: float,
+    tolerance_deg: float,
+    clip: Animation | None = None,
+) -> RecordedTake:
+    """Reduce journaled samples to a take within the robot's limits, tightening the tolerance as needed.
+
+    The take is checked as ``player play`` will check it (pre-flight at ``rate_hz``); while it breaks a limit it
+    is reduced again with the tolerances of :data:`TOLERANCE_STEPS`. When none helps (the motion itself is at
+    the limits, or ticks ran late) the tolerance asked for is kept, with its fewer keys, and the violations that
+    remain are reported. The normal end of a recording and the recovery of its journal both come here.
+    """
+    first = None
+    joints = tuple(header.joints)
+    for step in TOLERANCE_STEPS:
+        result = _write(header, samples, out_path, robot, rate_hz, tolerance_deg * step, clip, joints)
+        if result.violations == 0:
+            return result
+        first = first or result
+    assert first is not None
+    return _write(header, samples, out_path, robot, rate_hz, first.tolerance_deg, clip, joints)
+
+
+def recover_take(
+    journal_path: str | os.PathLike[str],
+    out_path: str | os.PathLike[str],
+    robot: Robot,
+    tolerance_deg: float = DEFAULT_TOLERANCE_DEG,
+) -> RecordedTake:
+    """Turn the journal of an interrupted recording into a take, as the normal end would have (then delete it).
+
+    The same limit check and tolerance tightening as :meth:`TakeRecorder.finish` (see
+    :func:`write_checked_take`), at the journal's control rate; a torn last line is dropped.
+
+    Raises:
+        InputError: When the journal is unreadable, holds no sample, or was recorded for another robot.
+    """
+    contents = read_journal(journal_path)
+    if not contents.samples:
+        raise InputError("the journal holds no sample; nothing to recover", source=str(journal_path))
+    header = contents.header
+    missing = [j for j in header.joints if j not in robot.joint_names]
+    if header.robot != robot.name or missing:
+        raise InputError(
+            f"recorded for robot {header.robot!r} (joints {', '.join(header.joints)}); the robot given is "
+            f"{robot.name!r} ({robot.source}), which lacks {', '.join(missing) or 'nothing but its name'}",
+            source=str(journal_path),
+            field="robot",
         )
+    result = write_checked_take(
+        header, contents.samples, Path(out_path), robot, header.rate_hz, tolerance_deg
+    )
+    Path(journal_path).unlink(missing_ok=True)
+    return result
+
+
+def _write(
+    header: JournalHeader,
+    samples: Sequence[Sample],
+    out_path: Path,
+    robot: Robot,
+    rate_hz: float,
+    tolerance: float,
+    clip: Animation | None,
+    joints: Sequence[str],
+) -> RecordedTake:
+    files = write_take(header, samples, out_path, tolerance)
+    if clip is not None:
+        merge_clip(out_path, clip, joints)
+    return RecordedTake(files, tolerance, _violations(out_path, robot, rate_hz))
+
+
+def _violations(take_path: Path, robot: Robot, rate_hz: float) -> int:
+    """How many limit violations the pre-flight check of ``player play`` finds in the take as written."""
+    take = load_animation(take_path)
+    motion = build_motion(take, robot, rate_hz).motion
+    dt = 1.0 / rate_hz
+    times = [k * dt for k in range(int(take.duration / dt) + 1)]
+    return len(preflight(RobotFrame(motion, robot, hold=robot.home), robot.joints, times, dt))
 
 
 def merge_clip(take_path: Path, clip: Animation, recorded: Sequence[str]) -> None:

@@ -1,6 +1,7 @@
 """Recording a live pass: journaled, reduced, replayable with `player play`, recoverable after a crash."""
 
 import math
+from pathlib import Path
 
 import pytest
 
@@ -15,9 +16,9 @@ from player.teach.journal import journal_path_for
 DT = 0.01
 
 
-def performance(clock):
+def performance(clock, hz=0.4):
     def value(t):  # a performer's gesture: from rest, swinging, in [0.1, 0.9]
-        return 0.5 - 0.4 * math.cos(2 * math.pi * 0.4 * t)
+        return 0.5 - 0.4 * math.cos(2 * math.pi * hz * t)
 
     return ScriptedInput(
         [(k * DT, "osc:/arm/elbow", (value(k * DT),)) for k in range(500)], clock.now, name="osc"
@@ -38,7 +39,7 @@ RIG = {
 }
 
 
-def record(tmp_path, duration=4.0):
+def record(tmp_path, duration=4.0, rig=RIG, hz=0.4):
     from player.backends.registry import create_backend
 
     robot = load_robot()
@@ -47,11 +48,11 @@ def record(tmp_path, duration=4.0):
     recorder = TakeRecorder(out, robot, ["elbow"], 100.0, clock=clock)
     with create_backend("sim", robot, dt=DT) as backend:
         loop = PuppetLoop(
-            parse_rig(RIG, "<test>"),
+            parse_rig(rig, "<test>"),
             robot,
             backend,
             clock,
-            [performance(clock)],
+            [performance(clock, hz)],
             PuppetOptions(duration=duration),
             recorder=recorder,
         )
@@ -114,3 +115,38 @@ def test_layered_recording_keeps_the_clips_other_tracks(tmp_path):
         wave.tracks["shoulder"].position_rad(2.0)
     )
     assert merged.tracks["elbow"].position_rad(0.5) == pytest.approx(recorded.position_rad(0.5))
+
+
+def test_a_recovered_take_gets_the_normal_ends_limit_check_and_tightening(tmp_path, capsys):
+    """Issue 22.8: a take recovered with --recover failed `check` where the normal end of the same pass passed."""
+    import shutil
+
+    unfiltered = {**RIG, "channels": {"elbow": {**RIG["channels"]["elbow"], "filter": "none"}}}
+    _, _, recorder, out = record(tmp_path, rig=unfiltered, hz=0.6)
+    recorder.journal.close()  # a crash: the journal is on disk
+    crashed = tmp_path / "crashed.journal"
+    shutil.copy(journal_path_for(out), crashed)
+    normal = recorder.finish()  # the oracle: what the normal end of this very pass writes
+    assert normal is not None and normal.violations == 0 and normal.tolerance_deg < 0.3  # it had to tighten
+    recovered = tmp_path / "recovered.yaml"
+    assert main(["puppet", "--recover", str(crashed), "--record", str(recovered)]) == 0
+    said = capsys.readouterr().out
+    assert "tightened from 0.3 deg to pass the limit check" in said and "still breaks" not in said
+    assert not crashed.exists()
+    # The same keys as the normal end's take (the header comment names each one's own raw file).
+    assert recovered.read_text().replace("recovered.raw.csv", "take.raw.csv") == out.read_text()
+    assert main(["check", str(recovered)]) == 0
+
+
+def test_recovering_for_another_robot_is_bad_input(tmp_path, capsys):
+    _, _, recorder, out = record(tmp_path, duration=0.5)
+    recorder.journal.close()
+    robot = tmp_path / "other.yaml"
+    robot.write_text(Path(load_robot().source).read_text().replace("elbow", "knee"))
+    journal = str(journal_path_for(out))
+    assert (
+        main(["puppet", "--recover", journal, "--record", str(tmp_path / "t.yaml"), "--robot", str(robot)])
+        == 2
+    )
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--robot: recorded for robot" in err and "lacks elbow" in err
