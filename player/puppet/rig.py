@@ -62,6 +62,10 @@ MAX_CHANNELS = 1024
 #: A spring's halflife, if any, from 0.1 ms (shorter is no smoothing at all, and 1e-300 made it NaN) to 10 s.
 SPRING_MS_RANGE = (0.1, 10_000.0)
 
+#: The largest output value of a channel, rad (or m): far beyond any joint, and small enough that the
+#: transitions' polynomials stay finite.
+MAX_TO = 1.0e4
+
 #: Half the span of the one-to-one mapping of a leader channel without range and to (rig units).
 IDENTITY_SPAN = 1.0e4
 
@@ -293,6 +297,12 @@ def _channel(
         low, high = -IDENTITY_SPAN, IDENTITY_SPAN
         center = 0.0
     to_low, to_high = _pair(r, doc["to"], f"{field}.to") if "to" in doc else (low, high)
+    if max(abs(to_low), abs(to_high)) * scale > MAX_TO:
+        # Far beyond any joint; a target of 1e307 overflowed the transitions to NaN (the safety filter held).
+        raise r.fail(
+            f"{field}.to",
+            f"expected values within +-{MAX_TO / scale:g} (joint units), found [{to_low!r}, {to_high!r}]",
+        )
     curve, expo = _curve(r, doc.get("curve", "linear"), f"{field}.curve")
     deadzone = r.number(doc.get("deadzone", 0.0), f"{field}.deadzone", non_negative=True)
     if deadzone >= 1.0:

@@ -91,6 +91,7 @@ BAD = [
     (GOOD.replace("range: [0, 1]", "range: [-1.7e308, 1.7e308]"), "channels.elbow.range"),
     (GOOD + "    filter: {type: none, spring_ms: 1e-300}\n", "channels.elbow.filter.spring_ms"),
     (GOOD + "    filter: {type: none, spring_ms: 1e300}\n", "channels.elbow.filter.spring_ms"),
+    (GOOD.replace("to: [-45, 45]", "to: [0, 1e306]"), "channels.elbow.to"),
     (GOOD.replace("version: 1", "version: true"), "version"),
     (GOOD.replace("version: 1", "version: 1.0"), "version"),
     (GOOD + "  elbow:\n    source: osc:/other\n    to: [0, 1]\n", "channels.elbow"),

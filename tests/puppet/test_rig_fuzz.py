@@ -136,6 +136,7 @@ def issue_22(**channel):
 @given(rig_doc, raw_inputs)
 @example(issue_22(to=[-1.7e308, 1.7e308]), [0.1, -1.0, 1.0])
 @example(issue_22(to=[-0.2, 0.2], filter={"spring_ms": 1e-300}), [0.1, -0.5, 0.9])
+@example(issue_22(to=[0.0, 1.7e308]), [0.0])  # found by the slow run: the transitions overflowed to NaN
 def test_hostile_rigs_are_refused_or_give_finite_targets(doc, raws):
     check(doc, raws)
 
