@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from contextlib import ExitStack
 
-from player.errors import UnknownNameError
+from player.errors import InputError, UnknownNameError
 from player.puppet.input_event import InputSource
 from player.puppet.rig import Rig
 
@@ -42,7 +42,14 @@ def open_inputs(rig: Rig, stack: ExitStack) -> list[InputSource]:
             from player.puppet.leader_input import LeaderInput, leader_robot_path
             from player.robot import UNITS, load_robot
 
-            leader = load_robot(leader_robot_path(rig.source, str(settings["robot"])))
+            robot_path = leader_robot_path(rig.source, str(settings["robot"]))
+            if not robot_path.is_file():
+                raise InputError(
+                    f"the leader's robot file {robot_path} does not exist (a path relative to the rig's folder)",
+                    source=rig.source,
+                    field="inputs.leader.robot",
+                )
+            leader = load_robot(robot_path)
             for channel in rig.channels:  # before the leader's bus is opened
                 name = channel.source.address.split(":", 1)[1]
                 if channel.source.kind == "leader" and name not in leader.joint_names:
@@ -57,7 +64,15 @@ def open_inputs(rig: Rig, stack: ExitStack) -> list[InputSource]:
                 "dynamixel", leader, port=str(settings["port"]), baud=settings.get("baud")
             )
             joints = [c.source.address.split(":", 1)[1] for c in rig.channels if c.source.kind == "leader"]
-            source = LeaderInput(backend, joints, UNITS[rig.units])
+            try:
+                source = LeaderInput(backend, joints, UNITS[rig.units])
+            except InputError as exc:
+                if exc.source != str(settings["port"]):
+                    raise
+                # The port's own message (no such device, not a serial port), told as the rig's setting.
+                raise InputError(
+                    f"{exc.source}: {exc.problem}", source=rig.source, field="inputs.leader.port"
+                ) from None
         else:
             from player.errors import NotSupportedError
 

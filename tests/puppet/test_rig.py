@@ -258,3 +258,19 @@ def test_oversized_rigs_and_channel_counts_are_refused_before_any_work(tmp_path)
 def test_a_special_file_is_refused_after_reading_a_bounded_amount():
     with pytest.raises(InputError, match="larger than"):
         load_rig("/dev/zero")
+
+
+@pytest.mark.parametrize(
+    ("leader", "expected"),
+    [
+        (
+            f"{{robot: {ROBOT}, port: /nonexistent/tty}}",
+            "inputs.leader.port: /nonexistent/tty: no such device",
+        ),
+        ("{robot: nothere.yaml, port: /nonexistent/tty}", "inputs.leader.robot: the leader's robot file"),
+    ],
+)
+def test_leader_port_and_robot_failures_name_the_rig(tmp_path, capsys, leader, expected):
+    text = GOOD.replace("osc: {port: 9000}", f"leader: {leader}").replace("osc:/arm/elbow", "leader:elbow")
+    err = one_line_error(capsys, write(tmp_path, text))
+    assert f"{tmp_path / 'rig.yaml'}: {expected}" in err
