@@ -197,7 +197,9 @@ def run(args: argparse.Namespace) -> int:
                 animations[0] if (animations and live_joints is not None) else None, tolerance
             )
     if not args.quiet:
-        _print_summary(summary, args.log, take, log.log_failure)
+        _print_summary(
+            summary, args.log, take, 0.3 if args.tolerance is None else args.tolerance, log.log_failure
+        )
     # Stopped by a signal: the shell's convention, 128 + its number (130 for Ctrl-C, 143 for SIGTERM).
     if signals:
         return 128 + signals[0]
@@ -207,6 +209,13 @@ def run(args: argparse.Namespace) -> int:
             f"player puppet: error: {journal}: the take's journal could not be written ({recorder.failure}); no "
             f"take was written. Make room, then `player puppet --recover {journal} --record {args.record}` saves "
             "what reached the disk",
+            file=sys.stderr,
+        )
+        return 1
+    if summary.overrun_s:  # the rule of `player play`: the rate was not kept
+        print(
+            f"player puppet: error: the loop could not keep {options.rate:g} Hz for {summary.overrun_s} s "
+            f"({summary.missed_ticks} ticks missed); lower --rate",
             file=sys.stderr,
         )
         return 1
@@ -231,12 +240,21 @@ def _record_channels(args: argparse.Namespace, rig: Rig) -> list[str] | None:
 
 
 def _recover(args: argparse.Namespace) -> int:
-    from player.teach.session import recover
+    """The normal end's work on a journal left by a crash: the same limit check and tolerance tightening."""
+    from player.puppet.recorder import recover_take
+    from player.robot import load_robot
 
     if args.record is None:
         raise InputError("--recover needs --record TAKE.yaml, the take to write", field="--recover")
-    files = recover(args.recover, args.record, 0.3 if args.tolerance is None else args.tolerance)
-    print(f"take written to {files.animation_path} ({files.keys_kept} keys from {files.samples} samples)")
+    check_output(args.record, "--record", reads=[args.recover], force=args.force)
+    robot = load_robot(args.robot)
+    tolerance = 0.3 if args.tolerance is None else args.tolerance
+    try:
+        take = recover_take(args.recover, args.record, robot, tolerance)
+    except InputError as exc:
+        raise (exc.with_field("--robot") if exc.field == "robot" else exc) from None
+    print(f"recovered {args.recover}, checked against the limits of {robot.name} ({robot.source})")
+    _print_take(take, tolerance)
     return 0
 
 
@@ -295,7 +313,11 @@ class LiveStatus:
 
 
 def _print_summary(
-    s: PuppetSummary, log: str | None, take: RecordedTake | None, log_failure: str | None = None
+    s: PuppetSummary,
+    log: str | None,
+    take: RecordedTake | None,
+    tolerance_deg: float,
+    log_failure: str | None = None,
 ) -> None:
     state = "stopped (safe stop)" if s.stopped else "finished"
     print(
@@ -308,6 +330,15 @@ def _print_summary(
         print(f"{c.joint:<14}{c.source:<24}{c.received:>9}{c.rejected:>9}{c.losses:>7}  {c.state}")
     for name, count in s.ignored.items():
         print(f"ignored on {name}: {count} message(s) for no channel")
+    for name, count in s.unknown_clips.items():
+        print(f"/player/clip for no clip: {name!r} ({count} message(s))")
+    for name, kinds in s.malformed.items():
+        if kinds:
+            shown = ", ".join(f"{n} ({kind})" for kind, n in sorted(kinds.items()))
+            print(f"malformed on {name}: {sum(kinds.values())} packet(s) refused: {shown}")
+    for name, count in s.dropped.items():
+        if count:
+            print(f"dropped on {name}: {count} message(s) in a flood (more than one tick can take)")
     if s.leader_coupled is not None:
         if s.leader_coupled:
             print("leader arm: coupled")
@@ -328,13 +359,22 @@ def _print_summary(
     elif log:
         print(f"log written to {Path(log)}")
     if take is not None:
-        files = take.files
+        _print_take(take, tolerance_deg)
+
+
+def _print_take(take: RecordedTake, asked_deg: float | None) -> None:
+    files = take.files
+    tightened = (
+        f", tightened from {asked_deg:g} deg to pass the limit check"
+        if asked_deg is not None and take.tolerance_deg < asked_deg
+        else ""
+    )
+    print(
+        f"take written to {files.animation_path}: {files.keys_kept} keys from {files.samples} samples, "
+        f"worst deviation {files.worst_deviation_deg:.3f} deg (tolerance {take.tolerance_deg:g} deg{tightened})"
+    )
+    if take.violations:
         print(
-            f"take written to {files.animation_path}: {files.keys_kept} keys from {files.samples} samples, "
-            f"worst deviation {files.worst_deviation_deg:.3f} deg (tolerance {take.tolerance_deg:g} deg)"
+            f"the take still breaks the robot's limits at {take.violations} place(s): replay it with "
+            f"`player play {files.animation_path} --clamp`, or record with more filtering (spring_ms)"
         )
-        if take.violations:
-            print(
-                f"the take still breaks the robot's limits at {take.violations} place(s): replay it with "
-                f"`player play {files.animation_path} --clamp`, or record with more filtering (spring_ms)"
-            )

@@ -86,6 +86,16 @@ BAD = [
     ("version: 1\ninputs: {osc: {}}\nchannels: {}\n", "channels"),
     ("- 1\n- 2\n", None),
     ("version: 1\nchannels: {elbow: {source: osc:/a, to: [0, 1]}\n", "line"),
+    # Issue 22.10: values that turned a channel into NaN while the summary said live.
+    (GOOD.replace("to: [-45, 45]", "to: [-1.7e308, 1.7e308]"), "channels.elbow.to"),
+    (GOOD.replace("range: [0, 1]", "range: [-1.7e308, 1.7e308]"), "channels.elbow.range"),
+    (GOOD + "    filter: {type: none, spring_ms: 1e-300}\n", "channels.elbow.filter.spring_ms"),
+    (GOOD + "    filter: {type: none, spring_ms: 1e300}\n", "channels.elbow.filter.spring_ms"),
+    (GOOD.replace("to: [-45, 45]", "to: [0, 1e306]"), "channels.elbow.to"),
+    (GOOD.replace("version: 1", "version: true"), "version"),
+    (GOOD.replace("version: 1", "version: 1.0"), "version"),
+    (GOOD + "  elbow:\n    source: osc:/other\n    to: [0, 1]\n", "channels.elbow"),
+    (GOOD.replace("units: deg", "fade_s: 9.2e18"), "fade_s"),
 ]
 
 
@@ -139,3 +149,128 @@ def test_cli_bad_options_are_one_line_exit_2(tmp_path, capsys, options, field):
     assert main(["puppet", str(path), "--duration", "1", *options]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and field in err[0]
+
+
+ROBOT = Path(__file__).resolve().parents[2] / "configs" / "robots" / "sim_arm.yaml"
+
+
+def one_line_error(capsys, path, *options):
+    assert main(["puppet", str(path), "--duration", "1", "--quiet", *options]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    return err
+
+
+def test_osc_bind_failure_names_the_rig(tmp_path, capsys):
+    """Issue 22.12: input failures named no file."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
+        taken.bind(("127.0.0.1", 0))
+        path = write(tmp_path, GOOD.replace("osc: {port: 9000}", f"osc: {{port: {taken.getsockname()[1]}}}"))
+        err = one_line_error(capsys, path)
+    assert err.startswith(f"player puppet: error: {path}: inputs.osc: cannot listen on UDP 127.0.0.1:")
+
+
+def test_midi_failure_names_the_rig(tmp_path, capsys):
+    pytest.importorskip("mido")
+    text = GOOD.replace("osc: {port: 9000}", "midi: {port: no-such-port-anywhere}").replace(
+        "osc:/arm/elbow", "midi:cc/1/7"
+    )
+    err = one_line_error(capsys, write(tmp_path, text))
+    assert f"{tmp_path / 'rig.yaml'}: inputs.midi" in err
+
+
+def test_gamepad_failure_names_the_rig(tmp_path, capsys):
+    pytest.importorskip("sdl2")
+    text = GOOD.replace("osc: {port: 9000}", "gamepad: {index: 7}").replace(
+        "osc:/arm/elbow", "gamepad:axis/0"
+    )
+    err = one_line_error(capsys, write(tmp_path, text))
+    assert f"{tmp_path / 'rig.yaml'}: inputs.gamepad" in err
+
+
+def test_unknown_leader_joint_names_the_rig_and_channel_before_the_bus_opens(tmp_path, capsys):
+    text = GOOD.replace("osc: {port: 9000}", f"leader: {{robot: {ROBOT}, port: /nonexistent/tty}}").replace(
+        "osc:/arm/elbow", "leader:no_such_joint"
+    )
+    err = one_line_error(capsys, write(tmp_path, text))
+    assert f"{tmp_path / 'rig.yaml'}: channels.elbow.source: unknown joint of the leader" in err
+    assert "'no_such_joint'; expected one of: base" in err
+
+
+def test_empty_osc_host_is_refused(tmp_path):
+    with pytest.raises(InputError, match=r"inputs\.osc\.host: expected an address .*0\.0\.0\.0"):
+        load_rig(write(tmp_path, GOOD.replace("osc: {port: 9000}", 'osc: {port: 9000, host: ""}')))
+
+
+def test_nan_makers_and_duplicates_are_one_line_errors(tmp_path):
+    for text, expected in [
+        (GOOD.replace("to: [-45, 45]", "to: [-1.7e308, 1.7e308]"), "channels.elbow.to: expected a span"),
+        (
+            GOOD + "    filter: {spring_ms: 1e-300}\n",
+            "channels.elbow.filter.spring_ms: expected 0 (no spring)",
+        ),
+        (GOOD.replace("version: 1", "version: true"), "version: expected the integer 1, found True"),
+        (
+            GOOD + "  elbow: {source: osc:/b, to: [0, 1]}\n",
+            "channels.elbow: duplicate name 'elbow' (line 10;",
+        ),
+    ]:
+        with pytest.raises(InputError) as info:
+            load_rig(write(tmp_path, text))
+        message = str(info.value)
+        assert "\n" not in message and message.startswith(f"{tmp_path / 'rig.yaml'}: {expected}"), message
+
+
+def test_duplicate_keys_are_refused_in_every_file_we_read(tmp_path):
+    """One mechanism (the shared YAML loader) for animations, robots and rigs."""
+    from player.animation import load_animation
+    from player.errors import AnimationError, RobotConfigError
+
+    robot_text = (ROBOT).read_text()
+    name_line = next(line for line in robot_text.splitlines() if line.startswith("name:"))
+    robot = tmp_path / "robot.yaml"
+    robot.write_text(robot_text.replace(name_line, f"{name_line}\n{name_line}", 1))
+    with pytest.raises(RobotConfigError, match=r"name: duplicate name 'name'"):
+        load_robot(robot)
+    animation = tmp_path / "anim.yaml"
+    animation.write_text("version: 1\nunits: deg\nunits: rad\ntracks: {}\n")
+    with pytest.raises(
+        AnimationError, match=r"units: duplicate name 'units' \(line 3; first given at line 2\)"
+    ):
+        load_animation(animation)
+
+
+def test_oversized_rigs_and_channel_counts_are_refused_before_any_work(tmp_path):
+    """Issue 22.13: a 50 MB rig of 1.2 million channels took 4 min and 4.9 GB before its error."""
+    from player.puppet.rig import MAX_CHANNELS, MAX_RIG_BYTES
+
+    big = write(tmp_path, GOOD + "#" * MAX_RIG_BYTES + "\n")
+    with pytest.raises(InputError, match=f"larger than {MAX_RIG_BYTES:,} bytes"):
+        load_rig(big)
+    channels = "".join(f"  j{i}: {{source: osc:/{i}, to: [0, 1]}}\n" for i in range(MAX_CHANNELS + 1))
+    many = write(tmp_path, "version: 1\ninputs: {osc: {}}\nchannels:\n" + channels)
+    with pytest.raises(InputError, match=f"channels: expected at most {MAX_CHANNELS} channels, found 1,025"):
+        load_rig(many)
+
+
+def test_a_special_file_is_refused_after_reading_a_bounded_amount():
+    with pytest.raises(InputError, match="larger than"):
+        load_rig("/dev/zero")
+
+
+@pytest.mark.parametrize(
+    ("leader", "expected"),
+    [
+        (
+            f"{{robot: {ROBOT}, port: /nonexistent/tty}}",
+            "inputs.leader.port: /nonexistent/tty: no such device",
+        ),
+        ("{robot: nothere.yaml, port: /nonexistent/tty}", "inputs.leader.robot: the leader's robot file"),
+    ],
+)
+def test_leader_port_and_robot_failures_name_the_rig(tmp_path, capsys, leader, expected):
+    text = GOOD.replace("osc: {port: 9000}", f"leader: {leader}").replace("osc:/arm/elbow", "leader:elbow")
+    err = one_line_error(capsys, write(tmp_path, text))
+    assert f"{tmp_path / 'rig.yaml'}: {expected}" in err
