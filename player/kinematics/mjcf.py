@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import os
 import re
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import mujoco
 
-from player.errors import RobotConfigError
+from player.errors import PlayerWarning, RobotConfigError
 from player.kinematics.actuators import drive_with_gains
 from player.kinematics.floating_base import hold_floating_base
 from player.robot import Robot
@@ -23,6 +24,19 @@ from player.robot import Robot
 __all__ = ["body_names", "load_mjcf", "load_model", "load_spec", "site_names"]
 
 _OPENING = re.compile(r"Error opening file '([^']*)'")
+
+
+def _mujoco_warning(text: str) -> None:
+    """MuJoCo's warnings (an unstable simulation, a compiler remark) as ours, on one line.
+
+    Without a handler MuJoCo prints them to the terminal and appends them to ``MUJOCO_LOG.TXT`` in the current
+    folder; as a :class:`~player.errors.PlayerWarning` the CLI shows them as its other warnings, once each.
+    """
+    warnings.warn(f"MuJoCo: {' '.join(text.split())}", PlayerWarning, stacklevel=2)
+
+
+# Installed once, when the one MJCF loader is imported (everything that loads a model imports it).
+mujoco.set_mju_user_warning(_mujoco_warning)
 
 
 def load_spec(path: str | os.PathLike[str]) -> mujoco.MjSpec:

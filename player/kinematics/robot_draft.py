@@ -204,6 +204,10 @@ class RobotDraft:
     tool_bodies: tuple[str, ...] = ()
 
 
+class _NotDrivable(Exception):
+    """A joint the draft must leave out, with the sentence saying why (it goes to the file's comments)."""
+
+
 class _Actuation(NamedTuple):
     actuator: int
     drive: str  # position | torque
@@ -233,7 +237,7 @@ def draft_robot(model_path: str | os.PathLike[str], rules: DraftRules | None = N
     mujoco.mj_fullM(model, data, inertia)  # the diagonal includes dof_armature
     gravity = data.qfrc_bias.copy()  # at rest (qvel = 0) the bias force is gravity alone
 
-    actuations, unused = _actuations(model)
+    actuations, unused, refused = _actuations(model)
     followers = _equality_followers(model, set(actuations))
     joints: list[JointDraft] = []
     undriven: list[UndrivenJoint] = []
@@ -260,7 +264,8 @@ def draft_robot(model_path: str | os.PathLike[str], rules: DraftRules | None = N
             continue
         found = actuations.get(joint)
         if found is None:
-            undriven.append(UndrivenJoint(name, "no actuator drives it (it moves only with the physics)"))
+            reason = refused.get(joint, "no actuator drives it (it moves only with the physics)")
+            undriven.append(UndrivenJoint(name, reason))
             continue
         # A robot file names its joints and actuators: an unnamed one cannot be driven.
         if not _name(model, mujoco.mjtObj.mjOBJ_JOINT, joint):
@@ -270,8 +275,8 @@ def draft_robot(model_path: str | os.PathLike[str], rules: DraftRules | None = N
             undriven.append(UndrivenJoint(name, f"its actuator #{found[0].actuator} has no name: name it"))
             continue
         dof = int(model.jnt_dofadr[joint])
-        joints.append(
-            _draft_joint(
+        try:
+            drafted = _draft_joint(
                 model,
                 joint,
                 name,
@@ -282,7 +287,10 @@ def draft_robot(model_path: str | os.PathLike[str], rules: DraftRules | None = N
                 rules,
                 rules.first_id + len(joints),
             )
-        )
+        except _NotDrivable as why:
+            undriven.append(UndrivenJoint(name, str(why)))
+            continue
+        joints.append(drafted)
         unused.extend(
             UndrivenJoint(
                 _name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a.actuator), f"a second actuator on {name}"
@@ -290,8 +298,10 @@ def draft_robot(model_path: str | os.PathLike[str], rules: DraftRules | None = N
             for a in found[1:]
         )
     if not joints:
+        reasons = "; ".join(f"{u.name}: {u.reason}" for u in (undriven or unused)[:4])
         raise RobotConfigError(
-            "the model has no hinge or slide joint driven by a position, motor or general actuator",
+            "the model has no hinge or slide joint driven by a position, motor or general actuator"
+            + (f" ({reasons})" if reasons else ""),
             source=str(path),
         )
     # The base is the free joint that carries the robot's joints; other free bodies are scenery (a table box).
@@ -343,44 +353,49 @@ def _name(model: mujoco.MjModel, kind: mujoco.mjtObj, index: int) -> str:
     return mujoco.mj_id2name(model, kind, index) or ""
 
 
-def _actuations(model: mujoco.MjModel) -> tuple[dict[int, list[_Actuation]], list[UndrivenJoint]]:
-    """Each joint's usable actuators, and the actuators the player cannot use, with why."""
+def _actuations(
+    model: mujoco.MjModel,
+) -> tuple[dict[int, list[_Actuation]], list[UndrivenJoint], dict[int, str]]:
+    """Each joint's usable actuators, and the actuators the player cannot use, with why.
+
+    Also, per joint, why its own actuator cannot drive it (the reason a joint left with none is not driven).
+    """
     by_joint: dict[int, list[_Actuation]] = {}
     unused: list[UndrivenJoint] = []
+    refused: dict[int, str] = {}
     for actuator in range(model.nu):
         name = _name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, actuator) or f"#{actuator}"
         if int(model.actuator_trntype[actuator]) != int(mujoco.mjtTrn.mjTRN_JOINT):
             unused.append(UndrivenJoint(name, "drives a tendon, site or body, not a joint"))
             continue
-        gear = float(model.actuator_gear[actuator, 0])
-        gain = float(model.actuator_gainprm[actuator, 0])
-        bias = model.actuator_biasprm[actuator]
-        fixed_gain = int(model.actuator_gaintype[actuator]) == int(mujoco.mjtGain.mjGAIN_FIXED)
-        biastype = int(model.actuator_biastype[actuator])
-        if not fixed_gain or gain == 0.0:
-            unused.append(UndrivenJoint(name, "its gain is not a fixed number (a muscle or user actuator)"))
-            continue
-        if (
-            biastype == int(mujoco.mjtBias.mjBIAS_AFFINE)
-            and bias[0] == 0.0
-            and bias[1] == -gain
-            and gear == 1.0
-        ):
-            drive = "position"
-        elif biastype == int(mujoco.mjtBias.mjBIAS_NONE) or (
-            biastype == int(mujoco.mjtBias.mjBIAS_AFFINE) and not bias.any()
-        ):
-            drive = "torque"
-        else:
-            unused.append(
-                UndrivenJoint(
-                    name, "neither a position servo (biasprm = 0 -kp -kv, gear 1) nor a torque input"
-                )
-            )
-            continue
         joint = int(model.actuator_trnid[actuator, 0])
-        by_joint.setdefault(joint, []).append(_Actuation(actuator, drive, gain * gear))
-    return by_joint, unused
+        why = _unusable(model, actuator)
+        if isinstance(why, str):
+            unused.append(UndrivenJoint(name, why))
+            refused.setdefault(joint, f"its actuator {name!r} cannot drive it: {why}")
+            continue
+        by_joint.setdefault(joint, []).append(why)
+    return by_joint, unused, refused
+
+
+def _unusable(model: mujoco.MjModel, actuator: int) -> _Actuation | str:
+    """How a joint actuator drives its joint, or why the player cannot use it."""
+    gear = float(model.actuator_gear[actuator, 0])
+    gain = float(model.actuator_gainprm[actuator, 0])
+    bias = model.actuator_biasprm[actuator]
+    fixed_gain = int(model.actuator_gaintype[actuator]) == int(mujoco.mjtGain.mjGAIN_FIXED)
+    biastype = int(model.actuator_biastype[actuator])
+    if not fixed_gain or gain == 0.0:
+        return "its gain is not a fixed number (a muscle or user actuator)"
+    if biastype == int(mujoco.mjtBias.mjBIAS_AFFINE) and bias[0] == 0.0 and bias[1] == -gain and gear == 1.0:
+        if gain < 0.0:
+            return f"its kp is negative ({gain:g}): it would push the joint away from its goal"
+        return _Actuation(actuator, "position", gain * gear)
+    if biastype == int(mujoco.mjtBias.mjBIAS_NONE) or (
+        biastype == int(mujoco.mjtBias.mjBIAS_AFFINE) and not bias.any()
+    ):
+        return _Actuation(actuator, "torque", gain * gear)
+    return "neither a position servo (biasprm = 0 -kp -kv, gear 1) nor a torque input"
 
 
 def _equality_followers(model: mujoco.MjModel, actuated: set[int]) -> dict[int, str]:
@@ -423,6 +438,11 @@ def _draft_joint(
     kind = "slide" if int(model.jnt_type[joint]) == int(mujoco.mjtJoint.mjJNT_SLIDE) else "hinge"
     actuator = actuation.actuator
     notes: list[str] = []
+    if not (math.isfinite(inertia) and inertia > 0.0 and math.isfinite(gravity)):
+        raise _NotDrivable(
+            f"the model gives it no finite mass to move (effective inertia {inertia:g}, gravity {gravity:g}): "
+            "check its bodies' mass, inertia and armature"
+        )
     lower, upper = _limits(model, joint, actuation, kind, rules, notes)
     if not lower <= home <= upper:
         clamped = min(max(home, lower), upper)
@@ -453,6 +473,9 @@ def _draft_joint(
     else:
         damping = float(model.dof_damping[model.jnt_dofadr[joint]])
         servo_no_load = rating.no_load_speed * servo_torque_arm  # the servo's speed at the joint (rad/s; m/s)
+        if not math.isfinite(damping):
+            notes.append(f"the joint's damping is not finite ({damping:g}): velocity from the servo's speed")
+            damping = 0.0
         if damping > 0.0:
             no_load = force / damping
             if no_load > servo_no_load:
@@ -525,6 +548,13 @@ def _limits(
     if model.jnt_limited[joint]:
         lower, upper = (float(v) for v in model.jnt_range[joint])
     else:
+        written = tuple(float(v) for v in model.jnt_range[joint])  # as in the file: MuJoCo converts no range
+        if written != (0.0, 0.0) and written[0] >= written[1]:
+            shape = "reversed" if written[0] > written[1] else "empty"
+            raise _NotDrivable(
+                f'its range "{written[0]:g} {written[1]:g}" is {shape}, so MuJoCo leaves it unlimited: give '
+                "lower < upper in the MJCF"
+            )
         half = SERVO_TRAVEL_RAD / 2.0 if kind == "hinge" else 0.1
         lower, upper = -half, half
         notes.append(f"the model gives no range: {_show(lower, kind)} to {_show(upper, kind)} assumed")
@@ -532,6 +562,11 @@ def _limits(
     if actuation.drive == "position" and model.actuator_ctrllimited[actuator]:
         ctrl_lower, ctrl_upper = (float(v) for v in model.actuator_ctrlrange[actuator])
         if ctrl_lower > lower + 1e-9 or ctrl_upper < upper - 1e-9:  # inheritrange copies the range
+            if max(lower, ctrl_lower) >= min(upper, ctrl_upper):
+                raise _NotDrivable(
+                    f"its actuator's ctrlrange [{_show(ctrl_lower, kind)}, {_show(ctrl_upper, kind)}] leaves none "
+                    f"of the joint's range [{_show(lower, kind)}, {_show(upper, kind)}]"
+                )
             notes.append("the actuator's ctrlrange narrows the joint range")
             lower, upper = max(lower, ctrl_lower), min(upper, ctrl_upper)
     margin_si = math.radians(rules.margin_deg) if kind == "hinge" else rules.margin_deg * 1e-3

@@ -78,3 +78,30 @@ def test_check_says_it_in_one_line_with_exit_2(tmp_path: Path, capsys: pytest.Ca
     assert code == 2
     assert str((tmp_path / "assets" / "link.obj").resolve()) in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_mujocos_warnings_are_ours_and_write_no_log_file(tmp_path, monkeypatch):
+    import math
+    import warnings
+
+    import mujoco
+
+    import player.kinematics.mjcf  # noqa: F401  (installs the handler)
+    from player.errors import PlayerWarning
+
+    monkeypatch.chdir(tmp_path)
+    model = mujoco.MjModel.from_xml_string(
+        '<mujoco><worldbody><body><joint/><geom size=".1"/></body></worldbody></mujoco>'
+    )
+    data = mujoco.MjData(model)
+    data.qpos[0] = math.nan
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        mujoco.mj_step(model, data)
+    said = [str(w.message) for w in caught if issubclass(w.category, PlayerWarning)]
+    assert (
+        len(said) == 1
+        and said[0].startswith("MuJoCo: Nan, Inf or huge value in QPOS")
+        and "\n" not in said[0]
+    )
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()

@@ -425,3 +425,64 @@ def test_a_light_damping_cannot_draft_a_speed_the_servo_cannot_reach(tmp_path, k
         3.0 / (0.05 if kind == "slide" else 0.005) > 10 * servo_speed
     )  # the model alone would draft far more
     assert any("capped by the" in note for note in drafted.notes)
+
+
+def check_draft(tmp_path, model, capsys) -> int:
+    """Write the draft of ``model`` and run `player check` on it with an animation holding every joint at home."""
+    from player.cli import main
+
+    out = tmp_path / "draft.yaml"
+    assert main(["robot", "init", str(model), "--out", str(out), "--force"]) == 0
+    robot = load_robot(out)
+    tracks = "\n".join(
+        f"  {j.name}: {{units: {j.unit}, keys: [[0, {j.display(j.home):g}], [1, {j.display(j.home):g}]]}}"
+        for j in robot.joints
+    )
+    anim = tmp_path / "home.yaml"
+    anim.write_text(f"version: 1\ntracks:\n{tracks}\n")
+    capsys.readouterr()
+    return main(["check", str(anim), "--robot", str(out)])
+
+
+def test_a_joint_with_infinite_damping_drafts_a_file_check_accepts(tmp_path, capsys):
+    body = PENDULUM.format(mass=0.5, length=0.1, armature=0.1, damping="inf")
+    model = write_model(tmp_path, body, '<position name="j" joint="j" kp="20" forcerange="-4.1 4.1"/>')
+    joint = draft_robot(model).joints[0]
+    assert math.isfinite(joint.velocity_limit) and joint.velocity_limit > 0
+    assert any("damping is not finite" in note for note in joint.notes)
+    assert check_draft(tmp_path, model, capsys) == 0
+
+
+@pytest.mark.parametrize(
+    ("joint", "actuator", "reason"),
+    [
+        ('range="-1.5 1.5"', 'kp="-5"', "its kp is negative (-5)"),
+        (
+            'range="-1.5 1.5"',
+            'kp="5" ctrlrange="2 3"',
+            "ctrlrange [114.6 deg, 171.9 deg] leaves none of the joint's range",
+        ),
+        ('range="1.5 -1.5"', 'kp="5"', 'its range "1.5 -1.5" is reversed, so MuJoCo leaves it unlimited'),
+        ('range="0.2 0.2"', 'kp="5"', 'its range "0.2 0.2" is empty'),
+    ],
+)
+def test_a_joint_check_would_refuse_is_left_out_with_the_reason(tmp_path, capsys, joint, actuator, reason):
+    body = f"""
+<body name="a"><joint name="bad" axis="0 1 0" {joint}/><geom size="0.02" mass="0.1"/>
+  <body name="b"><joint name="good" axis="0 1 0" range="-1 1"/><geom size="0.02" mass="0.1"/></body>
+</body>"""
+    actuators = f'<position name="bad" joint="bad" {actuator}/><position name="good" joint="good" kp="5"/>'
+    model = write_model(tmp_path, body, actuators)
+    draft = draft_robot(model)
+    assert [j.name for j in draft.joints] == ["good"]
+    assert reason in dict(draft.undriven)["bad"]
+    assert check_draft(tmp_path, model, capsys) == 0  # what it drafts, check accepts
+
+
+def test_with_nothing_drivable_the_error_says_why_for_each_joint(tmp_path):
+    body = """<body><joint name="j" axis="0 1 0" range="-1 1"/><geom size="0.01" mass="0.1"/></body>"""
+    model = write_model(tmp_path, body, '<position joint="j" kp="5"/>')
+    with pytest.raises(
+        RobotConfigError, match=r"no hinge or slide joint .*\(j: its actuator #0 has no name: name it\)"
+    ):
+        draft_robot(model)
