@@ -114,6 +114,10 @@ DEFAULT_LIMITS = {"hinge": (math.radians(90.0), math.radians(360.0)), "slide": (
 SERVO_TRAVEL_RAD = 0.9 * 2.0 * math.pi
 #: Half of the servo's one-turn position range either side of its centre (2048 pulses), less one pulse.
 SERVO_HALF_TURN_RAD = math.pi * (1.0 - 1.0 / 2048)
+#: The widest range drafted, per kind (rad; m): more is a broken model, not a joint (a servo turns a few turns).
+MAX_RANGE = {"hinge": 100.0, "slide": 100.0}
+#: The narrowest span left inside the margins that is worth a joint (1 deg; 1 mm): the file keeps 0.1 deg.
+MIN_SPAN = {"hinge": math.radians(1.0), "slide": 1e-3}
 #: The servo assumed when nothing in the model says which (stated in the joint's notes).
 DEFAULT_SERVO = "XM430-W350"
 
@@ -569,10 +573,20 @@ def _limits(
                 )
             notes.append("the actuator's ctrlrange narrows the joint range")
             lower, upper = max(lower, ctrl_lower), min(upper, ctrl_upper)
+    if not (math.isfinite(lower) and math.isfinite(upper)) or max(abs(lower), abs(upper)) > MAX_RANGE[kind]:
+        raise _NotDrivable(
+            f"its range [{_show(lower, kind)}, {_show(upper, kind)}] is not one a servo can cover (at most "
+            f"{_show(MAX_RANGE[kind], kind)} from zero): give it a finite range in the MJCF"
+        )
     margin_si = math.radians(rules.margin_deg) if kind == "hinge" else rules.margin_deg * 1e-3
     margin = min(margin_si, rules.margin_fraction * (upper - lower))
     if margin < margin_si:
         notes.append(f"margin cut to {_show(margin, kind)} ({rules.margin_fraction:.0%} of the range)")
+    if (upper - lower) - 2 * margin < MIN_SPAN[kind]:
+        raise _NotDrivable(
+            f"its range [{_show(lower, kind)}, {_show(upper, kind)}] is too small to drive: less than "
+            f"{_show(MIN_SPAN[kind], kind)} is left inside the margins"
+        )
     return lower + margin, upper - margin
 
 

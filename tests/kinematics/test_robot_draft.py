@@ -464,6 +464,8 @@ def test_a_joint_with_infinite_damping_drafts_a_file_check_accepts(tmp_path, cap
         ),
         ('range="1.5 -1.5"', 'kp="5"', 'its range "1.5 -1.5" is reversed, so MuJoCo leaves it unlimited'),
         ('range="0.2 0.2"', 'kp="5"', 'its range "0.2 0.2" is empty'),
+        ('range="-inf 0"', 'kp="5"', "is not one a servo can cover"),  # a traceback once (OverflowError)
+        ('range="0 0.002"', 'kp="5"', "is too small to drive"),  # its limits rounded to 0.1 deg met
     ],
 )
 def test_a_joint_check_would_refuse_is_left_out_with_the_reason(tmp_path, capsys, joint, actuator, reason):
