@@ -130,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
 
     robot = load_robot(args.robot)
     rig = load_rig(args.rig)
-    rig.check_joints(robot)
+    rig = rig.for_robot(robot)  # its joints checked, each channel in its joint's unit
     options = PuppetOptions(rate=args.rate, duration=args.duration)
     options.validate()
     if args.backend != "sim" and args.view:

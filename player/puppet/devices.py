@@ -40,7 +40,7 @@ def open_inputs(rig: Rig, stack: ExitStack) -> list[InputSource]:
         elif kind == "leader":
             from player.backends.registry import create_backend
             from player.puppet.leader_input import LeaderInput, leader_robot_path
-            from player.robot import UNITS, load_robot
+            from player.robot import load_robot
 
             robot_path = leader_robot_path(rig.source, str(settings["robot"]))
             if not robot_path.is_file():
@@ -63,9 +63,10 @@ def open_inputs(rig: Rig, stack: ExitStack) -> list[InputSource]:
             backend = create_backend(
                 "dynamixel", leader, port=str(settings["port"]), baud=settings.get("baud")
             )
-            joints = [c.source.address.split(":", 1)[1] for c in rig.channels if c.source.kind == "leader"]
+            leading = [c for c in rig.channels if c.source.kind == "leader"]
+            joints = [c.source.address.split(":", 1)[1] for c in leading]
             try:
-                source = LeaderInput(backend, joints, UNITS[rig.units])
+                source = LeaderInput(backend, joints, [c.unit_scale for c in leading])
             except InputError as exc:
                 if exc.source != str(settings["port"]):
                     raise

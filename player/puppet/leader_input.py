@@ -23,7 +23,8 @@ class LeaderInput:
     Args:
         backend: The leader's backend (not yet open).
         joints: Leader joint names the rig uses.
-        scale: Radians per rig unit (pi / 180 for degrees).
+        scale: SI units per channel unit (pi / 180 for degrees, 0.001 for mm): one for all joints, or one per
+            joint of ``joints``.
 
     Raises:
         UnknownNameError: A joint the rig names is not one of the leader's (the message lists them).
@@ -31,13 +32,13 @@ class LeaderInput:
 
     name = "leader"
 
-    def __init__(self, backend: Backend, joints: Sequence[str], scale: float) -> None:
+    def __init__(self, backend: Backend, joints: Sequence[str], scale: float | Sequence[float]) -> None:
         names = backend.joint_names
         for joint in joints:
             if joint not in names:
                 raise UnknownNameError("leader joint", joint, names, field=f"leader:{joint}")
-        self._columns = [(f"leader:{j}", names.index(j)) for j in joints]
-        self._scale = scale
+        scales = [float(scale)] * len(joints) if isinstance(scale, int | float) else [float(x) for x in scale]
+        self._columns = [(f"leader:{j}", names.index(j), k) for j, k in zip(joints, scales, strict=True)]
         self._backend = backend
         backend.open()
         try:
@@ -50,7 +51,7 @@ class LeaderInput:
     def poll(self) -> list[InputEvent]:
         """The leader's present positions, one event per mapped joint."""
         positions = self._backend.read().positions
-        return [InputEvent(address, (positions[i] / self._scale,)) for address, i in self._columns]
+        return [InputEvent(address, (positions[i] / k,)) for address, i, k in self._columns]
 
     def close(self) -> None:
         """Close the leader's bus (idempotent)."""

@@ -188,7 +188,7 @@ class PuppetLoop:
         on_tick: Callable[[PuppetLoop], None] | None = None,
     ) -> None:
         options.validate()
-        rig.check_joints(robot)
+        rig = rig.for_robot(robot)  # checks its joints; a slide channel's `to` in metres
         self.rig, self.robot, self.backend, self.clock = rig, robot, backend, clock
         self.inputs = tuple(inputs)
         self.options = options

@@ -25,12 +25,12 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from player.animation.schema import FieldReader, load_yaml
 from player.errors import InputError, UnknownNameError
-from player.robot import UNITS, Robot
+from player.robot import SLIDE_UNITS, UNITS, Robot
 
 RIG_VERSION = 1
 MODES = ("override", "add")
@@ -81,6 +81,7 @@ _CHANNEL_KEYS = (
     "range",
     "center",
     "to",
+    "units",
     "curve",
     "deadzone",
     "invert",
@@ -134,7 +135,8 @@ class ChannelSpec:
         source: Where its value comes from.
         range: Input range (low, high), in the source's units.
         center: The input value that maps to the middle of ``to`` (each half scaled separately).
-        to: Output range (rad); for ``add`` an offset range.
+        to: Output range (rad, or m for a slide joint once the rig is bound to a robot: :meth:`Rig.for_robot`);
+            for ``add`` an offset range.
         curve: ``linear``, ``expo`` or ``smoothstep``.
         expo: The expo amount E in [0, 1] (``curve: expo E``).
         deadzone: Fraction of each half of the normalized input that maps to the centre, in [0, 1).
@@ -143,6 +145,11 @@ class ChannelSpec:
         mode: ``override`` (replace the clip) or ``add`` (clip + live).
         on_loss: ``hold``, ``clip`` or ``home`` once no input came for ``timeout_s``.
         timeout_s: Input loss after this long without a message (s).
+        units: The channel's own ``units`` (``deg``, ``rad``, ``m``, ``mm``), or None: then a hinge's ``to`` is in
+            the rig's units and a slide's in the robot file's unit for that joint.
+        to_written: ``to`` as written in the file, in the channel's unit.
+        unit_scale: SI size of one unit of ``to`` (and of a leader's ``range``): the rig's angle unit until the rig
+            is bound to a robot.
     """
 
     joint: str
@@ -158,6 +165,9 @@ class ChannelSpec:
     mode: str
     on_loss: str
     timeout_s: float
+    units: str | None = None
+    to_written: tuple[float, float] = (0.0, 0.0)
+    unit_scale: float = math.pi / 180.0
 
 
 @dataclass(frozen=True)
@@ -193,6 +203,37 @@ class Rig:
                 raise UnknownNameError(
                     "joint", spec.joint, names, source=self.source, field=f"channels.{spec.joint}"
                 )
+
+    def for_robot(self, robot: Robot) -> Rig:
+        """The rig with each channel's ``to`` in its joint's SI unit: a slide joint's in metres.
+
+        A channel states its unit with ``units``; without it a hinge channel is in the rig's ``units`` and a slide
+        channel in the robot file's unit for that joint (as for an animation's tracks): the rig's angle unit never
+        applies to a slide.
+
+        Raises:
+            UnknownNameError: A channel names a joint the robot does not have.
+            InputError: A channel's ``units`` is of the wrong kind for its joint (an angle for a slide joint, a
+                length for a hinge), naming ``channels.NAME.units``.
+        """
+        self.check_joints(robot)
+        bound = []
+        for spec in self.channels:
+            joint = robot.joint(spec.joint)
+            slide = joint.kind == "slide"
+            unit = spec.units or (joint.unit if slide else self.units)
+            table = SLIDE_UNITS if slide else UNITS
+            if unit not in table:
+                kind = "a slide" if slide else "a hinge"
+                raise InputError(
+                    f"expected {' or '.join(table)} for {kind} joint, found {unit!r}",
+                    source=self.source,
+                    field=f"channels.{spec.joint}.units",
+                )
+            scale = table[unit]
+            low, high = spec.to_written
+            bound.append(replace(spec, to=(low * scale, high * scale), unit_scale=scale))
+        return replace(self, channels=tuple(bound))
 
 
 def load_rig(path: str | os.PathLike[str]) -> Rig:
@@ -297,6 +338,10 @@ def _channel(
         low, high = -IDENTITY_SPAN, IDENTITY_SPAN
         center = 0.0
     to_low, to_high = _pair(r, doc["to"], f"{field}.to") if "to" in doc else (low, high)
+    units = None
+    if "units" in doc:
+        units = r.choice(doc["units"], f"{field}.units", (*UNITS, *SLIDE_UNITS), "units")
+        scale = {**UNITS, **SLIDE_UNITS}[units]
     if max(abs(to_low), abs(to_high)) * scale > MAX_TO:
         # Far beyond any joint; a target of 1e307 overflowed the transitions to NaN (the safety filter held).
         raise r.fail(
@@ -324,6 +369,9 @@ def _channel(
         mode=r.choice(doc.get("mode", "override"), f"{field}.mode", MODES, "mode"),
         on_loss=r.choice(doc.get("on_loss", "clip"), f"{field}.on_loss", ON_LOSS, "on_loss"),
         timeout_s=r.number(doc.get("timeout_s", DEFAULT_TIMEOUT_S), f"{field}.timeout_s", positive=True),
+        units=units,
+        to_written=(to_low, to_high),
+        unit_scale=scale,
     )
 
 

@@ -274,3 +274,74 @@ def test_leader_port_and_robot_failures_name_the_rig(tmp_path, capsys, leader, e
     text = GOOD.replace("osc: {port: 9000}", f"leader: {leader}").replace("osc:/arm/elbow", "leader:elbow")
     err = one_line_error(capsys, write(tmp_path, text))
     assert f"{tmp_path / 'rig.yaml'}: {expected}" in err
+
+
+SLIDE_MODEL = Path(__file__).resolve().parents[1] / "robots" / "slide_gripper" / "model.xml"
+
+
+@pytest.fixture
+def slide_robot(tmp_path):
+    out = tmp_path / "gripper.yaml"
+    assert main(["robot", "init", str(SLIDE_MODEL), "--out", str(out)]) == 0
+    return load_robot(out)
+
+
+def slide_rig(extra: str = "", units_line: str = "units: deg\n") -> dict:
+    import yaml
+
+    return yaml.safe_load(
+        f"""version: 1
+{units_line}inputs: {{osc: {{port: 9000}}}}
+channels:
+  finger: {{source: osc:/f, range: [0, 1], to: [4, 16]{extra}}}
+  shoulder: {{source: osc:/s, range: [0, 1], to: [-30, 30]}}
+"""
+    )
+
+
+def test_a_slide_channel_is_in_the_robot_files_unit_for_that_joint_never_the_rigs_angle_unit(slide_robot):
+    # The issue's case: `to: [17, 35]` meant as mm became 297-611 mm when read as degrees and used as metres.
+    assert slide_robot.joint("finger").unit == "mm"
+    rig = parse_rig(slide_rig(), "r.yaml").for_robot(slide_robot)
+    assert rig.channel("finger").to == pytest.approx((0.004, 0.016))  # mm, in metres
+    assert rig.channel("shoulder").to == pytest.approx((math.radians(-30), math.radians(30)))
+    # A channel may state its unit: the same range in metres is the same channel.
+    doc = slide_rig(", units: m")
+    doc["channels"]["finger"]["to"] = [0.004, 0.016]
+    assert parse_rig(doc, "r.yaml").for_robot(slide_robot).channel("finger").to == pytest.approx(
+        (0.004, 0.016)
+    )
+
+
+@pytest.mark.parametrize(
+    ("joint", "units", "expected"),
+    [
+        ("finger", "deg", "expected m or mm for a slide joint, found 'deg'"),
+        ("shoulder", "mm", "expected deg or rad"),
+    ],
+)
+def test_a_unit_of_the_wrong_kind_is_refused_naming_the_field(slide_robot, joint, units, expected):
+    import yaml
+
+    doc = slide_rig()
+    doc["channels"][joint]["units"] = units
+    with pytest.raises(InputError, match=rf"r\.yaml: channels\.{joint}\.units: {expected}"):
+        parse_rig(yaml.safe_load(yaml.safe_dump(doc)), "r.yaml").for_robot(slide_robot)
+
+
+def test_the_live_loop_drives_a_slide_channel_in_mm(slide_robot):
+    from player.playback.clock import FakeClock
+    from player.puppet import PuppetLoop, PuppetOptions, ScriptedInput
+    from tests.conftest import LagServo
+
+    rig = parse_rig(slide_rig(), "r.yaml")
+    clock = FakeClock()
+    # The finger's input held at the top of its range (sent every 50 ms: no input loss), the shoulder centred.
+    events = [(k * 0.05, a, (v,)) for k in range(40) for a, v in (("osc:/f", 1.0), ("osc:/s", 0.5))]
+    source = ScriptedInput(events, clock.now, name="osc")
+    backend = LagServo(slide_robot, 0.01)
+    loop = PuppetLoop(rig, slide_robot, backend, clock, [source], PuppetOptions(rate=100.0, duration=2.0))
+    loop.run()
+    finger = slide_robot.joint_names.index("finger")
+    sent = [row[finger] for row in loop.log.telemetry.commands]
+    assert max(sent) == pytest.approx(0.016, abs=2e-4)  # 16 mm (not 16 deg read as 0.28 m), inside 2..18 mm
