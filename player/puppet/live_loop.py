@@ -261,7 +261,6 @@ class PuppetLoop:
         ticks = late = missed = live_ticks = 0
         worst = 0.0
         stopped = False
-        live_t0: float | None = None
         overrun = OverrunWatch(dt)  # the same rule as play's
         while True:
             tick = ticker.wait()
@@ -300,9 +299,11 @@ class PuppetLoop:
             self.t = t
             self.log.record(t, wall, tick.lateness, self._inputs(), command, measured)
             if self.recorder is not None and self.phase == "live":
-                if live_t0 is None:
-                    live_t0 = now
-                self.recorder.append(now - live_t0, command)
+                # One command a tick, one tick apart: the stream the safety filter bounded, tick by tick. Not when
+                # the tick ran (a late tick stretched the recorded time and the take seemed faster than the limits
+                # let it move), nor its scheduled time (after a missed tick the filter's one step would be spread
+                # over several ticks: a dip the replay's check calls an acceleration past the limit).
+                self.recorder.append((live_ticks - 1) * dt, command)
             ticks += 1
             if tick.lateness > late_limit:
                 late += 1

@@ -89,7 +89,7 @@ class TakeRecorder:
         self.failure: str | None = None
 
     def append(self, t: float, command: Sequence[float]) -> None:
-        """Journal the commanded positions (rad) at measured live time ``t`` (s).
+        """Journal the commanded positions (rad) at live time ``t`` (s): the tick time they were computed for.
 
         A journal that cannot be written (a full disk) ends the recording, not the run: it is reported once (a
         :class:`~player.errors.PlayerWarning`), :attr:`failure` says why, and the journal keeps what reached the
@@ -201,7 +201,10 @@ def _write(
     clip: Animation | None,
     joints: Sequence[str],
 ) -> RecordedTake:
-    files = write_take(header, samples, out_path, tolerance)
+    # Commands, not measurements: nothing to filter, and the keys may not bend past what the commands obeyed.
+    files = write_take(
+        header, samples, out_path, tolerance, rate_limits=robot, check_rate=rate_hz, smooth=False
+    )
     if clip is not None:
         merge_clip(out_path, clip, joints)
     return RecordedTake(files, tolerance, _violations(out_path, robot, rate_hz))

@@ -15,7 +15,8 @@ The recipe, per joint:
 4. **Keep within the rate limits** (when given): a curve through few keys can bend harder between them than
    the take did. The saved curve is sampled as the pre-flight samples it (at the control rate, velocity and
    acceleration by finite differences over one tick); wherever it goes past the joint's limits, the samples
-   around the offending ticks become keys, until it is within the limits or every sample there is a key. Where
+   around the offending ticks become keys holding their exact (unrounded) values, until it is within the limits
+   or every sample there is such a key. Where
    the take's samples are the ticks (a puppet pass records its commands at their tick times), the curve through
    every sample is the take itself, so a take that obeyed the limits is accepted by ``player play``.
 
@@ -179,7 +180,7 @@ def reduce_joint(
     error = np.abs(curve_values(tk[is_key], value[is_key], t) - raw)
     _prune(t, tk, raw, is_key, value, error, tolerance)
     # Keys added for the rates move their neighbours' tangents: insert again for the tolerance, until both hold.
-    while rate_limits is not None and _add_rate_keys(t, tk, is_key, value, *rate_limits, check_rate):
+    while rate_limits is not None and _add_rate_keys(t, tk, raw, is_key, value, *rate_limits, check_rate):
         _insert_until_within(t, tk, raw, raw_key, is_key, value, tolerance)
     keys = np.flatnonzero(is_key)
     worst_deviation = float(np.max(np.abs(curve_values(tk[keys], value[keys], t) - raw)))
@@ -358,6 +359,7 @@ def tick_rates(x: FloatArray, y: FloatArray, rate: float) -> tuple[FloatArray, F
 def _add_rate_keys(
     t: FloatArray,
     tk: FloatArray,
+    raw: FloatArray,
     is_key: NDArray[np.bool_],
     value: FloatArray,
     velocity: float,
@@ -383,11 +385,16 @@ def _add_rate_keys(
             return added
         right = np.clip(np.searchsorted(t, ticks[spans]), 0, t.size - 1)
         left = np.clip(right - 1, 0, t.size - 1)
-        new = np.unique(np.concatenate([left, right]))
-        new = new[~is_key[new]]
+        near = np.unique(np.concatenate([left, right]))
+        # Keys there hold the sample's exact value: rounded to `decimals`, a run of keys at the limits would
+        # differ by up to 4 x half a rounding step over two ticks, an acceleration the take never had.
+        new = near[~is_key[near] | (value[near] != raw[near])]
         if new.size == 0:
-            return added  # every sample there is a key: the curve is the take itself, as fast as it was
+            return (
+                added  # every sample there is an exact key: the curve is the take itself, as fast as it was
+            )
         is_key[new] = True
+        value[new] = raw[new]
         added = True
 
 

@@ -53,7 +53,7 @@ from player.teach.journal import (
     read_journal,
     write_atomic,
 )
-from player.teach.reduction import Reduction, keys_as_pairs, reduce_take
+from player.teach.reduction import CHECK_RATE_HZ, SMOOTH_WINDOW, Reduction, keys_as_pairs, reduce_take
 
 MODES = ("keyframes", "continuous")
 DEFAULT_TOLERANCE_DEG = 0.3
@@ -494,12 +494,26 @@ def write_take(
     tolerance_deg: float = DEFAULT_TOLERANCE_DEG,
     *,
     keep_lead_in: bool = False,
+    rate_limits: Robot | None = None,
+    check_rate: float = CHECK_RATE_HZ,
+    smooth: bool = True,
 ) -> TakeFiles:
     """Write a take from journaled samples: reduce a continuous take (and keep it raw), or write captured keys.
 
     Both kinds start at t = 0: a continuous take at its first sample, a keyframe take at its first key (every key
     shifted by the same amount, so the spacing is kept) unless ``keep_lead_in``, which keeps the captured times.
     The journal and the raw take keep the times as measured.
+
+    Args:
+        header: The journal's header.
+        samples: Its samples.
+        out_path: The take to write.
+        tolerance_deg: Largest deviation of a continuous take's keys from the samples (deg; mm for a slide).
+        keep_lead_in: Keep a keyframe take's captured times.
+        rate_limits: A robot whose joints' velocity and acceleration limits the reduced curve must keep, sampled
+            at ``check_rate`` Hz as ``player play`` checks it (keys are added where it would not); None: none.
+        check_rate: See ``rate_limits``.
+        smooth: Filter the samples before choosing key values (measured positions); False for commands.
 
     Raises:
         InputError: When no sample holds a position for some joint.
@@ -557,7 +571,21 @@ def write_take(
             raise InputError(
                 f"no sample holds a position for joint {name!r}; nothing to write", source=str(out)
             )
-    reduction: Reduction = reduce_take(times, columns, tolerance_deg, decimals=DECIMALS)
+    limits = None
+    if rate_limits is not None:
+        limits = {}
+        for j, name in enumerate(header.joints):
+            joint, size = rate_limits.joint(name), header.unit_of(j)[1]
+            limits[name] = (joint.velocity_limit / size, joint.acceleration_limit / size)
+    reduction: Reduction = reduce_take(
+        times,
+        columns,
+        tolerance_deg,
+        decimals=DECIMALS,
+        window=SMOOTH_WINDOW if smooth else 1,
+        rate_limits=limits,
+        check_rate=check_rate,
+    )
     tracks = {name: keys_as_pairs(joint) for name, joint in reduction.joints.items()}
     comment = [
         f"Taught with `player teach --continuous` on {header.robot} ({header.start_wall_time}).",

@@ -179,11 +179,13 @@ def test_a_recovered_take_gets_the_normal_ends_limit_check_and_tightening(tmp_pa
     crashed = tmp_path / "crashed.journal"
     shutil.copy(journal_path_for(out), crashed)
     normal = recorder.finish()  # the oracle: what the normal end of this very pass writes
-    assert normal is not None and normal.violations == 0 and normal.tolerance_deg < 0.3  # it had to tighten
+    assert normal is not None and normal.violations == 0
     recovered = tmp_path / "recovered.yaml"
     assert main(["puppet", "--recover", str(crashed), "--record", str(recovered)]) == 0
     said = capsys.readouterr().out
-    assert "tightened from 0.3 deg to pass the limit check" in said and "still breaks" not in said
+    # It says what the normal end did: tightened only if that had to (keys now keep the rates, so it seldom does).
+    assert ("tightened from 0.3 deg to pass the limit check" in said) == (normal.tolerance_deg < 0.3)
+    assert "still breaks" not in said
     assert not crashed.exists()
     # The same keys as the normal end's take (the header comment names each one's own raw file).
     assert recovered.read_text().replace("recovered.raw.csv", "take.raw.csv") == out.read_text()
@@ -202,3 +204,67 @@ def test_recovering_for_another_robot_is_bad_input(tmp_path, capsys):
     )
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--robot: recorded for robot" in err and "lacks elbow" in err
+
+
+class BusyClock(FakeClock):
+    """A fake clock on a busy machine: some ticks start late (a third by up to 0.6 of a tick, now and then a
+    stall of 2.5 ticks, so ticks are missed), deterministically."""
+
+    def __init__(self, seed: int = 0) -> None:
+        import random
+
+        super().__init__()
+        self._random = random.Random(seed)
+
+    def sleep_until(self, deadline: float) -> None:
+        super().sleep_until(deadline)
+        roll = self._random.random()
+        if roll < 0.02:
+            self.advance(2.5 * DT)
+        elif roll < 0.33:
+            self.advance(self._random.uniform(0.0, 0.6) * DT)
+
+
+#: A performer who slams the fader end to end: the safety filter holds the elbow at its speed and acceleration
+#: limits, so the commands are bang-bang at the limits, the hardest case for a reduced curve.
+SLAM = {
+    **RIG,
+    "channels": {"elbow": {"source": "osc:/arm/elbow", "range": [0, 1], "to": [30, 120], "filter": "none"}},
+}
+
+
+def slams(clock, seconds=4.0):
+    return ScriptedInput(
+        [(k * DT, "osc:/arm/elbow", (1.0 if (k // 100) % 2 else 0.0,)) for k in range(int(seconds / DT))],
+        clock.now,
+        name="osc",
+    )
+
+
+@pytest.mark.parametrize("clock_kind", ["idle", "busy"])
+def test_a_pass_at_the_limits_replays_without_clamp_also_from_a_busy_machine(tmp_path, capsys, clock_kind):
+    from player.backends.registry import create_backend
+    from player.teach.journal import read_journal
+
+    robot = load_robot()
+    clock = FakeClock() if clock_kind == "idle" else BusyClock(seed=3)
+    out = tmp_path / "take.yaml"
+    recorder = TakeRecorder(out, robot, ["elbow"], 100.0, clock=clock)
+    with create_backend("sim", robot, dt=DT) as backend:
+        loop = PuppetLoop(
+            parse_rig(SLAM, "<test>"), robot, backend, clock, [slams(clock)], PuppetOptions(duration=4.0),
+            recorder=recorder,
+        )  # fmt: skip
+        summary = loop.run()
+    if clock_kind == "busy":
+        assert summary.missed_ticks > 0 and summary.late_ticks > 0  # the machine really was busy
+    assert sum(summary.clamps.values()) > 20  # and the commands really ran into the limits
+    recorder.journal.close()
+    times = [s.t for s in read_journal(recorder.journal.path).samples]
+    steps = {round((b - a) / DT, 9) for a, b in zip(times, times[1:], strict=False)}
+    assert steps == {1.0}  # one command a tick, one tick apart: not when ticks ran, nor with the missed ones
+    take = recorder.finish()
+    assert take is not None and take.violations == 0
+    capsys.readouterr()
+    assert main(["play", str(out), "--fast", "--quiet"]) == 0, capsys.readouterr().err  # no --clamp
+    assert main(["check", str(out)]) == 0

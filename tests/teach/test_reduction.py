@@ -269,9 +269,8 @@ def test_with_rate_limits_the_saved_curve_stays_within_them(seed):
     assert (
         free_a > amax * 1.02 or free_v > vmax * 1.02
     )  # the keys alone bend past the limits: the case exists
-    # What `player play` checks (finite differences at the control rate, 100 Hz by default) is within the limits,
-    # up to the keys' rounding to 1e-4 deg (at most 2 x 0.5e-4 deg over a tick, 4 x 0.5e-4 over two).
-    rate = 100.0
-    assert v <= vmax + 2 * 0.5e-4 * rate and a <= amax + 4 * 0.5e-4 * rate**2
+    # What `player play` checks (finite differences at the control rate, 100 Hz by default) is within the limits
+    # as the pre-flight judges them (1e-6 relative): where the take is at its limits, the keys hold exact values.
+    assert v <= vmax * (1 + 1e-6) and a <= amax * (1 + 1e-6)
     assert held.worst_deviation <= 0.3 + 1e-9  # still within tolerance of the take
     assert held.times.size > free.times.size  # by adding keys, not by moving them
