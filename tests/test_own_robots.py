@@ -70,6 +70,9 @@ CASES = {
     "general": Case(
         ("base", "shoulder", "elbow", "wrist"), (("shoulder", 0.2), ("wrist", -0.2)), ("wrist", -0.3)
     ),
+    # A Stretch-like slide lift with a telescoping arm (two segments follow the driven one through
+    # <equality><joint>) and a wrist whose range is lopsided past half a servo turn.
+    "telescoping": Case(("lift", "arm", "wrist_yaw"), (("lift", 0.05), ("arm", 0.015)), ("wrist_yaw", 0.4)),
 }
 
 ROBOTS = list(CASES)
@@ -228,7 +231,7 @@ def test_play_on_the_sim_moves_the_joints_to_their_keys(
     assert_reached_keys(log, robot, CASES[name])
 
 
-@pytest.mark.parametrize("name", ["slide_gripper", "five_joint", "renamed"])
+@pytest.mark.parametrize("name", ["slide_gripper", "five_joint", "renamed", "telescoping"])
 def test_a_listed_site_follows_a_pose_track_on_the_sim(
     drafted: dict[str, Path], name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -404,6 +407,7 @@ CALIBRATED = {
     "humanoid20": ("left_elbow", "left_knee"),
     "renamed": ("shoulder_lift", "wrist_flex"),
     "general": ("elbow", "wrist"),
+    "telescoping": ("lift", "wrist_yaw"),
 }
 
 

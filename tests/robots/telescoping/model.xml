@@ -1,9 +1,11 @@
 <!-- A Hello Robot Stretch-shaped test robot: a lift, then a telescoping arm of three segments whose two outer
      segments follow the driven one through <equality><joint> (each extends as much as the one before), and a
-     wrist yaw. Only `lift`, `arm` and `wrist_yaw` have actuators; the tool site is at the end of the arm. -->
+     wrist yaw whose range (-29 to 229 deg) is lopsided past half a servo turn. Only `lift`, `arm` and `wrist_yaw` have actuators; the tool site is at the end of the arm. -->
 <mujoco model="telescoping">
   <compiler angle="radian" autolimits="true"/>
   <option gravity="0 0 -9.81"/>
+  <!-- The carriage rides on the mast and the segments inside each other: no contacts between the robot's parts. -->
+  <default><geom contype="0" conaffinity="0"/></default>
   <worldbody>
     <geom type="plane" size="0 0 1"/>
     <body name="mast">
@@ -21,7 +23,7 @@
               <joint name="arm_l1" type="slide" axis="1 0 0" range="0 0.13" armature="0.1"/>
               <geom type="box" size="0.1 0.016 0.016" pos="0.1 0 0" mass="0.2"/>
               <body name="wrist" pos="0.2 0 0">
-                <joint name="wrist_yaw" axis="0 0 1" range="-1.5 3" damping="0.5" armature="0.01"/>
+                <joint name="wrist_yaw" axis="0 0 1" range="-0.5 4" damping="0.5" armature="0.01"/>
                 <geom type="capsule" fromto="0 0 0 0.06 0 0" size="0.01" mass="0.1"/>
                 <site name="tool" pos="0.06 0 0"/>
               </body>
@@ -41,6 +43,6 @@
     <position name="wrist_yaw" joint="wrist_yaw" kp="10" forcerange="-1 1"/>
   </actuator>
   <keyframe>
-    <key name="home" qpos="0.2 0.05 0.05 0.05 0"/>
+    <key name="home" qpos="0.2 0.05 0.05 0.05 0" ctrl="0.2 0.05 0"/>
   </keyframe>
 </mujoco>
