@@ -426,3 +426,68 @@ def test_calibrate_writes_the_lag_of_each_joint(drafted: dict[str, Path], name: 
             assert 0.85 * low <= joint.lag_s <= 1.15 * high, (joint.name, joint.lag_s, low, high)
         else:
             assert joint.lag_s is None, "only the joints asked for are measured"
+
+
+# ----------------------------------------------------------------------------------------------- puppet, render
+@pytest.mark.parametrize("name", ROBOTS)
+def test_a_puppet_pass_on_the_sim_records_a_take_that_replays_without_clamp(
+    drafted: dict[str, Path], name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A rig channel on the taught joint, in its own unit, driven by a scripted fader; the take replays as is."""
+    from player.backends.registry import create_backend
+    from player.playback.clock import FakeClock
+    from player.puppet import PuppetLoop, PuppetOptions, ScriptedInput, parse_rig
+    from player.puppet.recorder import TakeRecorder
+
+    robot = load_robot(drafted[name])
+    joint_name, amount = CASES[name].taught
+    joint = robot.joint(joint_name)
+    centre = joint.display(joint.home)
+    span = joint.display(joint.home + amount) - centre
+    rig = parse_rig(
+        {
+            "version": 1,
+            "inputs": {"osc": {}},
+            "channels": {joint_name: {"source": "osc:/f", "range": [0, 1], "to": [centre, centre + span]}},
+        },
+        "rig.yaml",
+    )
+    clock = FakeClock()
+    fader = [(k * 0.01, "osc:/f", (0.5 - 0.5 * math.cos(math.pi * k * 0.01),)) for k in range(300)]
+    out = tmp_path / "take.yaml"
+    recorder = TakeRecorder(out, robot, [joint_name], 100.0, clock=clock)
+    with create_backend("sim", robot, dt=0.01) as backend:
+        loop = PuppetLoop(
+            rig, robot, backend, clock, [ScriptedInput(fader, clock.now, name="osc")],
+            PuppetOptions(duration=3.0), recorder=recorder,
+        )  # fmt: skip
+        loop.run()
+    take = recorder.finish()
+    assert take is not None and take.violations == 0
+    moved = max(row[robot.joint_names.index(joint_name)] for row in loop.log.telemetry.commands)
+    assert moved == pytest.approx(
+        max(joint.home, joint.home + amount), abs=0.1 * abs(amount)
+    )  # it went there
+    capsys.readouterr()
+    args = ["play", str(out), "--robot", str(drafted[name]), "--fast", "--quiet"]
+    assert main(args) == 0, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_render_draws_the_robot(
+    drafted: dict[str, Path], name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    robot = load_robot(drafted[name])
+    animation = multi_key(robot, CASES[name], tmp_path / "multi.yaml")
+    out = tmp_path / "frames"
+    code = main(["render", str(animation), "--robot", str(drafted[name]), "--out", f"{out}/", "--end", "0.3"])
+    err = capsys.readouterr().err
+    if code != 0 and ("OpenGL" in err or "EGL" in err or "OSMesa" in err):
+        pytest.skip(f"no offscreen OpenGL here: {err.strip()}")
+    assert code == 0, err
+    frames = sorted(out.glob("*.png"))
+    assert len(frames) == 9  # 0.3 s at 30 fps
+    from PIL import Image
+
+    pixels = Image.open(frames[-1]).convert("L")
+    assert pixels.getextrema()[1] - pixels.getextrema()[0] > 30  # something is drawn, not a blank frame
