@@ -315,11 +315,21 @@ def main(argv: Sequence[str] | None = None) -> int:
             _silence_stdout(real_stdout)
             return 0
         except OSError as exc:
-            if debug or exc is not stdout.error:
+            if debug:
                 raise
-            _silence_stdout(real_stdout)
+            if exc is stdout.error:
+                _silence_stdout(real_stdout)
+                print(
+                    f"player {args.command}: error: cannot write to stdout: {exc.strerror or exc}",
+                    file=sys.stderr,
+                )
+                return 1
+            if exc.filename is None:
+                raise
+            # A file that could not be written or read after the checks (a full disk, a drive pulled out): one
+            # line naming it, not a traceback; a failure of the work (exit 1), not bad input.
             print(
-                f"player {args.command}: error: cannot write to stdout: {exc.strerror or exc}",
+                f"player {args.command}: error: {printable(str(exc.filename))}: {exc.strerror or exc}",
                 file=sys.stderr,
             )
             return 1

@@ -8,10 +8,11 @@ all use, so they all see the same model: with ``base: fixed`` the floating base 
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 
 import mujoco
@@ -39,16 +40,27 @@ def _mujoco_warning(text: str) -> None:
 mujoco.set_mju_user_warning(_mujoco_warning)
 
 
+@contextlib.contextmanager
+def _warnings_kept_on_success() -> Iterator[None]:
+    """MuJoCo's warnings while a file is parsed or compiled, shown only if it loads: a refusal says it all."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        yield
+    for warning in caught:
+        warnings.warn_explicit(warning.message, warning.category, warning.filename, warning.lineno)
+
+
 def load_spec(path: str | os.PathLike[str]) -> mujoco.MjSpec:
     """Parse an MJCF file into a spec (not compiled).
 
     Raises:
         RobotConfigError: MuJoCo cannot parse it; the message is MuJoCo's, on one line.
     """
-    try:
-        return mujoco.MjSpec.from_file(str(path))
-    except ValueError as exc:
-        raise _mujoco_error(path, exc) from exc
+    with _warnings_kept_on_success():
+        try:
+            return mujoco.MjSpec.from_file(str(path))
+        except ValueError as exc:
+            raise _mujoco_error(path, exc) from exc
 
 
 def compile_spec(spec: mujoco.MjSpec, path: str | os.PathLike[str]) -> mujoco.MjModel:
@@ -59,10 +71,11 @@ def compile_spec(spec: mujoco.MjSpec, path: str | os.PathLike[str]) -> mujoco.Mj
             absolute path MuJoCo looked for it at (its ``file`` under the ``<compiler meshdir/texturedir>``,
             relative to the model's folder), not the relative path MuJoCo prints.
     """
-    try:
-        return spec.compile()
-    except ValueError as exc:
-        raise _mujoco_error(path, exc, spec) from exc
+    with _warnings_kept_on_success():
+        try:
+            return spec.compile()
+        except ValueError as exc:
+            raise _mujoco_error(path, exc, spec) from exc
 
 
 def load_mjcf(path: str | os.PathLike[str]) -> mujoco.MjModel:

@@ -480,11 +480,18 @@ def _same_file(a: Path, b: Path) -> bool:
 
 
 def _write(path: Path, text: str) -> None:
-    """Write a take's file atomically; a folder that is missing or not writable is bad input, not a crash."""
+    """Write a take's file atomically.
+
+    Raises:
+        WriteFailedError: It cannot be written (a full disk; the folder was checked before anything moved, so this
+            is a failure of the work, exit 1, not bad input): the journal stays for ``--recover``.
+    """
     try:
         write_atomic(path, text)
     except OSError as exc:
-        raise InputError(f"cannot write: {exc.strerror or exc}", source=str(path)) from None
+        raise WriteFailedError(
+            str(path), f"{exc.strerror or exc}; the journal is kept for --recover"
+        ) from None
 
 
 def write_take(

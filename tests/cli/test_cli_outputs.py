@@ -213,3 +213,40 @@ def test_teach_stops_when_its_journal_fills_the_disk_and_keeps_what_reached_it(t
     assert made[0].failures == 1 and not out.exists()
     samples = read_journal(journal_path_for(out)).samples  # the samples before the failure, for --recover
     assert 0 < len(samples) <= 19 and samples[-1].t < 1.0  # it stopped at once, not after --duration
+
+
+def test_a_take_that_cannot_be_written_at_the_end_is_a_failure_not_bad_input_and_keeps_the_journal(
+    tmp_path, capsys, monkeypatch
+):
+    """The folder was checked before anything moved; a full disk at the end is exit 1 (it moved), journal kept."""
+    import errno
+
+    from player.teach import session
+    from player.teach.journal import journal_path_for
+
+    def full(path, text):
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr(session, "write_atomic", full)
+    take = tmp_path / "take.yaml"
+    code = main(["teach", "--backend", "sim", "--continuous", "--duration", "0.3", "--out", str(take)])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert err.count("\n") == 1 and "No space left on device" in err and "--recover" in err
+    assert journal_path_for(take).exists() and not take.exists()
+
+
+def test_robot_init_on_a_full_disk_is_one_line(tmp_path, capsys, monkeypatch):
+    import errno
+
+    from player import files
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / "r.yaml"))
+
+    monkeypatch.setattr(files.os, "fsync", full)
+    model = Path(__file__).resolve().parents[1] / "robots" / "five_joint" / "model.xml"
+    code = main(["robot", "init", str(model), "--out", str(tmp_path / "r.yaml")])
+    err = capsys.readouterr().err
+    assert code == 1 and err.count("\n") == 1 and "Traceback" not in err and "No space left on device" in err
+    assert not (tmp_path / "r.yaml").exists()
