@@ -528,6 +528,8 @@ def write_take(
     out = Path(out_path)
     if out.is_dir():  # checked before the raw take is written beside it
         raise InputError("is a folder; expected a file name for the take", source=str(out))
+    if not out.parent.is_dir():  # bad input (a recovery into a folder that is not there), not a failed write
+        raise InputError(f"cannot write: the folder {out.parent} does not exist", source=str(out))
     dropped = sum(s.dropped for s in samples)
     own_units = _track_units(header)  # the tracks not in degrees (a slide joint's mm)
     if header.mode == "keyframes":
