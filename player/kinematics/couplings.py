@@ -6,6 +6,10 @@ A telescoping arm (Hello Robot Stretch) or a linked gripper ties joints together
 for each follower, the robot joint it follows and the polynomial in that joint, so that inverse kinematics can set
 the follower from the leader and add the follower's Jacobian column, times the polynomial's slope, to the
 leader's. Where the robot drives ``joint1`` of the pair, the relation is inverted; only a linear one can be.
+
+A fixed tendon over two joints held at its length by an ``<equality><tendon>`` (``c_a q_a + c_b q_b`` constant,
+another way to tie a telescoping arm's segments) is the linear coupling ``q_b - q_b0 = (d0 - c_a (q_a - q_a0)) /
+c_b``, with ``d0`` the equality's first coefficient.
 """
 
 from __future__ import annotations
@@ -20,6 +24,8 @@ from player.errors import KinematicsError
 __all__ = ["JointCoupling", "joint_couplings"]
 
 _EQ_JOINT = int(mujoco.mjtEq.mjEQ_JOINT)
+_EQ_TENDON = int(mujoco.mjtEq.mjEQ_TENDON)
+_WRAP_JOINT = int(mujoco.mjtWrap.mjWRAP_JOINT)
 
 
 class JointCoupling(NamedTuple):
@@ -78,6 +84,16 @@ def joint_couplings(model: mujoco.MjModel, robot_joints: Sequence[str]) -> dict[
                 edges[j2] = (j1, (-c0 / c1, 1.0 / c1, 0.0, 0.0, 0.0), eq)
         else:
             edges[j1] = (j2, polycoef, eq)
+    for eq in range(model.neq):
+        pinned = _pinned_tendon(model, eq)
+        if pinned is None:
+            continue
+        (ja, ca), (jb, cb) = pinned
+        name_b = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, jb) or ""
+        if name_b in names:  # the robot drives b: a follows it
+            (ja, ca), (jb, cb) = (jb, cb), (ja, ca)
+        d0 = float(model.eq_data[eq, 0])
+        edges.setdefault(jb, (ja, (d0 / cb, -ca / cb, 0.0, 0.0, 0.0), eq))
     couplings: dict[int, JointCoupling] = {}
     for follower in edges:
         # follower offset = coefficients(offset of `current`), walked back until `current` is a robot joint.
@@ -102,6 +118,19 @@ def joint_couplings(model: mujoco.MjModel, robot_joints: Sequence[str]) -> dict[
                 (coefficients[0], coefficients[1], coefficients[2], coefficients[3], coefficients[4]),
             )
     return couplings
+
+
+def _pinned_tendon(model: mujoco.MjModel, eq: int) -> tuple[tuple[int, float], tuple[int, float]] | None:
+    """The two (joint, coefficient) of an active ``<equality><tendon>`` pinning a fixed two-joint tendon, or None."""
+    if int(model.eq_type[eq]) != _EQ_TENDON or not model.eq_active0[eq] or model.eq_obj2id[eq] >= 0:
+        return None
+    tendon = int(model.eq_obj1id[eq])
+    first, count = int(model.tendon_adr[tendon]), int(model.tendon_num[tendon])
+    wraps = range(first, first + count)
+    if count != 2 or any(int(model.wrap_type[w]) != _WRAP_JOINT or model.wrap_prm[w] == 0.0 for w in wraps):
+        return None
+    (a, b) = ((int(model.wrap_objid[w]), float(model.wrap_prm[w])) for w in wraps)
+    return a, b
 
 
 def _compose(inner: tuple[float, ...], outer: tuple[float, ...]) -> tuple[float, ...]:

@@ -76,3 +76,38 @@ def test_a_pose_track_on_the_telescoping_chain_compiles_clean(robot):
     table = np.asarray(compiled.table)
     arm = table[:, compiled.joint_names.index("arm")]
     assert arm[0] == pytest.approx(0.05, abs=2e-3) and arm[-1] == pytest.approx(0.09, abs=2e-3)
+
+
+def test_a_pinned_two_joint_tendon_couples_like_an_equality(tmp_path):
+    """The same arm with its segments tied by fixed tendons held at their length (arm - l2 = 0, l2 - l1 = 0)."""
+    text = MODEL.read_text()
+    text = text.replace(
+        """    <joint name="l2_follows_arm" joint1="arm_l2" joint2="arm" polycoef="0 1 0 0 0"/>
+    <joint name="l1_follows_l2" joint1="arm_l1" joint2="arm_l2" polycoef="0 1 0 0 0"/>""",
+        """    <tendon tendon1="arm_l2_tie"/>
+    <tendon tendon1="arm_l1_tie"/>""",
+    ).replace(
+        "  <actuator>",
+        """  <tendon>
+    <fixed name="arm_l2_tie"><joint joint="arm" coef="1"/><joint joint="arm_l2" coef="-1"/></fixed>
+    <fixed name="arm_l1_tie"><joint joint="arm_l2" coef="2"/><joint joint="arm_l1" coef="-2"/></fixed>
+  </tendon>
+  <actuator>""",
+    )
+    assert "<tendon tendon1" in text
+    model_path = tmp_path / "model.xml"
+    model_path.write_text(text)
+    out = tmp_path / "tele.yaml"
+    assert main(["robot", "init", str(model_path), "--out", str(out)]) == 0
+    robot = load_robot(out)
+    model = load_model(robot)
+    couplings = {
+        mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j): c
+        for j, c in joint_couplings(model, robot.joint_names).items()
+    }
+    assert {n: c.leader for n, c in couplings.items()} == {"arm_l2": "arm", "arm_l1": "arm"}
+    assert couplings["arm_l1"].value(0.08) == pytest.approx(0.08)  # both ties: equal extension
+    solver = IKSolver(robot, "tool", model=model, constraint=PoseConstraint(mode="position"))
+    target = fk_with_followers(model, {"lift": 0.3, "arm": 0.07, "wrist_yaw": 0.2})
+    result = solver.solve(target, (1.0, 0.0, 0.0, 0.0))
+    assert result.converged and result.q == pytest.approx((0.3, 0.07, 0.2), abs=2e-3)
