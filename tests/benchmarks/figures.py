@@ -110,7 +110,8 @@ class Report:
         if reference is not None:
             name, value = reference
             ref = {"name": name, "value": float(value)}
-            if better == "lower" and ours > 0:
+            # No ratio against a reference of 0 (0 missed ticks beside 1 would read as "0.00x"), nor of nothing.
+            if better == "lower" and ours > 0 and value > 0:
                 ratio = float(value) / ours
             elif better == "higher" and value > 0:
                 ratio = ours / float(value)
