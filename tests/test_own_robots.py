@@ -483,7 +483,7 @@ def test_render_draws_the_robot(
     code = main(["render", str(animation), "--robot", str(drafted[name]), "--out", f"{out}/", "--end", "0.3"])
     err = capsys.readouterr().err
     if code != 0 and ("OpenGL" in err or "EGL" in err or "OSMesa" in err):
-        pytest.skip(f"no offscreen OpenGL here: {err.strip()}")
+        pytest.skip(reason=f"no offscreen OpenGL here: {err.strip()}")
     assert code == 0, err
     frames = sorted(out.glob("*.png"))
     assert len(frames) == 9  # 0.3 s at 30 fps

@@ -108,5 +108,5 @@ def test_the_renderer_frames_the_motion_only_when_no_camera_was_named_and_there_
             assert not renderer.frames_motion  # the shipped scene's `front` camera stays the default
     except Exception as exc:  # no offscreen OpenGL here
         if type(exc).__name__ == "RenderError":
-            pytest.skip(f"no offscreen OpenGL: {exc}")
+            pytest.skip(reason=f"no offscreen OpenGL: {exc}")
         raise

@@ -387,30 +387,15 @@ class ServoBus:
             CommunicationError: No status after ``attempts`` tries, or the servo refused (e.g. Access Error).
         """
         data = encode_unsigned(value, register.size)
-        reason = "no reply"
-        for _ in range(attempts):
-            self._feed_watchdogs()
-            reply = self._sdk(
-                self.packet_handler.writeTxRx, self.port, servo_id, register.address, register.size, data
-            )
-            if reply is None:
-                reason = "short reply"
-                continue
-            if reply[0] == COMM_RX_TIMEOUT:
-                late = self._late_reply(servo_id, None)
-                reply = (late[1], late[2]) if late is not None else reply
-            result, error = reply
-            if result != COMM_SUCCESS:
-                reason = describe_result(result)
-                continue
-            self._note_error(servo_id, error)
-            if error & 0x7F:
-                raise CommunicationError(
-                    f"{self.describe(servo_id)} refused {register.name} = {value}: {describe_status_error(error)}"
-                )
-            return
-        raise CommunicationError(
-            f"could not write {register.name} = {value} to {self.describe(servo_id)}: {reason}"
+        self._acknowledged(
+            servo_id,
+            self.packet_handler.writeTxRx,
+            (register.address, register.size, data),
+            f"{register.name} = {value}",
+            f"write {register.name} = {value} to",
+            attempts,
+            late_replies=True,
+            note_alert=True,
         )
 
     def reboot(self, servo_id: int, attempts: int = 3) -> None:
@@ -422,23 +407,57 @@ class ServoBus:
         Raises:
             CommunicationError: No status after ``attempts`` tries.
         """
+        self._acknowledged(servo_id, self.packet_handler.reboot, (), "Reboot", "reboot", attempts)
+
+    def _acknowledged(
+        self,
+        servo_id: int,
+        call: Callable[..., Any],
+        args: tuple[Any, ...],
+        asked: str,
+        failed: str,
+        attempts: int,
+        *,
+        late_replies: bool = False,
+        note_alert: bool = False,
+    ) -> None:
+        """One acknowledged instruction (``call(port, id, *args)``), retried until its status packet comes.
+
+        Args:
+            servo_id: The servo.
+            call: The SDK's packet-handler method.
+            args: Its arguments after the port and the ID.
+            asked: What was asked, for a refusal (``Goal Position = 2048``).
+            failed: The verb phrase before the servo, for no reply (``write Goal Position = 2048 to``).
+            attempts: Tries before giving up.
+            late_replies: Wait a little longer for a status that missed its timeout (see :meth:`_late_reply`).
+            note_alert: Note the status's hardware-error alert bit (not for a Reboot, which clears it).
+
+        Raises:
+            CommunicationError: No status after ``attempts`` tries, or the servo refused.
+        """
         reason = "no reply"
         for _ in range(attempts):
             self._feed_watchdogs()
-            reply = self._sdk(self.packet_handler.reboot, self.port, servo_id)
+            reply = self._sdk(call, self.port, servo_id, *args)
             if reply is None:
                 reason = "short reply"
                 continue
+            if late_replies and reply[0] == COMM_RX_TIMEOUT:
+                late = self._late_reply(servo_id, None)
+                reply = (late[1], late[2]) if late is not None else reply
             result, error = reply
             if result != COMM_SUCCESS:
                 reason = describe_result(result)
                 continue
+            if note_alert:
+                self._note_error(servo_id, error)
             if error & 0x7F:
                 raise CommunicationError(
-                    f"{self.describe(servo_id)} refused Reboot: {describe_status_error(error)}"
+                    f"{self.describe(servo_id)} refused {asked}: {describe_status_error(error)}"
                 )
             return
-        raise CommunicationError(f"could not reboot {self.describe(servo_id)}: {reason}")
+        raise CommunicationError(f"could not {failed} {self.describe(servo_id)}: {reason}")
 
     def write_unacknowledged(self, servo_id: int, register: Register, value: int) -> None:
         """Write one register without waiting for a status packet (for items that decide whether one comes).
