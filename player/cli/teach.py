@@ -15,7 +15,7 @@ from collections.abc import Iterator
 from contextlib import AbstractContextManager, contextmanager
 from typing import Any
 
-from player.errors import InputError
+from player.errors import InputError, WriteFailedError
 from player.robot import Robot
 
 DESCRIPTION = """\
@@ -198,7 +198,16 @@ def _teach(args: argparse.Namespace) -> int:
             print("Enter: capture a key   u: undo the last key   q: finish")
         sys.stdout.flush()
         with _terminate_stops(session), _keyboard(not headless) as poll_key:
-            result = session.run(poll_key)
+            try:
+                result = session.run(poll_key)
+            except WriteFailedError as exc:  # the take could not be written at the end: its journal is kept
+                display.done()
+                print(
+                    f"player teach: error: {exc}; once there is room, `player teach --recover "
+                    f"{journal_path_for(args.out)} --out {args.out}` writes the take",
+                    file=sys.stderr,
+                )
+                return 1
     display.done()
     print(f"stopped: {result.stop_reason}")
     if result.journal_failure is not None:
