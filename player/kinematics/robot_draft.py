@@ -373,16 +373,16 @@ def _actuations(
             unused.append(UndrivenJoint(name, "drives a tendon, site or body, not a joint"))
             continue
         joint = int(model.actuator_trnid[actuator, 0])
-        why = _unusable(model, actuator)
-        if isinstance(why, str):
-            unused.append(UndrivenJoint(name, why))
-            refused.setdefault(joint, f"its actuator {name!r} cannot drive it: {why}")
+        how = _drive_of(model, actuator)
+        if isinstance(how, str):  # why the player cannot use it
+            unused.append(UndrivenJoint(name, how))
+            refused.setdefault(joint, f"its actuator {name!r} cannot drive it: {how}")
             continue
-        by_joint.setdefault(joint, []).append(why)
+        by_joint.setdefault(joint, []).append(how)
     return by_joint, unused, refused
 
 
-def _unusable(model: mujoco.MjModel, actuator: int) -> _Actuation | str:
+def _drive_of(model: mujoco.MjModel, actuator: int) -> _Actuation | str:
     """How a joint actuator drives its joint, or why the player cannot use it."""
     gear = float(model.actuator_gear[actuator, 0])
     gain = float(model.actuator_gainprm[actuator, 0])

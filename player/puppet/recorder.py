@@ -203,7 +203,7 @@ def _write(
 ) -> RecordedTake:
     # Commands, not measurements: nothing to filter, and the keys may not bend past what the commands obeyed.
     files = write_take(
-        header, samples, out_path, tolerance, rate_limits=robot, check_rate=rate_hz, smooth=False
+        header, samples, out_path, tolerance, limits_of=robot, check_rate=rate_hz, smooth=False
     )
     if clip is not None:
         merge_clip(out_path, clip, joints)

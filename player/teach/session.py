@@ -501,7 +501,7 @@ def write_take(
     tolerance_deg: float = DEFAULT_TOLERANCE_DEG,
     *,
     keep_lead_in: bool = False,
-    rate_limits: Robot | None = None,
+    limits_of: Robot | None = None,
     check_rate: float = CHECK_RATE_HZ,
     smooth: bool = True,
 ) -> TakeFiles:
@@ -517,9 +517,9 @@ def write_take(
         out_path: The take to write.
         tolerance_deg: Largest deviation of a continuous take's keys from the samples (deg; mm for a slide).
         keep_lead_in: Keep a keyframe take's captured times.
-        rate_limits: A robot whose joints' velocity and acceleration limits the reduced curve must keep, sampled
+        limits_of: A robot whose joints' velocity and acceleration limits the reduced curve must keep, sampled
             at ``check_rate`` Hz as ``player play`` checks it (keys are added where it would not); None: none.
-        check_rate: See ``rate_limits``.
+        check_rate: See ``limits_of``.
         smooth: Filter the samples before choosing key values (measured positions); False for commands.
 
     Raises:
@@ -581,10 +581,10 @@ def write_take(
                 f"no sample holds a position for joint {name!r}; nothing to write", source=str(out)
             )
     limits = None
-    if rate_limits is not None:
+    if limits_of is not None:
         limits = {}
         for j, name in enumerate(header.joints):
-            joint, size = rate_limits.joint(name), header.unit_of(j)[1]
+            joint, size = limits_of.joint(name), header.unit_of(j)[1]
             limits[name] = (joint.velocity_limit / size, joint.acceleration_limit / size)
     reduction: Reduction = reduce_take(
         times,
