@@ -436,7 +436,7 @@ def test_a_puppet_pass_on_the_sim_records_a_take_that_replays_without_clamp(
     """A rig channel on the taught joint, in its own unit, driven by a scripted fader; the take replays as is."""
     from player.backends.registry import create_backend
     from player.playback.clock import FakeClock
-    from player.puppet import PuppetLoop, PuppetOptions, ScriptedInput, parse_rig
+    from player.puppet import PuppetOptions, PuppetRun, ScriptedInput, parse_rig
     from player.puppet.recorder import TakeRecorder
 
     robot = load_robot(drafted[name])
@@ -457,14 +457,14 @@ def test_a_puppet_pass_on_the_sim_records_a_take_that_replays_without_clamp(
     out = tmp_path / "take.yaml"
     recorder = TakeRecorder(out, robot, [joint_name], 100.0, clock=clock)
     with create_backend("sim", robot, dt=0.01) as backend:
-        loop = PuppetLoop(
+        loop = PuppetRun(
             rig, robot, backend, clock, [ScriptedInput(fader, clock.now, name="osc")],
             PuppetOptions(duration=3.0), recorder=recorder,
         )  # fmt: skip
         loop.run()
     take = recorder.finish()
     assert take is not None and take.violations == 0
-    moved = max(row[robot.joint_names.index(joint_name)] for row in loop.log.telemetry.commands)
+    moved = max(row[robot.joint_names.index(joint_name)] for row in loop.telemetry.commands)
     assert moved == pytest.approx(
         max(joint.home, joint.home + amount), abs=0.1 * abs(amount)
     )  # it went there

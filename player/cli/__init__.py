@@ -76,6 +76,7 @@ FLAGS = {
     "joints": "--joints",
     "rate_hz": "--rate",
     "duration_s": "--duration",
+    "duration": "--duration",
     "spacing_s": "--spacing",
     "tolerance_deg": "--tolerance",
     "frequency_hz": "--frequency",

@@ -15,7 +15,7 @@ from player.errors import InputError
 
 if TYPE_CHECKING:
     from player.puppet.input_event import InputSource
-    from player.puppet.live_loop import PuppetLoop, PuppetSummary
+    from player.puppet.puppet_run import PuppetRun, PuppetSummary
     from player.puppet.recorder import RecordedTake
     from player.puppet.rig import Rig
 
@@ -119,10 +119,10 @@ def run(args: argparse.Namespace) -> int:
     from player.cli.playing import set_realtime_priority
     from player.playback.clock import MonotonicClock
     from player.playback.motion import build_motion
+    from player.playback.telemetry import Telemetry
     from player.puppet.clip_deck import ClipDeck
     from player.puppet.devices import open_inputs
-    from player.puppet.live_loop import PuppetLoop, PuppetOptions
-    from player.puppet.puppet_log import PuppetLog
+    from player.puppet.puppet_run import PuppetOptions, PuppetRun
     from player.puppet.recorder import TakeRecorder
     from player.puppet.rig import load_rig
     from player.robot import load_robot
@@ -163,14 +163,14 @@ def run(args: argparse.Namespace) -> int:
     backend_options: dict[str, object] = {"dt": options.dt}
     if args.backend == "sim":
         backend_options["view"] = args.view
-    log = PuppetLog(robot.joint_names, args.log)
+    log = Telemetry(robot.joint_names, args.log, live=True)
     status = LiveStatus(enabled=not args.quiet)
     with ExitStack() as stack:
         inputs = open_inputs(rig, stack)
         recorder = TakeRecorder(args.record, robot, recorded, args.rate) if args.record else None
         with open_backend(robot, args.backend, args.port, args.baud, **backend_options) as backend:
             set_realtime_priority(args.rt_priority)
-            loop = PuppetLoop(
+            loop = PuppetRun(
                 rig,
                 robot,
                 backend,
@@ -276,7 +276,7 @@ class LiveStatus:
         self.enabled = enabled and sys.stderr.isatty()
         self._next = 0.0
 
-    def __call__(self, loop: PuppetLoop) -> None:
+    def __call__(self, loop: PuppetRun) -> None:
         """Refresh from the loop's channels."""
         if not self.enabled:
             return

@@ -1,48 +1,28 @@
-"""The schedule of one run: what to aim for at each tick, phase by phase, before the safety filter.
+"""A clip as a run's source: the animation at its scheduled tick times, then its end, before the safety filter.
 
-A run is four phases: a soft-start **ramp** from the present pose to the first frame (negative animation time,
-ending at t = 0), the **animation** at the scheduled tick times (over every loop), the **end** (hold the last
-frame, or ramp home, until the filter has brought every joint to rest on it), and, on a stop request at any
-point, a bounded **stop** (each joint decelerates to rest). The schedule knows nothing of backends: the loop
-asks it for the next :class:`Step` and passes the filter it sends through, whose last command is where the
-end and stop phases start from.
+:class:`ClipSource` gives the **animation** phase (the animation at the scheduled tick times, over every loop) and
+its end (``hold`` the last frame, or ramp ``home``). The phases every run has around it (the soft-start ramp, the
+settling at the end, a stop request's bounded stop) are :class:`~player.playback.phases.RunPhases`';
+:class:`Schedule` is the two together. The times (:func:`loop_times`, :func:`animation_times`) and the sampler
+(:func:`command_sampler`) are shared with the pre-flight check, so that what is checked is what is sent.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import NamedTuple
 
 from player.animation import Animation
 from player.errors import AnimationError, OptionError
 from player.playback.motion import Motion, RobotFrame
 from player.playback.options import MAX_TICKS, PlaybackOptions
-from player.playback.safety import SafetyFilter, ramp, stop_ramp
+from player.playback.phases import RunPhases, SourceStart, Step
+from player.playback.safety import SafetyFilter, ramp
 from player.robot import Robot
 
-#: After the last setpoint, how long (s) the run may keep sending it while the filter brings joints to rest.
-SETTLE_MAX_S = 2.0
 PHASES = ("ramp", "animation", "hold", "home", "stop")
 
 Frame = Callable[[float], list[float]]
-
-
-class Step(NamedTuple):
-    """What one tick aims for.
-
-    Attributes:
-        t: Animation time of the tick (s): negative during the ramp, past the end while settling or stopping.
-        target: The joint setpoint (rad, robot order) before the safety filter.
-        animation_target: The animation's own pose at ``t`` when the command is compensated (lead, gravity
-            feedforward), for the tracking figures; None otherwise.
-        phase: One of :data:`PHASES`.
-    """
-
-    t: float
-    target: Sequence[float]
-    animation_target: Sequence[float] | None
-    phase: str
 
 
 def command_sampler(motion: Motion, robot: Robot, hold: Sequence[float], options: PlaybackOptions) -> Frame:
@@ -143,96 +123,60 @@ def animation_times(options: PlaybackOptions, duration: float, loops: int | None
     return one_loop + one_loop[1:] * (count - 1)
 
 
-class Schedule:
-    """The targets of one run, tick by tick (see the module docstring for the phases).
+class ClipSource:
+    """A clip as a run's source: the animation at its scheduled tick times, then its end (see the module docstring).
 
     Args:
         motion: What to play.
         robot: The robot (joint order, limits, home).
-        present: The pose the robot stands in when the run starts (rad): where the ramp starts, and what joints
-            the motion does not drive hold. A joint found outside its limits starts from the nearest limit (where
-            the backend brings it back to, and where the safety filter's first command is).
         options: How to play.
     """
 
-    def __init__(
-        self, motion: Motion, robot: Robot, present: Sequence[float], options: PlaybackOptions
-    ) -> None:
-        self.robot = robot
-        self.options = options
+    def __init__(self, motion: Motion, robot: Robot, options: PlaybackOptions) -> None:
+        self.motion, self.robot, self.options = motion, robot, options
         self.dt = options.dt
-        present = [min(max(q, j.lower), j.upper) for q, j in zip(present, robot.joints, strict=True)]
-        self.frame = command_sampler(motion, robot, present, options)
-        compensating = options.lead_s is not None or options.gravity_feedforward
-        self.animation_frame = RobotFrame(motion, robot, hold=present) if compensating else None
+        self.end_phase = options.end_pose
         self.times = loop_times(options, motion.duration)
         #: Ticks in the animation phase (``math.inf`` when looping forever).
         self.animation_ticks = _phase_ticks(len(self.times), options.loops)
+        self._t_step = self.dt * options.speed
+        self._home: list[list[float]] | None = None
+        self.frame: Frame = lambda t: []
+        self.animation_frame: Frame | None = None
+
+    def start(self, present: Sequence[float]) -> SourceStart:
+        """Sample from here on; joints the motion does not drive hold ``present``."""
+        options = self.options
+        self.frame = command_sampler(self.motion, self.robot, present, options)
+        compensating = options.lead_s is not None or options.gravity_feedforward
+        self.animation_frame = RobotFrame(self.motion, self.robot, hold=present) if compensating else None
         first = self.frame(self.times[0])
         # Arrive at the first frame with the speed the animation starts with (one tick's difference), so the
         # hand-over from the soft start is smooth even when the first key is not at rest.
         following = self.frame(self.times[1]) if len(self.times) > 1 else first
-        start_velocity = [(b - a) / self.dt for a, b in zip(first, following, strict=True)]
-        self.ramp = ramp(present, first, robot.joints, self.dt, end_velocity=start_velocity)[:-1]
-        self.t_start = self.times[0]
-        #: True once a stop request turned the run into a stop.
-        self.stopped = False
-        self._t_step = self.dt * options.speed
-        self._settle_ticks = int(math.ceil(SETTLE_MAX_S / self.dt))
-        self._tail: list[list[float]] | None = None
-        self._tail_phase = ""
-        self._tail_t0 = 0.0
-        self._tail_k0 = 0
-        self._final: list[float] = []
-        self._last_t = self.t_start
+        velocity = [(b - a) / self.dt for a, b in zip(first, following, strict=True)]
+        return SourceStart(self.times[0], self._t_step, first, velocity)
 
-    def step(self, k: int, safety: SafetyFilter, stop_requested: bool = False) -> Step | None:
-        """The target of tick ``k`` (ticks count from 0; missed ticks are skipped numbers); None when done.
+    def poll(self, t: float, now: float) -> None:
+        """A clip takes no input."""
 
-        Args:
-            k: The tick number.
-            safety: The filter the commands go through; its last command is where an end or stop starts.
-            stop_requested: Turn the run into a stop (from this tick on).
-        """
-        joints = self.robot.joints
-        n_ramp, n_anim = len(self.ramp), self.animation_ticks
-        tail = self._tail
-        # Out of time to settle on the final setpoint (a clamped jump the filter is still catching up on): stop
-        # where the filter is, at its acceleration limit, rather than end the run at speed.
-        out_of_time = tail is not None and k - self._tail_k0 >= len(tail) + self._settle_ticks
-        if (stop_requested or out_of_time) and self._tail_phase != "stop":
-            self.stopped = self.stopped or stop_requested
-            tail = self._begin_tail(
-                stop_ramp(safety.positions, safety.velocities, joints, self.dt), "stop", k
-            )
-            self._final = tail[-1] if tail else list(safety.positions)
-        if tail is not None:
-            i = k - self._tail_k0
-            if i >= len(tail):
-                # Keep the final setpoint until the filter has brought every joint to rest on it.
-                if i >= len(tail) + self._settle_ticks or _settled(safety, self._final):
-                    return None
-                target = self._final
-            else:
-                target = tail[i]
-            return self._emit(self._tail_t0 + (i + 1) * self._t_step, target, None, self._tail_phase)
-        if k < n_ramp:
-            return self._emit(self.t_start + (k - n_ramp) * self._t_step, self.ramp[k], None, "ramp")
-        if k < n_ramp + n_anim:
-            t = self._time_at(k - n_ramp)
+    def live_inputs(self) -> None:
+        """A clip has no live input."""
+
+    def target(self, i: int, measured: Sequence[float]) -> Step | None:
+        """The animation's ``i``-th tick, then (``end_pose: home``) the ramp home; None after."""
+        if i < self.animation_ticks:
+            t = self._time_at(i)
             now = self.animation_frame(t) if self.animation_frame is not None else None
-            return self._emit(t, self.frame(t), now, "animation")
-        last_frame = self.frame(self.times[-1])
-        end_pose = self.options.end_pose
-        tail = self._begin_tail(
-            ramp(last_frame, list(self.robot.home), joints, self.dt) if end_pose == "home" else [],
-            end_pose,
-            k,
-        )
-        self._final = tail[-1] if tail else last_frame
-        if _settled(safety, self._final):
+            return Step(t, self.frame(t), now, "animation")
+        if self.end_phase != "home":
             return None
-        return self._emit(self._tail_t0 + self._t_step, tail[0] if tail else self._final, None, end_pose)
+        if self._home is None:
+            self._home = ramp(self.frame(self.times[-1]), list(self.robot.home), self.robot.joints, self.dt)
+        j = int(i - self.animation_ticks)
+        if j >= len(self._home):
+            return None
+        return Step(self.times[-1] + (j + 1) * self._t_step, self._home[j], None, "home")
 
     def _time_at(self, i: int) -> float:
         """The animation time of the i-th tick of the animation phase (see :func:`animation_times`)."""
@@ -243,13 +187,34 @@ class Schedule:
             return times[i]
         return times[1 + (i - len(times)) % (len(times) - 1)]
 
-    def _begin_tail(self, tail: list[list[float]], phase: str, k: int) -> list[list[float]]:
-        self._tail, self._tail_phase, self._tail_t0, self._tail_k0 = tail, phase, self._last_t, k
-        return tail
 
-    def _emit(self, t: float, target: Sequence[float], now: Sequence[float] | None, phase: str) -> Step:
-        self._last_t = t
-        return Step(t, target, now, phase)
+class Schedule(RunPhases):
+    """A clip's whole run, tick by tick: :class:`ClipSource` inside the phases every run has.
+
+    Args:
+        motion: What to play.
+        robot: The robot (joint order, limits, home).
+        present: The pose the robot stands in when the run starts (rad): where the ramp starts, and what joints
+            the motion does not drive hold (see :class:`~player.playback.phases.RunPhases`).
+        options: How to play.
+    """
+
+    def __init__(
+        self, motion: Motion, robot: Robot, present: Sequence[float], options: PlaybackOptions
+    ) -> None:
+        self.clip = ClipSource(motion, robot, options)
+        super().__init__(self.clip, robot, present, options.dt)
+        self.times = self.clip.times
+
+    def step(
+        self,
+        k: int,
+        safety: SafetyFilter,
+        stop_requested: bool = False,
+        measured: Sequence[float] = (),
+    ) -> Step | None:
+        """The target of tick ``k``; None when done (see :meth:`RunPhases.step`)."""
+        return super().step(k, safety, stop_requested, measured)
 
 
 def _phase_ticks(per_loop: int, loops: float) -> float:
@@ -257,10 +222,3 @@ def _phase_ticks(per_loop: int, loops: float) -> float:
     if math.isinf(loops):
         return math.inf
     return per_loop * int(loops) if per_loop == 1 else per_loop + (per_loop - 1) * (int(loops) - 1)
-
-
-def _settled(safety: SafetyFilter, goal: Sequence[float]) -> bool:
-    """True when the filter's last command is on ``goal`` and at rest."""
-    return all(abs(q - g) < 1e-9 for q, g in zip(safety.positions, goal, strict=True)) and all(
-        abs(v) < 1e-9 for v in safety.velocities
-    )

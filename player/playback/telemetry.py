@@ -3,8 +3,14 @@
 The log is streamed: the file is opened when the telemetry is made (so an unwritable path fails before
 anything moves) and rows are flushed to it at least every :data:`FLUSH_S` seconds, so a crash or a kill keeps all
 but the last moments of a run. The summary's figures (RMS and largest error, lag) are running statistics.
-Columns: ``t`` (the animation's scheduled time, to the microsecond; the soft-start ramp runs at negative t and
-ends at t = 0), ``lateness_s``, then ``<joint>.command`` and ``<joint>.measured`` per joint, in radians.
+Columns: ``t`` (the source's scheduled time, to the microsecond: the animation's; a live run's live time; the
+soft-start ramp runs at negative t and ends where the source begins), ``lateness_s``, then ``<joint>.command`` and
+``<joint>.measured`` per joint, in radians (metres for a slide).
+
+A live run's log (``live=True``: puppeteering) has two more kinds of column: ``wall_s`` after ``t``, the Unix
+time taken just before the command was sent (to line the log up with other recordings: audio, video, the
+sender's own log), and ``<joint>.input`` before each joint's command, the mapped live target before the filter
+(empty when the joint has no live input): ``t,wall_s,lateness_s,<joint>.input,<joint>.command,<joint>.measured``.
 """
 
 from __future__ import annotations
@@ -27,8 +33,16 @@ FLUSH_S = 0.5
 #: Rows folded into the statistics at a time (a bound on the memory they take, a few hundred kB).
 STATISTICS_CHUNK = 4096
 
-#: One tick: animation time, lateness, command, measured, animation target (or None).
-Row = tuple[float, float, Sequence[float], Sequence[float], Sequence[float] | None]
+#: One tick: source time, lateness, command, measured, animation target (or None), live inputs (or None), wall time.
+Row = tuple[
+    float,
+    float,
+    Sequence[float],
+    Sequence[float],
+    Sequence[float] | None,
+    Sequence[float | None] | None,
+    float,
+]
 
 
 @dataclass(frozen=True)
@@ -60,7 +74,9 @@ class Telemetry:
         joint_names: The joints, in robot order.
         path: Where to write the CSV log, or None for no log.
         keep_rows: Also keep every row in memory (``times``, ``lateness``, ``commands``, ``measured``,
-            ``targets``), for tests and short analyses; memory then grows with the run.
+            ``targets``; with ``live``, ``inputs`` and ``wall``), for tests and short analyses; memory then grows
+            with the run.
+        live: Log a live run's columns too (``wall_s``, ``<joint>.input``: see the module docstring).
 
     Raises:
         InputError: The log cannot be created (before anything moves).
@@ -75,10 +91,14 @@ class Telemetry:
         path: str | os.PathLike[str] | None = None,
         *,
         keep_rows: bool = False,
+        live: bool = False,
     ) -> None:
         self.joint_names = tuple(joint_names)
         self.path = Path(path) if path is not None else None
         self.keep_rows = keep_rows
+        self.live = live
+        self.inputs: list[Sequence[float | None]] = []
+        self.wall: list[float] = []
         self.times: list[float] = []
         self.lateness: list[float] = []
         self.commands: list[Sequence[float]] = []
@@ -86,8 +106,9 @@ class Telemetry:
         self.targets: list[Sequence[float] | None] = []
         self._file: LogStream | None = None
         if self.path is not None:
-            header = ["t", "lateness_s"]
+            header = ["t", "wall_s", "lateness_s"] if live else ["t", "lateness_s"]
             for name in self.joint_names:
+                header += [f"{name}.input"] if live else []
                 header += [f"{name}.command", f"{name}.measured"]
             self._file = LogStream(self.path, header)
         self.begin(0.01, 0.0)
@@ -130,15 +151,30 @@ class Telemetry:
         command: Sequence[float],
         measured: Sequence[float],
         target: Sequence[float] | None = None,
+        inputs: Sequence[float | None] | None = None,
+        wall_s: float = 0.0,
     ) -> None:
-        """Log one tick: animation time, lateness (s), command and measured positions (rad)."""
+        """Log one tick: source time, lateness (s), command and measured positions (rad; m).
+
+        Args:
+            t: The source's time (s).
+            lateness: How late the tick started (s).
+            command: What was sent.
+            measured: What was read.
+            target: The animation's own pose when the command is compensated, for the tracking figures.
+            inputs: A live run's inputs per joint (None where there is none).
+            wall_s: A live run's Unix time just before the command was sent.
+        """
         if self.keep_rows:
             self.times.append(t)
             self.lateness.append(lateness)
             self.commands.append(command)
             self.measured.append(measured)
             self.targets.append(target)
-        row = (t, lateness, command, measured, target)
+            if self.live:
+                self.inputs.append(inputs if inputs is not None else [None] * len(command))
+                self.wall.append(wall_s)
+        row = (t, lateness, command, measured, target, inputs, wall_s)
         if self._file is not None and self._file.open:
             self._unwritten.append(row)
             if len(self._unwritten) >= self._chunk or time.monotonic() >= self._next_flush:
@@ -154,13 +190,20 @@ class Telemetry:
         self._next_flush = time.monotonic() + FLUSH_S
         if self._file is None or not rows:
             return
-        lines = []
-        for t, late, cmd, meas, _ in rows:
+        lines = [self._line(row) for row in rows]
+        self._file.write_lines(lines)
+
+    def _line(self, row: Row) -> str:
+        t, late, cmd, meas, _, inputs, wall = row
+        if not self.live:
             cells = [repr(round(float(t), 6)), repr(float(late))]
             for c, m in zip(cmd, meas, strict=True):
                 cells += [repr(float(c)), repr(float(m))]
-            lines.append(",".join(cells))
-        self._file.write_lines(lines)
+            return ",".join(cells)
+        cells = [repr(round(float(t), 6)), f"{wall:.6f}", repr(float(late))]
+        for i, c, m in zip(inputs if inputs is not None else [None] * len(cmd), cmd, meas, strict=True):
+            cells += ["" if i is None else repr(float(i)), repr(float(c)), repr(float(m))]
+        return ",".join(cells)
 
     def _fold(self) -> None:
         """Fold the unfolded rows into the running statistics."""

@@ -6,7 +6,7 @@ import os
 import pytest
 
 from player.playback.clock import FakeClock
-from player.puppet import PuppetLoop, PuppetOptions, parse_rig
+from player.puppet import PuppetOptions, PuppetRun, parse_rig
 from tests.conftest import LagServo, make_robot
 
 sdl2 = pytest.importorskip("sdl2", reason="PySDL2 is not installed (the gamepad extra)")
@@ -77,15 +77,15 @@ def test_stick_drives_a_joint_and_unplugging_is_a_loss(virtual_pad):
             sdl2.SDL_JoystickDetachVirtual(state["index"])
             state["attached"] = False
 
-    loop = PuppetLoop(
+    loop = PuppetRun(
         rig, robot, LagServo(robot, 0.01), clock, [pad], PuppetOptions(duration=4.0), on_tick=unplug_at_2s
     )
     try:
         summary = loop.run()
     finally:
         pad.close()
-    times = loop.log.telemetry.times
-    q = [c[0] for c in loop.log.telemetry.commands]
+    times = loop.telemetry.times
+    q = [c[0] for c in loop.telemetry.commands]
     assert math.degrees(q[times.index(pytest.approx(1.9))]) == pytest.approx(40 * 16384 / 32767, abs=1e-6)
     assert q[-1] == pytest.approx(0.0, abs=1e-9)  # on_loss home
     assert summary.channels[0].losses == 1

@@ -5,7 +5,7 @@ import math
 import pytest
 
 from player.playback.clock import FakeClock
-from player.puppet import PuppetLoop, PuppetOptions, ScriptedInput, parse_rig
+from player.puppet import PuppetOptions, PuppetRun, ScriptedInput, parse_rig
 from tests.conftest import LagServo, make_robot
 
 DT = 0.01
@@ -27,7 +27,7 @@ def run_gate(leader_deg, controls=(), duration=3.5, **settings):
     clock = FakeClock()
     events = [(k * DT, "leader:j0", (leader_deg,)) for k in range(int(duration / DT) + 100)]
     events += [(t, "osc:/player/live", values) for t, values in controls]
-    loop = PuppetLoop(
+    loop = PuppetRun(
         leader_rig(**settings),
         robot,
         LagServo(robot, DT),
@@ -44,15 +44,15 @@ def test_live_on_does_not_bypass_a_closed_gate():
     loop, summary = run_gate(50.0, controls=[(1.0, ("j0", 1)), (1.5, ("j0", 1.0))])
     assert summary.controls == 2
     assert summary.leader_coupled is False
-    assert max(abs(c[0]) for c in loop.log.telemetry.commands) == 0.0
+    assert max(abs(c[0]) for c in loop.telemetry.commands) == 0.0
 
 
 def test_every_way_into_live_for_a_leader_channel_is_at_the_coupling_speed():
     """Coupled, switched off (back to the clip's pose), switched on again: it comes back at the coupling speed."""
     loop, summary = run_gate(40.0, controls=[(3.0, ("j0", 0)), (5.0, ("j0", 1))], duration=8.0)
     assert summary.leader_coupled is True and summary.controls == 2
-    times = loop.log.telemetry.times
-    q = [c[0] for c in loop.log.telemetry.commands]
+    times = loop.telemetry.times
+    q = [c[0] for c in loop.telemetry.commands]
     back_on = next(i for i, t in enumerate(times) if t >= 5.0 - 1e-9)
     assert abs(q[back_on]) < math.radians(1.0)  # it had gone back to where the follower started
     again = q[back_on:]
@@ -65,13 +65,13 @@ def test_gate_refuses_a_far_leader():
     loop, summary = run_gate(50.0)  # 0.87 rad from the follower at 0
     assert summary.leader_coupled is False
     assert summary.leader_gap_rad == ("j0", pytest.approx(math.radians(50.0), abs=1e-6))
-    assert max(abs(c[0]) for c in loop.log.telemetry.commands) == 0.0
+    assert max(abs(c[0]) for c in loop.telemetry.commands) == 0.0
 
 
 def test_gate_couples_at_the_coupling_speed():
     loop, summary = run_gate(40.0)
     assert summary.leader_coupled is True
-    q = [c[0] for c in loop.log.telemetry.commands]
+    q = [c[0] for c in loop.telemetry.commands]
     assert math.degrees(q[-1]) == pytest.approx(40.0, abs=1e-6)
     speed = max(abs(b - a) / DT for a, b in zip(q, q[1:], strict=False))
     assert speed <= 0.5 * 1.01  # the default coupling speed, rad/s
@@ -105,7 +105,7 @@ def test_leader_on_an_emulated_bus_moved_by_hand(tmp_path):
         leader = LeaderInput(create_backend("dynamixel", robot, port=emu.port), ["elbow"], math.pi / 180)
         try:
             with create_backend("sim", robot, dt=DT) as follower:
-                loop = PuppetLoop(
+                loop = PuppetRun(
                     rig, robot, follower, MonotonicClock(), [leader], PuppetOptions(duration=3.0)
                 )
                 summary = loop.run()
@@ -113,9 +113,9 @@ def test_leader_on_an_emulated_bus_moved_by_hand(tmp_path):
             leader.close()
     assert summary.leader_coupled is True
     elbow = robot.joint_names.index("elbow")
-    inputs = [row[elbow] for row in loop.log.inputs if row[elbow] is not None]
+    inputs = [row[elbow] for row in loop.telemetry.inputs if row[elbow] is not None]
     # The leader was read as the hand moved it (70 -> 95 deg), and the follower ends where the leader is.
     assert math.degrees(max(inputs)) == pytest.approx(95.0, abs=1.0)
-    assert math.degrees(loop.log.telemetry.commands[-1][elbow]) == pytest.approx(
+    assert math.degrees(loop.telemetry.commands[-1][elbow]) == pytest.approx(
         math.degrees(inputs[-1]), abs=0.5
     )

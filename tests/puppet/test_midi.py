@@ -5,7 +5,7 @@ import shutil
 import pytest
 
 from player.playback.clock import FakeClock
-from player.puppet import PuppetLoop, PuppetOptions, parse_rig
+from player.puppet import PuppetOptions, PuppetRun, parse_rig
 from tests.conftest import LagServo, make_robot
 
 pytest.importorskip("mido")
@@ -72,7 +72,7 @@ def test_other_messages_are_ignored_and_counted_by_the_loop():
         (0.5, bytes([0xE0, 0, 64])),
         (0.6, bytes([0xF8])),
     ]
-    loop = PuppetLoop(
+    loop = PuppetRun(
         rig, robot, LagServo(robot, 0.01), clock, [BytesInput(clock, script)], PuppetOptions(duration=2.0)
     )
     summary = loop.run()
@@ -80,7 +80,7 @@ def test_other_messages_are_ignored_and_counted_by_the_loop():
     assert summary.channels[0].received == 20
     import math
 
-    assert math.degrees(loop.log.telemetry.commands[-1][0]) == pytest.approx(40 * 100 / 127, abs=1e-6)
+    assert math.degrees(loop.telemetry.commands[-1][0]) == pytest.approx(40 * 100 / 127, abs=1e-6)
 
 
 @pytest.mark.skipif(

@@ -138,7 +138,7 @@ def test_a_flood_is_capped_per_poll_and_the_newest_messages_win():
 def test_the_live_loop_handles_at_most_the_cap_per_tick_in_a_flood():
     """Per tick, the loop's input work is bounded whatever the sender does; the summary counts what was refused."""
     from player.playback.clock import FakeClock
-    from player.puppet import PuppetLoop, PuppetOptions, parse_rig
+    from player.puppet import PuppetOptions, PuppetRun, parse_rig
     from tests.conftest import LagServo, make_robot
 
     robot = make_robot(1)
@@ -171,7 +171,7 @@ def test_the_live_loop_handles_at_most_the_cap_per_tick_in_a_flood():
         osc.take(NEGATIVE_SIZE_BUNDLE)
 
     clock = FakeClock()
-    loop = PuppetLoop(
+    loop = PuppetRun(
         rig, robot, LagServo(robot, 0.01), clock, [Counting()], PuppetOptions(duration=0.2), on_tick=flood
     )
     try:

@@ -8,7 +8,7 @@ import pytest
 from player.animation import load_animation
 from player.cli import main
 from player.playback.clock import FakeClock
-from player.puppet import PuppetLoop, PuppetOptions, ScriptedInput, parse_rig
+from player.puppet import PuppetOptions, PuppetRun, ScriptedInput, parse_rig
 from player.puppet.recorder import TakeRecorder
 from player.robot import load_robot
 from player.teach.journal import journal_path_for
@@ -47,7 +47,7 @@ def record(tmp_path, duration=4.0, rig=RIG, hz=0.4):
     out = tmp_path / "take.yaml"
     recorder = TakeRecorder(out, robot, ["elbow"], 100.0, clock=clock)
     with create_backend("sim", robot, dt=DT) as backend:
-        loop = PuppetLoop(
+        loop = PuppetRun(
             parse_rig(rig, "<test>"),
             robot,
             backend,
@@ -70,7 +70,7 @@ def test_recorded_pass_replays_with_player_play(tmp_path):
     animation = load_animation(out)
     assert list(animation.tracks) == ["elbow"]
     # The keys stay within the tolerance of what was commanded on every live tick.
-    tel = loop.log.telemetry
+    tel = loop.telemetry
     track = animation.tracks["elbow"]
     live = [(t, c[2]) for t, c in zip(tel.times, tel.commands, strict=True) if 0 <= t <= 4.0]
     worst = max(abs(math.degrees(track.position_rad(t) - q)) for t, q in live)
@@ -126,7 +126,7 @@ def test_a_journal_and_a_log_that_fill_the_disk_end_themselves_not_the_pass(
 
     from player.backends.registry import create_backend
     from player.errors import PlayerWarning
-    from player.puppet import PuppetLog
+    from player.playback.telemetry import Telemetry
     from player.teach import journal as journal_module
     from player.teach.journal import read_journal
     from tests.conftest import FullDisk
@@ -142,10 +142,10 @@ def test_a_journal_and_a_log_that_fill_the_disk_end_themselves_not_the_pass(
     clock = FakeClock()
     out = tmp_path / "take.yaml"
     recorder = TakeRecorder(out, robot, ["elbow"], 100.0, clock=clock)
-    log = PuppetLog(robot.joint_names, tmp_path / "live.csv")
+    log = Telemetry(robot.joint_names, tmp_path / "live.csv", live=True)
     with warnings.catch_warnings(record=True) as caught, create_backend("sim", robot, dt=DT) as backend:
         warnings.simplefilter("always")
-        loop = PuppetLoop(
+        loop = PuppetRun(
             parse_rig(RIG, "<test>"),
             robot,
             backend,
@@ -251,7 +251,7 @@ def test_a_pass_at_the_limits_replays_without_clamp_also_from_a_busy_machine(tmp
     out = tmp_path / "take.yaml"
     recorder = TakeRecorder(out, robot, ["elbow"], 100.0, clock=clock)
     with create_backend("sim", robot, dt=DT) as backend:
-        loop = PuppetLoop(
+        loop = PuppetRun(
             parse_rig(SLAM, "<test>"), robot, backend, clock, [slams(clock)], PuppetOptions(duration=4.0),
             recorder=recorder,
         )  # fmt: skip

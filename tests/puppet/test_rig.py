@@ -331,7 +331,7 @@ def test_a_unit_of_the_wrong_kind_is_refused_naming_the_field(slide_robot, joint
 
 def test_the_live_loop_drives_a_slide_channel_in_mm(slide_robot):
     from player.playback.clock import FakeClock
-    from player.puppet import PuppetLoop, PuppetOptions, ScriptedInput
+    from player.puppet import PuppetOptions, PuppetRun, ScriptedInput
     from tests.conftest import LagServo
 
     rig = parse_rig(slide_rig(), "r.yaml")
@@ -340,8 +340,8 @@ def test_the_live_loop_drives_a_slide_channel_in_mm(slide_robot):
     events = [(k * 0.05, a, (v,)) for k in range(40) for a, v in (("osc:/f", 1.0), ("osc:/s", 0.5))]
     source = ScriptedInput(events, clock.now, name="osc")
     backend = LagServo(slide_robot, 0.01)
-    loop = PuppetLoop(rig, slide_robot, backend, clock, [source], PuppetOptions(rate=100.0, duration=2.0))
+    loop = PuppetRun(rig, slide_robot, backend, clock, [source], PuppetOptions(rate=100.0, duration=2.0))
     loop.run()
     finger = slide_robot.joint_names.index("finger")
-    sent = [row[finger] for row in loop.log.telemetry.commands]
+    sent = [row[finger] for row in loop.telemetry.commands]
     assert max(sent) == pytest.approx(0.016, abs=2e-4)  # 16 mm (not 16 deg read as 0.28 m), inside 2..18 mm

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from player.errors import InputError
 from player.playback.clock import FakeClock
-from player.puppet import PuppetLoop, PuppetOptions, ScriptedInput
+from player.puppet import PuppetOptions, PuppetRun, ScriptedInput
 from player.puppet.channel import Channel
 from player.puppet.rig import parse_rig
 from tests.conftest import LagServo, make_robot
@@ -104,7 +104,7 @@ def check(doc, raws):
     robot = make_robot(2)
     clock = FakeClock()
     events = [(0.01 * k, "osc:/a", (raw,)) for k, raw in enumerate(raws)]
-    loop = PuppetLoop(
+    loop = PuppetRun(
         rig,
         robot,
         LagServo(robot, 0.01),
@@ -116,7 +116,7 @@ def check(doc, raws):
         warnings.simplefilter("ignore")
         summary = loop.run()
     assert loop.layers is not None and all(math.isfinite(x) for x in loop.layers.outputs)
-    for command in loop.log.telemetry.commands:
+    for command in loop.telemetry.commands:
         for q, joint in zip(command, robot.joints, strict=True):
             assert joint.lower - 1e-12 <= q <= joint.upper + 1e-12
     assert all(c.state in ("live", "lost", "wait", "clip") for c in summary.channels)

@@ -8,7 +8,8 @@ from player.animation import load_animation
 from player.errors import PlayerWarning
 from player.playback.clock import FakeClock
 from player.playback.motion import build_motion
-from player.puppet import ClipDeck, PuppetLog, PuppetLoop, PuppetOptions, ScriptedInput, parse_rig
+from player.playback.telemetry import Telemetry
+from player.puppet import ClipDeck, PuppetOptions, PuppetRun, ScriptedInput, parse_rig
 from tests.conftest import LagServo, make_robot
 
 DT = 0.01
@@ -54,7 +55,7 @@ def run(
         deck.play("clip", 0.0)
     backend = LagServo(robot, DT, initial=[0.0, 0.0, 0.0])
     source = ScriptedInput(events, clock.now, name="osc")
-    loop = PuppetLoop(
+    loop = PuppetRun(
         rig(**j0),
         robot,
         backend,
@@ -70,11 +71,11 @@ def run(
 
 
 def live_start(loop):
-    return loop.log.telemetry.times.index(0.0)
+    return loop.telemetry.times.index(0.0)
 
 
 def commands(loop, j):
-    return [c[j] for c in loop.log.telemetry.commands]
+    return [c[j] for c in loop.telemetry.commands]
 
 
 def stream(address, value, t0, t1, rate=100.0):
@@ -88,8 +89,8 @@ def stream(address, value, t0, t1, rate=100.0):
 def test_override_follows_input_and_add_offsets_the_clip(tmp_path):
     events = stream("osc:/a", 0.5, 0.0, 5.0) + stream("osc:/b", 1.0, 0.0, 5.0)
     loop, summary, _ = run(events, tmp_path=tmp_path)
-    k = loop.log.telemetry.times.index(pytest.approx(2.0))
-    q = loop.log.telemetry.commands[k]
+    k = loop.telemetry.times.index(pytest.approx(2.0))
+    q = loop.telemetry.commands[k]
     assert math.degrees(q[0]) == pytest.approx(22.5, abs=1e-6)  # override: 0.5 of [-45, 45]
     assert math.degrees(q[1]) == pytest.approx(20 + 10, abs=1e-6)  # add: clip 20 deg + 10 deg
     assert math.degrees(q[2]) == pytest.approx(0.0, abs=1e-6)  # no channel: the clip
@@ -102,7 +103,7 @@ def test_input_loss_goes_back_to_the_clip_and_return_comes_back(tmp_path):
     # (Clock time runs ahead of live time by the soft start, a few ticks here.)
     events = stream("osc:/a", 0.5, 0.0, 1.5) + stream("osc:/a", 0.5, 3.5, 6.0)
     loop, summary, _ = run(events, duration=5.0, tmp_path=tmp_path)
-    times = loop.log.telemetry.times
+    times = loop.telemetry.times
     q0 = commands(loop, 0)
     at = {t: q0[times.index(pytest.approx(t))] for t in (1.2, 3.0, 4.9)}
     assert math.degrees(at[1.2]) == pytest.approx(22.5, abs=1e-6)
@@ -117,7 +118,7 @@ def test_on_loss_hold_and_home(tmp_path, on_loss):
     events = stream("osc:/a", -0.5, 0.0, 1.0)
     loop, _, _ = run(events, tmp_path=tmp_path, on_loss=on_loss)
     q0 = commands(loop, 0)
-    end = q0[loop.log.telemetry.times.index(pytest.approx(3.0))]
+    end = q0[loop.telemetry.times.index(pytest.approx(3.0))]
     assert math.degrees(end) == pytest.approx(-22.5 if on_loss == "hold" else 0.0, abs=1e-6)
 
 
@@ -183,7 +184,7 @@ def test_unknown_addresses_and_controls_are_ignored_and_counted(tmp_path):
 def test_duration_ends_with_a_smooth_stop_at_rest(tmp_path):
     events = stream("osc:/a", lambda t: math.sin(3 * t), 0.0, 10.0)
     loop, summary, backend = run(events, duration=2.0, tmp_path=tmp_path)
-    times = loop.log.telemetry.times
+    times = loop.telemetry.times
     assert summary.live_ticks == int(round(2.0 / DT)) + 1
     assert times[-1] > 2.0
     last = backend.sent[-3:]
@@ -195,13 +196,13 @@ def test_runs_are_deterministic(tmp_path):
     events = stream("osc:/a", lambda t: math.sin(5 * t), 0.0, 3.0) + stream("osc:/b", 0.3, 0.5, 2.0)
     a, _, _ = run(events, duration=3.0, tmp_path=tmp_path)
     b, _, _ = run(events, duration=3.0, tmp_path=tmp_path)
-    assert a.log.telemetry.commands == b.log.telemetry.commands
+    assert a.telemetry.commands == b.telemetry.commands
 
 
 def test_record_channels_leave_the_others_on_the_clip(tmp_path):
     events = stream("osc:/a", 0.5, 0.0, 3.0) + stream("osc:/b", 1.0, 0.0, 3.0)
     loop, summary, _ = run(events, duration=2.0, tmp_path=tmp_path, live_joints=["j0"])
-    q = loop.log.telemetry.commands[loop.log.telemetry.times.index(pytest.approx(1.5))]
+    q = loop.telemetry.commands[loop.telemetry.times.index(pytest.approx(1.5))]
     assert math.degrees(q[0]) == pytest.approx(22.5, abs=1e-6)
     clip = load_animation(tmp_path / "clip.yaml").tracks["j1"]
     assert q[1] == pytest.approx(clip.position_rad(1.5), abs=1e-9)  # the clip alone (no +10 deg offset)
@@ -213,7 +214,7 @@ def test_log_csv_columns(tmp_path):
     events = stream("osc:/a", 0.5, 0.0, 2.0)
     robot_names = ("j0", "j1", "j2")
     loop, _, _ = run(
-        events, duration=1.0, tmp_path=tmp_path, log=PuppetLog(robot_names, path, keep_rows=True)
+        events, duration=1.0, tmp_path=tmp_path, log=Telemetry(robot_names, path, keep_rows=True, live=True)
     )
     lines = path.read_text().splitlines()
     header = lines[0].split(",")
@@ -224,7 +225,7 @@ def test_log_csv_columns(tmp_path):
     assert row["j2.input"] == ""  # no channel
     assert row["j1.input"] == ""  # a channel without input yet
     assert float(row["wall_s"]) > 1.6e9
-    assert len(lines) == 1 + len(loop.log.telemetry.times)
+    assert len(lines) == 1 + len(loop.telemetry.times)
 
 
 @pytest.mark.parametrize("value", [math.nan, True, False, 0.5, 2, "1", math.inf])
@@ -258,7 +259,7 @@ def test_unknown_clip_is_counted_and_warned_once_per_name_with_the_clip_names(tm
 
 
 def test_unknown_clip_names_are_bounded(tmp_path):
-    from player.puppet.live_loop import MAX_CLIP_WARNINGS
+    from player.puppet.live_source import MAX_CLIP_WARNINGS
 
     events = [(0.5 + 0.001 * k, "osc:/player/clip", (f"c{k}",)) for k in range(3 * MAX_CLIP_WARNINGS)]
     with pytest.warns(PlayerWarning) as caught:
@@ -280,7 +281,7 @@ def test_a_rate_the_host_cannot_keep_is_an_overrun_by_plays_rule(tmp_path):
     """Issue 22.7: puppet exited 0 with 58 % of its ticks missed, where play exits 1."""
     robot = make_robot(3)
     clock = SlowHost()
-    loop = PuppetLoop(
+    loop = PuppetRun(
         rig(),
         robot,
         LagServo(robot, DT),
