@@ -1,7 +1,8 @@
 """Keyframe motion player for Dynamixel servos and a MuJoCo simulated arm.
 
 The public API, flat: load an animation and a robot, plan the run (everything checked before anything moves),
-play the plan on a backend. README.md's "Scripting playback" shows a whole script.
+play the plan on a backend; :func:`smooth_stop` turns Ctrl-C and SIGTERM into the smooth stop. README.md's
+"Scripting" section shows whole scripts (play, puppet, render, doctor).
 
 >>> from player import load_animation, load_robot, plan, play, open_backend
 """
@@ -44,6 +45,7 @@ from player.playback import (
 )
 from player.playback.session import Plan, plan, play
 from player.robot import Robot, configs_dir, load_robot
+from player.signals import StopRequest, smooth_stop
 
 __all__ = [
     "INTERPOLATIONS",
@@ -80,6 +82,7 @@ __all__ = [
     "RobotConfigError",
     "SafetyFilter",
     "ServoHardwareError",
+    "StopRequest",
     "Telemetry",
     "Ticker",
     "UnknownNameError",
@@ -94,4 +97,5 @@ __all__ = [
     "play",
     "preflight",
     "save_animation",
+    "smooth_stop",
 ]

@@ -89,19 +89,44 @@ def handled(handler: Callable[[int], None], signals: Sequence[int] = _SIGNALS) -
             signal.signal(sig, old)
 
 
-@contextlib.contextmanager
-def smooth_stop(request_stop: Callable[[], None]) -> Iterator[list[int]]:
-    """SIGINT and SIGTERM ask for a smooth stop; a second one raises KeyboardInterrupt (the abort).
+class StopRequest(threading.Event):
+    """A stop request: set by SIGINT or SIGTERM within :func:`smooth_stop` (pass it as ``stop=`` to a run).
 
-    Yields the list of the signals received, so the caller can exit as the shell expects (128 + the number).
+    Attributes:
+        signals: The signals received, in order (the caller can exit as the shell expects: 128 + the first).
     """
-    received: list[int] = []
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.signals: list[int] = []
+
+
+@contextlib.contextmanager
+def smooth_stop(request_stop: Callable[[], None] | None = None) -> Iterator[StopRequest]:
+    """Within the block, SIGINT and SIGTERM ask for a smooth stop; a second one raises KeyboardInterrupt (the abort).
+
+    For a script as for the command line::
+
+        with smooth_stop() as stop:
+            summary = play(the_plan, backend, stop=stop)  # Ctrl-C: decelerate to rest, then return
+        if stop.signals:
+            sys.exit(128 + stop.signals[0])
+
+    Args:
+        request_stop: Also called on the first signal (a run's ``request_stop``), or None.
+
+    Yields:
+        The :class:`StopRequest`: an event set on the first signal, with the signals received.
+    """
+    stop = StopRequest()
 
     def handler(signum: int) -> None:
-        received.append(signum)
-        if len(received) > 1:
+        stop.signals.append(signum)
+        if len(stop.signals) > 1:
             raise KeyboardInterrupt
-        request_stop()
+        stop.set()
+        if request_stop is not None:
+            request_stop()
 
     with handled(handler):
-        yield received
+        yield stop

@@ -77,6 +77,8 @@ FLAGS = {
     "rate_hz": "--rate",
     "duration_s": "--duration",
     "duration": "--duration",
+    "record_channels": "--record-channels",
+    "clips": "--clip",
     "spacing_s": "--spacing",
     "tolerance_deg": "--tolerance",
     "frequency_hz": "--frequency",

@@ -153,8 +153,9 @@ def run(args: argparse.Namespace) -> int:
     with open_backend(robot, args.backend, args.port, args.baud, dt=1.0 / args.rate) as backend:
         if args.backend != "sim":
             set_realtime_priority(args.rt_priority)
-        with smooth_stop(stop.set) as signals:
+        with smooth_stop(stop.set) as stop_request:
             result = calibrate(robot, backend, clock, joints, settings, stop=stop)
+    signals = stop_request.signals
     _print_table(robot, result)
     if signals or not result.complete:
         print("player calibrate: stopped early; the robot file was not changed", file=sys.stderr)

@@ -407,7 +407,7 @@ def run_playback(
             print(announce, flush=True)
         if not args.fast:
             set_realtime_priority(args.rt_priority)
-        with smooth_stop(stop.set) as signals:
+        with smooth_stop(stop.set) as stop_request:
             try:
                 summary = play(
                     the_plan, backend, clock=clock, telemetry=telemetry, on_tick=status, clamp=True, stop=stop
@@ -420,6 +420,7 @@ def run_playback(
             summary, args.log, lead=compensating, robot=the_plan.robot, log_failure=telemetry.log_failure
         )
     # Stopped by a signal: the shell's convention, 128 + its number (130 for Ctrl-C, 143 for SIGTERM).
+    signals = stop_request.signals
     if signals:
         return 128 + signals[0]
     if summary.tracking_stop:

@@ -6,8 +6,7 @@ import argparse
 import math
 import sys
 import time
-from contextlib import ExitStack
-from pathlib import Path
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from player.cli import check_output, common_options
@@ -15,9 +14,10 @@ from player.errors import InputError
 
 if TYPE_CHECKING:
     from player.puppet.input_event import InputSource
+    from player.puppet.performance import Performance
     from player.puppet.puppet_run import PuppetRun, PuppetSummary
     from player.puppet.recorder import RecordedTake
-    from player.puppet.rig import Rig
+    from player.robot import Robot
 
 EPILOG = """\
 examples:
@@ -114,129 +114,93 @@ def run(args: argparse.Namespace) -> int:
         return _recover(args)
     if args.rig is None:
         raise InputError("expected a rig file (RIG.yaml), or --recover JOURNAL", field="RIG.yaml")
-    from player.animation import load_animation
-    from player.backends.registry import open_backend
     from player.cli.playing import set_realtime_priority
-    from player.playback.clock import MonotonicClock
-    from player.playback.motion import build_motion
     from player.playback.telemetry import Telemetry
-    from player.puppet.clip_deck import ClipDeck
-    from player.puppet.devices import open_inputs
-    from player.puppet.puppet_run import PuppetOptions, PuppetRun
-    from player.puppet.recorder import TakeRecorder
+    from player.puppet.performance import DEFAULT_TAKE_TOLERANCE_DEG, perform
     from player.puppet.rig import load_rig
     from player.robot import load_robot
     from player.signals import smooth_stop
 
     robot = load_robot(args.robot)
     rig = load_rig(args.rig)
-    rig = rig.for_robot(robot)  # its joints checked, each channel in its joint's unit
-    options = PuppetOptions(rate=args.rate, duration=args.duration)
-    options.validate()
     if args.backend != "sim" and args.view:
         raise InputError("--view shows the simulated arm only", field="--view")
+    if args.rt_priority is not None and not 1 <= args.rt_priority <= 99:
+        raise InputError(f"expected a priority from 1 to 99, found {args.rt_priority}", field="--rt-priority")
     reads = [args.rig, robot.source, robot.model_path, *(args.clip or [])]
     check_output(args.log, "--log", reads=[*reads, args.record], stream=True)
     check_output(args.record, "--record", reads=reads, force=args.force)
-    live_joints = _record_channels(args, rig)
-    recorded = list(live_joints) if live_joints is not None else [c.joint for c in rig.channels]
-    clips = {}
-    animations = []
-    for path in args.clip or []:
-        animation = load_animation(path)
-        animations.append(animation)
-        name = Path(path).stem
-        if name in clips:
-            raise InputError(f"two clips are named {name!r}; clips are named by file stem", field="--clip")
-        clips[name] = build_motion(animation, robot, args.rate).motion
-        if live_joints is None:
-            recorded += [j for j in animation.tracks if j not in recorded]
-    if live_joints is not None and animations and args.duration is None:
-        # Redoing some channels over a clip: one pass of the clip, so the take's tracks line up.
-        options = PuppetOptions(rate=args.rate, duration=animations[0].duration)
-        options.validate()
-    deck = ClipDeck(clips, robot, options.dt) if clips else None
-    if deck is not None:
-        deck.play(deck.names[0], 0.0)
-    if args.rt_priority is not None and not 1 <= args.rt_priority <= 99:
-        raise InputError(f"expected a priority from 1 to 99, found {args.rt_priority}", field="--rt-priority")
-    backend_options: dict[str, object] = {"dt": options.dt}
-    if args.backend == "sim":
-        backend_options["view"] = args.view
-    log = Telemetry(robot.joint_names, args.log, live=True)
+    channels = _record_channels(args)
+    tolerance = DEFAULT_TAKE_TOLERANCE_DEG if args.tolerance is None else args.tolerance
+    log = Telemetry(robot.joint_names, args.log, live=True)  # opened now: before anything moves
     status = LiveStatus(enabled=not args.quiet)
-    with ExitStack() as stack:
-        inputs = open_inputs(rig, stack)
-        recorder = TakeRecorder(args.record, robot, recorded, args.rate) if args.record else None
-        with open_backend(robot, args.backend, args.port, args.baud, **backend_options) as backend:
-            set_realtime_priority(args.rt_priority)
-            loop = PuppetRun(
+
+    def ready(inputs: Sequence[InputSource]) -> None:
+        set_realtime_priority(args.rt_priority)
+        if not args.quiet:
+            _print_listening(inputs)
+
+    options = {"view": args.view} if args.backend == "sim" else {}
+    with smooth_stop() as stop:
+        try:
+            result = perform(
                 rig,
                 robot,
-                backend,
-                MonotonicClock(),
-                inputs,
-                options,
-                deck=deck,
+                args.backend,
+                port=args.port,
+                baud=args.baud,
+                clips=args.clip or (),
+                record=args.record,
+                record_channels=channels,
+                tolerance_deg=tolerance,
+                rate=args.rate,
+                duration=args.duration,
                 log=log,
-                recorder=recorder,
-                live_joints=live_joints,
+                on_ready=ready,
                 on_tick=status,
+                stop=stop,
+                **options,
             )
-            if not args.quiet:
-                _print_listening(inputs)
-            with smooth_stop(loop.request_stop) as signals:
-                try:
-                    summary = loop.run()
-                finally:
-                    status.close()
-        take = None
-        if recorder is not None:
-            tolerance = 0.3 if args.tolerance is None else args.tolerance
-            take = recorder.finish(
-                animations[0] if (animations and live_joints is not None) else None, tolerance
-            )
+        finally:
+            status.close()
+    summary = result.summary
     if not args.quiet:
-        _print_summary(
-            summary, args.log, take, 0.3 if args.tolerance is None else args.tolerance, log.log_failure
-        )
+        _print_summary(summary, args.log, result.take, tolerance, robot, log.log_failure)
+    return _exit_code(args, result, stop.signals, log.log_failure)
+
+
+def _exit_code(
+    args: argparse.Namespace, result: Performance, signals: list[int], log_failure: str | None
+) -> int:
+    """0, or 1 (a journal or log that failed, a rate not kept), or 128 + the signal that stopped the run."""
     # Stopped by a signal: the shell's convention, 128 + its number (130 for Ctrl-C, 143 for SIGTERM).
     if signals:
         return 128 + signals[0]
-    if recorder is not None and recorder.failure is not None:  # said by its warning mid-run
-        journal = recorder.journal.path
+    if result.journal_failure is not None:  # said by its warning mid-run
         print(
-            f"player puppet: error: {journal}: the take's journal could not be written ({recorder.failure}); no "
-            f"take was written. Make room, then `player puppet --recover {journal} --record {args.record}` saves "
-            "what reached the disk",
+            f"player puppet: error: {result.journal}: the take's journal could not be written "
+            f"({result.journal_failure}); no take was written. Make room, then `player puppet --recover "
+            f"{result.journal} --record {args.record}` saves what reached the disk",
             file=sys.stderr,
         )
         return 1
+    summary = result.summary
     if summary.overrun_s:  # the rule of `player play`: the rate was not kept
         print(
-            f"player puppet: error: the loop could not keep {options.rate:g} Hz for {summary.overrun_s} s "
+            f"player puppet: error: the loop could not keep {args.rate:g} Hz for {summary.overrun_s} s "
             f"({summary.missed_ticks} ticks missed); lower --rate",
             file=sys.stderr,
         )
         return 1
-    return 1 if log.log_failure is not None else 0  # a failed log: said by its warning, and in the summary
+    return 1 if log_failure is not None else 0  # a failed log: said by its warning, and in the summary
 
 
-def _record_channels(args: argparse.Namespace, rig: Rig) -> list[str] | None:
+def _record_channels(args: argparse.Namespace) -> list[str] | None:
     if args.record_channels is None:
         return None
     if args.record is None:
         raise InputError("--record-channels needs --record TAKE.yaml", field="--record-channels")
-    names = [n.strip() for n in args.record_channels.split(",") if n.strip()]
-    valid = [c.joint for c in rig.channels]
-    for name in names:
-        if name not in valid:
-            from player.errors import UnknownNameError
-
-            raise UnknownNameError("channel", name, valid, field="--record-channels")
-    if not names:
-        raise InputError("expected channel names separated by commas", field="--record-channels")
-    return names
+    return [n.strip() for n in args.record_channels.split(",") if n.strip()]
 
 
 def _recover(args: argparse.Namespace) -> int:
@@ -258,7 +222,7 @@ def _recover(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_listening(inputs: list[InputSource]) -> None:
+def _print_listening(inputs: Sequence[InputSource]) -> None:
     for source in inputs:
         port, host = getattr(source, "port", None), getattr(source, "host", None)
         where = f" on UDP {host}:{port}" if port is not None else ""
@@ -317,17 +281,26 @@ def _print_summary(
     log: str | None,
     take: RecordedTake | None,
     tolerance_deg: float,
+    robot: Robot,
     log_failure: str | None = None,
 ) -> None:
-    state = "stopped (safe stop)" if s.stopped else "finished"
-    print(
-        f"{state}: {s.ticks} ticks ({s.live_ticks} live), {s.late_ticks} late, {s.missed_ticks} missed, "
-        f"worst lateness {s.worst_lateness_s * 1e3:.3f} ms, {s.transitions} transitions, "
-        f"{s.controls} control messages"
-    )
+    """Every run's summary (as `player play` prints it), then what the live run adds."""
+    from player.cli.playing import print_summary
+
+    print_summary(s, log, lead=False, robot=robot, log_failure=log_failure)
+    print(f"live: {s.live_ticks} ticks, {s.transitions} transitions, {s.controls} control messages")
     print(f"{'channel':<14}{'source':<24}{'received':>9}{'rejected':>9}{'losses':>7}  state")
     for c in s.channels:
         print(f"{c.joint:<14}{c.source:<24}{c.received:>9}{c.rejected:>9}{c.losses:>7}  {c.state}")
+    _print_messages(s)
+    if s.leader_coupled is not None:
+        print(_leader_line(s))
+    if take is not None:
+        _print_take(take, tolerance_deg)
+
+
+def _print_messages(s: PuppetSummary) -> None:
+    """What the inputs sent that no channel took: ignored, unknown clips, malformed packets, floods."""
     for name, count in s.ignored.items():
         print(f"ignored on {name}: {count} message(s) for no channel")
     for name, count in s.unknown_clips.items():
@@ -339,27 +312,18 @@ def _print_summary(
     for name, count in s.dropped.items():
         if count:
             print(f"dropped on {name}: {count} message(s) in a flood (more than one tick can take)")
-    if s.leader_coupled is not None:
-        if s.leader_coupled:
-            print("leader arm: coupled")
-        elif s.leader_gap_rad is not None and math.isfinite(s.leader_gap_rad[1]):
-            joint, gap = s.leader_gap_rad
-            print(
-                f"leader arm: never coupled: {joint} was {math.degrees(gap):.1f} deg from its leader (the start "
-                "gate waits until every joint is within gate_deg, 45.8 deg by default); move the leader closer"
-            )
-        else:
-            print("leader arm: never coupled: no reading from the leader")
-    if s.clamps:
-        print("limited by the safety filter: " + ", ".join(f"{k} ({v} ticks)" for k, v in s.clamps.items()))
-    if s.backend_stats:
-        print("backend: " + ", ".join(f"{k} {v:g}" for k, v in s.backend_stats.items()))
-    if log and log_failure is not None:
-        print(f"log INCOMPLETE: {Path(log)} holds the rows before the write failed ({log_failure})")
-    elif log:
-        print(f"log written to {Path(log)}")
-    if take is not None:
-        _print_take(take, tolerance_deg)
+
+
+def _leader_line(s: PuppetSummary) -> str:
+    if s.leader_coupled:
+        return "leader arm: coupled"
+    if s.leader_gap_rad is not None and math.isfinite(s.leader_gap_rad[1]):
+        joint, gap = s.leader_gap_rad
+        return (
+            f"leader arm: never coupled: {joint} was {math.degrees(gap):.1f} deg from its leader (the start "
+            "gate waits until every joint is within gate_deg, 45.8 deg by default); move the leader closer"
+        )
+    return "leader arm: never coupled: no reading from the leader"
 
 
 def _print_take(take: RecordedTake, asked_deg: float | None) -> None:

@@ -5,7 +5,8 @@ The parts, one concept per module: :mod:`~player.puppet.rig` (the rig file), :mo
 :mod:`~player.puppet.channel` (one channel at run time), :mod:`~player.puppet.inertialization` and
 :mod:`~player.puppet.layers` (live over clip, velocity-continuous transitions), :mod:`~player.puppet.clip_deck`
 (clips), the inputs (:mod:`~player.puppet.osc_input`, :mod:`~player.puppet.midi_input`), the live source
-(:mod:`~player.puppet.live_source`) and its run on the one loop (:mod:`~player.puppet.puppet_run`), and the recorder
+(:mod:`~player.puppet.live_source`) its run on the one loop (:mod:`~player.puppet.puppet_run`), the whole performance as one call
+(:mod:`~player.puppet.performance`), and the recorder
 (:mod:`~player.puppet.recorder`); and a test signal for a rig, :mod:`~player.puppet.sine_sender` (OSC messages
 encoded by :mod:`~player.puppet.osc_message`).
 """
@@ -18,6 +19,7 @@ from player.puppet.layers import Layers
 from player.puppet.live_source import LiveSource
 from player.puppet.mapping import AxisMap
 from player.puppet.one_euro import OneEuroFilter
+from player.puppet.performance import Performance, load_clips, perform
 from player.puppet.puppet_run import PuppetOptions, PuppetRun, PuppetSummary
 from player.puppet.rig import ChannelSpec, Rig, load_rig, parse_rig
 from player.puppet.sine_sender import Sine, SineSender
@@ -34,6 +36,7 @@ __all__ = [
     "InputSource",
     "Layers",
     "OneEuroFilter",
+    "Performance",
     "LiveSource",
     "PuppetRun",
     "PuppetOptions",
@@ -42,6 +45,8 @@ __all__ = [
     "ScriptedInput",
     "Sine",
     "SineSender",
+    "load_clips",
     "load_rig",
     "parse_rig",
+    "perform",
 ]

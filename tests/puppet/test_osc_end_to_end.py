@@ -88,7 +88,9 @@ def test_osc_sender_process_drives_the_sim_arm(tmp_path):
     assert max(abs(i - c) for i, c in settled) < math.radians(2)
     # The summary counts what was received, lost and ignored.
     assert "elbow" in out and "ignored on osc: 1 message(s)" in out
-    lines = [line for line in out.splitlines() if line.startswith("elbow")]
+    lines = [
+        line for line in out.splitlines() if line.startswith("elbow") and "osc:/" in line
+    ]  # its channel row
     received, rejected, losses = (int(x) for x in lines[0].split()[2:5])
     assert received >= len(set(inputs)) and rejected == 0 and losses == 1
     assert "1 control messages" in out
