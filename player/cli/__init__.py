@@ -69,6 +69,7 @@ FLAGS = {
     "end": "--end",
     "end_pose": "--end-pose",
     "lead_s": "--lead",
+    "lead": "--lead",
     "rate/speed/loops": "--rate/--speed/--loop",
     "backend": "--backend",
     "port": "--port",

@@ -158,33 +158,19 @@ def prepare(args: argparse.Namespace, animation_path: str) -> Plan:
         loops=args.loop,
         start=args.start,
         end=args.end,
-        lead_s=_lead(args.lead, robot),
+        lead=args.lead,
         end_pose=getattr(args, "end_pose", "hold"),
         gravity_feedforward=args.gravity_feedforward,
     )
+    if args.lead == "auto" and robot.uncalibrated:  # the library's refusal, with the command that fixes it
+        raise InputError(
+            f"robot {robot.name} is not calibrated: no lag_s for {', '.join(robot.uncalibrated)} in "
+            f"{robot.source}; run `player calibrate --robot {robot.source}` to measure and write them (or add "
+            "each joint's lag_s, in seconds, by hand, or give --lead SECONDS)",
+            field="--lead",
+        )
     with ik_progress() as progress:
         return plan(animation, robot, options, progress)
-
-
-def _lead(value: str | None, robot: Robot) -> tuple[float, ...] | None:
-    if value is None:
-        return None
-    if value == "auto":
-        if robot.uncalibrated:
-            raise InputError(
-                f"robot {robot.name} is not calibrated: no lag_s for {', '.join(robot.uncalibrated)} in "
-                f"{robot.source}; run `player calibrate --robot {robot.source}` to measure and write them (or add "
-                "each joint's lag_s, in seconds, by hand, or give --lead SECONDS)",
-                field="--lead",
-            )
-        return tuple(j.lag_s or 0.0 for j in robot.joints)
-    try:
-        seconds = float(value)
-    except ValueError:
-        raise InputError(f"expected auto or a number of seconds, found {value!r}", field="--lead") from None
-    if not (math.isfinite(seconds) and 0 <= seconds <= 1.0):
-        raise InputError(f"expected a lead between 0 and 1 s, found {value}", field="--lead")
-    return (seconds,) * len(robot.joints)
 
 
 def check_command(args: argparse.Namespace, animation_path: str) -> str:

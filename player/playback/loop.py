@@ -273,6 +273,7 @@ class Playback:
         stop: threading.Event | None = None,
     ) -> None:
         options.validate()
+        options = options.for_robot(robot)  # lead "auto": each joint's measured lag
         self.motion = motion
         self.robot = robot
         self.options = options

@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 from player.errors import OptionError
+
+if TYPE_CHECKING:
+    from player.robot import Robot
 
 END_POSES = ("hold", "home")
 #: The lowest control rate (Hz): below it one tick's step is a jump that a servo makes at its own full speed,
@@ -32,6 +36,9 @@ class PlaybackOptions:
         end: Animation time to end at (s); None means the animation's duration.
         lead_s: Per-joint lead (s of wall-clock time, robot order): each joint's setpoint is sampled that much
             ahead, to cancel the servo's lag; on the animation clock that is ``lead_s * speed``. None for no lead.
+        lead: The lead as a person gives it, resolved against the robot by :meth:`for_robot` (which
+            :func:`~player.playback.session.plan` calls): ``"auto"`` (each joint's measured ``lag_s``), or a number
+            of seconds for every joint; None to use ``lead_s`` as it is.
         end_pose: ``hold`` (keep the last frame) or ``home`` (ramp to the robot's home pose).
         gravity_feedforward: Offset the animated joints' setpoints by the servo's gravity sag (see
             :mod:`player.kinematics.gravity`).
@@ -45,6 +52,7 @@ class PlaybackOptions:
     lead_s: tuple[float, ...] | None = None
     end_pose: str = "hold"
     gravity_feedforward: bool = False
+    lead: str | float | None = None
 
     @property
     def dt(self) -> float:
@@ -81,3 +89,39 @@ class PlaybackOptions:
             )
         if self.lead_s is not None and not all(math.isfinite(s) and 0.0 <= s <= 1.0 for s in self.lead_s):
             raise OptionError(f"expected leads between 0 and 1 s, found {self.lead_s}", field="lead_s")
+        if self.lead is not None:
+            _lead_seconds(self.lead)
+
+    def for_robot(self, robot: Robot) -> PlaybackOptions:
+        """These options with ``lead`` resolved into ``lead_s`` for ``robot`` (unchanged without ``lead``).
+
+        Raises:
+            OptionError: ``lead`` is ``"auto"`` and a joint has no measured ``lag_s``, or ``lead`` is not
+                ``"auto"`` nor a number of seconds from 0 to 1 (field ``lead``).
+        """
+        if self.lead is None:
+            return self
+        seconds = _lead_seconds(self.lead)
+        if seconds is not None:
+            return replace(self, lead=None, lead_s=(seconds,) * len(robot.joints))
+        if robot.uncalibrated:
+            raise OptionError(
+                f"expected a measured lag_s for every joint of robot {robot.name} ({robot.source}), found none for "
+                f"{', '.join(robot.uncalibrated)}: measure them with `player calibrate` (or write each joint's "
+                "lag_s, in seconds, by hand), or give the lead in seconds",
+                field="lead",
+            )
+        return replace(self, lead=None, lead_s=tuple(j.lag_s or 0.0 for j in robot.joints))
+
+
+def _lead_seconds(lead: str | float) -> float | None:
+    """The lead in seconds, or None for ``"auto"``."""
+    if lead == "auto":
+        return None
+    try:
+        seconds = float(lead)
+    except (TypeError, ValueError):
+        raise OptionError(f"expected auto or a number of seconds, found {lead!r}", field="lead") from None
+    if not (math.isfinite(seconds) and 0 <= seconds <= 1.0):
+        raise OptionError(f"expected a lead between 0 and 1 s, found {lead}", field="lead")
+    return seconds

@@ -128,6 +128,7 @@ def plan(
     """
     options = PlaybackOptions() if options is None else options
     options.validate()
+    options = options.for_robot(robot)  # lead "auto": each joint's measured lag
     from player.kinematics.robot_model import check_robot_model
 
     check_robot_model(robot)  # joints, actuators, meshes: what the sim and IK will need, whatever plays it

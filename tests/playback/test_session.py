@@ -37,7 +37,7 @@ def _readme_block(heading: str) -> str:
 
 
 def test_the_readme_scripting_block_runs_and_plays_the_whole_animation(capsys):
-    code = _readme_block("Scripting playback")
+    code = _readme_block("Playing an animation")
     assert len(code.strip().splitlines()) <= 20
     exec(compile(code, "README.md", "exec"), {})
     out = capsys.readouterr().out
