@@ -8,7 +8,6 @@ import math
 import os
 import shlex
 import sys
-import threading
 import time
 import warnings
 from pathlib import Path
@@ -347,32 +346,7 @@ def run_playback(
     from player.playback.telemetry import Telemetry
     from player.signals import smooth_stop
 
-    try:
-        the_plan.raise_if_unsafe(args.clamp)
-    except LimitViolationError as exc:
-        raise LimitViolationError(
-            f"{exc}. Run `{check_command(args, animation_path)}` for the list, or pass --clamp",
-            exc.violations,
-        ) from None
-    if args.rt_priority is not None and not 1 <= args.rt_priority <= 99:  # with --fast too: bad input is bad
-        raise InputError(f"expected a priority from 1 to 99, found {args.rt_priority}", field="--rt-priority")
-    robot = the_plan.robot
-    check_output(args.log, "--log", reads=[animation_path, robot.source, robot.model_path], stream=True)
-    for moving in the_plan.moving_at_end:
-        warnings.warn(f"{animation_path}: {moving.describe()}", PlayerWarning, stacklevel=2)
-    backend_name = getattr(args, "backend", "sim")
-    if args.fast and backend_name != "sim":
-        raise InputError(
-            "--fast runs only on the simulated arm; real servos need the wall clock", field="--fast"
-        )
-    if args.view and backend_name != "sim":
-        raise InputError("--view shows the simulated arm only", field="--view")
-    for flag in ("port", "baud"):
-        if backend_name == "sim" and getattr(args, flag, None) is not None:
-            raise InputError(
-                f"--{flag} is for --backend dynamixel; the simulated arm has no serial port",
-                field=f"--{flag}",
-            )
+    backend_name = _check_run(args, the_plan, animation_path)
     port, baud = (
         (None, None) if backend_name == "sim" else (getattr(args, "port", None), getattr(args, "baud", None))
     )
@@ -387,13 +361,12 @@ def run_playback(
     except InputError as exc:
         raise exc.with_field("--log") from None
     status = StatusLine(the_plan.motion.duration, enabled=not args.quiet and not args.fast)
-    stop = threading.Event()
     with open_backend(the_plan.robot, backend_name, port, baud, **options) as backend:
         if announce:
             print(announce, flush=True)
         if not args.fast:
             set_realtime_priority(args.rt_priority)
-        with smooth_stop(stop.set) as stop_request:
+        with smooth_stop() as stop:
             try:
                 summary = play(
                     the_plan, backend, clock=clock, telemetry=telemetry, on_tick=status, clamp=True, stop=stop
@@ -405,14 +378,55 @@ def run_playback(
         print_summary(
             summary, args.log, lead=compensating, robot=the_plan.robot, log_failure=telemetry.log_failure
         )
+    return _exit_code(args, the_plan, summary, stop.signals, telemetry.log_failure)
+
+
+def _check_run(args: argparse.Namespace, the_plan: Plan, animation_path: str) -> str:
+    """Everything refused before the backend opens (unsafe motion, flags that do not fit); the backend's name."""
+    try:
+        the_plan.raise_if_unsafe(args.clamp)
+    except LimitViolationError as exc:
+        raise LimitViolationError(
+            f"{exc}. Run `{check_command(args, animation_path)}` for the list, or pass --clamp",
+            exc.violations,
+        ) from None
+    if args.rt_priority is not None and not 1 <= args.rt_priority <= 99:  # with --fast too: bad input is bad
+        raise InputError(f"expected a priority from 1 to 99, found {args.rt_priority}", field="--rt-priority")
+    robot = the_plan.robot
+    check_output(args.log, "--log", reads=[animation_path, robot.source, robot.model_path], stream=True)
+    for moving in the_plan.moving_at_end:
+        warnings.warn(f"{animation_path}: {moving.describe()}", PlayerWarning, stacklevel=3)
+    backend_name: str = getattr(args, "backend", "sim")
+    if args.fast and backend_name != "sim":
+        raise InputError(
+            "--fast runs only on the simulated arm; real servos need the wall clock", field="--fast"
+        )
+    if args.view and backend_name != "sim":
+        raise InputError("--view shows the simulated arm only", field="--view")
+    for flag in ("port", "baud"):
+        if backend_name == "sim" and getattr(args, flag, None) is not None:
+            raise InputError(
+                f"--{flag} is for --backend dynamixel; the simulated arm has no serial port",
+                field=f"--{flag}",
+            )
+    return backend_name
+
+
+def _exit_code(
+    args: argparse.Namespace,
+    the_plan: Plan,
+    summary: PlaybackSummary,
+    signals: list[int],
+    log_failure: str | None,
+) -> int:
+    """0; 1 after a tracking stop, a failed log or a rate not kept; 128 + the signal that stopped the run."""
     # Stopped by a signal: the shell's convention, 128 + its number (130 for Ctrl-C, 143 for SIGTERM).
-    signals = stop_request.signals
     if signals:
         return 128 + signals[0]
     if summary.tracking_stop:
         print(f"player {args.command}: error: {summary.tracking_events[0].describe()}", file=sys.stderr)
         return 1
-    if telemetry.log_failure is not None:  # said once, by its warning mid-run, and in the summary
+    if log_failure is not None:  # said once, by its warning mid-run, and in the summary
         return 1
     if summary.overrun_s:
         host = (

@@ -22,6 +22,7 @@ import threading
 from collections.abc import Callable, Sequence
 from contextlib import ExitStack
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 from player.animation import Animation, load_animation
@@ -103,6 +104,24 @@ def check_record_channels(rig: Rig, names: Sequence[str]) -> list[str]:
     return list(names)
 
 
+def _recording(
+    rig: Rig, loaded: Clips, live_joints: list[str] | None, rate: float, duration: float | None
+) -> tuple[PuppetOptions, list[str]]:
+    """The run's options and the joints a take records: the live channels and the clips' tracks.
+
+    Redoing some channels over a clip (``live_joints``) without a duration lasts one pass of the clip, so the take's
+    tracks line up with the clip's.
+    """
+    options = PuppetOptions(rate=rate, duration=duration)
+    if live_joints is not None:
+        if loaded.animations and duration is None:
+            options = PuppetOptions(rate=rate, duration=loaded.animations[0].duration)
+        return options, list(live_joints)
+    recorded = [c.joint for c in rig.channels]
+    recorded += [j for a in loaded.animations for j in a.tracks if j not in recorded]
+    return options, recorded
+
+
 def perform(
     rig: Rig,
     robot: Robot,
@@ -132,8 +151,7 @@ def perform(
         backend: ``sim`` or ``dynamixel`` (see :func:`player.backends.open_backend`).
         port: The serial port (dynamixel; default: the robot file's).
         baud: The baud rate (dynamixel; default: the robot file's).
-        clips: Animations to layer the live channels on, switched by ``/player/clip NAME`` (a file's stem); the
-            first one plays from the start, looping.
+        clips: Animations to layer the live channels on (``/player/clip STEM`` switches; the first one loops).
         record: Record what is commanded into this take (an animation file), or None.
         record_channels: Record only these channels: the others play the first clip, and the take keeps its
             tracks for them (a layered pass; without ``duration`` the run lasts one pass of the clip).
@@ -156,45 +174,24 @@ def perform(
     from player.puppet.devices import open_inputs
 
     rig = rig.for_robot(robot)  # its joints checked, each channel in its joint's unit
-    options = PuppetOptions(rate=rate, duration=duration)
-    options.validate()
+    PuppetOptions(rate=rate, duration=duration).validate()
     live_joints = check_record_channels(rig, record_channels) if record_channels is not None else None
     loaded = load_clips(clips, robot, rate)
-    recorded = list(live_joints) if live_joints is not None else [c.joint for c in rig.channels]
-    if live_joints is None:
-        recorded += [j for a in loaded.animations for j in a.tracks if j not in recorded]
-    elif loaded.animations and duration is None:
-        # Redoing some channels over a clip: one pass of the clip, so the take's tracks line up.
-        options = PuppetOptions(rate=rate, duration=loaded.animations[0].duration)
-        options.validate()
+    options, recorded = _recording(rig, loaded, live_joints, rate, duration)
+    run = partial(PuppetRun, rig, robot, options=options, deck=loaded.deck, log=log, live_joints=live_joints)
     with ExitStack() as stack:
         opened = list(inputs) if inputs is not None else open_inputs(rig, stack)
         recorder = TakeRecorder(record, robot, recorded, rate) if record is not None else None
         with open_backend(robot, backend, port, baud, dt=options.dt, **backend_options) as bus:
-            run = PuppetRun(
-                rig,
-                robot,
-                bus,
-                MonotonicClock() if clock is None else clock,
-                opened,
-                options,
-                deck=loaded.deck,
-                log=log,
-                recorder=recorder,
-                live_joints=live_joints,
-                on_tick=on_tick,
-                stop=stop,
+            the_clock = MonotonicClock() if clock is None else clock
+            live = run(
+                backend=bus, clock=the_clock, inputs=opened, recorder=recorder, on_tick=on_tick, stop=stop
             )
             if on_ready is not None:
                 on_ready(opened)
-            summary = run.run()
-        take = None
-        if recorder is not None:
-            layered_on = loaded.animations[0] if (loaded.animations and live_joints is not None) else None
-            take = recorder.finish(layered_on, tolerance_deg)
-    return Performance(
-        summary,
-        take,
-        None if recorder is None else recorder.failure,
-        None if recorder is None else recorder.journal.path,
-    )
+            summary = live.run()
+    if recorder is None:
+        return Performance(summary, None, None, None)
+    layered_on = loaded.animations[0] if (loaded.animations and live_joints is not None) else None
+    take = recorder.finish(layered_on, tolerance_deg)
+    return Performance(summary, take, recorder.failure, recorder.journal.path)
