@@ -24,6 +24,7 @@ from player.errors import (
     RobotConfigError,
     ServoHardwareError,
     UnknownNameError,
+    UnknownOptionError,
 )
 from player.interpolation.joint_curve import INTERPOLATIONS, TANGENT_RULES, JointCurve, Key
 from player.interpolation.orientation_curve import ORIENTATION_METHODS, OrientationCurve
@@ -83,6 +84,7 @@ __all__ = [
     "Telemetry",
     "Ticker",
     "UnknownNameError",
+    "UnknownOptionError",
     "Violation",
     "build_motion",
     "configs_dir",

@@ -3,6 +3,15 @@
 Library code raises these with structured fields; only the CLI turns them into one-line messages and exit codes.
 Errors from third-party libraries (YAML, MuJoCo, the Dynamixel SDK) are re-raised as ours so that callers never
 depend on what sits underneath.
+
+Messages say what was expected and what was found, in that grammar: ``expected a positive rate, found 0``. They
+name the library's own words, never a command-line flag: a parameter by its name (``rate``, ``fps``, ``start``),
+a file by its path and a field by its dotted path. Parameter errors are marked by their class: the ``field`` of
+an :class:`OptionError` (and of :class:`UnknownOptionError`) is a parameter of a library call, which the CLI
+renames to the flag that sets it (``player.cli.FLAGS``) whatever the error's ``source``; the ``field`` of any other
+error belongs to a file (a rig's ``rate`` stays ``rate``) and is never renamed. What to run to fix an error is a
+structured field too (:class:`JournalInTheWayError`, :class:`ServoHardwareError`), which the CLI turns into its
+command.
 """
 
 from __future__ import annotations
@@ -59,7 +68,8 @@ class OptionError(InputError, ValueError):
     """A parameter of a library call is out of range (``rate``, ``speed``, ...).
 
     It is a ``ValueError``, as scipy raises for a bad argument, and an :class:`InputError`, so the command line
-    reports it as bad input (exit 2) under the name of its flag. ``field`` is the parameter's name.
+    reports it as bad input (exit 2) under the name of its flag. ``field`` is the parameter's name; ``source`` may
+    name the file the parameter points to (an output path), and does not make ``field`` a field of that file.
     """
 
 
@@ -90,6 +100,27 @@ class UnknownNameError(InputError):
             f"unknown {kind} {excerpt(repr(name))}; expected one of: {excerpt(', '.join(self.valid), 400)}",
             source=source,
             field=field,
+        )
+
+
+class UnknownOptionError(UnknownNameError, OptionError):
+    """A parameter's value is not one of its valid choices (``backend``, ``camera``, ...); the message lists them.
+
+    ``field`` is the parameter's name, as for every :class:`OptionError`.
+    """
+
+
+class JournalInTheWayError(InputError):
+    """The journal of an unfinished take is where a new take's journal would go; it is never overwritten.
+
+    Attributes:
+        journal: Its path: recovering it into a take, or deleting it, clears the way.
+    """
+
+    def __init__(self, journal: str) -> None:
+        self.journal = journal
+        super().__init__(
+            "a journal of an unfinished take is in the way; recover it or delete it", source=journal
         )
 
 
@@ -171,6 +202,23 @@ class MissingDependencyError(NotSupportedError):
         self.extra = extra
         super().__init__(
             f"{what} needs {package}, which is not installed: {install_hint(extra)}{alternative}"
+        )
+
+
+class NoVideoEncoderError(MissingDependencyError):
+    """No H.264 encoder is installed (neither PyAV nor a system ffmpeg); PNG frames into a folder need none.
+
+    Attributes:
+        out: The video file that cannot be encoded.
+    """
+
+    def __init__(self, out: str) -> None:
+        self.out = out
+        super().__init__(
+            f"encoding {out} (H.264)",
+            "PyAV",
+            "preview",
+            "; or a system ffmpeg on PATH (apt install ffmpeg); or write PNG frames to a folder instead",
         )
 
 

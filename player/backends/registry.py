@@ -8,7 +8,7 @@ from collections.abc import Iterator
 from typing import Any
 
 from player.backends.base import Backend
-from player.errors import OptionError, UnknownNameError
+from player.errors import OptionError, UnknownOptionError
 from player.robot import Robot
 
 #: name -> "module:Class"
@@ -22,10 +22,10 @@ def create_backend(name: str, robot: Robot, **options: Any) -> Backend:
     """Create the backend called ``name`` for ``robot``; ``options`` go to its constructor.
 
     Raises:
-        UnknownNameError: When no backend has that name (the message lists them).
+        UnknownOptionError: When no backend has that name (the message lists them).
     """
     if name not in BACKENDS:
-        raise UnknownNameError("backend", name, BACKENDS, field="backend")
+        raise UnknownOptionError("backend", name, BACKENDS, field="backend")
     module_name, class_name = BACKENDS[name].split(":")
     backend_class = getattr(importlib.import_module(module_name), class_name)
     backend: Backend = backend_class(robot, **options)
@@ -50,7 +50,7 @@ def open_backend(
         **options: Further backend options (``view`` for the sim, ``dt`` for either).
 
     Raises:
-        UnknownNameError: ``kind`` is not a backend.
+        UnknownOptionError: ``kind`` is not a backend.
         OptionError: ``port`` or ``baud`` given for the sim.
     """
     if kind == "sim" and (port is not None or baud is not None):

@@ -16,7 +16,15 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, NoReturn
 
-from player.errors import InputError, PlayerError, PlayerWarning, ServoHardwareError
+from player.errors import (
+    InputError,
+    JournalInTheWayError,
+    NoVideoEncoderError,
+    OptionError,
+    PlayerError,
+    PlayerWarning,
+    ServoHardwareError,
+)
 
 #: Subcommand modules, in the order ``--help`` lists them.
 COMMANDS = (
@@ -60,7 +68,8 @@ Add --debug to any command to see the traceback behind an error.
 """
 
 
-#: Library parameter -> the flag that sets it: library errors name parameters, the CLI names its flags.
+#: Library parameter -> the flag that sets it, for every subcommand: library errors name parameters, the CLI names
+#: its flags (see :func:`as_flags`).
 FLAGS = {
     "rate": "--rate",
     "speed": "--speed",
@@ -87,12 +96,21 @@ FLAGS = {
     "value_range": "--range",
     "seconds": "--seconds",
     "host": "--host",
+    "fps": "--fps",
+    "out": "--out",
+    "camera": "--camera",
+    "preset": "--preset",
+    "encoder": "--encoder",
 }
 
 
 def as_flags(error: PlayerError) -> PlayerError:
-    """The error as the command line says it: a library parameter (``rate``) becomes its flag (``--rate``)."""
-    if isinstance(error, InputError) and error.source is None and error.field in FLAGS:
+    """The error as the command line says it: a library parameter (``rate``) becomes its flag (``--rate``).
+
+    Only an :class:`~player.errors.OptionError`'s field is a parameter, whatever its ``source`` (``render``'s
+    output path); any other error's field belongs to a file and keeps its name (a rig's ``rate`` stays ``rate``).
+    """
+    if isinstance(error, OptionError) and error.field in FLAGS:
         return error.with_field(FLAGS[error.field])
     return error
 
@@ -299,7 +317,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             if debug:
                 raise
             print(
-                f"player {args.command}: error: {printable(str(as_flags(exc)) + _hint(exc))}", file=sys.stderr
+                f"player {args.command}: error: {printable(str(as_flags(exc)) + _hint(exc, args.command))}",
+                file=sys.stderr,
             )
             return exc.exit_code
         except KeyboardInterrupt:
@@ -398,10 +417,19 @@ def _resolve_shipped(args: argparse.Namespace) -> None:
             setattr(args, name, [resolve(v, kind) if isinstance(v, str) else v for v in value])
 
 
-def _hint(error: PlayerError) -> str:
+#: Subcommand -> the flag that names the take a recovered journal is written to.
+RECOVER_TAKE_FLAGS = {"teach": "--out", "puppet": "--record"}
+
+
+def _hint(error: PlayerError, command: str) -> str:
     """The command that fixes ``error``, when there is one (the library names no commands)."""
     if isinstance(error, ServoHardwareError) and error.port is not None:
         return f" (`player doctor --port {error.port} --reboot {error.servo_id}`)"
+    if isinstance(error, JournalInTheWayError):
+        recorder = command if command in RECOVER_TAKE_FLAGS else "teach"
+        return f" (`player {recorder} --recover {error.journal} {RECOVER_TAKE_FLAGS[recorder]} TAKE.yaml`)"
+    if isinstance(error, NoVideoEncoderError):
+        return " (`--out DIR/`)"
     return ""
 
 

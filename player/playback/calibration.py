@@ -15,7 +15,7 @@ What is measured, per joint:
   exact for a sine), divided by ``w``. A controller holds each command for one tick (a zero-order hold), which
   delays it by ``dt / 2`` exactly (its phase is ``-w dt / 2``); the command is therefore fitted at the middle of
   its tick, and the lag is the servo's own, the same at every control rate. That is what the robot file's
-  ``lag_s`` holds and what ``--lead auto`` sends ahead by (see ``sim/README.md``).
+  ``lag_s`` holds and what the lead ``auto`` sends ahead by (see ``sim/README.md``).
 - **gravity offset**: the mean of measured minus commanded position over the second half of the hold (the first
   half lets the joint settle), in the joint's SI unit.
 """
@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from player.backends.base import Backend
-from player.errors import LimitViolationError, OptionError, UnknownNameError
+from player.errors import LimitViolationError, OptionError, UnknownOptionError
 from player.playback.clock import Clock
 from player.playback.loop import Playback, PlaybackSummary
 from player.playback.options import PlaybackOptions
@@ -198,14 +198,14 @@ def plan_excitation(
     """The excitation of ``joints`` (default: all) from the ``present`` pose (SI, robot order).
 
     Raises:
-        UnknownNameError: A joint the robot does not have.
+        UnknownOptionError: A joint the robot does not have.
         OptionError: A setting out of range.
     """
     settings.validate()
     names = list(robot.joint_names if not joints else joints)
     for name in names:
         if name not in robot.joint_names:
-            raise UnknownNameError("joint", name, robot.joint_names, field="joints")
+            raise UnknownOptionError("joint", name, robot.joint_names, field="joints")
     period = 1.0 / settings.frequency_hz
     parts = []
     t = 0.0
@@ -293,7 +293,7 @@ def calibrate(
     Raises:
         LimitViolationError: The excitation would break a limit (it is made to fit; this is a bug guard).
         OptionError: A setting out of range.
-        UnknownNameError: A joint the robot does not have.
+        UnknownOptionError: A joint the robot does not have.
     """
     settings = ExcitationSettings() if settings is None else settings
     present = list(backend.read().positions)

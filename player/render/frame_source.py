@@ -14,7 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from player.errors import InputError
+from player.errors import OptionError
 from player.render.run_log import RunLog
 
 __all__ = ["FrameSource", "VideoFrame"]
@@ -51,22 +51,22 @@ class FrameSource:
             ``round((end - start) * fps)`` frames.
 
     Raises:
-        InputError: ``fps`` is not positive, or ``[start, end]`` is empty or not inside the log's times (naming
-            ``--start`` or ``--end`` and the log's range).
+        OptionError: ``fps`` is not positive, or ``[start, end]`` is empty or not inside the log's times (naming
+            ``start`` or ``end`` and the log's range).
     """
 
     def __init__(self, log: RunLog, fps: float, start: float | None = None, end: float | None = None) -> None:
         if not (math.isfinite(fps) and fps > 0):
-            raise InputError(f"expected a positive frame rate, found {fps}", field="--fps")
+            raise OptionError(f"expected a positive frame rate, found {fps}", field="fps")
         first, last = float(log.times[0]), float(log.times[-1])
         span = f"the run covers t = {first:g} to {last:g} s"
         start = max(0.0, first) if start is None else float(start)
         end = last if end is None else float(end)
         if not first - 1e-9 <= start < last:
-            raise InputError(f"expected a time the run covers, found {start:g} ({span})", field="--start")
+            raise OptionError(f"expected a time the run covers, found {start:g} ({span})", field="start")
         if not start < end <= last + 1e-9:
-            raise InputError(
-                f"expected a time after --start {start:g} s, found {end:g} ({span})", field="--end"
+            raise OptionError(
+                f"expected a time after the start {start:g} s, found {end:g} ({span})", field="end"
             )
         self.log = log
         self.fps = float(fps)

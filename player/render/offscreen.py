@@ -19,7 +19,7 @@ from types import TracebackType
 import mujoco
 import numpy as np
 
-from player.errors import RobotConfigError, UnknownNameError
+from player.errors import RobotConfigError, UnknownOptionError
 from player.render.framing import frame_reach
 from player.render.gl_context import open_gl_context
 from player.render.presets import RenderPreset
@@ -61,7 +61,7 @@ class OffscreenRenderer:
     Raises:
         RobotConfigError: The model's offscreen buffer is smaller than the preset's frame (the message says
             which ``<visual><global>`` attributes to add), or a joint is not a hinge or slide joint of the model.
-        UnknownNameError: ``camera`` is not one of the model's cameras.
+        UnknownOptionError: ``camera`` is not one of the model's cameras.
         RenderError: No offscreen OpenGL context could be created.
     """
 
@@ -222,7 +222,7 @@ def _camera(model: mujoco.MjModel, name: str | None, source: str | None) -> mujo
         return camera
     index = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, name)
     if index < 0:
-        raise UnknownNameError("camera", name, camera_names(model), source=source, field="--camera")
+        raise UnknownOptionError("camera", name, camera_names(model), source=source, field="camera")
     camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
     camera.fixedcamid = index
     return camera

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from player.errors import UnknownNameError
+from player.errors import UnknownOptionError
 
 __all__ = ["DRAFT", "PRESETS", "REVIEW", "RenderPreset", "preset_named"]
 
@@ -60,8 +60,8 @@ def preset_named(name: str) -> RenderPreset:
     """The preset called ``name``.
 
     Raises:
-        UnknownNameError: No preset has that name (the message lists them).
+        UnknownOptionError: No preset has that name (the message lists them).
     """
     if name not in PRESETS:
-        raise UnknownNameError("preset", name, PRESETS, field="--preset")
+        raise UnknownOptionError("preset", name, PRESETS, field="preset")
     return PRESETS[name]

@@ -24,7 +24,7 @@ line; :func:`read_journal` drops a torn last line and reports it. Final files ar
 after the final take is on disk.
 
 A write or sync that fails (a full disk) raises :class:`~player.errors.WriteFailedError` once and closes the
-journal: the lines already synced stay on disk, for :func:`read_journal` (``--recover``) once there is room.
+journal: the lines already synced stay on disk, for :func:`read_journal` (a recovery) once there is room.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, NamedTuple
 
-from player.errors import InputError, WriteFailedError
+from player.errors import InputError, JournalInTheWayError, WriteFailedError
 from player.files import fsync_directory, write_text_atomic
 from player.playback.clock import Clock, MonotonicClock
 
@@ -134,7 +134,8 @@ class TakeJournal:
         sync_interval_s: Sync when this much clock time has passed since the last sync (<= 0.5 s).
 
     Raises:
-        InputError: When the journal already exists or cannot be created.
+        JournalInTheWayError: When the journal already exists (the journal of an unfinished take).
+        InputError: When the journal cannot be created.
         WriteFailedError: From an append, an undo or a sync that could not write (the journal is then closed).
     """
 
@@ -151,12 +152,14 @@ class TakeJournal:
         sync_interval_s: float = 0.25,
     ) -> None:
         if mode not in MODES:
-            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+            raise ValueError(f"mode: expected one of {MODES}, found {mode!r}")
         units = ["deg"] * len(joints) if take_units is None else list(take_units)
         if len(units) != len(joints) or any(u not in TAKE_UNITS for u in units):
-            raise ValueError(f"take_units must be one of {tuple(TAKE_UNITS)} per joint, got {units!r}")
+            raise ValueError(f"take_units: expected one of {tuple(TAKE_UNITS)} per joint, found {units!r}")
         if not 0 < sync_interval_s <= MAX_SYNC_INTERVAL_S:
-            raise ValueError(f"sync_interval_s must be in (0, {MAX_SYNC_INTERVAL_S}], got {sync_interval_s}")
+            raise ValueError(
+                f"sync_interval_s: expected a value in (0, {MAX_SYNC_INTERVAL_S}], found {sync_interval_s}"
+            )
         self.path = Path(path)
         self.joints = tuple(joints)
         self._clock = (MonotonicClock() if clock is None else clock).now
@@ -169,11 +172,7 @@ class TakeJournal:
         try:
             self._file: IO[str] | None = open(self.path, "x", encoding="utf-8")  # noqa: SIM115 (lifecycle object)
         except FileExistsError:
-            raise InputError(
-                "a journal of an unfinished take is in the way; recover it with "
-                f"`player teach --recover {self.path} --out TAKE.yaml` or delete it",
-                source=str(self.path),
-            ) from None
+            raise JournalInTheWayError(str(self.path)) from None
         except OSError as exc:
             raise InputError(f"cannot create the take journal: {exc}", source=str(self.path)) from None
         now = datetime.datetime.now(datetime.UTC)
@@ -215,7 +214,7 @@ class TakeJournal:
             values: list[float | None] = [None] * len(self.joints)
         else:
             if len(positions) != len(self.joints):
-                raise ValueError(f"expected {len(self.joints)} positions, got {len(positions)}")
+                raise ValueError(f"expected {len(self.joints)} positions, found {len(positions)}")
             values = [float(p) if math.isfinite(p) else None for p in positions]
         flag = int(bool(dropped)) | (2 if uncertain else 0)
         self._write(json.dumps([float(t), *values, flag]) + "\n")

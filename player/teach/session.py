@@ -4,7 +4,7 @@ Two capture modes:
 
 * ``keyframes``: each captured pose becomes a key. A capture happens when the user presses Enter (key time = the
   elapsed time since the session started), or with ``spacing_s`` S the i-th key is placed at i*S seconds; without
-  a keyboard (``poll_key=None``, the headless ``--duration`` case) a key is then captured automatically at every
+  a keyboard (``poll_key=None``, headless, with ``duration_s``) a key is then captured automatically at every
   multiple of S. ``u`` takes back the last key, ``q`` finishes. The take starts at its first key (t = 0, the
   others shifted by as much), unless ``keep_lead_in``: the time before the first Enter was the person getting
   ready, and kept it replays as stillness.
@@ -40,6 +40,7 @@ from player.errors import (
     NotSupportedError,
     OptionError,
     UnknownNameError,
+    UnknownOptionError,
     WriteFailedError,
 )
 from player.playback.clock import Clock, MonotonicClock
@@ -127,7 +128,7 @@ class TeachResult(NamedTuple):
             ``"journal failed"``.
         journal_failure: When the journal could not be written (a full disk): the operating system's words. The
             session then stopped, wrote no take and kept the journal as far as it reached the disk, for
-            ``--recover`` once there is room.
+            :func:`recover` once there is room.
     """
 
     files: TakeFiles | None
@@ -145,13 +146,13 @@ def resolve_joints(robot: Robot, joints: Sequence[str] | None) -> tuple[str, ...
     """The taught joints: ``joints`` checked against the robot, in the robot's order (all when None).
 
     Raises:
-        UnknownNameError: Naming the bad joint and listing the robot's joints.
+        UnknownOptionError: Naming the bad joint and listing the robot's joints.
     """
     if not joints:
         return robot.joint_names
     for name in joints:
         if name not in robot.joint_names:
-            raise UnknownNameError("joint", name, robot.joint_names, field="joints")
+            raise UnknownOptionError("joint", name, robot.joint_names, field="joints")
     return tuple(name for name in robot.joint_names if name in joints)
 
 
@@ -288,7 +289,7 @@ class TeachSession:
             return TeachResult(None, "journal failed", exc.reason)
         except BaseException:
             if journal.appended:
-                journal.close()  # kept on disk: `player teach --recover` turns it into a take
+                journal.close()  # kept on disk: recover() turns it into a take
             else:
                 journal.remove()  # nothing captured: do not leave a journal in the way of the next take
             raise
@@ -484,14 +485,12 @@ def _write(path: Path, text: str) -> None:
 
     Raises:
         WriteFailedError: It cannot be written (a full disk; the folder was checked before anything moved, so this
-            is a failure of the work, exit 1, not bad input): the journal stays for ``--recover``.
+            is a failure of the work, exit 1, not bad input): the journal stays for :func:`recover`.
     """
     try:
         write_atomic(path, text)
     except OSError as exc:
-        raise WriteFailedError(
-            str(path), f"{exc.strerror or exc}; the journal is kept for --recover"
-        ) from None
+        raise WriteFailedError(str(path), f"{exc.strerror or exc}; the journal is kept") from None
 
 
 def write_take(
@@ -597,7 +596,7 @@ def write_take(
     )
     tracks = {name: keys_as_pairs(joint) for name, joint in reduction.joints.items()}
     comment = [
-        f"Taught with `player teach --continuous` on {header.robot} ({header.start_wall_time}).",
+        f"Taught with `player teach` (continuous capture) on {header.robot} ({header.start_wall_time}).",
         f"{len(samples)} samples ({dropped} dropped) reduced to {reduction.keys_kept} keys; worst deviation "
         f"{reduction.worst_deviation:.3f} deg from the raw take ({raw_path.name}), tolerance {tolerance_deg} deg"
         + (" (mm for slide joints)." if own_units else "."),
@@ -635,7 +634,7 @@ def recover(
     if journal.exists() and any(_same_file(journal, path) for path in (out, raw_path_for(out))):
         # The take would be written over the journal, which is then deleted: both would be lost.
         raise InputError(
-            f"--out {out} would overwrite the journal being recovered; choose another name",
+            f"the take {out} would overwrite the journal being recovered; choose another name",
             source=str(journal),
         )
     contents = read_journal(journal_path)

@@ -146,7 +146,7 @@ def test_choice(tmp_path, monkeypatch):
     message = str(info.value)
     assert "needs PyAV, which is not installed: pip install 'servo-player[preview]'" in message
     assert info.value.exit_code == 2  # a missing optional dependency is bad input, as everywhere
-    assert "a system ffmpeg on PATH" in message and "--out DIR/" in message
+    assert "a system ffmpeg on PATH" in message and "or write PNG frames to a folder instead" in message
     assert not any(p.suffix == ".mp4" for p in Path(tmp_path).iterdir())
     assert os.listdir(existing) == []
 

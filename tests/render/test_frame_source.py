@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from player.errors import InputError
+from player.errors import OptionError
 from player.render.frame_source import FrameSource
 from player.render.run_log import RunLog
 
@@ -54,11 +54,11 @@ def test_worst_error_so_far_against_a_brute_force_scan():
 
 @pytest.mark.parametrize(
     ("kwargs", "field"),
-    [({"start": 5.0}, "--start"), ({"start": -1.0}, "--start"), ({"start": 1.0, "end": 0.5}, "--end"),
-     ({"end": 9.0}, "--end"), ({"fps": 0.0}, "--fps")],
+    [({"start": 5.0}, "start"), ({"start": -1.0}, "start"), ({"start": 1.0, "end": 0.5}, "end"),
+     ({"end": 9.0}, "end"), ({"fps": 0.0}, "fps")],
 )  # fmt: skip
-def test_bad_spans_name_the_option(kwargs, field):
+def test_bad_spans_name_the_parameter(kwargs, field):
     fps = kwargs.pop("fps", 30)
-    with pytest.raises(InputError) as info:
+    with pytest.raises(OptionError) as info:
         FrameSource(ramp_log(), fps, **kwargs)
     assert info.value.field == field

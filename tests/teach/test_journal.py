@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from player.errors import InputError
+from player.errors import InputError, JournalInTheWayError
 from player.playback import FakeClock
 from player.teach import journal as take_journal
 from player.teach.journal import (
@@ -102,8 +102,9 @@ def test_existing_journal_is_never_overwritten(tmp_path):
     path = tmp_path / "t.journal"
     _write(path, 3)
     before = path.read_bytes()
-    with pytest.raises(InputError, match="--recover"):
+    with pytest.raises(JournalInTheWayError, match="in the way; recover it or delete it") as info:
         TakeJournal(path, robot="arm", joints=JOINTS, rate_hz=100.0)
+    assert info.value.journal == str(path)  # the CLI says the command that recovers it
     assert path.read_bytes() == before
 
 

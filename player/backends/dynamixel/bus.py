@@ -52,7 +52,7 @@ from player.backends.dynamixel.control_table import (
     encode_unsigned,
 )
 from player.backends.dynamixel.port import BusPort
-from player.errors import CommunicationError, InputError
+from player.errors import CommunicationError, OptionError
 
 #: What the port itself can raise: pyserial's errors, OS errors, and termios.error (not an OSError) from
 #: pyserial's tcflush once the device is gone (an adapter unplugged mid-run, a pty whose other side closed).
@@ -158,7 +158,7 @@ class ServoBus:
         #: Broadcast packets sent by :meth:`keep_watchdogs_fed`'s action so far.
         self.keep_alives = 0
         if self.port.getCFlagBaud(baud) <= 0:
-            raise InputError(
+            raise OptionError(
                 f"baud {baud} is not supported by dynamixel-sdk (it accepts 9600 ... 4000000; 4.5 Mbps is not)",
                 field="baud",
             )

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from player.errors import InputError
+from player.errors import OptionError
 from player.render.encoders.encoder import Encoder
 
 __all__ = ["FRAME_PATTERN", "PngFolderEncoder"]
@@ -23,7 +23,7 @@ class PngFolderEncoder(Encoder):
     """PNG frames ``frame_00000.png``, ``frame_00001.png``... in ``folder`` (created if missing).
 
     Raises:
-        InputError: ``folder`` exists and is a file, or already holds frames (they would be mixed with these).
+        OptionError: ``folder`` exists and is a file, or already holds frames (they would be mixed with these).
     """
 
     name = "png"
@@ -31,10 +31,10 @@ class PngFolderEncoder(Encoder):
     def __init__(self, folder: str | os.PathLike[str]) -> None:
         self.path = Path(folder)
         if self.path.exists() and not self.path.is_dir():
-            raise InputError("is a file; expected a folder for PNG frames", source=str(folder), field="--out")
+            raise OptionError("is a file; expected a folder for PNG frames", source=str(folder), field="out")
         if self.path.is_dir() and any(self.path.glob("frame_*.png")):
-            raise InputError(
-                "already holds frame_*.png files; choose an empty folder", source=str(folder), field="--out"
+            raise OptionError(
+                "already holds frame_*.png files; choose an empty folder", source=str(folder), field="out"
             )
         from PIL import Image  # here, not at import: every command's parser imports the encoder choices
 
