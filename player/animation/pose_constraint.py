@@ -41,19 +41,21 @@ class PoseConstraint:
 
     def __post_init__(self) -> None:
         if self.mode not in CONSTRAINT_MODES:
-            raise ValueError(f"mode must be one of {', '.join(CONSTRAINT_MODES)}, got {self.mode!r}")
+            raise ValueError(f"mode: expected one of {', '.join(CONSTRAINT_MODES)}, found {self.mode!r}")
         if (self.mode == "align") != (self.axis is not None):
             raise ValueError("an axis is given exactly when mode is 'align'")
         if self.axis is not None:
             norm = math.sqrt(sum(c * c for c in self.axis))
             if not math.isfinite(norm) or norm < 1e-9:
-                raise ValueError(f"axis must be a non-zero finite vector, got {self.axis}")
+                raise ValueError(f"axis: expected a non-zero finite vector, found {self.axis}")
             x, y, z = (c / norm for c in self.axis)
             object.__setattr__(self, "axis", (x, y, z))
         if not (math.isfinite(self.position_weight) and self.position_weight > 0.0):
-            raise ValueError(f"position_weight must be positive, got {self.position_weight}")
+            raise ValueError(f"position_weight: expected a positive weight, found {self.position_weight}")
         if not (math.isfinite(self.orientation_weight) and self.orientation_weight > 0.0):
-            raise ValueError(f"orientation_weight must be positive, got {self.orientation_weight}")
+            raise ValueError(
+                f"orientation_weight: expected a positive weight, found {self.orientation_weight}"
+            )
 
     @property
     def constrains_orientation(self) -> bool:

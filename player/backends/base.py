@@ -106,7 +106,7 @@ class Backend(abc.ABC):
             ValueError: ``dt`` is not positive.
         """
         if not dt > 0.0:
-            raise ValueError(f"`dt` must be positive, found {dt}")
+            raise ValueError(f"dt: expected a positive time step (s), found {dt}")
         self.dt = float(dt)
 
     def stats(self) -> dict[str, float]:

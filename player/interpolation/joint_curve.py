@@ -90,12 +90,11 @@ def _checked_keys(keys: Sequence[Key]) -> tuple[Key, ...]:
     previous = -math.inf
     for i, key in enumerate(checked):
         if not isinstance(key, Key):
-            raise InputError(f"expected a Key, got {type(key).__name__}", field=f"keys[{i}]")
+            raise InputError(f"expected a Key, found {type(key).__name__}", field=f"keys[{i}]")
         t = _finite(key.t, f"keys[{i}].t", "time")
         if t <= previous:
             raise InputError(
-                f"time {t} is not after the previous key's time {previous} (keys[{i - 1}].t); "
-                "key times must be strictly increasing",
+                f"expected key times strictly increasing, found {t} after {previous} (keys[{i - 1}].t)",
                 field=f"keys[{i}].t",
             )
         previous = t
@@ -371,7 +370,7 @@ class JointCurve:
         if self._table is not None:
             return self._table(times, derivative)[..., 0]
         if derivative not in (0, 1, 2):
-            raise InputError(f"derivative must be 0, 1 or 2, got {derivative!r}", field="derivative")
+            raise InputError(f"expected 0, 1 or 2, found {derivative!r}", field="derivative")
         assert self._polynomial is not None
         t_in = np.asarray(times, dtype=float)
         t = t_in.ravel()

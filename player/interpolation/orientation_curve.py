@@ -169,17 +169,18 @@ class OrientationCurve:
         try:
             t = np.array(times, dtype=float)
         except (TypeError, ValueError) as exc:
-            raise InputError(f"key times must be numbers: {exc}", field="keys") from None
+            raise InputError(f"expected numbers as key times, found {exc}", field="keys") from None
         if t.ndim != 1 or len(t) == 0:
             raise InputError(
-                f"need a 1-D sequence of at least one key time, got shape {t.shape}", field="keys"
+                f"expected a 1-D sequence of at least one key time, found shape {t.shape}", field="keys"
             )
         for i, ti in enumerate(t):
             if not math.isfinite(ti):
-                raise InputError(f"key time must be finite, got {ti}", field=f"keys[{i}].t")
+                raise InputError(f"expected a finite key time, found {ti}", field=f"keys[{i}].t")
             if i and not ti > t[i - 1]:
                 raise InputError(
-                    f"key times must be strictly increasing: {ti} follows {t[i - 1]}", field=f"keys[{i}].t"
+                    f"expected key times strictly increasing, found {ti} after {t[i - 1]}",
+                    field=f"keys[{i}].t",
                 )
             if i and not math.isfinite(1.0 / float(ti - t[i - 1])):  # segment fractions u would be NaN
                 raise InputError(
@@ -193,9 +194,11 @@ class OrientationCurve:
         try:
             rows = list(cast(Iterable[Any], quats_wxyz))
         except TypeError:
-            raise InputError("quaternions must be a sequence of [w, x, y, z]", field="keys") from None
+            raise InputError(
+                "expected a sequence of quaternions [w, x, y, z], found no sequence", field="keys"
+            ) from None
         if len(rows) != n:
-            raise InputError(f"got {n} key times but {len(rows)} quaternions", field="keys")
+            raise InputError(f"expected {n} quaternions (one per key time), found {len(rows)}", field="keys")
         out = np.empty((n, 4))
         for i, row in enumerate(rows):
             field = f"keys[{i}].quat"
@@ -203,12 +206,14 @@ class OrientationCurve:
                 r = np.array(row, dtype=float)
             except (TypeError, ValueError):
                 raise InputError(
-                    f"quaternion must be 4 numbers [w, x, y, z], got {row!r}", field=field
+                    f"expected a quaternion of 4 numbers [w, x, y, z], found {row!r}", field=field
                 ) from None
             if r.shape != (4,):
-                raise InputError(f"quaternion must be 4 numbers [w, x, y, z], got {row!r}", field=field)
+                raise InputError(
+                    f"expected a quaternion of 4 numbers [w, x, y, z], found {row!r}", field=field
+                )
             if not np.all(np.isfinite(r)):
-                raise InputError(f"quaternion must be finite, got {r.tolist()}", field=field)
+                raise InputError(f"expected a finite quaternion, found {r.tolist()}", field=field)
             if not np.any(r != 0.0):
                 raise InputError(
                     "quaternion is zero; it names no rotation (identity is [1, 0, 0, 0])", field=field
@@ -292,7 +297,7 @@ class OrientationCurve:
             k += 1
         else:
             if math.isnan(t):
-                raise InputError("time must be a number, got NaN", field="t")
+                raise InputError("expected a time, found NaN", field="t")
             k = min(max(bisect_right(ts, t) - 1, 0), len(ts) - 2)
         self._cursor = k
         return k
@@ -346,7 +351,7 @@ class OrientationCurve:
     def _segments_of(self, times: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         t = np.asarray(times, dtype=float)
         if not np.all(np.isfinite(t)):
-            raise InputError("sample times must be finite", field="t")
+            raise InputError("expected finite sample times, found NaN or infinity", field="t")
         flat = t.reshape(-1)
         k = np.clip(np.searchsorted(self.times, flat, side="right") - 1, 0, len(self.times) - 2)
         u = np.clip((flat - self.times[k]) * self._inv_h[k], 0.0, 1.0)

@@ -50,8 +50,8 @@ class PiecewiseCubic:
         n = self.breaks.shape[0]
         if self.origins.shape != (n + 1,) or coefs.shape[:2] != (n + 1, 4):
             raise InputError(
-                f"expected {n} breaks, {n + 1} origins and ({n + 1}, 4, columns) coefficients; "
-                f"got origins {self.origins.shape} and coefficients {coefs.shape}",
+                f"expected {n} breaks, {n + 1} origins and ({n + 1}, 4, columns) coefficients, "
+                f"found origins {self.origins.shape} and coefficients {coefs.shape}",
                 field="coefficients",
             )
         d1 = _derivative_coefficients(coefs)
@@ -146,7 +146,7 @@ class PiecewiseCubic:
             Shape ``times.shape + (columns,)``. Holds give 0 velocity and acceleration; NaN times give NaN.
         """
         if derivative not in (0, 1, 2):
-            raise InputError(f"derivative must be 0, 1 or 2, got {derivative!r}", field="derivative")
+            raise InputError(f"expected 0, 1 or 2, found {derivative!r}", field="derivative")
         t_in = np.asarray(times, dtype=float)
         t = t_in.ravel()
         coefs = self._levels[derivative]

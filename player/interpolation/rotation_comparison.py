@@ -9,7 +9,7 @@
 
 :func:`compare_methods` samples the same keys with each of these and with the :class:`OrientationCurve` methods
 and reports the angle travelled and the angular speed over time (and the orthogonality error of matrix lerp):
-the picture drawn by ``player plot --compare-rotations``.
+the picture ``player plot`` draws when it compares rotations.
 """
 
 from __future__ import annotations
@@ -158,8 +158,13 @@ def compare_methods(
         InputError: Bad keys (as :class:`OrientationCurve`) or bad sample times.
     """
     ts = np.asarray(sample_times, dtype=float)
-    if ts.ndim != 1 or len(ts) == 0 or not np.all(np.isfinite(ts)) or np.any(np.diff(ts) <= 0):
-        raise InputError("sample times must be a non-empty, finite, strictly increasing 1-D array", field="t")
+    if ts.ndim != 1 or len(ts) == 0:
+        raise InputError(f"expected a non-empty 1-D array of sample times, found shape {ts.shape}", field="t")
+    if not np.all(np.isfinite(ts)) or np.any(np.diff(ts) <= 0):
+        raise InputError(
+            "expected finite, strictly increasing sample times, found one not finite or not after the one before",
+            field="t",
+        )
     result: dict[str, MethodTrace] = {}
     for method in ("slerp", "squad", "nlerp"):
         curve = OrientationCurve(curve_times, quats_wxyz, method)

@@ -45,14 +45,14 @@ _AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
 def _as_quat(q: ArrayLike, name: str = "q") -> np.ndarray:
     a = np.asarray(q, dtype=float)
     if a.shape[-1:] != (4,):
-        raise InputError(f"`{name}` must have shape (..., 4) in w, x, y, z order, got shape {a.shape}")
+        raise InputError(f"expected shape (..., 4) in w, x, y, z order, found shape {a.shape}", field=name)
     return a
 
 
 def _as_vec3(v: ArrayLike, name: str) -> np.ndarray:
     a = np.asarray(v, dtype=float)
     if a.shape[-1:] != (3,):
-        raise InputError(f"`{name}` must have shape (..., 3), got shape {a.shape}")
+        raise InputError(f"expected shape (..., 3), found shape {a.shape}", field=name)
     return a
 
 
@@ -110,7 +110,9 @@ def quat_normalize(q: ArrayLike) -> np.ndarray:
     a = _as_quat(q)
     norm = np.linalg.norm(a, axis=-1, keepdims=True)
     if not np.all(np.isfinite(norm)) or np.any(norm == 0.0):
-        raise InputError("a quaternion must be finite and non-zero to be normalised")
+        raise InputError(
+            "expected finite, non-zero quaternions to normalise, found a zero or non-finite one", field="q"
+        )
     result: np.ndarray = a / norm
     return result
 
@@ -171,7 +173,7 @@ def quat_from_matrix(matrix: ArrayLike) -> np.ndarray:
     """
     m = np.asarray(matrix, dtype=float)
     if m.shape[-2:] != (3, 3):
-        raise InputError(f"`matrix` must have shape (..., 3, 3), got shape {m.shape}")
+        raise InputError(f"expected shape (..., 3, 3), found shape {m.shape}", field="matrix")
     m00, m11, m22 = m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]
     trace = m00 + m11 + m22
     # 4 w^2, 4 x^2, 4 y^2, 4 z^2 up to a common factor; pick the largest.
@@ -237,7 +239,7 @@ def quat_from_axis_angle(axis: ArrayLike, angle: ArrayLike) -> np.ndarray:
     a = _as_vec3(axis, "axis")
     norm = np.linalg.norm(a, axis=-1, keepdims=True)
     if np.any(norm == 0.0) or not np.all(np.isfinite(norm)):
-        raise InputError("`axis` must be finite and non-zero")
+        raise InputError("expected a finite, non-zero axis, found a zero or non-finite one", field="axis")
     half = 0.5 * np.asarray(angle, dtype=float)[..., None]
     vec = np.sin(half) * a / norm
     return np.concatenate([np.broadcast_to(np.cos(half), (*vec.shape[:-1], 1)), vec], axis=-1)
@@ -314,8 +316,9 @@ def _parse_seq(seq: str) -> tuple[list[int], bool]:
         or seq[1] == seq[2]
     ):
         raise InputError(
-            f"Euler sequence must be 3 axes, all lower case (extrinsic) or all upper case (intrinsic), "
-            f"no axis twice in a row, like 'xyz' or 'ZYX'; got {seq!r}"
+            "expected an Euler sequence of 3 axes, all lower case (extrinsic) or all upper case (intrinsic), "
+            f"no axis twice in a row, like 'xyz' or 'ZYX', found {seq!r}",
+            field="seq",
         )
     return [_AXIS_INDEX[c] for c in seq.lower()], seq.isupper()
 

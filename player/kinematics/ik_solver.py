@@ -175,7 +175,7 @@ class IKSolver:
         self.data.qpos[:] = home_qpos(m)
         if held_qpos is not None:
             if len(held_qpos) != m.nq:
-                raise ValueError(f"held_qpos needs the model's {m.nq} qpos values, got {len(held_qpos)}")
+                raise ValueError(f"held_qpos: expected {m.nq} qpos values, found {len(held_qpos)}")
             self.data.qpos[:] = held_qpos
         n = len(ids)
         # Followers on the site's chain (<equality><joint> to a chain joint): (qpos index, dof index, the chain

@@ -149,7 +149,7 @@ def compile_pose_tracks(
         KinematicsError: A site's chain cannot be solved (joints missing from the robot).
     """
     if not rate > 0.0:
-        raise ValueError(f"rate must be positive, got {rate}")
+        raise ValueError(f"rate: expected a positive rate (Hz), found {rate}")
     model = model if model is not None else load_model(robot)
     source = getattr(animation, "source", None)
     poses = dict(animation.poses)

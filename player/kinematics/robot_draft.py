@@ -227,7 +227,7 @@ def draft_robot(model_path: str | os.PathLike[str], rules: DraftRules | None = N
     rules = rules or DraftRules()
     if not rules.margin_deg >= 0.0:
         raise RobotConfigError(
-            f"the margin must be 0 or more degrees, found {rules.margin_deg}", field="margin"
+            f"expected a margin of 0 or more degrees, found {rules.margin_deg}", field="margin"
         )
     path = Path(model_path).resolve()
     model = load_mjcf(path)

@@ -2,7 +2,7 @@
 
 The playback loop samples the animation at each tick's *scheduled* time, so jitter in when a tick runs never
 shows up as jitter in what is commanded. A :class:`FakeClock` makes playback deterministic (and as fast as the
-backend allows) in tests and in ``--fast`` mode.
+backend allows) in tests and in fast runs.
 """
 
 from __future__ import annotations
@@ -105,7 +105,7 @@ class Ticker:
 
     def __init__(self, clock: Clock, period: float) -> None:
         if not period > 0:
-            raise ValueError("period must be positive")
+            raise ValueError(f"period: expected a positive period (s), found {period}")
         self.clock = clock
         self.period = period
         self.t0 = clock.now()

@@ -35,7 +35,7 @@ class Inertialization:
 
     def __init__(self, x0: float, v0: float, duration: float) -> None:
         if not duration > 0:
-            raise ValueError("duration must be positive")
+            raise ValueError(f"duration: expected a positive duration (s), found {duration}")
         t1 = duration
         if x0 * v0 < 0:  # closing: keep the zero crossing at or after t1
             t1 = min(t1, max(-5.0 * x0 / v0, MIN_DURATION_S))

@@ -34,7 +34,9 @@ class OneEuroFilter:
 
     def __init__(self, min_cutoff: float = 1.0, beta: float = 0.0, d_cutoff: float = 1.0) -> None:
         if not (min_cutoff > 0 and d_cutoff > 0 and beta >= 0):
-            raise ValueError("min_cutoff and d_cutoff must be positive and beta >= 0")
+            raise ValueError(
+                f"expected min_cutoff > 0, d_cutoff > 0 and beta >= 0, found {min_cutoff}, {d_cutoff} and {beta}"
+            )
         self.min_cutoff = min_cutoff
         self.beta = beta
         self.d_cutoff = d_cutoff

@@ -21,7 +21,7 @@ class CriticallyDampedSpring:
 
     def __init__(self, halflife_s: float) -> None:
         if not halflife_s > 0:
-            raise ValueError("halflife_s must be positive")
+            raise ValueError(f"halflife_s: expected a positive half-life (s), found {halflife_s}")
         self._y = 2.0 * math.log(2.0) / halflife_s
         self.position: float | None = None
         self.velocity = 0.0

@@ -114,13 +114,15 @@ def reduce_take(
         ValueError: On mismatched lengths, a non-positive tolerance, or a joint without any finite sample.
     """
     if not tolerance > 0:
-        raise ValueError(f"`tolerance` must be > 0, got {tolerance}")
+        raise ValueError(f"tolerance: expected a value > 0, found {tolerance}")
     t_all = np.asarray(times, dtype=float)
     t_keys = t_all
     if decimals is not None:
         t_keys = np.round(t_all, decimals)
         if tolerance <= 10.0**-decimals:
-            raise ValueError(f"`tolerance` must exceed the rounding step 1e-{decimals}")
+            raise ValueError(
+                f"tolerance: expected a value above the rounding step 1e-{decimals}, found {tolerance}"
+            )
     joints: dict[str, JointReduction] = {}
     used = 0
     for name, column in positions.items():
@@ -167,7 +169,9 @@ def reduce_joint(
 
     tk = rounded(t)  # key times
     if n > 1 and not np.all(np.diff(tk) > 0):
-        raise ValueError("sample times must be strictly increasing (after rounding to `decimals`)")
+        raise ValueError(
+            "expected sample times strictly increasing after rounding to `decimals`, found times that do not increase"
+        )
     if n == 1:
         value = rounded(raw.copy())
         return _frozen(tk.copy(), value, float(abs(value[0] - raw[0])))
@@ -229,7 +233,7 @@ def smooth(
     """
     y = np.asarray(values, dtype=float)
     if window % 2 == 0 or window < 1:
-        raise ValueError(f"`window` must be odd and >= 1, got {window}")
+        raise ValueError(f"window: expected an odd number >= 1, found {window}")
     if window == 1 or y.size < window or order >= window:
         return y.copy()
     if times is not None:

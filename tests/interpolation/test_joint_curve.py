@@ -406,14 +406,14 @@ GOOD = [Key(0, 0), Key(1, 1), Key(2, 0), Key(3, 1)]
     ("keys", "options", "field", "message"),
     [
         ([], {}, "keys", "no keys; expected at least one key"),
-        ([*GOOD[:3], Key(2.0, 5)], {}, "keys[3].t", "time 2.0 is not after the previous key's time 2.0"),
+        ([*GOOD[:3], Key(2.0, 5)], {}, "keys[3].t", "expected key times strictly increasing, found 2.0 after 2.0"),
         ([*GOOD[:3], Key(1.5, 5)], {}, "keys[3].t", "strictly increasing"),
         ([Key(math.nan, 0), *GOOD[1:]], {}, "keys[0].t", "time is nan; expected a finite number"),
         ([*GOOD[:2], Key(2, math.inf)], {}, "keys[2].value", "value is inf; expected a finite number"),
         ([*GOOD[:2], Key(2, 0, tangent_out=math.nan)], {}, "keys[2].tangent_out", "tangent out is nan"),
         ([*GOOD[:2], Key(2, 0, bias=math.inf)], {}, "keys[2].bias", "bias is inf"),
         ([Key("0", 0)], {}, "keys[0].t", "time is '0'; expected a finite number"),
-        ([(0, 0)], {}, "keys[0]", "expected a Key, got tuple"),
+        ([(0, 0)], {}, "keys[0]", "expected a Key, found tuple"),
         (GOOD, {"tension": math.nan}, "tension", "tension is nan"),
         (
             [Key(0, 0, tangent_in=1.0), Key(1, 1, tangent_out=0.0), Key(2, 0), Key(3, 1, tangent_in=0)],
@@ -444,5 +444,5 @@ def test_unknown_names_list_the_valid_ones(option, valid):
 
 def test_batch_rejects_bad_derivative_order():
     for curve in (JointCurve(GOOD), JointCurve(GOOD, interpolation="polynomial")):
-        with pytest.raises(InputError, match="derivative must be 0, 1 or 2"):
+        with pytest.raises(InputError, match="derivative: expected 0, 1 or 2, found 3"):
             curve([0.5], derivative=3)
