@@ -301,7 +301,7 @@ def run_phases(log: RunLog, animation: Animation | None = None) -> tuple[float, 
     """Where the motion starts and ends in a run's log (s): the soft start is before, the settle after.
 
     The log has no phase column, so: the soft start ends at t = 0 (the loop's ramp runs at negative time; a
-    run made with ``--start S`` ramps before S, which shows as motion). The motion ends at the animation's end
+    run made with ``start`` S ramps before S, which shows as motion). The motion ends at the animation's end
     when it is given, else at the last tick where the command still changed.
     """
     t = log.times

@@ -78,7 +78,7 @@ class JointSpec:
         velocity_limit: Largest speed (rad/s; m/s).
         acceleration_limit: Largest acceleration (rad/s^2; m/s^2).
         home: Home position (rad; m).
-        lag_s: The measured lag of the servo behind its setpoint (s), used by ``--lead auto``; None until
+        lag_s: The measured lag of the servo behind its setpoint (s), used by the lead ``auto``; None until
             measured (``player calibrate``).
         servo: The servo that drives it; None for a joint that is only simulated.
         kind: ``hinge`` (angles) or ``slide`` (lengths): the MJCF joint's type.

@@ -1,8 +1,8 @@
 """Gravity feedforward: offset each setpoint by the sag a position servo shows under the arm's own weight.
 
 A P-only position servo holding against gravity settles where ``kp * (setpoint - q) = g(q)``, the generalised
-gravity force at ``q`` (for the XM430 arm: about 30 mrad at the shoulder). A time lead (``--lead``) cannot remove
-that offset, so ``--gravity-feedforward`` commands ``q + g(q) / kp`` instead of ``q``: the MuJoCo model gives
+gravity force at ``q`` (for the XM430 arm: about 30 mrad at the shoulder). A time lead (``lead_s``) cannot remove
+that offset, so gravity feedforward commands ``q + g(q) / kp`` instead of ``q``: the MuJoCo model gives
 ``g(q)`` (``mj_rne`` at zero velocity and acceleration) and each joint's servo gives ``kp`` (a ``<position>``
 actuator's, or the robot file's ``gains.kp`` for a ``<motor>``/``<general>``: the model as the sim drives it,
 :func:`player.kinematics.load_model`). The same model describes the real arm, so the correction holds for

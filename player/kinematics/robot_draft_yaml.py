@@ -37,7 +37,7 @@ def format_robot_draft(draft: RobotDraft, out_path: str | os.PathLike[str], comm
         "# A draft: read it and edit what you know better before it drives real servos. Angles in degrees,",
         "# slide joints in millimetres; forces in N m (N for a slide joint).",
         "#",
-        "# lag_s (each servo's lag, which `play --lead auto` needs) is not here: `player calibrate` measures it and",
+        "# lag_s (each servo's lag, which `player play` needs to lead by it) is not here: `player calibrate` measures it and",
         "# writes it into this file.",
         "#",
         "# How each number was chosen (player/kinematics/robot_draft.py):",
@@ -56,7 +56,7 @@ def format_robot_draft(draft: RobotDraft, out_path: str | os.PathLike[str], comm
         f"#                 a slide joint is taken as a rack on a {rules.pinion_radius_m * 1000:g} mm pinion "
         f"(scale {1 / (rules.pinion_radius_m * 1000):g} servo rad/mm,",
         "#                 offset at mid-travel)",
-        f"#   servo IDs     {_id_range(ids)} in joint order (--ids); the bus settings are the defaults",
+        f"#   servo IDs     {_id_range(ids)} in joint order from the first ID given; the bus settings are the defaults",
     ]
     if any(j.gains is not None for j in draft.joints):
         lines += [

@@ -14,7 +14,7 @@ from player.puppet.rig import ChannelSpec
 from player.puppet.spring import CriticallyDampedSpring
 
 #: Channel states: ``live`` (input arriving), ``wait`` (no input yet), ``lost`` (input stopped), ``clip``
-#: (switched off live by ``/player/live CHANNEL 0`` or by ``--record-channels``).
+#: (switched off live by ``/player/live CHANNEL 0`` or by recording only some channels).
 STATES = ("live", "wait", "lost", "clip")
 
 

@@ -2,7 +2,7 @@
 
 Each live tick appends the commanded positions of the recorded joints, stamped with the *measured* live time, to
 ``TAKE.yaml.journal`` (:class:`~player.teach.journal.TakeJournal`: fsynced at least every 0.5 s, so a crash loses
-at most that; ``player puppet --recover TAKE.yaml.journal --record TAKE.yaml`` turns it into a take). When the run
+at most that; :func:`recover_take` (``player puppet``'s recovery) turns it into a take). When the run
 ends the journal becomes ``TAKE.yaml`` (keys within a tolerance, :func:`~player.teach.session.write_take`) and
 ``TAKE.raw.csv``, and is deleted.
 
@@ -10,7 +10,7 @@ A reduced curve may bend harder between its keys than the commanded motion did (
 ticks is an acceleration of 1500 deg/s^2), so the take is checked against the robot's limits at the control rate
 as ``player play`` will check it, and reduced again with a tighter tolerance (down to a tenth) until it passes.
 
-Layered recording: with ``joints`` a subset (``--record-channels``) and a clip, the take keeps the clip's tracks
+Layered recording: with ``joints`` a subset (the channels recorded) and a clip, the take keeps the clip's tracks
 for the other joints, so a performer can redo one channel at a time and replay the whole with ``player play``.
 """
 
@@ -41,7 +41,7 @@ class RecordedTake(NamedTuple):
     Attributes:
         files: The take files (see :class:`~player.teach.session.TakeFiles`).
         tolerance_deg: The tolerance the keys were finally reduced with (deg).
-        violations: Limit violations ``player play`` will still find (0: it replays without ``--clamp``).
+        violations: Limit violations ``player play`` will still find (0: it replays without clamping).
     """
 
     files: TakeFiles
@@ -117,7 +117,7 @@ class TakeRecorder:
                 (when its units are those of the take, degrees).
             tolerance_deg: Largest deviation of the written keys from what was commanded (deg).
         """
-        if self.failure is not None:  # no room for a take either; the journal is kept for --recover
+        if self.failure is not None:  # no room for a take either; the journal is kept for recover_take
             return None
         self.journal.close()
         contents = read_journal(self.journal.path)

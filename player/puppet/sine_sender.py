@@ -1,6 +1,6 @@
 """A test signal for a rig: a sine sent as OSC float messages over UDP, on absolute deadlines.
 
-It lets a newcomer drive a rig without an OSC app (``player osc-send /arm/base --sine 0.2``). Message k goes at
+It lets a newcomer drive a rig without an OSC app (``player osc-send``, a sine of 0.2 Hz to ``/arm/base``). Message k goes at
 ``t0 + k/rate`` and carries the sine at that scheduled time, so the values received are the sampled sine
 whatever the sender's jitter. A sender that falls behind (a stalled host) catches up by sending the late
 messages at once, rather than skipping them: every message of the signal is sent, and a receiver that keeps the

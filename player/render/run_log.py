@@ -1,4 +1,4 @@
-"""RunLog: a telemetry log (``play --log``, teach replays, puppet runs) read back as arrays.
+"""RunLog: a telemetry log (of ``player play``, teach replays, puppet runs) read back as arrays.
 
 The columns are those :mod:`player.playback.telemetry` writes: ``t`` (the animation's scheduled time, s),
 ``lateness_s``, then ``<joint>.command`` and ``<joint>.measured`` per joint, in radians. Other columns are
@@ -117,7 +117,7 @@ def _read_rows(reader: Iterator[list[str]], source: str) -> tuple[np.ndarray, li
     header = [h.strip() for h in first]
     if "t" not in header:
         raise InputError(
-            f"no 't' column; expected a telemetry log from `player play --log` (found: {', '.join(header)})",
+            f"no 't' column; expected a telemetry log, as `player play` writes (found: {', '.join(header)})",
             source=source,
         )
     joints = [h[: -len(".command")] for h in header if h.endswith(".command")]

@@ -1,6 +1,6 @@
 """A run on the simulated arm as fast as it computes, kept in memory as the log a video is made from.
 
-The same loop as ``player play --fast``: soft start, the safety filter on every tick, then the motion; only the
+The same loop as a fast run of ``player play``: soft start, the safety filter on every tick, then the motion; only the
 clock is simulated. The video is then sampled from what was *measured*, as a camera would have seen it.
 """
 
@@ -39,7 +39,7 @@ def simulate_run(the_plan: Plan, backend: Backend, *, clamp: bool = False) -> Si
     Args:
         the_plan: From :func:`player.playback.session.plan`.
         backend: The simulated arm, open.
-        clamp: Play a plan with limit violations anyway (clamped), as ``play --clamp`` does.
+        clamp: Play a plan with limit violations anyway (clamped), as ``player play`` does when told to clamp.
 
     Raises:
         PlayerError: Whatever playing raises (an unsafe plan without ``clamp``, backend errors).
