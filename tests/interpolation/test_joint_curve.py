@@ -406,7 +406,7 @@ GOOD = [Key(0, 0), Key(1, 1), Key(2, 0), Key(3, 1)]
     ("keys", "options", "field", "message"),
     [
         ([], {}, "keys", "no keys; expected at least one key"),
-        ([*GOOD[:3], Key(2.0, 5)], {}, "keys[3].t", "expected key times strictly increasing, found 2.0 after 2.0"),
+        ([*GOOD[:3], Key(2.0, 5)], {}, "keys[3].t", "increasing, found 2.0 after 2.0 (keys[2].t)"),
         ([*GOOD[:3], Key(1.5, 5)], {}, "keys[3].t", "strictly increasing"),
         ([Key(math.nan, 0), *GOOD[1:]], {}, "keys[0].t", "time is nan; expected a finite number"),
         ([*GOOD[:2], Key(2, math.inf)], {}, "keys[2].value", "value is inf; expected a finite number"),
