@@ -10,8 +10,8 @@ a file by its path and a field by its dotted path. Parameter errors are marked b
 an :class:`OptionError` (and of :class:`UnknownOptionError`) is a parameter of a library call, which the CLI
 renames to the flag that sets it (``player.cli.FLAGS``) whatever the error's ``source``; the ``field`` of any other
 error belongs to a file (a rig's ``rate`` stays ``rate``) and is never renamed. What to run to fix an error is a
-structured field too (:class:`JournalInTheWayError`, :class:`ServoHardwareError`), which the CLI turns into its
-command.
+structured field or class too (:class:`JournalInTheWayError`, :class:`ServoHardwareError`,
+:class:`NoVideoEncoderError`), which the CLI turns into its command.
 """
 
 from __future__ import annotations
