@@ -23,10 +23,6 @@ FLAG = re.compile(r"(?<![\w-])--[a-z]")
 
 #: Library files that still hold flags, each with the reason; an entry whose file holds none fails the test.
 NOT_YET_IN_LIBRARY_WORDS = {
-    # TODO(issue 19, the author of briefs/errors.md, who owns these two files): `field="--rate"`/`"--duration"`
-    # in LiveLoop and a ``--fast`` in Playback's docstring; remove these two entries with them.
-    "puppet/live_loop.py": "owned by the brief's author (rate and duration errors name their flags)",
-    "playback/loop.py": "owned by the brief's author (a docstring names the fast flag)",
     # TODO(issue 19, the h19-backend helper, briefs/backend.md item 4): its files lose their flags on that branch;
     # remove these entries when it is merged.
     "backends/dynamixel/bus.py": "h19-backend removes it (a comment quotes a faults option)",
