@@ -7,7 +7,7 @@ import yaml
 
 from player.errors import RobotConfigError
 from player.robot import configs_dir
-from player.robot_edit import set_joint_field, with_joint_field
+from player.robot.edit import set_joint_field, with_joint_field
 
 SHIPPED = (configs_dir() / "robots" / "sim_arm.yaml").read_text()
 

@@ -113,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
     from player.playback.calibration import ExcitationSettings, calibrate
     from player.playback.clock import FakeClock, MonotonicClock
     from player.robot import default_robot_path, load_robot
-    from player.robot_edit import set_joint_field, with_joint_field
+    from player.robot.edit import set_joint_field, with_joint_field
     from player.signals import smooth_stop
 
     robot = load_robot(args.robot)
