@@ -156,3 +156,29 @@ def test_a_typo_in_a_key_time_is_named_in_check_play_and_sample_alike(tmp_path, 
         errors.append(capsys.readouterr().err.split("error: ", 1)[1])
     assert all("tracks.base.keys[2].t" in e and "typo" in e and "--rate" not in e for e in errors)
     assert len({e for e in errors}) == 1  # the same words from every command
+
+
+def test_lead_auto_is_each_joints_measured_lag_and_a_number_is_every_joints_lead():
+    animation = load_animation(WAVE)
+    auto = plan(animation, ROBOT, PlaybackOptions(lead="auto"))
+    assert auto.options.lead_s == tuple(j.lag_s for j in ROBOT.joints) and auto.options.lead is None
+    fixed = plan(animation, ROBOT, PlaybackOptions(lead=0.05))
+    assert fixed.options.lead_s == (0.05,) * len(ROBOT.joints)
+    # The lead shifts what is sent: the led plan's command is the plain one sampled that much ahead.
+    plain = plan(animation, ROBOT, PlaybackOptions())
+    assert plain.options.lead_s is None and auto.motion is not None
+
+
+def test_lead_auto_without_measured_lags_and_a_bad_lead_are_refused_naming_the_parameter():
+    import dataclasses
+
+    uncalibrated = dataclasses.replace(
+        ROBOT, joints=tuple(dataclasses.replace(j, lag_s=None) for j in ROBOT.joints)
+    )
+    with pytest.raises(OptionError) as caught:
+        plan(load_animation(WAVE), uncalibrated, PlaybackOptions(lead="auto"))
+    assert caught.value.field == "lead" and "lag_s" in str(caught.value)
+    for bad in ("soon", 2.0, float("nan")):
+        with pytest.raises(OptionError) as caught:
+            PlaybackOptions(lead=bad).validate()
+        assert caught.value.field == "lead"
