@@ -30,7 +30,7 @@ is frozen (its column removed) and the step recomputed; the result is clipped to
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import NamedTuple
 
 import mujoco
@@ -160,9 +160,15 @@ class IKSolver:
         self.damping = float(damping)
         self.max_step = float(max_step)
         self.constraint = constraint if constraint is not None else PoseConstraint()
+        self._index_chain()
+        self._hold(held_qpos)
+        self._weigh_rows()
+        self._allocate_working_memory()
 
-        m = self.model
-        self._site_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, site)
+    def _index_chain(self) -> None:
+        """The chain joints' addresses in the model, their limits and home, and the followers on the chain."""
+        m, robot = self.model, self.robot
+        self._site_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, self.site)
         ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in self.joint_names]
         self._qpos_index = np.array([m.jnt_qposadr[j] for j in ids], dtype=np.intp)
         self._dof_index = np.array([m.jnt_dofadr[j] for j in ids], dtype=np.intp)
@@ -170,14 +176,6 @@ class IKSolver:
         self.lower = _readonly(np.array([s.lower for s in specs]))
         self.upper = _readonly(np.array([s.upper for s in specs]))
         self.home = _readonly(np.array([s.home for s in specs]))
-
-        self.data = mujoco.MjData(m)
-        self.data.qpos[:] = home_qpos(m)
-        if held_qpos is not None:
-            if len(held_qpos) != m.nq:
-                raise ValueError(f"held_qpos needs the model's {m.nq} qpos values, got {len(held_qpos)}")
-            self.data.qpos[:] = held_qpos
-        n = len(ids)
         # Followers on the site's chain (<equality><joint> to a chain joint): (qpos index, dof index, the chain
         # index of the joint they follow, the coupling), set from it at every step (couplings module).
         self._followers = [
@@ -185,11 +183,19 @@ class IKSolver:
             for f, c in joint_couplings(m, robot.joint_names).items()
             if c.leader in self.joint_names
         ]
-        # Working memory, allocated once. The chain's dofs are usually the model's first n: then the Jacobian
-        # is used in place, otherwise its chain columns are gathered into _jc.
-        self._jac = np.zeros((6, m.nv))
-        self._gather = bool(self._followers) or not np.array_equal(self._dof_index, np.arange(m.nv))
-        self._jc = np.zeros((6, n)) if self._gather else self._jac
+
+    def _hold(self, held_qpos: Sequence[float] | np.ndarray | None) -> None:
+        """Own an ``MjData`` whose joints off the chain stay at ``held_qpos`` (else the home pose)."""
+        m = self.model
+        self.data = mujoco.MjData(m)
+        self.data.qpos[:] = home_qpos(m)
+        if held_qpos is not None:
+            if len(held_qpos) != m.nq:
+                raise ValueError(f"held_qpos needs the model's {m.nq} qpos values, got {len(held_qpos)}")
+            self.data.qpos[:] = held_qpos
+
+    def _weigh_rows(self) -> None:
+        """The squared row weights and squared tolerances the constraint gives the 6-D error."""
         c = self.constraint
         wp2 = c.position_weight**2
         wo2 = (c.orientation_weight * self.orientation_weight) ** 2
@@ -203,11 +209,21 @@ class IKSolver:
             (self.orientation_tolerance / c.orientation_weight) ** 2 if c.constrains_orientation else math.inf
         )
         self._cost_o2 = wo2 if c.constrains_orientation else 0.0
+
+    def _allocate_working_memory(self) -> None:
+        """Every array :meth:`solve` works in, allocated once."""
+        m, n = self.model, len(self.joint_names)
+        # The chain's dofs are usually the model's first n: then the Jacobian is used in place, otherwise its
+        # chain columns are gathered into _jc.
+        self._jac = np.zeros((6, m.nv))
+        self._gather = bool(self._followers) or not np.array_equal(self._dof_index, np.arange(m.nv))
+        self._jc = np.zeros((6, n)) if self._gather else self._jac
         self._frame = np.zeros((3, 3))
         self._axis_target = np.zeros(3)
         self._axis_site = np.zeros(3)
         self._rot_rows = np.zeros((3, n))
         self._e = np.zeros(6)
+        self._e_pos, self._e_rot = self._e[:3], self._e[3:]  # views: the position and rotation rows of e
         self._we = np.zeros(6)
         self._a = np.zeros((n, n))
         self._a_flat = self._a.reshape(-1)
@@ -219,6 +235,7 @@ class IKSolver:
         self._quat = np.zeros(4)
         self._quat_inv = np.zeros(4)
         self._quat_err = np.zeros(4)
+        self._qpos = self.data.qpos  # MjData's arrays, looked up once (each lookup goes through the binding)
         self._site_xpos = self.data.site_xpos[self._site_id]
         self._site_xmat = self.data.site_xmat[self._site_id]
         self._lower_list = self.lower.tolist()
@@ -267,53 +284,21 @@ class IKSolver:
         Returns:
             The best configuration found (within the limits), its errors and whether it converged.
         """
-        m, d, sid = self.model, self.data, self._site_id
         cap = self.max_iterations if max_iterations is None else max_iterations
-        e, we, jac, jc, a, b, dq = self._e, self._we, self._jac, self._jc, self._a, self._b, self._dq
-        a_flat, eye_flat, w2 = self._a_flat, self._eye_flat, self._w2
-        target_pos, target_quat = self._target_pos, self._target_quat
-        quat, quat_inv, quat_err = self._quat, self._quat_inv, self._quat_err
-        site_xpos, site_xmat = self._site_xpos, self._site_xmat
         lower, upper = (
             (self._lower_list, self._upper_list) if limits is None else (list(limits[0]), list(limits[1]))
         )
-        qpos, qslice, didx, gather = d.qpos, self._qpos_slice, self._dof_index, self._gather
-        align, axis, axis_site, axis_target = self._align, self._axis, self._axis_site, self._axis_target
-        target_pos[:] = position
-        target_quat[:] = quat_wxyz
-        mujoco.mju_normalize4(target_quat)
-        if align:
-            mujoco.mju_rotVecQuat(axis_target, axis, target_quat)
-        q = [
-            lo if v < lo else hi if v > hi else v
-            for v, lo, hi in zip(self._home_list if initial is None else initial, lower, upper, strict=True)
-        ]
-        n = len(q)
-        e_pos, e_rot = e[:3], e[3:]
-        wp2, wo2 = w2[0], self._cost_o2
+        self._set_target(position, quat_wxyz)
+        q = _clipped(self._home_list if initial is None else initial, lower, upper)
+        wp2, wo2 = self._w2[0], self._cost_o2
         tol_p2, tol_o2 = self._tol_p2, self._tol_o2
-        damping, max_step = self.damping, self.max_step
+        pose_error, step_from = self._pose_error, self._step_from
         best_q = q
         best_cost = best_p2 = best_o2 = math.inf
         stalled = 0
         iterations = 0
-        followers = self._followers
         while True:
-            qpos[qslice] = q
-            if followers:
-                self._set_followers(q)
-            mujoco.mj_kinematics(m, d)
-            mujoco.mju_sub3(e_pos, target_pos, site_xpos)
-            if align:
-                mujoco.mju_mulMatVec3(axis_site, site_xmat, axis)
-                o2 = self._axis_error(axis_site, axis_target, e_rot)
-            else:
-                mujoco.mju_mat2Quat(quat, site_xmat)
-                mujoco.mju_negQuat(quat_inv, quat)
-                mujoco.mju_mulQuat(quat_err, target_quat, quat_inv)
-                mujoco.mju_quat2Vel(e_rot, quat_err, 1.0)
-                o2 = mujoco.mju_dot3(e_rot, e_rot)
-            p2 = mujoco.mju_dot3(e_pos, e_pos)
+            p2, o2 = pose_error(q)
             cost = wp2 * p2 + wo2 * o2
             if cost < best_cost:
                 # A real improvement resets the stall counter; tiny ones (< 2 %) do not.
@@ -328,42 +313,75 @@ class IKSolver:
             ):
                 break
             iterations += 1
-            mujoco.mj_comPos(m, d)
-            mujoco.mj_jacSite(m, d, jac[:3], jac[3:], sid)
-            if gather:
-                np.take(jac, didx, axis=1, out=jc)
-                for _, dof, leader, coupling in followers:  # chain rule: the follower moves with its leader
-                    jc[:, leader] += jac[:, dof] * coupling.slope(q[leader])
-            if align:
-                self._to_axis_frame(axis_site, jc, e_rot)
-            # Normal equations of the weighted problem: (J^T W J + lambda I) dq = J^T W e.
-            np.multiply(e, w2, out=we)
-            lam = damping + 0.5 * cost
-            self._solve_step(jc, w2, we, a, a_flat, eye_flat, b, dq, lam)
-            step = dq.tolist()
-            blocked = [
-                i
-                for i in range(n)
-                if (q[i] <= lower[i] and step[i] < 0.0) or (q[i] >= upper[i] and step[i] > 0.0)
-            ]
-            if blocked:
-                # Active set: drop the joints held at a limit from the least-squares problem and solve again.
-                jc[:, blocked] = 0.0
-                self._solve_step(jc, w2, we, a, a_flat, eye_flat, b, dq, lam)
-                step = dq.tolist()
-                for i in blocked:
-                    step[i] = 0.0
-            norm = math.sqrt(sum(s * s for s in step))
-            scale = max_step / norm if norm > max_step else 1.0
-            q = [
-                lo if v < lo else hi if v > hi else v
-                for v, lo, hi in zip(
-                    (qi + scale * si for qi, si in zip(q, step, strict=True)), lower, upper, strict=True
-                )
-            ]
+            q = step_from(q, cost, lower, upper)
         converged = best_p2 <= tol_p2 and best_o2 <= tol_o2
         o_err = math.sqrt(best_o2) if self.constraint.constrains_orientation else 0.0
         return IKResult(tuple(best_q), math.sqrt(best_p2), o_err, converged, iterations)
+
+    def _set_target(
+        self, position: Sequence[float] | np.ndarray, quat_wxyz: Sequence[float] | np.ndarray
+    ) -> None:
+        """Keep the target pose (its quaternion normalised) and, for ``align``, the target's tool axis."""
+        self._target_pos[:] = position
+        self._target_quat[:] = quat_wxyz
+        mujoco.mju_normalize4(self._target_quat)
+        if self._align:
+            mujoco.mju_rotVecQuat(self._axis_target, self._axis, self._target_quat)
+
+    def _pose_error(self, q: list[float]) -> tuple[float, float]:
+        """Place the chain at ``q``, set the 6-D error ``e``; return its squared position and orientation parts."""
+        e_pos, e_rot, site_xmat = self._e_pos, self._e_rot, self._site_xmat
+        self._qpos[self._qpos_slice] = q
+        if self._followers:
+            self._set_followers(q)
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mju_sub3(e_pos, self._target_pos, self._site_xpos)
+        if self._align:
+            mujoco.mju_mulMatVec3(self._axis_site, site_xmat, self._axis)
+            o2 = self._axis_error(self._axis_site, self._axis_target, e_rot)
+        else:
+            quat, quat_inv, quat_err = self._quat, self._quat_inv, self._quat_err
+            mujoco.mju_mat2Quat(quat, site_xmat)
+            mujoco.mju_negQuat(quat_inv, quat)
+            mujoco.mju_mulQuat(quat_err, self._target_quat, quat_inv)
+            mujoco.mju_quat2Vel(e_rot, quat_err, 1.0)
+            o2 = mujoco.mju_dot3(e_rot, e_rot)
+        return mujoco.mju_dot3(e_pos, e_pos), o2
+
+    def _step_from(self, q: list[float], cost: float, lower: list[float], upper: list[float]) -> list[float]:
+        """One Levenberg-Marquardt step from ``q`` (where :meth:`_pose_error` left the data), within the limits."""
+        jc = self._chain_jacobian(q)
+        # Normal equations of the weighted problem: (J^T W J + lambda I) dq = J^T W e.
+        np.multiply(self._e, self._w2, out=self._we)
+        lam = self.damping + 0.5 * cost
+        step = self._solve_step(jc, lam)
+        blocked = [
+            i
+            for i in range(len(q))
+            if (q[i] <= lower[i] and step[i] < 0.0) or (q[i] >= upper[i] and step[i] > 0.0)
+        ]
+        if blocked:
+            # Active set: drop the joints held at a limit from the least-squares problem and solve again.
+            jc[:, blocked] = 0.0
+            step = self._solve_step(jc, lam)
+            for i in blocked:
+                step[i] = 0.0
+        norm = math.sqrt(sum(s * s for s in step))
+        scale = self.max_step / norm if norm > self.max_step else 1.0
+        return _clipped((qi + scale * si for qi, si in zip(q, step, strict=True)), lower, upper)
+
+    def _chain_jacobian(self, q: list[float]) -> np.ndarray:
+        """The site's Jacobian over the chain's dofs at ``q`` (followers folded in; axis frame for ``align``)."""
+        jac, jc = self._jac, self._jc
+        mujoco.mj_comPos(self.model, self.data)
+        mujoco.mj_jacSite(self.model, self.data, jac[:3], jac[3:], self._site_id)
+        if self._gather:
+            np.take(jac, self._dof_index, axis=1, out=jc)
+            for _, dof, leader, coupling in self._followers:  # chain rule: the follower moves with its leader
+                jc[:, leader] += jac[:, dof] * coupling.slope(q[leader])
+        if self._align:
+            self._to_axis_frame(self._axis_site, jc, self._e_rot)
+        return jc
 
     def _set_followers(self, q: Sequence[float]) -> None:
         """Place each follower joint where its coupling puts it for the chain positions ``q``."""
@@ -402,24 +420,20 @@ class IKSolver:
         jc[3:] = self._rot_rows
         e_rot[:] = frame @ e_rot
 
-    @staticmethod
-    def _solve_step(
-        jc: np.ndarray,
-        w2: np.ndarray,
-        we: np.ndarray,
-        a: np.ndarray,
-        a_flat: np.ndarray,
-        eye_flat: np.ndarray,
-        b: np.ndarray,
-        dq: np.ndarray,
-        lam: float,
-    ) -> None:
+    def _solve_step(self, jc: np.ndarray, lam: float) -> list[float]:
         """Solve ``(J^T W J + lam I) dq = J^T W e`` (``w2`` = diag W) by Cholesky (MuJoCo's dense routines: no allocation)."""
-        mujoco.mju_sqrMatTD(a, jc, w2)
-        mujoco.mju_addToScl(a_flat, eye_flat, lam)
-        mujoco.mju_mulMatTVec(b, jc, we)
+        a = self._a
+        mujoco.mju_sqrMatTD(a, jc, self._w2)
+        mujoco.mju_addToScl(self._a_flat, self._eye_flat, lam)
+        mujoco.mju_mulMatTVec(self._b, jc, self._we)
         mujoco.mju_cholFactor(a, 0.0)
-        mujoco.mju_cholSolve(dq, a, b)
+        mujoco.mju_cholSolve(self._dq, a, self._b)
+        return self._dq.tolist()
+
+
+def _clipped(values: Iterable[float], lower: Sequence[float], upper: Sequence[float]) -> list[float]:
+    """``values`` clipped to ``[lower, upper]`` (float comparisons: cheaper than numpy for a handful)."""
+    return [lo if v < lo else hi if v > hi else v for v, lo, hi in zip(values, lower, upper, strict=True)]
 
 
 def _readonly(array: np.ndarray) -> np.ndarray:
