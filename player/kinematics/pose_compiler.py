@@ -156,6 +156,72 @@ def compile_pose_tracks(
     frames = _body_frames(poses, model, robot, source)
     if frames:
         model = load_model(robot, frames)  # a site at each keyed body (and its offset)
+    solvers, owner = _site_solvers(
+        poses, robot, model, source, position_tolerance, orientation_tolerance, held_qpos
+    )
+    _refuse_shared_joints(animation.tracks, owner, solvers, source)
+    joint_names = tuple(n for n in robot.joint_names if n in owner)
+    count = round(animation.duration * rate) + 1
+    table = np.zeros((count, len(joint_names)))
+    pos_err = np.zeros(count)
+    ori_err = np.zeros(count)
+    unreachable: list[UnreachableInterval] = []
+    flips: list[BranchFlip] = []
+    start = dict(zip(robot.joint_names, initial if initial is not None else robot.home, strict=True))
+    times = np.arange(count) / rate
+    for site, solver in solvers.items():
+        pose = poses[site]
+        limits = [robot.joint(n).velocity_limit / rate for n in solver.joint_names]
+        path = _track_site(solver, pose, times, rate, limits, start, robot, animation.scale, progress)
+        table[:, [joint_names.index(n) for n in solver.joint_names]] = path.q
+        np.maximum(pos_err, path.position_errors, out=pos_err)
+        np.maximum(ori_err, path.orientation_errors, out=ori_err)
+        unreachable += _unreachable_intervals(site, path, solver, pose, rate)
+        flips += _branch_flips(site, solver.joint_names, path.q, limits, rate)
+    report = IKReport(tuple(unreachable), tuple(flips), position_tolerance, orientation_tolerance)
+    return _compiled(joint_names, float(animation.duration), float(rate), table, pos_err, ori_err, report)
+
+
+def _compiled(
+    joint_names: tuple[str, ...],
+    duration: float,
+    rate: float,
+    table: np.ndarray,
+    pos_err: np.ndarray,
+    ori_err: np.ndarray,
+    report: IKReport,
+) -> CompiledPoses:
+    """The solved table as a ``Motion``: its arrays made read-only, its rows and tangents kept for sampling."""
+    for array in (table, pos_err, ori_err):
+        array.setflags(write=False)
+    return CompiledPoses(
+        joint_names=joint_names,
+        duration=duration,
+        rate=rate,
+        table=table,
+        position_errors=pos_err,
+        orientation_errors=ori_err,
+        report=report,
+        _rows=tuple(tuple(row) for row in table.tolist()),
+        _slopes=_row_slopes(table),
+    )
+
+
+def _site_solvers(
+    poses: dict[str, Any],
+    robot: Robot,
+    model: mujoco.MjModel,
+    source: str | None,
+    position_tolerance: float,
+    orientation_tolerance: float,
+    held_qpos: Sequence[float] | None,
+) -> tuple[dict[str, IKSolver], dict[str, str]]:
+    """A solver per pose track, and the pose track that owns each chain joint.
+
+    Raises:
+        UnknownNameError: A track's ``seed:`` names a joint not on its site's chain.
+        AnimationError: Two pose tracks share a joint.
+    """
     solvers: dict[str, IKSolver] = {}
     owner: dict[str, str] = {}
     for site in poses:
@@ -182,7 +248,14 @@ def compile_pose_tracks(
                 )
             owner[joint] = site
         solvers[site] = solver
-    for track in animation.tracks:
+    return solvers, owner
+
+
+def _refuse_shared_joints(
+    tracks: Mapping[str, Any], owner: dict[str, str], solvers: dict[str, IKSolver], source: str | None
+) -> None:
+    """Raise AnimationError when a joint track drives a joint a pose track drives (naming both)."""
+    for track in tracks:
         if track in owner:
             chain = ", ".join(solvers[owner[track]].joint_names)
             raise AnimationError(
@@ -192,49 +265,30 @@ def compile_pose_tracks(
                 field=f"tracks.{track}",
             )
 
-    joint_names = tuple(n for n in robot.joint_names if n in owner)
-    count = round(animation.duration * rate) + 1
-    table = np.zeros((count, len(joint_names)))
-    pos_err = np.zeros(count)
-    ori_err = np.zeros(count)
-    unreachable: list[UnreachableInterval] = []
-    flips: list[BranchFlip] = []
-    start = dict(zip(robot.joint_names, initial if initial is not None else robot.home, strict=True))
+
+def _track_site(
+    solver: IKSolver,
+    pose: Any,
+    times: np.ndarray,
+    rate: float,
+    limits: list[float],
+    start: dict[str, float],
+    robot: Robot,
+    file_scale: float,
+    progress: Callable[[int], None] | None,
+) -> TrackedPath:
+    """Track one pose track's path, preferring its seed over ``start``, also trying ``start`` and home."""
     home = dict(zip(robot.joint_names, robot.home, strict=True))
-    times = np.arange(count) / rate
-    for site, solver in solvers.items():
-        pose = poses[site]
-        columns = [joint_names.index(n) for n in solver.joint_names]
-        limits = [robot.joint(n).velocity_limit / rate for n in solver.joint_names]
-        preferred = {**start, **_seed_in_si(pose.seed or {}, robot, animation.scale)}
-        path = track_path(
-            solver,
-            _targets(pose, times),
-            pose.sample,
-            rate,
-            limits,
-            [preferred[n] for n in solver.joint_names],
-            extra_seeds=[[start[n] for n in solver.joint_names], [home[n] for n in solver.joint_names]],
-            progress=progress,
-        )
-        table[:, columns] = path.q
-        np.maximum(pos_err, path.position_errors, out=pos_err)
-        np.maximum(ori_err, path.orientation_errors, out=ori_err)
-        unreachable += _unreachable_intervals(site, path, solver, pose, rate)
-        flips += _branch_flips(site, solver.joint_names, path.q, limits, rate)
-    for array in (table, pos_err, ori_err):
-        array.setflags(write=False)
-    report = IKReport(tuple(unreachable), tuple(flips), position_tolerance, orientation_tolerance)
-    return CompiledPoses(
-        joint_names=joint_names,
-        duration=float(animation.duration),
-        rate=float(rate),
-        table=table,
-        position_errors=pos_err,
-        orientation_errors=ori_err,
-        report=report,
-        _rows=tuple(tuple(row) for row in table.tolist()),
-        _slopes=_row_slopes(table),
+    preferred = {**start, **_seed_in_si(pose.seed or {}, robot, file_scale)}
+    return track_path(
+        solver,
+        _targets(pose, times),
+        pose.sample,
+        rate,
+        limits,
+        [preferred[n] for n in solver.joint_names],
+        extra_seeds=[[start[n] for n in solver.joint_names], [home[n] for n in solver.joint_names]],
+        progress=progress,
     )
 
 
