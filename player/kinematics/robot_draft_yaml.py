@@ -25,11 +25,28 @@ def format_robot_draft(draft: RobotDraft, out_path: str | os.PathLike[str], comm
         out_path: Where the file will be written (for the relative model path).
         command: The command line that produced it, quoted in the header.
     """
-    rules = draft.rules
     out_dir = Path(out_path).resolve().parent
     # Relative to the robot file (as `model` is read) when they share a folder above the root, else absolute.
     shared = os.path.commonpath([draft.model_path, out_dir]) != os.path.sep
     model = Path(os.path.relpath(draft.model_path, out_dir) if shared else draft.model_path).as_posix()
+    lines = [*_rule_lines(draft, command), *_inventory_lines(draft)]
+    lines += ["version: 1", f"name: {_scalar(draft.name)}", f"model: {_scalar(model)}", "units: deg"]
+    if draft.free_joint is not None:
+        lines += [
+            f"# The model floats on a free joint ({draft.free_joint}). `base: fixed` holds it at its home pose in "
+            "the sim",
+            "# (a robot on a stand); floating lets the physics move it.",
+            "base: floating",
+        ]
+    lines += ["", "bus:", "  port: /dev/ttyUSB0", "  baud: 1000000", "", "joints:"]
+    for joint in draft.joints:
+        lines += _joint_lines(joint)
+    return "\n".join(lines) + "\n"
+
+
+def _rule_lines(draft: RobotDraft, command: str) -> list[str]:
+    """The header: where the file came from, and the rule behind each number."""
+    rules = draft.rules
     ids = [j.servo_id for j in draft.joints]
     lines = [
         f"# Robot file drafted by `player robot init` from the MJCF model {draft.name!r} ({draft.model_path.name}).",
@@ -40,7 +57,7 @@ def format_robot_draft(draft: RobotDraft, out_path: str | os.PathLike[str], comm
         "# lag_s (each servo's lag, which `play --lead auto` needs) is not here: `player calibrate` measures it and",
         "# writes it into this file.",
         "#",
-        "# How each number was chosen (player/kinematics/robot_draft.py):",
+        "# How each number was chosen (player/kinematics/joint_draft.py):",
         f"#   limits        the joint's range, {rules.margin_deg:g} deg inside at each end ({rules.margin_deg:g} mm "
         "for a slide joint),",
         f"#                 at most {rules.margin_fraction:.0%} of the range at one end; a position actuator's "
@@ -66,6 +83,12 @@ def format_robot_draft(draft: RobotDraft, out_path: str | os.PathLike[str], comm
         ]
     lines.append(f"#   home          the model's {draft.home_source}")
     lines.append("#")
+    return lines
+
+
+def _inventory_lines(draft: RobotDraft) -> list[str]:
+    """What the model offers beyond the driven joints: sites, tool bodies, and what was left out, with why."""
+    lines = []
     if draft.sites:
         lines.append(
             "# Sites (pose-track candidates: name one under an animation's `poses:`): "
@@ -89,18 +112,7 @@ def format_robot_draft(draft: RobotDraft, out_path: str | os.PathLike[str], comm
             "# Free bodies that carry none of the robot's joints (scenery, left to the physics, never the base): "
             + ", ".join(draft.scenery)
         )
-    lines += ["version: 1", f"name: {_scalar(draft.name)}", f"model: {_scalar(model)}", "units: deg"]
-    if draft.free_joint is not None:
-        lines += [
-            f"# The model floats on a free joint ({draft.free_joint}). `base: fixed` holds it at its home pose in "
-            "the sim",
-            "# (a robot on a stand); floating lets the physics move it.",
-            "base: floating",
-        ]
-    lines += ["", "bus:", "  port: /dev/ttyUSB0", "  baud: 1000000", "", "joints:"]
-    for joint in draft.joints:
-        lines += _joint_lines(joint)
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 def _joint_lines(joint: JointDraft) -> list[str]:
