@@ -26,6 +26,7 @@ from player.animation.model import (
     PoseTrack,
 )
 from player.animation.pose_constraint import PoseConstraint
+from player.animation.quaternion_keys import unit_quaternions
 from player.animation.schema import FieldReader, parse_yaml_node, read_text
 from player.animation.schema import _kind as _kind  # the same wording as every other file reader
 from player.errors import AnimationError, InputError, PlayerWarning, UnknownNameError
@@ -320,12 +321,40 @@ def _parse_pose(r: FieldReader, site: str, spec: Any, scale: float) -> PoseTrack
         x, y, z = _vector(r, doc["offset"], f"{field}.offset", 3, "[x, y, z] (m, in the body's frame)")
         offset = (x, y, z)
     rule, shape = _parse_rule(r, doc, field)
-    items = _key_list(r, doc, field)
+    axis_keys, quats, times = _parse_pose_keys(r, doc, field, method, rule)
+    curves = tuple(
+        _joint_curve(
+            r,
+            f"{field}.position.{'xyz'[axis]}",
+            axis_keys[axis],
+            interpolation="hermite",
+            tangents=rule,
+            **shape,
+        )
+        for axis in range(3)
+    )
+    return PoseTrack(
+        site=site,
+        position=(curves[0], curves[1], curves[2]),
+        orientation=_pose_orientation(r, field, times, quats, method),
+        tangents=rule,
+        orientation_method=method,
+        constraint=constraint,
+        seed=seed,
+        quats_given=bool(quats),
+        offset=offset,
+    )
+
+
+def _parse_pose_keys(
+    r: FieldReader, doc: Mapping[str, Any], field: str, method: str, rule: str | None
+) -> tuple[list[list[Key]], list[tuple[float, float, float, float]], list[float]]:
+    """A pose track's keys: per position axis its joint-curve keys, the quaternions given (if any), the times."""
     axis_keys: list[list[Key]] = [[], [], []]
     quats = []
     times = []
     previous: float | None = None
-    for index, item in enumerate(items):
+    for index, item in enumerate(_key_list(r, doc, field)):
         key_field = f"{field}.keys[{index}]"
         doc_key = r.mapping(item, key_field)
         r.unknown_keys(doc_key, _POSE_KEY_FIELDS, key_field)
@@ -361,37 +390,25 @@ def _parse_pose(r: FieldReader, site: str, spec: Any, scale: float) -> PoseTrack
                     **key_shape,
                 )
             )
-    curves = tuple(
-        _joint_curve(
-            r,
-            f"{field}.position.{'xyz'[axis]}",
-            axis_keys[axis],
-            interpolation="hermite",
-            tangents=rule,
-            **shape,
-        )
-        for axis in range(3)
-    )
-    quats_given = bool(quats)
-    if not quats_given:
+    return axis_keys, quats, times
+
+
+def _pose_orientation(
+    r: FieldReader,
+    field: str,
+    times: list[float],
+    quats: list[tuple[float, float, float, float]],
+    method: str,
+) -> OrientationCurve:
+    """The orientation curve through the keys' quaternions (the identity throughout when none are given)."""
+    if not quats:
         quats = [(1.0, 0.0, 0.0, 0.0)] * len(times)
     curve_method = DEFAULT_ORIENTATION if method == "none" else method
     try:
         with np.errstate(divide="ignore", invalid="ignore"):  # rotations masks w = 0 (180 degree) divisions
-            orientation = OrientationCurve(times, _unit_quaternions(quats), curve_method)
+            return OrientationCurve(times, unit_quaternions(quats), curve_method)
     except InputError as exc:
         raise r.fail(_join(field, exc.field), exc.problem) from None
-    return PoseTrack(
-        site=site,
-        position=(curves[0], curves[1], curves[2]),
-        orientation=orientation,
-        tangents=rule,
-        orientation_method=method,
-        constraint=constraint,
-        seed=seed,
-        quats_given=quats_given,
-        offset=offset,
-    )
 
 
 def _parse_constraint(r: FieldReader, doc: Mapping[str, Any], field: str, method: str) -> PoseConstraint:
@@ -461,43 +478,9 @@ def _quaternion(r: FieldReader, value: Any, field: str) -> tuple[float, float, f
         warnings.warn(
             f"{r.source}: {field}: quaternion {value!r} has norm {norm:.6g}; normalised to unit length",
             PlayerWarning,
-            stacklevel=5,
+            stacklevel=6,  # up through _parse_pose_keys and _parse_pose to parse_animation
         )
     return (w, x, y, z)
-
-
-def _unit_quaternions(quats: list[tuple[float, float, float, float]]) -> np.ndarray:
-    """Normalise to a fixed point of ``q / |q|``, so that saving and loading again gives the very same bits.
-
-    The curve normalises its keys too (the same numpy expression). One division can leave |q| an ulp away
-    from 1, and normalising again then moves the last bits (sometimes in a 2-cycle), so a saved key would not
-    load back bit for bit. Keys handed to the curve are therefore fixed points: normalised, then nudged by a
-    few ulps where needed (a change of ~1e-16, far below any servo's resolution).
-    """
-    q = np.array(quats, dtype=float)
-    big = np.max(np.abs(q), axis=1, keepdims=True)
-    q = np.where(big > 1e150, q / big, q)  # |q| would overflow to inf (values this large only)
-    for _ in range(3):
-        q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    for row in np.flatnonzero(~_is_fixed(q)):
-        q[row] = _nudge_to_fixed(q[row])
-    return q
-
-
-def _is_fixed(q: np.ndarray) -> np.ndarray:
-    result: np.ndarray = np.all(q / np.linalg.norm(q, axis=1, keepdims=True) == q, axis=1)
-    return result
-
-
-def _nudge_to_fixed(row: np.ndarray) -> np.ndarray:
-    for component in np.argsort(-np.abs(row)):
-        for direction in (np.inf, -np.inf):
-            candidate = row.copy()
-            for _ in range(4):
-                candidate[component] = np.nextafter(candidate[component], direction)
-                if _is_fixed(candidate[None, :])[0]:
-                    return candidate
-    return row  # not found: the round trip is then exact to an ulp only
 
 
 def _join(field: str | None, key: str | None) -> str | None:
