@@ -530,69 +530,64 @@ def write_take(
         raise InputError("is a folder; expected a file name for the take", source=str(out))
     if not out.parent.is_dir():  # bad input (a recovery into a folder that is not there), not a failed write
         raise InputError(f"cannot write: the folder {out.parent} does not exist", source=str(out))
+    if header.mode == "keyframes":
+        return _write_keyframe_take(header, samples, out, keep_lead_in)
+    return _write_continuous_take(header, samples, out, tolerance_deg, limits_of, check_rate, smooth)
+
+
+def _write_keyframe_take(
+    header: JournalHeader, samples: Sequence[Sample], out: Path, keep_lead_in: bool
+) -> TakeFiles:
+    """Write the captured keys as they are (shifted to start at t = 0 unless ``keep_lead_in``)."""
+    # The wait before the first Enter is not motion: replayed, it was seconds of stillness. One shift for all
+    # joints (the first key of any joint), so a joint whose first read failed stays in step with the others.
+    lead_in = 0.0 if keep_lead_in or not samples else samples[0].t
+    tracks = {}
+    for j, name in enumerate(header.joints):
+        # A key without a position for this joint (a failed read) is left out of its track: a NaN key
+        # would make the whole take unloadable.
+        per_unit = header.unit_of(j)[1]
+        tracks[name] = [
+            [round(s.t - lead_in, DECIMALS), round(s.positions[j] / per_unit, DECIMALS)]
+            for s in samples
+            if math.isfinite(s.positions[j])
+        ]
+        if not tracks[name]:
+            raise InputError(f"no key holds a position for joint {name!r}; nothing to write", source=str(out))
+    comment = [
+        f"Taught with `player teach` on {header.robot} ({header.start_wall_time}): {len(samples)} keys."
+    ]
+    _write(out, animation_text(take_animation(tracks, str(out), _track_units(header)), comment))
+    kept = sum(len(keys) for keys in tracks.values())
+    duration = samples[-1].t - lead_in if samples else 0.0
+    return TakeFiles(out, None, kept, len(samples), 0, 0.0, duration)
+
+
+def _write_continuous_take(
+    header: JournalHeader,
+    samples: Sequence[Sample],
+    out: Path,
+    tolerance_deg: float,
+    limits_of: Robot | None,
+    check_rate: float,
+    smooth: bool,
+) -> TakeFiles:
+    """Keep the raw take beside ``out``, and write its reduction to the fewest keys within the tolerance."""
     dropped = sum(s.dropped for s in samples)
     own_units = _track_units(header)  # the tracks not in degrees (a slide joint's mm)
-    if header.mode == "keyframes":
-        # The wait before the first Enter is not motion: replayed, it was seconds of stillness. One shift for all
-        # joints (the first key of any joint), so a joint whose first read failed stays in step with the others.
-        lead_in = 0.0 if keep_lead_in or not samples else samples[0].t
-        tracks = {}
-        for j, name in enumerate(header.joints):
-            # A key without a position for this joint (a failed read) is left out of its track: a NaN key
-            # would make the whole take unloadable.
-            per_unit = header.unit_of(j)[1]
-            tracks[name] = [
-                [round(s.t - lead_in, DECIMALS), round(s.positions[j] / per_unit, DECIMALS)]
-                for s in samples
-                if math.isfinite(s.positions[j])
-            ]
-            if not tracks[name]:
-                raise InputError(
-                    f"no key holds a position for joint {name!r}; nothing to write", source=str(out)
-                )
-        comment = [
-            f"Taught with `player teach` on {header.robot} ({header.start_wall_time}): {len(samples)} keys."
-        ]
-        _write(out, animation_text(take_animation(tracks, str(out), own_units), comment))
-        kept = sum(len(keys) for keys in tracks.values())
-        duration = samples[-1].t - lead_in if samples else 0.0
-        return TakeFiles(out, None, kept, len(samples), 0, 0.0, duration)
     duration = samples[-1].t if samples else 0.0
     raw_path = raw_path_for(out)
     _write(raw_path, raw_take_csv(header, samples))
     # Key times count from the first sample: a take starts at t = 0 where its first pose was read. (Measured
     # stamps start a few ms after the session clock; a gap there would read as a hold, then a sudden start.)
     times = [s.t - samples[0].t for s in samples]
-    # Each column in its track's unit (deg; mm for a slide joint): the tolerance applies in that unit. A sample
-    # whose time is uncertain is not fitted (NaN, as a failed read) unless it is a column's first or last
-    # position (the take starts and ends where it did); the raw take keeps it.
-    columns = {}
-    for j, name in enumerate(header.joints):
-        column = [s.positions[j] / header.unit_of(j)[1] for s in samples]
-        held = [i for i, v in enumerate(column) if math.isfinite(v)]
-        ends = {held[0], held[-1]} if held else set()
-        columns[name] = [
-            math.nan if s.uncertain and i not in ends else v
-            for i, (s, v) in enumerate(zip(samples, column, strict=True))
-        ]
-    for name, column in columns.items():
-        if not any(math.isfinite(v) for v in column):
-            raise InputError(
-                f"no sample holds a position for joint {name!r}; nothing to write", source=str(out)
-            )
-    limits = None
-    if limits_of is not None:
-        limits = {}
-        for j, name in enumerate(header.joints):
-            joint, size = limits_of.joint(name), header.unit_of(j)[1]
-            limits[name] = (joint.velocity_limit / size, joint.acceleration_limit / size)
     reduction: Reduction = reduce_take(
         times,
-        columns,
+        _fitted_columns(header, samples, out),
         tolerance_deg,
         decimals=DECIMALS,
         window=SMOOTH_WINDOW if smooth else 1,
-        rate_limits=limits,
+        rate_limits=_rate_limits(header, limits_of),
         check_rate=check_rate,
     )
     tracks = {name: keys_as_pairs(joint) for name, joint in reduction.joints.items()}
@@ -613,6 +608,43 @@ def write_take(
         duration,
         sum(s.uncertain for s in samples),
     )
+
+
+def _fitted_columns(header: JournalHeader, samples: Sequence[Sample], out: Path) -> dict[str, list[float]]:
+    """Each joint's samples in its track's unit, NaN where the reduction must not fit them.
+
+    Raises:
+        InputError: No sample holds a position for some joint.
+    """
+    # Each column in its track's unit (deg; mm for a slide joint): the tolerance applies in that unit. A sample
+    # whose time is uncertain is not fitted (NaN, as a failed read) unless it is a column's first or last
+    # position (the take starts and ends where it did); the raw take keeps it.
+    columns = {}
+    for j, name in enumerate(header.joints):
+        column = [s.positions[j] / header.unit_of(j)[1] for s in samples]
+        held = [i for i, v in enumerate(column) if math.isfinite(v)]
+        ends = {held[0], held[-1]} if held else set()
+        columns[name] = [
+            math.nan if s.uncertain and i not in ends else v
+            for i, (s, v) in enumerate(zip(samples, column, strict=True))
+        ]
+    for name, column in columns.items():
+        if not any(math.isfinite(v) for v in column):
+            raise InputError(
+                f"no sample holds a position for joint {name!r}; nothing to write", source=str(out)
+            )
+    return columns
+
+
+def _rate_limits(header: JournalHeader, limits_of: Robot | None) -> dict[str, tuple[float, float]] | None:
+    """Each joint's (velocity, acceleration) limits in its track's unit, or None without a robot."""
+    if limits_of is None:
+        return None
+    limits = {}
+    for j, name in enumerate(header.joints):
+        joint, size = limits_of.joint(name), header.unit_of(j)[1]
+        limits[name] = (joint.velocity_limit / size, joint.acceleration_limit / size)
+    return limits
 
 
 def recover(
