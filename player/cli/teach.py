@@ -13,6 +13,7 @@ import time
 import tty
 from collections.abc import Iterator
 from contextlib import AbstractContextManager, contextmanager
+from pathlib import Path
 from typing import Any
 
 from player.errors import InputError, WriteFailedError
@@ -119,7 +120,7 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``player teach``."""
-    from player.teach.session import recover
+    from player.teach.take_file import recover
 
     if args.recover:
         files = recover(
@@ -137,11 +138,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _teach(args: argparse.Namespace) -> int:
-    from player.backends.registry import create_backend
     from player.cli import check_output
     from player.robot import load_robot
-    from player.teach.journal import journal_path_for
-    from player.teach.session import BUS_LOST_S, TeachSession, TeachStatus, raw_path_for
+    from player.teach.opener import open_teach_session
+    from player.teach.take_file import raw_path_for
 
     if args.continuous and args.spacing is not None:
         raise InputError("--spacing is for keyframe capture; drop it or --continuous", field="--spacing")
@@ -162,41 +162,26 @@ def _teach(args: argparse.Namespace) -> int:
     for out in (args.out, str(raw_path_for(args.out)) if args.continuous else None):
         check_output(out, "--out", reads=[robot.source, robot.model_path], force=args.force)
     joints = [name.strip() for name in args.joints.split(",") if name.strip()] if args.joints else None
-    options: dict[str, Any] = {"dt": 1.0 / args.rate} if args.rate > 0 else {}
-    if args.backend == "dynamixel":
-        options.update(port=args.port, baud=args.baud)
-    live = sys.stdout.isatty()
-    display = _Display(live, robot)
-
-    def on_status(status: TeachStatus) -> None:
-        display.show(status)
-
+    display = _Display(sys.stdout.isatty(), robot)
     mode = "continuous" if args.continuous else "keyframes"
-    with create_backend(args.backend, robot, **options) as backend:
-        session = TeachSession(
-            backend,
-            robot,
-            joints,
-            args.out,
-            mode=mode,
-            rate_hz=args.rate,
-            duration_s=args.duration,
-            spacing_s=args.spacing,
-            tolerance_deg=args.tolerance,
-            compliant=args.compliant,
-            keep_lead_in=args.keep_lead_in,
-            on_status=on_status,
-        )
-        session.check_ready(headless=headless)  # every option checked before a word is printed
-        how = "compliant" if args.compliant else "torque off"
-        print(f"teach ({mode}): {how} on {', '.join(session.joints)}; move the arm by hand")
-        if headless:
-            print(f"recording for {args.duration} s (no keyboard)")
-        elif mode == "continuous":
-            print("recording: q or Ctrl-C to finish")
-        else:
-            print("Enter: capture a key   u: undo the last key   q: finish")
-        sys.stdout.flush()
+    with open_teach_session(
+        robot,
+        args.out,
+        backend=args.backend,
+        port=args.port,
+        baud=args.baud,
+        joints=joints,
+        mode=mode,
+        rate_hz=args.rate,
+        duration_s=args.duration,
+        spacing_s=args.spacing,
+        tolerance_deg=args.tolerance,
+        compliant=args.compliant,
+        keep_lead_in=args.keep_lead_in,
+        on_status=display.show,
+        headless=headless,
+    ) as session:  # every option checked before a word is printed
+        _print_start(session, args, headless)
         with _terminate_stops(session), _keyboard(not headless) as poll_key:
             try:
                 result = session.run(poll_key)
@@ -204,29 +189,55 @@ def _teach(args: argparse.Namespace) -> int:
                 display.done()
                 print(
                     f"player teach: error: {exc}; once there is room, `player teach --recover "
-                    f"{journal_path_for(args.out)} --out {args.out}` writes the take",
+                    f"{_journal(args)} --out {args.out}` writes the take",
                     file=sys.stderr,
                 )
                 return 1
     display.done()
+    return _report(result, session.joints, robot, args)
+
+
+def _journal(args: argparse.Namespace) -> Path:
+    """Where the take's journal is kept (for the recover command)."""
+    from player.teach.journal import journal_path_for
+
+    return journal_path_for(args.out)
+
+
+def _print_start(session: Any, args: argparse.Namespace, headless: bool) -> None:
+    """Say what is released, and how the take ends."""
+    how = "compliant" if args.compliant else "torque off"
+    print(f"teach ({session.mode}): {how} on {', '.join(session.joints)}; move the arm by hand")
+    if headless:
+        print(f"recording for {args.duration} s (no keyboard)")
+    elif session.mode == "continuous":
+        print("recording: q or Ctrl-C to finish")
+    else:
+        print("Enter: capture a key   u: undo the last key   q: finish")
+    sys.stdout.flush()
+
+
+def _report(result: Any, joints: tuple[str, ...], robot: Robot, args: argparse.Namespace) -> int:
+    """Print how the take ended and what was written; the exit code."""
+    from player.teach.session import BUS_LOST_S
+
+    taught = ", ".join(joints)
     print(f"stopped: {result.stop_reason}")
     if result.journal_failure is not None:
-        journal = journal_path_for(args.out)
+        journal = _journal(args)
         print(
             f"player teach: error: {journal}: cannot write the take journal ({result.journal_failure}); the take "
-            f"stopped there, torque stays OFF on {', '.join(session.joints)}. Make room, then "
+            f"stopped there, torque stays OFF on {taught}. Make room, then "
             f"`player teach --recover {journal} --out {args.out}` saves what reached the disk",
             file=sys.stderr,
         )
         return 1
     if result.files is None:
         print("nothing captured; no file written")
-        print(f"torque stays OFF on {', '.join(session.joints)}")
+        print(f"torque stays OFF on {taught}")
         return 1
     _print_files(result.files)
-    print(
-        f"torque stays OFF on {', '.join(session.joints)}: support the arm; `player play {args.out}` replays it"
-    )
+    print(f"torque stays OFF on {taught}: support the arm; `player play {args.out}` replays it")
     _note_limits(str(result.files.animation_path), robot, args.robot)
     if result.stop_reason == "bus lost":
         print(
