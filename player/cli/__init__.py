@@ -68,6 +68,7 @@ FLAGS = {
     "start": "--start",
     "end": "--end",
     "end_pose": "--end-pose",
+    "fps": "--fps",
     "lead_s": "--lead",
     "rate/speed/loops": "--rate/--speed/--loop",
     "backend": "--backend",

@@ -5,17 +5,16 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import warnings
+from collections.abc import Callable
+from contextlib import ExitStack
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from player.cli import common_options
-from player.errors import InputError, PlayerWarning
+from player.errors import InputError
 
 if TYPE_CHECKING:
-    from player.animation import Animation
-    from player.render.run_log import RunLog
-    from player.robot import Robot
+    from player.render.preview import Preview
 
 EPILOG = """\
 examples:
@@ -113,156 +112,60 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
 
 def run(args: argparse.Namespace) -> int:
     """Run `player render`."""
-    from player.kinematics import load_model
-    from player.render.encoders import BackgroundEncoder, open_encoder, wants_folder
-    from player.render.frame_source import FrameSource
-    from player.render.hud import Hud
-    from player.render.offscreen import OffscreenRenderer
-    from player.render.presets import preset_named
-    from player.render.run_log import read_run_log
-    from player.render.video import render_video
-    from player.robot import load_robot
+    from player.cli import ik_progress
+    from player.render.preview import render_preview
 
     if args.animation is None and args.log is None:
         raise InputError("expected an animation file (ANIM), or --log RUN.csv to render a recorded run")
     _check_out(args)
-    if not (math.isfinite(args.fps) and 1 <= args.fps <= 240):
-        raise InputError(
-            f"expected a frame rate from 1 to 240 frames per second, found {args.fps:g}", field="--fps"
-        )
-    preset = preset_named(args.preset)
-    robot = load_robot(args.robot)
-    animation = None
-    if args.animation is not None:
-        from player.animation import load_animation
+    with ExitStack() as solving_bar, _progress(enabled=not args.quiet) as frame_bar:
+        solving = solving_bar.enter_context(ik_progress())
 
-        animation = load_animation(args.animation)
-    log = read_run_log(args.log) if args.log is not None else None
-    if log is not None:
-        _check_log(log, robot, args)
-    joint_names = log.joint_names if log is not None else robot.joint_names
-    model = load_model(robot)
-    # The renderer first: a missing GL or a small offscreen buffer fails before any simulation.
-    with OffscreenRenderer(
-        model, joint_names, preset, camera=args.camera, source=str(robot.model_path)
-    ) as renderer:
-        physics_s = 0.0
-        if log is None:
-            assert animation is not None
-            log, physics_s, start, end = _simulate(args, animation, robot)
-        else:
-            start = args.start
-            end = args.end
-            if end is None and animation is not None:
-                end = min(animation.duration, float(log.times[-1]))
-        frames = FrameSource(log, args.fps, start=start, end=end)
-        renderer.frame_motion(frames.poses())  # no --camera and no `front`: keep the whole motion in frame
-        # The HUD's timeline is the whole animation (or the whole logged run), also when a clip is rendered.
-        whole_end = animation.duration if animation is not None else float(log.times[-1])
-        hud = Hud(
-            preset.width,
-            preset.height,
-            min(0.0, frames.start) if log.times[0] <= 0 else float(log.times[0]),
-            max(whole_end, frames.end),
-            _key_times(animation),
+        def rendering(done: int, total: int) -> None:
+            solving_bar.close()  # the pose tracks are solved: their bar goes
+            if frame_bar is not None:
+                frame_bar(done, total)
+
+        preview = render_preview(
+            args.out,
+            args.animation,
+            robot=args.robot,
+            log=args.log,
+            preset=args.preset,
+            fps=args.fps,
+            camera=args.camera,
             ghost=args.ghost,
-            title=Path(args.log or args.animation).name,
+            start=args.start,
+            end=args.end,
+            rate=args.rate,
+            clamp=args.clamp,
+            encoder=args.encoder,
+            solve_progress=solving,
+            frame_progress=rendering,
         )
-        encoder = BackgroundEncoder(
-            open_encoder(args.out, preset.width, preset.height, args.fps, args.encoder)
-        )
-        with _progress(len(frames), enabled=not args.quiet) as progress:
-            timings = render_video(frames, renderer, encoder, hud=hud, ghost=args.ghost, progress=progress)
-        gl = renderer.gl_backend
     if not args.quiet:
-        per_frame = timings.per_frame_ms()
-        # The whole animation is simulated, also for a clip: per frame of the whole run.
-        run_frames = max((float(log.times[-1]) - float(log.times[0])) * args.fps, 1.0)
-        physics = 1e3 * physics_s / run_frames
-        video_s = len(frames) / args.fps
-        wall_s = timings.wall_s + physics_s
-        speed = video_s / wall_s if wall_s > 0 else math.inf
-        kind = "PNG frames" if wants_folder(args.out) else f"H.264 ({encoder.name})"
-        print(
-            f"wrote {args.out}: {len(frames)} frames, {preset.width}x{preset.height} at {args.fps:g} fps, "
-            f"{video_s:.2f} s of t = {frames.start:g} to {frames.end:g} s, {kind}, MUJOCO_GL={gl}"
-        )
-        print(
-            f"ms per frame: render {per_frame['render']:.1f}, hud {per_frame['hud']:.1f}, "
-            f"encode {per_frame['encode']:.1f} (alongside), physics {physics:.1f}; {speed:.2f}x real time"
-        )
+        _print_summary(args.out, preview)
     return 0
 
 
-def _simulate(
-    args: argparse.Namespace, animation: Animation, robot: Robot
-) -> tuple[RunLog, float, float, float]:
-    """Play the whole animation as `play --fast` does; return its log, the time it took and the video's span.
-
-    The whole animation, whatever --start and --end say: a clip of it then shows the arm as it moves in the
-    full performance (with its lag and sag carried in), rather than a fresh soft start at --start.
-    """
-    from player.backends.registry import open_backend
-    from player.cli import ik_progress
-    from player.playback.options import PlaybackOptions
-    from player.playback.session import plan
-    from player.render.simulated_run import simulate_run
-
-    with ik_progress() as progress:
-        the_plan = plan(animation, robot, PlaybackOptions(rate=args.rate), progress)
-    the_plan.raise_if_unsafe(clamp=args.clamp)
-    for moving in the_plan.moving_at_end:
-        warnings.warn(f"{args.animation}: {moving.describe()}", PlayerWarning, stacklevel=2)
-    with open_backend(robot, "sim", dt=the_plan.options.dt) as backend:
-        result = simulate_run(the_plan, backend, clamp=args.clamp)
-    duration = the_plan.motion.duration
-    start = 0.0 if args.start is None else args.start
-    end = duration if args.end is None else args.end
-    if not (0.0 <= start < duration):
-        raise InputError(
-            f"expected a time within the animation (0 to {duration:g} s), found {start:g}", field="--start"
-        )
-    if not start < end <= duration:
-        raise InputError(
-            f"expected a time after --start ({start:g} s) and within the animation (up to {duration:g} s), "
-            f"found {end:g}",
-            field="--end",
-        )
-    return result.log, result.physics_s, start, end
-
-
-def _key_times(animation: object) -> list[float]:
-    if animation is None:
-        return []
-    times: list[float] = []
-    for track in animation.tracks.values():  # type: ignore[attr-defined]
-        times += [float(t) for t in track.curve.times]
-    for pose in animation.poses.values():  # type: ignore[attr-defined]
-        times += [float(t) for t in pose.times]
-    return times
-
-
-#: Most frames a render makes (over 9 hours at 30 fps): a longer log is a typo or a hostile row, as for a run's ticks.
-MAX_FRAMES = 1_000_000
-
-
-def _check_log(log: Any, robot: Any, args: argparse.Namespace) -> None:
-    """Refuse a log whose joints the robot lacks (naming the log's header) or whose span is too many frames."""
-    from player.errors import UnknownNameError
-
-    for name in log.joint_names:
-        if name not in robot.joint_names:
-            raise UnknownNameError("joint", name, robot.joint_names, source=args.log, field="header")
-    first = float(log.times[0]) if args.start is None else max(float(log.times[0]), args.start)
-    last = float(log.times[-1]) if args.end is None else min(float(log.times[-1]), args.end)
-    frames = (last - first) * args.fps
-    if frames > MAX_FRAMES:
-        raise InputError(
-            f"from t = {first:g} to {last:g} s is {frames:,.0f} frames at {args.fps:g} fps, more than "
-            f"{MAX_FRAMES:,}; is a time a typo? (--start/--end render a part)",
-            source=args.log,
-            field="t",
-        )
+def _print_summary(out: str, preview: Preview) -> None:
+    """What was written, and where the time went per frame."""
+    per_frame = preview.timings.per_frame_ms()
+    # The whole animation is simulated, also for a clip: per frame of the whole run.
+    run_frames = max(preview.run_s * preview.fps, 1.0)
+    physics = 1e3 * preview.physics_s / run_frames
+    video_s = preview.frames / preview.fps
+    wall_s = preview.timings.wall_s + preview.physics_s
+    speed = video_s / wall_s if wall_s > 0 else math.inf
+    print(
+        f"wrote {out}: {preview.frames} frames, {preview.width}x{preview.height} at {preview.fps:g} fps, "
+        f"{video_s:.2f} s of t = {preview.start:g} to {preview.end:g} s, {preview.encoder}, "
+        f"MUJOCO_GL={preview.gl_backend}"
+    )
+    print(
+        f"ms per frame: render {per_frame['render']:.1f}, hud {per_frame['hud']:.1f}, "
+        f"encode {per_frame['encode']:.1f} (alongside), physics {physics:.1f}; {speed:.2f}x real time"
+    )
 
 
 def _check_out(args: argparse.Namespace) -> None:
@@ -279,20 +182,24 @@ def _check_out(args: argparse.Namespace) -> None:
 
 
 class _progress:
-    """A tqdm bar on stderr while frames are rendered, only on a terminal; yields its ``update`` or None."""
+    """A tqdm bar on stderr while frames are rendered, only on a terminal; yields its update ``(done, total)`` or None.
 
-    def __init__(self, total: int, enabled: bool) -> None:
-        self.total = total
+    The bar opens at the first frame, when the total is known.
+    """
+
+    def __init__(self, enabled: bool) -> None:
         self.enabled = enabled and sys.stderr.isatty()
         self._bar: Any = None
 
-    def __enter__(self):  # type: ignore[no-untyped-def]
-        if not self.enabled:
-            return None
-        from tqdm import tqdm
+    def __enter__(self) -> Callable[[int, int], None] | None:
+        return self._update if self.enabled else None
 
-        self._bar = tqdm(total=self.total, unit="frame", desc="rendering", file=sys.stderr, leave=False)
-        return self._bar.update
+    def _update(self, done: int, total: int) -> None:
+        if self._bar is None:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, unit="frame", desc="rendering", file=sys.stderr, leave=False)
+        self._bar.update(done)
 
     def __exit__(self, *exc: object) -> None:
         if self._bar is not None:

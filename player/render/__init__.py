@@ -10,6 +10,8 @@ MuJoCo.
 - :mod:`~player.render.offscreen`: :class:`~player.render.offscreen.OffscreenRenderer`, state in, RGB out.
 - :mod:`~player.render.hud`: the overlay. :mod:`~player.render.encoders`: PyAV, ffmpeg pipe, PNG folder.
 - :mod:`~player.render.simulated_run`: a ``--fast`` run kept in memory. :mod:`~player.render.video`: the loop.
+- :mod:`~player.render.preview`: :func:`~player.render.preview.render_preview`, the whole preview from a script
+  (what ``player render`` runs).
 """
 
 from player.render.frame_source import FrameSource, VideoFrame
