@@ -17,6 +17,9 @@ from typing import NamedTuple
 
 from player.animation import Animation, load_animation
 from player.errors import InputError, PlayerWarning, UnknownNameError
+from player.render.frame_source import FrameSource
+from player.render.hud import Hud
+from player.render.presets import RenderPreset, preset_named
 from player.render.run_log import RunLog, read_run_log
 from player.render.video import RenderTimings
 from player.robot import Robot, load_robot
@@ -89,8 +92,7 @@ def render_preview(
         log: A run recorded by ``player play --log``, rendered instead of simulating.
         preset: ``draft`` or ``review`` (:mod:`player.render.presets`).
         fps: Video frames per second (1 to 240).
-        camera: A camera of the model, or ``free``; the model's ``front`` if it has one, else the whole motion
-            kept in frame.
+        camera: A camera of the model, or ``free`` (default: ``front`` if any, else the whole motion in frame).
         ghost: Draw the commanded pose translucent over the measured one.
         start: Animation time of the first frame (s); 0 (or the log's first row) when None.
         end: Animation time the video ends at (s); the end when None.
@@ -102,30 +104,22 @@ def render_preview(
 
     Raises:
         InputError: Bad input (a frame rate, a time outside the animation, a log the robot does not fit).
-        PlayerError: What loading, planning, simulating or rendering raises (no GL, no encoder, an unsafe plan
-            without ``clamp``).
+        PlayerError: What loading, planning, simulating or rendering raises (no GL or encoder, an unsafe plan).
     """
     from player.kinematics import load_model
     from player.render.encoders import BackgroundEncoder, open_encoder, wants_folder
-    from player.render.frame_source import FrameSource
-    from player.render.hud import Hud
     from player.render.offscreen import OffscreenRenderer
-    from player.render.presets import preset_named
     from player.render.video import render_video
 
     if not (math.isfinite(fps) and 1 <= fps <= 240):
         raise InputError(f"expected a frame rate from 1 to 240 frames per second, found {fps:g}", field="fps")
     look = preset_named(preset)
-    robot = robot if isinstance(robot, Robot) else load_robot(robot)
-    if animation is not None and not isinstance(animation, Animation):
-        animation = load_animation(animation)
-    run = read_run_log(log) if log is not None else None
-    if run is not None:
-        _check_log(run, robot, fps, start, end, str(log))
+    robot, animation, run = _inputs(robot, animation, log, fps, start, end)
     joint_names = run.joint_names if run is not None else robot.joint_names
-    model = load_model(robot)
     # The renderer first: a missing GL or a small offscreen buffer fails before any simulation.
-    with OffscreenRenderer(model, joint_names, look, camera=camera, source=str(robot.model_path)) as renderer:
+    with OffscreenRenderer(
+        load_model(robot), joint_names, look, camera=camera, source=str(robot.model_path)
+    ) as renderer:
         physics_s = 0.0
         if run is None:
             assert animation is not None
@@ -134,41 +128,51 @@ def render_preview(
             end = min(animation.duration, float(run.times[-1]))
         frames = FrameSource(run, fps, start=start, end=end)
         renderer.frame_motion(frames.poses())  # no camera and no `front`: keep the whole motion in frame
-        # The HUD's timeline is the whole animation (or the whole logged run), also when a clip is rendered.
-        whole_end = animation.duration if animation is not None else float(run.times[-1])
-        hud = Hud(
-            look.width,
-            look.height,
-            min(0.0, frames.start) if run.times[0] <= 0 else float(run.times[0]),
-            max(whole_end, frames.end),
-            _key_times(animation),
-            ghost=ghost,
-            title=Path(log if log is not None else _source_of(animation)).name,
-        )
+        title = Path(log if log is not None else _source_of(animation)).name
+        hud, total = _hud(look, frames, run, animation, ghost, title), len(frames)
         writer = BackgroundEncoder(open_encoder(str(out), look.width, look.height, fps, encoder))
-        total = len(frames)
-        timings = render_video(
-            frames,
-            renderer,
-            writer,
-            hud=hud,
-            ghost=ghost,
-            progress=None if frame_progress is None else lambda done: frame_progress(done, total),
-        )
+        each = None if frame_progress is None else lambda done: frame_progress(done, total)
+        timings = render_video(frames, renderer, writer, hud=hud, ghost=ghost, progress=each)
         gl = renderer.gl_backend
+    kind = "PNG frames" if wants_folder(str(out)) else f"H.264 ({writer.name})"
+    run_s = float(run.times[-1]) - float(run.times[0])
     return Preview(
-        out=Path(out),
-        frames=len(frames),
-        width=look.width,
-        height=look.height,
-        fps=fps,
-        start=frames.start,
-        end=frames.end,
-        encoder="PNG frames" if wants_folder(str(out)) else f"H.264 ({writer.name})",
-        gl_backend=gl,
-        timings=timings,
-        physics_s=physics_s,
-        run_s=float(run.times[-1]) - float(run.times[0]),
+        Path(out), len(frames), look.width, look.height, fps, frames.start, frames.end, kind, gl, timings,
+        physics_s, run_s,
+    )  # fmt: skip
+
+
+def _inputs(
+    robot: str | os.PathLike[str] | Robot | None,
+    animation: str | os.PathLike[str] | Animation | None,
+    log: str | os.PathLike[str] | None,
+    fps: float,
+    start: float | None,
+    end: float | None,
+) -> tuple[Robot, Animation | None, RunLog | None]:
+    """The robot, the animation and the recorded run, loaded (the run checked against the robot)."""
+    robot = robot if isinstance(robot, Robot) else load_robot(robot)
+    if animation is not None and not isinstance(animation, Animation):
+        animation = load_animation(animation)
+    run = read_run_log(log) if log is not None else None
+    if run is not None:
+        _check_log(run, robot, fps, start, end, str(log))
+    return robot, animation, run
+
+
+def _hud(
+    look: RenderPreset, frames: FrameSource, run: RunLog, animation: Animation | None, ghost: bool, title: str
+) -> Hud:
+    """The overlay, its timeline the whole animation (or the whole logged run), also when a clip is rendered."""
+    whole_end = animation.duration if animation is not None else float(run.times[-1])
+    return Hud(
+        look.width,
+        look.height,
+        min(0.0, frames.start) if run.times[0] <= 0 else float(run.times[0]),
+        max(whole_end, frames.end),
+        _key_times(animation),
+        ghost=ghost,
+        title=title,
     )
 
 
