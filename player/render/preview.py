@@ -103,7 +103,8 @@ def render_preview(
         frame_progress: Told ``(1, total)`` after each frame.
 
     Raises:
-        InputError: Bad input (a frame rate, a time outside the animation, a log the robot does not fit).
+        InputError: Bad input (neither animation nor log, a frame rate, a time outside the animation, a log
+            the robot does not fit).
         PlayerError: What loading, planning, simulating or rendering raises (no GL or encoder, an unsafe plan).
     """
     from player.kinematics import load_model
@@ -111,6 +112,8 @@ def render_preview(
     from player.render.offscreen import OffscreenRenderer
     from player.render.video import render_video
 
+    if animation is None and log is None:
+        raise InputError("expected an animation or a run log to render, found neither", field="animation")
     if not (math.isfinite(fps) and 1 <= fps <= 240):
         raise InputError(f"expected a frame rate from 1 to 240 frames per second, found {fps:g}", field="fps")
     look = preset_named(preset)
