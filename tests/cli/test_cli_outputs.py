@@ -221,13 +221,13 @@ def test_a_take_that_cannot_be_written_at_the_end_is_a_failure_not_bad_input_and
     """The folder was checked before anything moved; a full disk at the end is exit 1 (it moved), journal kept."""
     import errno
 
-    from player.teach import session
+    from player.teach import take_file
     from player.teach.journal import journal_path_for
 
     def full(path, text):
         raise OSError(errno.ENOSPC, "No space left on device", str(path))
 
-    monkeypatch.setattr(session, "write_atomic", full)
+    monkeypatch.setattr(take_file, "write_atomic", full)
     take = tmp_path / "take.yaml"
     code = main(["teach", "--backend", "sim", "--continuous", "--duration", "0.3", "--out", str(take)])
     err = capsys.readouterr().err
