@@ -1,15 +1,13 @@
-"""One Protocol 2.0 bus through dynamixel-sdk: open, ping, acknowledged register access, and sync transfers.
+"""One Protocol 2.0 bus through dynamixel-sdk: open, ping, acknowledged register access, the guarded SDK path.
 
-The one place SDK calls happen, so that its result codes, status tuples and exceptions never reach callers
-(they get :class:`~player.errors.CommunicationError` with the servo named). SDK pitfalls handled here
-(reproduced with dynamixel-sdk 4.1.0):
+The one place SDK calls happen (the sync transfers of :mod:`~player.backends.dynamixel.sync` go through
+:meth:`ServoBus.sdk_call` too), so that its result codes, status tuples and exceptions never reach callers (they
+get :class:`~player.errors.CommunicationError` with the servo named). SDK pitfalls handled here (reproduced with
+dynamixel-sdk 4.1.0):
 
 - a status packet shorter than asked for (an error reply carries no data) makes the SDK raise IndexError:
   every call is guarded, lengths are checked, and ``port.is_using`` is reset so the next call is not
   answered with COMM_PORT_BUSY;
-- group reads drop each servo's error byte (the Alert bit): :class:`SyncReader` sends the request with
-  ``GroupSyncRead`` but collects the replies with the packet handler's ``readRx`` / ``fastSyncReadRx`` and
-  parses the blocks itself, so it sees every error byte and survives a short fast reply;
 - ``getData`` returns unsigned ints: values are decoded by :class:`~player.backends.dynamixel.control_table.Register`
   (two's complement where the register is signed);
 - a missing servo costs the whole timeout, which :class:`~player.backends.dynamixel.port.BusPort` keeps short.
@@ -28,20 +26,14 @@ from typing import Any, NamedTuple
 
 import serial
 from dynamixel_sdk import (
-    BROADCAST_ID,
-    COMM_PORT_BUSY,
-    COMM_RX_CORRUPT,
     COMM_RX_TIMEOUT,
     COMM_SUCCESS,
-    COMM_TX_FAIL,
     INST_PING,
     PKT_ERROR,
     PKT_ID,
     PKT_INSTRUCTION,
     PKT_LENGTH_L,
     PKT_PARAMETER0,
-    GroupSyncRead,
-    GroupSyncWrite,
     PacketHandler,
 )
 
@@ -52,22 +44,26 @@ from player.backends.dynamixel.control_table import (
     encode_unsigned,
 )
 from player.backends.dynamixel.port import BusPort
+from player.backends.dynamixel.sdk_results import REPLY_CORRUPT, describe_result
+from player.backends.dynamixel.sync import SyncReader, SyncReadFailure, SyncWriter
 from player.errors import CommunicationError, InputError
 
 #: What the port itself can raise: pyserial's errors, OS errors, and termios.error (not an OSError) from
 #: pyserial's tcflush once the device is gone (an adapter unplugged mid-run, a pty whose other side closed).
 PORT_ERRORS = (serial.SerialException, OSError, termios.error)
 
-_RESULTS = {
-    COMM_RX_TIMEOUT: "no reply (timeout)",
-    COMM_RX_CORRUPT: "corrupt reply",
-    COMM_TX_FAIL: "could not send",
-    COMM_PORT_BUSY: "port busy",
-}
-
-#: The text of a reply that arrived with a bad CRC (or cut short), as :func:`describe_result` gives it.
-REPLY_CORRUPT = _RESULTS[COMM_RX_CORRUPT]
-
+#: The names other modules import from here (the sync transfers and result texts live beside it).
+__all__ = [
+    "LATE_REPLY_WAIT_MS",
+    "PORT_ERRORS",
+    "REPLY_CORRUPT",
+    "Ping",
+    "ServoBus",
+    "SyncReadFailure",
+    "SyncReader",
+    "SyncWriter",
+    "describe_result",
+]
 
 #: How long an unacknowledged write waits for a status packet it did not ask for, beyond the wire time of the
 #: request and of the reply at the bus's baud rate: the longest Return Delay Time (508 us; the factory value is
@@ -80,17 +76,12 @@ _WRITE_AND_STATUS_BYTES = 12 + 11
 LATE_REPLY_WAIT_MS = 100.0
 #: While armed watchdogs are being fed, the wait for a late reply ends this many keep-alive periods after the
 #: last broadcast: a 100 ms wait after a lost reply is 100 ms in which no servo hears a packet, as long as the
-#: default watchdog period, so every servo already armed tripped (issue 22.4: ``--faults drop=0.05`` stopped
-#: ``play`` with "bus watchdog expired"). Two quarter-periods leave half the watchdog period for the keep-alive.
+#: default watchdog period, so every servo already armed tripped (issue 22.4: play with the emulator dropping 5% of
+#: replies stopped with "bus watchdog expired"). Two quarter-periods leave half the watchdog period for the keep-alive.
 LATE_REPLY_FEED_PERIODS = 2.0
 #: A late reply widens the port's latency allowance to cover it, up to this (ms): a host or an emulator descheduled
 #: on a loaded machine, an adapter latency timer above 1 ms.
 MAX_LATENCY_MS = 50.0
-
-
-def describe_result(result: int) -> str:
-    """Short text for an SDK COMM_* result code."""
-    return _RESULTS.get(result, f"SDK result {result}")
 
 
 class Ping(NamedTuple):
@@ -103,20 +94,6 @@ class Ping(NamedTuple):
 
     model_number: int
     firmware: int
-
-
-class SyncReadFailure(CommunicationError):
-    """One sync read did not bring back every servo's data (a transient failure the backend may retry).
-
-    Attributes:
-        missing: IDs whose reply was absent, corrupt or short.
-        reason: The first failure, e.g. ``no reply (timeout)``.
-    """
-
-    def __init__(self, missing: tuple[int, ...], reason: str, describe: Callable[[int], str]) -> None:
-        self.missing = missing
-        self.reason = reason
-        super().__init__(f"sync read failed ({reason}) for {', '.join(describe(i) for i in missing)}")
 
 
 class ServoBus:
@@ -250,7 +227,7 @@ class ServoBus:
 
     # -- the one guarded path into the SDK ---------------------------------------------------------------
 
-    def _sdk(self, call: Callable[..., Any], *args: Any) -> Any:
+    def sdk_call(self, call: Callable[..., Any], *args: Any) -> Any:
         """Call the SDK; a short reply (IndexError) becomes None, an OS error a CommunicationError."""
         try:
             return call(*args)
@@ -284,7 +261,7 @@ class ServoBus:
             packet[PKT_ID] = servo_id
             packet[PKT_LENGTH_L] = 3
             packet[PKT_INSTRUCTION] = INST_PING
-            reply = self._sdk(self.packet_handler.txRxPacket, self.port, packet)
+            reply = self.sdk_call(self.packet_handler.txRxPacket, self.port, packet)
             if reply is None:
                 self.last_ping_failure = "short reply"
                 continue
@@ -326,12 +303,12 @@ class ServoBus:
         sent_ms, allowance_ms = port.packet_start_time, port.allowance_ms
         port.setPacketTimeoutMillis(wait_ms)
         if length is not None:
-            reply = self._sdk(self.packet_handler.readRx, port, servo_id, length)
+            reply = self.sdk_call(self.packet_handler.readRx, port, servo_id, length)
             ok = reply is not None and reply[1] == COMM_SUCCESS
         else:
             reply = None
             while True:
-                got = self._sdk(self.packet_handler.rxPacket, port, False)
+                got = self.sdk_call(self.packet_handler.rxPacket, port, False)
                 if got is None or got[1] != COMM_SUCCESS:
                     break
                 if got[0][PKT_ID] == servo_id:
@@ -357,7 +334,7 @@ class ServoBus:
         reason = "no reply"
         for _ in range(attempts):
             self._feed_watchdogs()
-            reply = self._sdk(
+            reply = self.sdk_call(
                 self.packet_handler.readTxRx, self.port, servo_id, register.address, register.size
             )
             if reply is None:
@@ -439,7 +416,7 @@ class ServoBus:
         reason = "no reply"
         for _ in range(attempts):
             self._feed_watchdogs()
-            reply = self._sdk(call, self.port, servo_id, *args)
+            reply = self.sdk_call(call, self.port, servo_id, *args)
             if reply is None:
                 reason = "short reply"
                 continue
@@ -467,7 +444,7 @@ class ServoBus:
         """
         data = encode_unsigned(value, register.size)
         self._feed_watchdogs()
-        result = self._sdk(
+        result = self.sdk_call(
             self.packet_handler.writeTxOnly, self.port, servo_id, register.address, register.size, data
         )
         if result != COMM_SUCCESS:
@@ -477,7 +454,7 @@ class ServoBus:
         # take it for its own answer (a read would then return another register's value).
         wire_ms = (_WRITE_AND_STATUS_BYTES + register.size) * self.port.tx_time_per_byte
         time.sleep((wire_ms + UNACKNOWLEDGED_SETTLE_MS + 2.0 * self.port.latency_ms) / 1000.0)
-        self._sdk(self.port.clearPort)
+        self.sdk_call(self.port.clearPort)
 
     # -- sync transfers -----------------------------------------------------------------------------------
 
@@ -499,161 +476,3 @@ def _port_reason(exc: BaseException) -> str:
     if isinstance(exc, termios.error) and len(exc.args) == 2:
         return str(exc.args[1])
     return str(exc)
-
-
-class SyncWriter:
-    """One Sync Write packet per call: the same register of several servos, no status replies."""
-
-    def __init__(self, bus: ServoBus, register: Register, ids: Sequence[int]) -> None:
-        self.bus = bus
-        self.register = register
-        self.ids = tuple(ids)
-        self._group = GroupSyncWrite(bus.port, bus.packet_handler, register.address, register.size)
-        for servo_id in self.ids:
-            self._group.addParam(servo_id, encode_unsigned(0, register.size))
-
-    def send(self, values: Sequence[int]) -> None:
-        """Send one value per ID (in ``ids`` order).
-
-        Raises:
-            CommunicationError: When the packet could not be written to the port.
-        """
-        size = self.register.size
-        for servo_id, value in zip(self.ids, values, strict=True):
-            self._group.changeParam(servo_id, encode_unsigned(value, size))
-        result = self.bus._sdk(self._group.txPacket)
-        if result == COMM_PORT_BUSY:  # only after a foreign unpaired Tx; _sdk has reset the flag
-            result = self.bus._sdk(self._group.txPacket)
-        if result != COMM_SUCCESS:
-            raise CommunicationError(
-                f"sync write of {self.register.name} failed: {describe_result(result if result is not None else COMM_TX_FAIL)}"
-            )
-
-
-class SyncReader:
-    """One Sync Read or Fast Sync Read per call, replies parsed here so every error byte is seen.
-
-    Args:
-        bus: The bus.
-        register: What to read (e.g. the 8-byte present velocity + position block).
-        ids: Servos, in reply order.
-        fast: Fast Sync Read (one chained reply packet) instead of one status packet per servo.
-        return_delay_us: The servos' Return Delay Time, added to the reply timeout once per status packet.
-    """
-
-    def __init__(
-        self, bus: ServoBus, register: Register, ids: Sequence[int], *, fast: bool, return_delay_us: int = 0
-    ) -> None:
-        self.bus = bus
-        self.register = register
-        self.ids = tuple(ids)
-        self.fast = fast
-        self._group = GroupSyncRead(bus.port, bus.packet_handler, register.address, register.size)
-        for servo_id in self.ids:
-            self._group.addParam(servo_id)
-        replies = 1 if fast else len(self.ids)
-        self._extra_ms = replies * return_delay_us / 1000.0
-        # The SDK sizes every sync read timeout as (11 + size) * N; the fast reply is 8 + N * (size + 4).
-        self._reply_bytes = 8 + len(self.ids) * (register.size + 4) if fast else None
-
-    def read(self) -> list[list[int]]:
-        """Data bytes per servo (in ``ids`` order).
-
-        Raises:
-            SyncReadFailure: When any servo's data is missing, corrupt or short (nothing is returned then).
-        """
-        bus = self.bus
-        tx = self._group.fastSyncReadTxPacket if self.fast else self._group.txPacket
-        port = bus.port
-        port.extra_timeout_ms = self._extra_ms
-        port.expected_reply_bytes = self._reply_bytes
-        try:
-            result = bus._sdk(tx)
-        finally:
-            port.extra_timeout_ms = 0.0
-            port.expected_reply_bytes = None
-        if result != COMM_SUCCESS:
-            reason = describe_result(result if result is not None else COMM_TX_FAIL)
-            raise SyncReadFailure(self.ids, reason, bus.describe)
-        return self._receive_fast() if self.fast else self._receive()
-
-    def _receive(self) -> list[list[int]]:
-        """Collect one status packet per servo, in any order, skipping packets of the wrong shape.
-
-        A late reply to an earlier request (the host or the bus stalled past a timeout) can arrive after the
-        SDK's ``clearPort``; the SDK would take it for the answer. Here a packet counts only if its ID is one
-        we wait for and it carries exactly ``size`` data bytes (Length = size + 4, reference §1.3). Replies
-        whose data contain FF FF FD arrive byte-stuffed; the SDK removes the stuffing.
-        """
-        bus, size = self.bus, self.register.size
-        expected = size + 4  # Length field of a status packet carrying `size` data bytes
-        found: dict[int, list[int]] = {}
-        wanted = set(self.ids)
-        reason = ""
-        while len(found) < len(wanted):
-            reply = bus._sdk(bus.packet_handler.rxPacket, bus.port, False)
-            if reply is None:
-                reason = "short reply"
-                continue
-            packet, result = reply
-            if result != COMM_SUCCESS:
-                reason = describe_result(result)
-                break
-            servo_id, error = packet[PKT_ID], packet[PKT_ERROR]
-            if servo_id not in wanted:
-                bus.late_reply_count += 1  # a reply to an earlier request, after its timeout
-                continue
-            if error & STATUS_ALERT_BIT:
-                bus.alerts.add(servo_id)
-            # The Length field, not len(packet): the SDK's removeStuffing shortens the packet in place but
-            # leaves the list's trailing bytes behind (a reply whose data held FF FF FD is one byte "longer").
-            if error & 0x7F or packet[PKT_LENGTH_L] | packet[PKT_LENGTH_L + 1] << 8 != expected:
-                reason = reason or f"{bus.describe(servo_id)}: {describe_status_error(error)} or wrong length"
-                continue
-            found[servo_id] = packet[PKT_PARAMETER0 + 1 : PKT_PARAMETER0 + 1 + size]
-        if len(found) < len(wanted):
-            missing = tuple(i for i in self.ids if i not in found)
-            raise SyncReadFailure(missing, reason or "no reply (timeout)", bus.describe)
-        return [found[i] for i in self.ids]
-
-    def _receive_fast(self) -> list[list[int]]:
-        """Receive the one chained Fast Sync Read packet: ID 0xFE, blocks ERR, ID, data[size], CRC_L, CRC_H.
-
-        The packet must hold exactly one block per servo in request order (8 + N*(size + 4) bytes, reference
-        §1.6); a packet of another shape (a late reply to an earlier request) is skipped. The SDK's packet CRC
-        is the last block's running CRC, so it covers every block.
-        """
-        bus, size = self.bus, self.register.size
-        step = size + 4
-        expected = 8 + len(self.ids) * step
-        reason = "no reply (timeout)"
-        partial: set[int] = set()
-        while True:
-            reply = bus._sdk(bus.packet_handler.rxPacket, bus.port, True)
-            if reply is None:
-                reason = "short reply"
-                continue
-            packet, result = reply
-            if result != COMM_SUCCESS:
-                reason = describe_result(result) if result != COMM_RX_TIMEOUT or not partial else reason
-                break
-            if packet[PKT_ID] != BROADCAST_ID:
-                bus.late_reply_count += 1  # a reply to an earlier request, after its timeout
-                continue
-            ids = packet[PKT_PARAMETER0 + 1 : len(packet) - 2 : step]
-            if len(packet) == expected and tuple(ids) == self.ids:
-                blocks = []
-                for k, servo_id in enumerate(self.ids):
-                    start = PKT_PARAMETER0 + k * step
-                    error = packet[start]
-                    if error & STATUS_ALERT_BIT:
-                        bus.alerts.add(servo_id)
-                    if error & 0x7F:
-                        raise SyncReadFailure((servo_id,), describe_status_error(error), bus.describe)
-                    blocks.append(packet[start + 2 : start + 2 + size])
-                return blocks
-            if (len(packet) - 8) % step == 0 and set(ids) <= set(self.ids):
-                partial = set(ids)  # a short chain: the servos after the last block did not answer
-                reason = "short fast reply"
-        missing = tuple(i for i in self.ids if i not in partial)
-        raise SyncReadFailure(missing, reason, bus.describe)
