@@ -113,6 +113,22 @@ class CommunicationError(BackendError):
     """Talking to the servo bus failed (timeouts, corrupt replies, a missing servo) beyond the retry budget."""
 
 
+class ServosNotFoundError(CommunicationError):
+    """Servos of the robot do not answer on the bus, or answer as another model (every one listed at once).
+
+    Attributes:
+        port: The serial port searched.
+        baud: The baud rate searched at (the servos may be set to another: a scan of every baud rate finds them).
+        problems: One phrase per servo, e.g. ``servo 3 (elbow) does not answer``.
+    """
+
+    def __init__(self, port: str, baud: int, problems: Iterable[str]) -> None:
+        self.port = port
+        self.baud = baud
+        self.problems = tuple(problems)
+        super().__init__(f"{port} at {baud} baud: {'; '.join(self.problems)}")
+
+
 class ServoHardwareError(BackendError):
     """A servo reported a hardware error (overload, overheating, input voltage, electrical shock...).
 

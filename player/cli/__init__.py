@@ -16,7 +16,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, NoReturn
 
-from player.errors import InputError, PlayerError, PlayerWarning, ServoHardwareError
+from player.errors import InputError, PlayerError, PlayerWarning, ServoHardwareError, ServosNotFoundError
 
 #: Subcommand modules, in the order ``--help`` lists them.
 COMMANDS = (
@@ -80,6 +80,7 @@ FLAGS = {
     "tolerance_deg": "--tolerance",
     "frequency_hz": "--frequency",
     "cycles": "--cycles",
+    "reboot": "--reboot",
     "amplitude_rad": "--amplitude",
     "amplitude_m": "--amplitude",
     "hold_s": "--hold",
@@ -402,6 +403,8 @@ def _hint(error: PlayerError) -> str:
     """The command that fixes ``error``, when there is one (the library names no commands)."""
     if isinstance(error, ServoHardwareError) and error.port is not None:
         return f" (`player doctor --port {error.port} --reboot {error.servo_id}`)"
+    if isinstance(error, ServosNotFoundError):  # the servos may be set to another baud rate
+        return f" (try `player scan --port {error.port} --all-bauds`)"
     return ""
 
 

@@ -246,7 +246,7 @@ MODEL_NAMES: Mapping[int, str] = MappingProxyType(
     }
 )
 
-#: Every baud rate an X-series servo can be set to, slowest first (``player scan --all-bauds``).
+#: Every baud rate an X-series servo can be set to, slowest first (what a scan with every baud rate tries).
 X_SERIES_BAUDS: tuple[int, ...] = tuple(sorted(_BAUD_X430))
 
 

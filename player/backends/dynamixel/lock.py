@@ -7,7 +7,7 @@ file for the error message of the next comer, and removes the file when it relea
 of emulator ptys, ``/dev/pts/N``, do not pile up): a newcomer that locked a file just unlinked notices that the
 path no longer names its file and starts again.
 
-Only a serial device gets a lock: a missing path, a regular file (a YAML file given as ``--port``) or a device
+Only a serial device gets a lock: a missing path, a regular file (a YAML file given as the port) or a device
 that is not a terminal (``/dev/null``) is refused first, as bad input, without creating anything.
 """
 

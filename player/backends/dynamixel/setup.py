@@ -30,7 +30,7 @@ from player.backends.dynamixel.control_table import (
     ServoModel,
     model_name,
 )
-from player.errors import CommunicationError
+from player.errors import ServosNotFoundError
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,7 @@ def find_servos(bus: ServoBus, plans: Sequence[ServoPlan]) -> dict[int, int]:
     """Ping every planned servo; return firmware version per ID.
 
     Raises:
-        CommunicationError: Listing every missing servo and every wrong model at once.
+        ServosNotFoundError: Listing every missing servo and every wrong model at once.
     """
     problems = []
     firmware = {}
@@ -70,10 +70,7 @@ def find_servos(bus: ServoBus, plans: Sequence[ServoPlan]) -> dict[int, int]:
         else:
             firmware[plan.servo_id] = ping.firmware
     if problems:
-        raise CommunicationError(
-            f"{bus.port_name} at {bus.baud} baud: {'; '.join(problems)} "
-            f"(try `player scan --port {bus.port_name} --all-bauds`)"
-        )
+        raise ServosNotFoundError(bus.port_name, bus.baud, problems)
     return firmware
 
 

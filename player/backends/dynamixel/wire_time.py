@@ -65,7 +65,8 @@ def highest_rate_hz(servos: int, baud: int, *, fast: bool, return_delay_us: int 
 def rate_refusal(servos: int, baud: int, rate: float, *, fast: bool, return_delay_us: int = 0) -> str | None:
     """Why ``rate`` (Hz) cannot be carried for ``servos`` servos at ``baud``, or None when it fits.
 
-    The one rule the pre-flight (``play``, ``check --backend dynamixel``) and ``doctor`` share: the cycle must fit
+    The one rule :class:`~player.backends.dynamixel.DynamixelBackend` (at construction, so the pre-flight of
+    ``play`` and ``check``) and ``doctor`` share: the cycle must fit
     in :data:`WIRE_SHARE` of a tick.
     """
     highest = highest_rate_hz(servos, baud, fast=fast, return_delay_us=return_delay_us)
