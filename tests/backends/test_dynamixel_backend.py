@@ -22,6 +22,7 @@ from player.errors import (
     PlayerWarning,
     PortBusyError,
     ServoHardwareError,
+    ServosNotFoundError,
 )
 from player.robot import Robot, load_robot
 from sim.bus.testing import EmulatorHandle, start_emulator
@@ -155,6 +156,12 @@ def test_missing_ids_and_wrong_model_reported_in_one_error(emu: EmulatorHandle, 
     assert "servo 5 (wrist_roll) does not answer" in message
     assert "servo 3 (elbow) is a XM430-W350, expected XL430-W250" in message
     assert "servo 1" not in message
+    # The port and baud as data (the command line suggests its scan); the library's words name no options.
+    assert isinstance(info.value, ServosNotFoundError) and (info.value.port, info.value.baud) == (
+        emu.port,
+        b.baud,
+    )
+    assert "--" not in message
     # Nothing was switched on, and the port and lock are free again.
     assert emu.register(1, "torque_enable") == 0
     emu.remove_servo()
@@ -552,7 +559,7 @@ def test_ctrl_c_right_after_a_torque_on_still_leaves_that_servo_safe(
     emu: EmulatorHandle, robot: Robot, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     # Ctrl-C (or any error) can land after a servo's torque went on but before open() noted it.
-    from player.backends.dynamixel import backend as dynamixel
+    from player.backends.dynamixel import connection as dynamixel
 
     original = dynamixel.torque_on_where_it_stands
 
@@ -624,7 +631,8 @@ def test_the_bus_vanishing_mid_run_is_one_communication_error(robot: Robot) -> N
 
 _SIGTERM_DURING_OPEN = """
 import os, signal, sys
-from player.backends.dynamixel import backend as dynamixel
+from player.backends.dynamixel import connection as dynamixel
+from player.backends.dynamixel.backend import DynamixelBackend
 from player.robot import load_robot
 
 original = dynamixel.torque_on_where_it_stands
@@ -636,7 +644,7 @@ def killed(bus, plan, *args):
     return result
 
 dynamixel.torque_on_where_it_stands = killed
-dynamixel.DynamixelBackend(load_robot(), port=sys.argv[1], latency_ms=5.0).open()
+DynamixelBackend(load_robot(), port=sys.argv[1], latency_ms=5.0).open()
 """
 
 
@@ -722,7 +730,7 @@ def test_reopening_after_a_fault_plays_again(emu: EmulatorHandle, robot: Robot) 
 def test_a_hardware_error_while_a_joint_comes_back_is_named_at_once(
     emu: EmulatorHandle, robot: Robot, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from player.backends.dynamixel import backend as dynamixel
+    from player.backends.dynamixel import connection as dynamixel
 
     # The shoulder starts at 15 deg (home), outside these limits: it comes back slowly at connect...
     joints = list(robot.joints)
