@@ -73,7 +73,7 @@ def parse_ids(text: str) -> tuple[int, ...]:
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected IDs like 1-6,10, found {text!r}") from None
     if not ids or min(ids) < 0 or max(ids) > 252:
-        raise argparse.ArgumentTypeError(f"IDs must be within 0-252, found {text!r}")
+        raise argparse.ArgumentTypeError(f"expected IDs within 0-252, found {text!r}")
     return tuple(dict.fromkeys(ids))
 
 

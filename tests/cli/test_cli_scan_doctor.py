@@ -12,8 +12,7 @@ import pytest
 from player.backends.dynamixel import port as bus_port
 from player.backends.dynamixel.backend import DynamixelBackend
 from player.cli import main
-from player.cli.playing import _check_bus_rate
-from player.errors import InputError
+from player.errors import OptionError
 from player.robot import configs_dir, load_robot
 from sim.bus.testing import EmulatorHandle, start_emulator
 
@@ -111,8 +110,8 @@ def test_doctor_fails_when_the_rate_cannot_be_reached(
     rate_line = next(line for line in out.splitlines() if line.startswith("[FAIL] rate"))
     assert "the highest rate that fits is" in rate_line and "play refuses it" in rate_line
     robot = load_robot()
-    with pytest.raises(InputError) as refused:
-        _check_bus_rate(robot, 100000.0, None)
+    with pytest.raises(OptionError) as refused:
+        DynamixelBackend(robot, dt=1.0 / 100000.0)
     assert refused.value.problem.split(";")[0] in rate_line
 
 
@@ -122,7 +121,7 @@ def test_doctor_passes_a_23_servo_bus_that_play_runs_at_100_hz(
     from tests.backends.chain_robot import write_chain_robot
 
     robot_path = write_chain_robot(tmp_path, 23)
-    _check_bus_rate(load_robot(robot_path), 100.0, None)  # the pre-flight lets play run at 100 Hz
+    DynamixelBackend(load_robot(robot_path), dt=0.01)  # the backend lets play run at 100 Hz
     with start_emulator(robot_path) as handle:
         code = main(
             ["doctor", "--port", handle.port, "--robot", str(robot_path), "--cycles", "10", "--rate", "100"]
@@ -194,7 +193,7 @@ def test_scan_at_a_baud_the_sdk_cannot_open_is_bad_input(
 
 
 def test_doctor_p99_is_never_below_the_typical_cycle() -> None:
-    from player.cli.doctor import percentile
+    from player.backends.dynamixel.diagnosis import percentile
 
     assert percentile([1.0, 1.0, 1.0, 1.0, 9.0], 0.99) == 9.0  # 5 cycles: the worst one
     assert percentile([float(i) for i in range(1, 201)], 0.99) == 198.0
@@ -409,3 +408,32 @@ def test_doctor_prints_nothing_before_its_error_for_a_missing_port(
     assert main(["doctor", "--port", "/dev/nonexistent-serial-port"]) == 2
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err.count("\n") == 1
+
+
+def test_play_with_a_servo_missing_suggests_a_scan_of_every_baud(
+    emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]
+) -> None:
+    emu.remove_servo(3)
+    wave = str(configs_dir() / "animations" / "wave.yaml")
+    assert main(["play", wave, "--backend", "dynamixel", "--port", emu.port]) == 1
+    err = capsys.readouterr().err
+    assert "servo 3 (elbow) does not answer" in err
+    assert f"(try `player scan --port {emu.port} --all-bauds`)" in err
+
+
+def test_diagnose_is_a_library_call(emu: EmulatorHandle) -> None:
+    from player.backends.dynamixel import diagnose
+
+    seen = []
+    emu.remove_servo(3)
+    report = diagnose(load_robot(), emu.port, rate=1.0, cycles=5, on_finding=seen.append)
+    assert report.findings == tuple(seen) and report.failed
+    missing = next(f for f in report.findings if f.status == "FAIL" and f.check == "servo")
+    assert missing.remedy == "scan_every_baud"
+    assert (
+        missing.describe()
+        == "servo 3 (elbow) does not answer at 1000000 baud (scan the port with every baud rate)"
+    )
+    assert not any("--" in f.describe() for f in report.findings)
+    with pytest.raises(OptionError, match="servo 9 is not in"):
+        diagnose(load_robot(), emu.port, reboot=[9])
