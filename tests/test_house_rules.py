@@ -18,10 +18,7 @@ REASON = "over 500 lines"
 
 # Being split in issue 19 (other branches).
 EXEMPT = {
-    "player/cli/doctor.py:run",
     "sim/bus/servo.py",
-    "player/backends/dynamixel/backend.py",
-    "player/backends/dynamixel/bus.py",
 }
 
 

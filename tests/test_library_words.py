@@ -22,20 +22,14 @@ PLAYER = Path(__file__).resolve().parents[1] / "player"
 FLAG = re.compile(r"(?<![\w-])--[a-z]")
 
 #: Library files that still hold flags, each with the reason; an entry whose file holds none fails the test.
-NOT_YET_IN_LIBRARY_WORDS = {
-    # TODO(issue 19, the h19-backend helper, briefs/backend.md item 4): its files lose their flags on that branch;
-    # remove these entries when it is merged.
-    "backends/dynamixel/bus.py": "h19-backend removes it (a comment quotes a faults option)",
-    "backends/dynamixel/control_table.py": "h19-backend removes it (a comment names scan's every-baud option)",
-    "backends/dynamixel/lock.py": "h19-backend removes it (a docstring names the port option)",
-    "backends/dynamixel/setup.py": "h19-backend removes it (a missing servo's message suggests a scan)",
-    "backends/dynamixel/wire_time.py": "h19-backend removes it (a docstring names check's backend option)",
-}
+NOT_YET_IN_LIBRARY_WORDS = {}
 
 #: Parameters an OptionError names that no flag sets, each with the reason.
 NOT_FLAGS = {
     "address": "osc-send's positional ADDRESS: the parameter and the argument share the name",
     "value": "the value of one OSC message: osc-send computes it (a sine), nobody types it",
+    "give_up_s": "DynamixelBackend's budget of failed reads: the robot file's bus.give_up_ms sets it, not a flag",
+    "current_fraction": "set_compliant's current limit: teach uses its default; a script sets it, not a flag",
 }
 
 

@@ -24,6 +24,7 @@ from player.errors import (
     PlayerError,
     PlayerWarning,
     ServoHardwareError,
+    ServosNotFoundError,
 )
 
 #: Subcommand modules, in the order ``--help`` lists them.
@@ -94,6 +95,7 @@ FLAGS = {
     "tolerance_deg": "--tolerance",
     "frequency_hz": "--frequency",
     "cycles": "--cycles",
+    "reboot": "--reboot",
     "amplitude_rad": "--amplitude",
     "amplitude_m": "--amplitude",
     "hold_s": "--hold",
@@ -434,6 +436,8 @@ def _hint(error: PlayerError, command: str) -> str:
         return f" (`player {recorder} --recover {error.journal} {RECOVER_TAKE_FLAGS[recorder]} TAKE.yaml`)"
     if isinstance(error, NoVideoEncoderError):
         return " (`--out DIR/`)"
+    if isinstance(error, ServosNotFoundError):  # the servos may be set to another baud rate
+        return f" (try `player scan --port {error.port} --all-bauds`)"
     return ""
 
 

@@ -312,25 +312,11 @@ def check_bus(robot: Robot, rate: float, baud: int | None) -> None:
 
     Raises:
         RobotConfigError: The robot file's servos cannot drive these joints (naming the joint and field).
-        InputError: The rate does not fit on the bus at this baud.
+        OptionError: The rate does not fit on the bus at this baud (field ``rate``).
     """
     from player.backends.dynamixel import DynamixelBackend
 
-    DynamixelBackend(robot, baud=baud, dt=1.0 / rate)  # validates; opens nothing
-    _check_bus_rate(robot, rate, baud)
-
-
-def _check_bus_rate(robot: Robot, rate: float, baud: int | None) -> None:
-    """Refuse a control rate the bus cannot carry for these servos at this baud, saying the highest that fits."""
-    from player.backends.dynamixel.wire_time import rate_refusal
-
-    baud = baud or robot.bus.baud
-    bus = robot.bus
-    why = rate_refusal(
-        len(robot.joints), baud, rate, fast=bus.fast_sync_read, return_delay_us=bus.return_delay_us
-    )
-    if why is not None:
-        raise InputError(f"{why}; lower --rate or raise the bus's baud rate", field="--rate")
+    DynamixelBackend(robot, baud=baud, dt=1.0 / rate)  # validates, the wire's rate too; opens nothing
 
 
 def run_playback(
