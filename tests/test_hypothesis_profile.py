@@ -44,3 +44,23 @@ def test_ci_prints_a_seed_and_the_seed_reproduces_the_draws(pytester, monkeypatc
     assert run(pytester, monkeypatch, CI="1", HYPOTHESIS_SEED=seed) == (seed, drawn)
     other_seed, other = run(pytester, monkeypatch, CI="1")
     assert other_seed != seed and other != drawn  # not derandomized: another run draws other values
+
+
+PROFILE = """
+from hypothesis import settings
+
+def test_profile():
+    assert settings().deadline is None and settings().database is None
+"""
+
+
+def test_ci_has_no_per_example_deadline_and_ci_run_selects_it(pytester, monkeypatch):
+    pytester.makeconftest(CONFTEST.read_text(encoding="utf-8"))
+    pytester.makepyfile(test_profile=PROFILE)
+    for name in ("CI", "HYPOTHESIS_SEED"):
+        monkeypatch.delenv(name, raising=False)
+    pytester.runpytest_subprocess("-p", "no:cacheprovider").assert_outcomes(failed=1)  # Hypothesis' default
+    monkeypatch.setenv("CI", "true")
+    pytester.runpytest_subprocess("-p", "no:cacheprovider").assert_outcomes(passed=1)
+    ci_run = (CONFTEST.parent.parent / ".ci" / "run").read_text(encoding="utf-8")
+    assert re.search(r"^export CI=true$", ci_run, re.MULTILINE), ".ci/run does not set CI for pytest"
