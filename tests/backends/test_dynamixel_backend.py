@@ -188,18 +188,22 @@ def test_persistent_failure_safe_stop_names_the_servo(emu: EmulatorHandle, robot
     b.open()
     b.read()
     emu.remove_servo(4)
-    ticks = []
+    reads: list[tuple[float, float]] = []  # (start, end) of every read that returned, on the backend's clock
     with pytest.raises(CommunicationError, match=r"not answering: servo 4 \(wrist_pitch\)") as info:
         for _ in range(1000):
-            start = time.monotonic()
             b.send(list(robot.home))
-            b.read()
-            ticks.append(time.monotonic() - start)
+            start = time.perf_counter()
+            last_start = start
+            assert b.read().stale  # every read before the last one failed (and returned the last good state)
+            reads.append((start, time.perf_counter()))
+    raised = time.perf_counter()
     assert "servo 1" not in str(info.value).split("not answering")[1]
-    # The give-up rule is time without a good reply: every tick before the last one failed, and together they
-    # took at least the give-up time less the last one's (which pushed the run past it).
+    # The give-up rule is time without a good reply, and the message says how long that was: the backend's own
+    # measure, from the start of the first failed read to the last one, lies between the timestamps bracketing
+    # those reads here (the message rounds it to 10 ms). However long the host was descheduled in between.
     failing = float(re.search(r"no good reply for ([0-9.]+) s", str(info.value)).group(1))
-    assert failing >= 0.2 and sum(ticks) <= failing + 0.01
+    assert failing >= 0.2
+    assert last_start - reads[0][1] - 0.005 <= failing <= raised - reads[0][0] + 0.005
     with pytest.raises(BackendError, match="stopped after a fault"):
         b.send(list(robot.home))
     torque = [emu.register(i, "torque_enable") for i in (1, 2, 3, 5, 6)]
@@ -328,22 +332,39 @@ def test_a_watchdog_that_trips_while_the_host_kept_sending_is_a_fault_naming_the
 ) -> None:
     # Servo 3 hears nothing for 0.25 s (a loose connector) while the host sends every tick: its watchdog trips
     # although the host never went quiet. The reads fail meanwhile (under the give-up time), then recover.
+    # A loaded machine may deschedule this process for a watchdog period in the middle: the backend then
+    # measures the host's own silence and re-arms (not a fault, counted in host_stalls), and the cut is made
+    # again, until one attempt had the host sending throughout.
+    from player.backends.dynamixel.backend import WATCHDOG_MARGIN_S
+
     b = backend(robot, emu, check_every=4, dt=0.01, give_up_s=5.0)
-    with b, pytest.raises(CommunicationError, match=r"bus watchdog expired on servo 3 \(elbow\)") as info:
-        b.send(list(robot.home))
-        b.read()
-        emu.remove_servo(3)
-        deadline = time.monotonic() + 0.25
-        while time.monotonic() < deadline:
+    fault: CommunicationError | None = None
+    with b:
+        for _ in range(5):
+            stalls = b.stats()["host_stalls"]
             b.send(list(robot.home))
             b.read()
-        emu.restore_servo(3)
-        assert emu.servo_state(3)["watchdog_tripped"]
-        for _ in range(20):
-            b.send(list(robot.home))
-            b.read()
-    gap_ms = float(re.search(r"at least every ([0-9.]+) ms", str(info.value)).group(1))
-    assert gap_ms < 100  # measured, and below the watchdog period: not the host's silence
+            emu.remove_servo(3)
+            deadline = time.monotonic() + 0.25
+            try:
+                while time.monotonic() < deadline:
+                    b.send(list(robot.home))
+                    b.read()
+                emu.restore_servo(3)
+                assert emu.servo_state(3)["watchdog_tripped"]
+                for _ in range(20):
+                    b.send(list(robot.home))
+                    b.read()
+            except CommunicationError as error:
+                fault = error
+                break
+            assert b.stats()["host_stalls"] > stalls, "a tripped watchdog was neither a fault nor a host stall"
+    assert fault is not None, "the host was descheduled for a watchdog period in every attempt"
+    assert re.search(r"bus watchdog expired on servo 3 \(elbow\)", str(fault))
+    gap_ms = float(re.search(r"at least every ([0-9.]+) ms", str(fault)).group(1))
+    # measured, and below the watchdog period (less the margin the backend gives a host stall): not the host's
+    # silence
+    assert 0.0 < gap_ms < 1000 * (robot.bus.watchdog_s - WATCHDOG_MARGIN_S)
 
 
 @pytest.mark.parametrize("fast", [False, True])
