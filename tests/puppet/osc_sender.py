@@ -1,8 +1,12 @@
 """An OSC sender process for the end-to-end test and the latency benchmark (not a test itself).
 
-``python tests/puppet/osc_sender.py PORT SECONDS RATE_HZ [sine|distinct]`` sends ``/arm/elbow`` as doubles at
-RATE_HZ on absolute deadlines, plus one unknown address and one control message, and prints one line per
-message sent: ``unix_time_s,value`` (the time taken just before the send).
+``python tests/puppet/osc_sender.py PORT SECONDS RATE_HZ [sine|distinct] [--on-go]`` sends ``/arm/elbow`` as
+doubles at RATE_HZ on absolute deadlines, plus one unknown address and one control message, and prints one line
+per message sent: ``unix_time_s,value`` (the time taken just before the send).
+
+With ``--on-go`` it starts up, writes ``ready`` to stderr and sends only once a line comes on stdin: a test starts
+it beside the player, so that the time a loaded machine takes to start a Python process is not taken out of the
+player's run.
 """
 
 from __future__ import annotations
@@ -16,9 +20,14 @@ def main(argv: list[str]) -> int:
     from pythonosc.osc_message_builder import OscMessageBuilder
     from pythonosc.udp_client import UDPClient
 
+    on_go = "--on-go" in argv
+    argv = [a for a in argv if a != "--on-go"]
     port, seconds, rate = int(argv[0]), float(argv[1]), float(argv[2])
     mode = argv[3] if len(argv) > 3 else "sine"
     client = UDPClient("127.0.0.1", port)
+    if on_go:
+        print("ready", file=sys.stderr, flush=True)
+        sys.stdin.readline()
 
     def send(address: str, *values: object) -> None:
         builder = OscMessageBuilder(address)
