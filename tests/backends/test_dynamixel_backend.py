@@ -358,7 +358,9 @@ def test_a_watchdog_that_trips_while_the_host_kept_sending_is_a_fault_naming_the
             except CommunicationError as error:
                 fault = error
                 break
-            assert b.stats()["host_stalls"] > stalls, "a tripped watchdog was neither a fault nor a host stall"
+            assert b.stats()["host_stalls"] > stalls, (
+                "a tripped watchdog was neither a fault nor a host stall"
+            )
     assert fault is not None, "the host was descheduled for a watchdog period in every attempt"
     assert re.search(r"bus watchdog expired on servo 3 \(elbow\)", str(fault))
     gap_ms = float(re.search(r"at least every ([0-9.]+) ms", str(fault)).group(1))
