@@ -24,7 +24,8 @@ from typing import Protocol
 
 from player.errors import InputError
 from player.robot import Robot
-from sim.bus.registers import BAUD_RATES, MODELS
+from sim.bus.models import BAUD_RATES, MODELS
+from sim.bus.registers import Reg
 from sim.bus.servo import Servo
 
 #: The longest physics step taken at once; a stalled emulator slows simulated time instead of jumping.
@@ -193,6 +194,6 @@ class EmulatedArm:
         if beyond == 0.0:
             return simulated
         servo = self.servos[index]
-        gain = servo.value("position_p_gain") / 128 * NM_PER_RAD_PER_KPP
+        gain = servo.value(Reg.POSITION_P_GAIN) / 128 * NM_PER_RAD_PER_KPP
         stall = servo.spec.stall_torque_nm
         return max(-stall, min(stall, simulated + gain * beyond))

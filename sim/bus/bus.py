@@ -24,6 +24,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 from sim.bus import packet as pk
+from sim.bus.registers import Reg
 from sim.bus.servo import Servo
 
 _CLEAR_KEY = bytes((0x01, 0x44, 0x58, 0x4C, 0x22))
@@ -213,7 +214,7 @@ class Bus:
         replies = []
         for servo in self._targets(received):
             spec = servo.spec
-            params = bytes((spec.number & 0xFF, spec.number >> 8, servo.value("firmware_version")))
+            params = bytes((spec.number & 0xFF, spec.number >> 8, servo.value(Reg.FIRMWARE_VERSION)))
             replies.append(self._status(servo, 0, params))
         return replies
 
@@ -246,7 +247,7 @@ class Bus:
     def _action(self, received: pk.Instruction, now: float) -> list[Reply]:
         replies = []
         for servo in self._targets(received):
-            if received.servo_id == pk.BROADCAST_ID and servo.value("registered_instruction") == 0:
+            if received.servo_id == pk.BROADCAST_ID and servo.value(Reg.REGISTERED_INSTRUCTION) == 0:
                 continue
             replies += self._answer(received, servo, servo.action(now))
         return replies

@@ -1,123 +1,196 @@
-"""The X-series control table as data: register items and per-model defaults (the emulator's own copy).
+"""The X-series control table the emulator serves, declared once: every register's address, size and rules.
 
 Sources: ROBOTIS e-manual X-series pages (``docs/en/dxl/x/xm430-w350.md``, ``xl430-w250.md``, ``xl330-m288.md``,
-``xm540-w270.md``, ``xh430-w350.md``) as summarised in the project reference, section 3. The player's backend keeps
-its own table (``player/backends/control_table.py``); the emulator is deliberately an independent implementation.
+``xm540-w270.md``, ``xh430-w350.md``) as summarised in the project reference, section 3.1. The player's backend keeps
+its own table (``player/backends/dynamixel/control_table.py``); the emulator is deliberately an independent
+implementation. What differs between models (some defaults and ranges, which registers exist, the Indirect blocks)
+lives in :mod:`sim.bus.models`; one servo's memory is :mod:`sim.bus.control_table`.
+
+Registers are members of :class:`Reg` (``Reg.GOAL_POSITION``), so a misspelt register is an attribute error that
+mypy reports, not a missing key at run time. The Indirect Address and Indirect Data registers are numbered arrays
+(56 of each on most models), declared as :class:`IndirectBlock` ranges rather than one member each.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import Enum
+from typing import NamedTuple
 
-#: Addresses below this are EEPROM: writable only while Torque Enable is 0.
+#: Addresses below this are EEPROM: writable only while Torque Enable is 0 (reference section 3).
 EEPROM_END = 64
 #: Size of the emulated memory (the last Indirect Data byte is 661).
 MEMORY_SIZE = 662
 
 
+class Access(Enum):
+    """Who may write a register."""
+
+    R = "read-only"
+    RW = "read-write"
+
+
+class Area(Enum):
+    """Where a register lives: EEPROM keeps its value across a reboot and is locked while torque is on."""
+
+    EEPROM = "EEPROM"
+    RAM = "RAM"
+
+
+class ByModel(Enum):
+    """The marker of a default or a range that differs between models (:mod:`sim.bus.models` gives it)."""
+
+    BY_MODEL = "by model"
+
+
+BY_MODEL = ByModel.BY_MODEL
+
+
 @dataclass(frozen=True)
-class Item:
-    """One control-table item.
+class Register:
+    """The facts of one register, as the e-manual's control table states them.
 
     Attributes:
-        name: Snake-case name, e.g. ``goal_position``.
         address: First byte.
         size: 1, 2 or 4 bytes (little-endian).
-        writable: False for read-only items.
-        lower: Smallest value a write may carry (fixed range; configured limits are checked by the servo).
-        upper: Largest value a write may carry.
+        access: Read-only or read-write.
+        area: EEPROM or RAM.
         signed: Two's-complement value.
+        default: Factory value at power-on, or :data:`BY_MODEL`.
+        bounds: ``(lower, upper)`` a write may carry (the item's fixed range; configured limits such as Velocity
+            Limit are the servo's rules), :data:`BY_MODEL`, or None for a read-only register.
     """
 
-    name: str
     address: int
     size: int
-    writable: bool
-    lower: int = 0
-    upper: int = 0
+    access: Access
+    area: Area
     signed: bool = False
+    default: int | ByModel = 0
+    bounds: tuple[int, int] | ByModel | None = None
+
+
+R, RW = Access.R, Access.RW
+EEPROM, RAM = Area.EEPROM, Area.RAM
+_GAIN = (0, 16383)
+
+
+class Reg(Enum):
+    """The named registers of the X-series control table (reference section 3.1), in address order.
+
+    The member's name, lower-cased, is the register's name on the emulator's control channel
+    (``goal_position``).
+    """
+
+    # address, size, access, area; signedness, default, writable range.
+    MODEL_NUMBER = Register(0, 2, R, EEPROM, default=BY_MODEL)
+    MODEL_INFORMATION = Register(2, 4, R, EEPROM)
+    FIRMWARE_VERSION = Register(6, 1, R, EEPROM, default=BY_MODEL)
+    ID = Register(7, 1, RW, EEPROM, default=1, bounds=(0, 252))
+    BAUD_RATE = Register(8, 1, RW, EEPROM, default=1, bounds=BY_MODEL)  # 1 = 57600 bit/s
+    RETURN_DELAY_TIME = Register(9, 1, RW, EEPROM, default=250, bounds=(0, 254))  # 2 us units: 500 us
+    DRIVE_MODE = Register(10, 1, RW, EEPROM, bounds=(0, 15))
+    OPERATING_MODE = Register(11, 1, RW, EEPROM, default=3, bounds=(0, 16))  # 3 = position
+    SECONDARY_ID = Register(12, 1, RW, EEPROM, default=255, bounds=(0, 255))
+    PROTOCOL_TYPE = Register(13, 1, RW, EEPROM, default=2, bounds=(2, 2))
+    HOMING_OFFSET = Register(20, 4, RW, EEPROM, signed=True, bounds=(-1_044_479, 1_044_479))
+    MOVING_THRESHOLD = Register(24, 4, RW, EEPROM, default=10, bounds=(0, 1023))
+    TEMPERATURE_LIMIT = Register(31, 1, RW, EEPROM, default=BY_MODEL, bounds=(0, 100))
+    MAX_VOLTAGE_LIMIT = Register(32, 2, RW, EEPROM, default=BY_MODEL, bounds=BY_MODEL)
+    MIN_VOLTAGE_LIMIT = Register(34, 2, RW, EEPROM, default=BY_MODEL, bounds=BY_MODEL)
+    PWM_LIMIT = Register(36, 2, RW, EEPROM, default=885, bounds=(0, 885))  # 885 = 100 %
+    CURRENT_LIMIT = Register(38, 2, RW, EEPROM, default=BY_MODEL, bounds=BY_MODEL)
+    VELOCITY_LIMIT = Register(44, 4, RW, EEPROM, default=BY_MODEL, bounds=BY_MODEL)
+    MAX_POSITION_LIMIT = Register(48, 4, RW, EEPROM, default=4095, bounds=(0, 4095))
+    MIN_POSITION_LIMIT = Register(52, 4, RW, EEPROM, bounds=(0, 4095))
+    STARTUP_CONFIGURATION = Register(60, 1, RW, EEPROM, bounds=(0, 3))
+    PWM_SLOPE = Register(62, 1, RW, EEPROM, default=BY_MODEL, bounds=(1, 255))
+    SHUTDOWN = Register(63, 1, RW, EEPROM, default=BY_MODEL, bounds=(0, 255))
+    TORQUE_ENABLE = Register(64, 1, RW, RAM, bounds=(0, 1))
+    LED = Register(65, 1, RW, RAM, bounds=(0, 1))
+    STATUS_RETURN_LEVEL = Register(68, 1, RW, RAM, default=2, bounds=(0, 2))
+    REGISTERED_INSTRUCTION = Register(69, 1, R, RAM)
+    HARDWARE_ERROR_STATUS = Register(70, 1, R, RAM)
+    VELOCITY_I_GAIN = Register(76, 2, RW, RAM, default=BY_MODEL, bounds=_GAIN)
+    VELOCITY_P_GAIN = Register(78, 2, RW, RAM, default=BY_MODEL, bounds=_GAIN)
+    POSITION_D_GAIN = Register(80, 2, RW, RAM, default=BY_MODEL, bounds=_GAIN)
+    POSITION_I_GAIN = Register(82, 2, RW, RAM, default=BY_MODEL, bounds=_GAIN)
+    POSITION_P_GAIN = Register(84, 2, RW, RAM, default=BY_MODEL, bounds=_GAIN)
+    FEEDFORWARD_2ND_GAIN = Register(88, 2, RW, RAM, bounds=_GAIN)
+    FEEDFORWARD_1ST_GAIN = Register(90, 2, RW, RAM, bounds=_GAIN)
+    BUS_WATCHDOG = Register(98, 1, RW, RAM, bounds=(0, 127))  # 20 ms units; reads 0xFF once tripped
+    GOAL_PWM = Register(100, 2, RW, RAM, signed=True, bounds=(-885, 885))
+    GOAL_CURRENT = Register(102, 2, RW, RAM, signed=True, bounds=BY_MODEL)
+    GOAL_VELOCITY = Register(104, 4, RW, RAM, signed=True, bounds=BY_MODEL)
+    PROFILE_ACCELERATION = Register(108, 4, RW, RAM, bounds=(0, 32767))
+    PROFILE_VELOCITY = Register(112, 4, RW, RAM, bounds=(0, 32767))
+    GOAL_POSITION = Register(116, 4, RW, RAM, signed=True, bounds=(-1_048_575, 1_048_575))
+    REALTIME_TICK = Register(120, 2, R, RAM)
+    MOVING = Register(122, 1, R, RAM)
+    MOVING_STATUS = Register(123, 1, R, RAM)
+    PRESENT_PWM = Register(124, 2, R, RAM, signed=True)
+    PRESENT_CURRENT = Register(126, 2, R, RAM, signed=True)  # XL430: Present Load (0.1 %)
+    PRESENT_VELOCITY = Register(128, 4, R, RAM, signed=True)
+    PRESENT_POSITION = Register(132, 4, R, RAM, signed=True)
+    VELOCITY_TRAJECTORY = Register(136, 4, R, RAM, signed=True)
+    POSITION_TRAJECTORY = Register(140, 4, R, RAM, signed=True)
+    PRESENT_INPUT_VOLTAGE = Register(144, 2, R, RAM, default=BY_MODEL)
+    PRESENT_TEMPERATURE = Register(146, 1, R, RAM, default=25)
+    BACKUP_READY = Register(147, 1, R, RAM)
+
+    # Members are singletons compared by identity: hash them as objects too (Enum hashes the member's name in
+    # Python code), since the servo looks registers up on every packet and every physics step.
+    __hash__ = object.__hash__
+
+    @property
+    def address(self) -> int:
+        """First byte."""
+        return self.value.address
+
+    @property
+    def size(self) -> int:
+        """Size in bytes."""
+        return self.value.size
+
+    @property
+    def writable(self) -> bool:
+        """False for read-only registers."""
+        return self.value.access is Access.RW
 
     @property
     def eeprom(self) -> bool:
-        """True for EEPROM items (locked while torque is on)."""
-        return self.address < EEPROM_END
+        """True for EEPROM registers (locked while torque is on)."""
+        return self.value.area is Area.EEPROM
+
+    @property
+    def signed(self) -> bool:
+        """Two's-complement value."""
+        return self.value.signed
 
 
-@dataclass(frozen=True)
-class ModelSpec:
-    """Per-model constants and defaults that differ between X-series servos (reference section 3.2).
+class IndirectBlock(NamedTuple):
+    """A run of Indirect Address registers (2 bytes, RW, RAM) and the Indirect Data bytes they point for.
+
+    Indirect Data ``k`` stands for the byte whose address Indirect Address ``k`` holds (factory default: the
+    Indirect Data byte's own address); valid targets are RAM addresses (reference section 3.1).
 
     Attributes:
-        name: Model name, e.g. ``XM430-W350``.
-        number: Model Number register value.
-        firmware: Emulated firmware version (>= 45/46, so Fast Sync Read is supported).
-        baud_max: Largest Baud Rate register value.
-        temperature_limit: Temperature Limit default (deg C).
-        max_voltage: Max Voltage Limit default (0.1 V).
-        min_voltage: Min Voltage Limit default (0.1 V).
-        voltage_range: Writable range of both voltage limits (0.1 V).
-        current_limit: Current Limit default (unit ``current_unit_a``), or None when the model has no current
-            sensing (XL430 reports Present Load in 0.1 % instead).
-        current_unit_a: Present/Goal Current unit (A).
-        velocity_limit: Velocity Limit default (0.229 rpm).
-        velocity_limit_max: Largest Velocity Limit.
-        velocity_gains: Velocity I, P defaults.
-        position_gains: Position D, I, P defaults.
-        shutdown: Shutdown default (bit mask over Hardware Error Status).
-        stall_torque_nm: Stall torque at the nominal voltage (N m), for Present Load and the current model.
-        stall_current_a: Stall current (A); torque constant = stall torque / stall current (a rough model).
-        input_voltage: Emulated supply (0.1 V).
+        first_number: Number of the block's first pair (1 or 29).
+        address_base: Address of its first Indirect Address register.
+        data_base: Address of its first Indirect Data byte.
+        pairs: Indirect Address / Indirect Data pairs in the block.
     """
 
-    name: str
-    number: int
-    firmware: int
-    baud_max: int
-    temperature_limit: int
-    max_voltage: int
-    min_voltage: int
-    voltage_range: tuple[int, int]
-    current_limit: int | None
-    current_unit_a: float
-    velocity_limit: int
-    velocity_limit_max: int
-    velocity_gains: tuple[int, int]
-    position_gains: tuple[int, int, int]
-    shutdown: int
-    stall_torque_nm: float
-    stall_current_a: float
-    input_voltage: int
+    first_number: int
+    address_base: int
+    data_base: int
+    pairs: int
 
 
-# Stall torque/current from the ROBOTIS product pages (12 V; XL330 at 5 V); used only to turn simulated joint
-# effort into a plausible Present Current.
-MODELS: dict[str, ModelSpec] = {
-    spec.name: spec
-    for spec in (
-        ModelSpec("XM430-W350", 1020, 48, 7, 80, 160, 95, (95, 160), 1193, 0.00269, 200, 1023,
-                  (1920, 100), (0, 0, 800), 52, 4.1, 2.3, 120),
-        ModelSpec("XL430-W250", 1060, 48, 7, 72, 140, 60, (60, 140), None, 0.00269, 265, 1023,
-                  (1000, 100), (4000, 0, 640), 52, 1.5, 1.4, 111),
-        ModelSpec("XL330-M288", 1200, 52, 6, 70, 70, 35, (31, 70), 1750, 0.001, 445, 2047,
-                  (1600, 180), (0, 0, 400), 53, 0.52, 1.47, 50),
-        ModelSpec("XM540-W270", 1120, 48, 7, 80, 160, 95, (95, 160), 2047, 0.00269, 128, 1023,
-                  (1920, 100), (0, 0, 800), 52, 10.6, 4.4, 120),
-        ModelSpec("XH430-W350", 1000, 48, 7, 80, 160, 95, (95, 160), 648, 0.00269, 130, 1023,
-                  (1920, 100), (0, 0, 900), 52, 3.4, 1.3, 120),
-    )
-}  # fmt: skip
-
-#: Baud Rate register value -> bit/s (reference section 3.4).
-BAUD_RATES = {
-    0: 9600,
-    1: 57600,
-    2: 115200,
-    3: 1_000_000,
-    4: 2_000_000,
-    5: 3_000_000,
-    6: 4_000_000,
-    7: 4_500_000,
-}
+#: X430/X540: Indirect Address 1-28 at 168-222 with Indirect Data 1-28 at 224-251, and 29-56 at 578-632 / 634-661.
+X430_INDIRECT = (IndirectBlock(1, 168, 224, 28), IndirectBlock(29, 578, 634, 28))
+#: XL330-M288 (fw 52 table): Indirect Address 1-20 at 168-206, Indirect Data 1-20 at 208-227.
+XL330_INDIRECT = (IndirectBlock(1, 168, 208, 20),)
 
 # Hardware Error Status (70) bits (reference section 5).
 HW_INPUT_VOLTAGE = 0x01
@@ -132,141 +205,3 @@ HARDWARE_ERROR_BITS = {
     "electrical_shock": HW_ELECTRICAL_SHOCK,
     "overload": HW_OVERLOAD,
 }
-
-
-def items_for(model: ModelSpec) -> tuple[Item, ...]:
-    """The control-table items of ``model``, sorted by address."""
-    current = model.current_limit
-    items = [
-        Item("model_number", 0, 2, False),
-        Item("model_information", 2, 4, False),
-        Item("firmware_version", 6, 1, False),
-        Item("id", 7, 1, True, 0, 252),
-        Item("baud_rate", 8, 1, True, 0, model.baud_max),
-        Item("return_delay_time", 9, 1, True, 0, 254),
-        Item("drive_mode", 10, 1, True, 0, 15),
-        Item("operating_mode", 11, 1, True, 0, 16),
-        Item("secondary_id", 12, 1, True, 0, 255),
-        Item("protocol_type", 13, 1, True, 2, 2),
-        Item("homing_offset", 20, 4, True, -1_044_479, 1_044_479, signed=True),
-        Item("moving_threshold", 24, 4, True, 0, 1023),
-        Item("temperature_limit", 31, 1, True, 0, 100),
-        Item("max_voltage_limit", 32, 2, True, *model.voltage_range),
-        Item("min_voltage_limit", 34, 2, True, *model.voltage_range),
-        Item("pwm_limit", 36, 2, True, 0, 885),
-        Item("velocity_limit", 44, 4, True, 0, model.velocity_limit_max),
-        Item("max_position_limit", 48, 4, True, 0, 4095),
-        Item("min_position_limit", 52, 4, True, 0, 4095),
-        Item("startup_configuration", 60, 1, True, 0, 3),
-        Item("shutdown", 63, 1, True, 0, 255),
-        Item("torque_enable", 64, 1, True, 0, 1),
-        Item("led", 65, 1, True, 0, 1),
-        Item("status_return_level", 68, 1, True, 0, 2),
-        Item("registered_instruction", 69, 1, False),
-        Item("hardware_error_status", 70, 1, False),
-        Item("velocity_i_gain", 76, 2, True, 0, 16383),
-        Item("velocity_p_gain", 78, 2, True, 0, 16383),
-        Item("position_d_gain", 80, 2, True, 0, 16383),
-        Item("position_i_gain", 82, 2, True, 0, 16383),
-        Item("position_p_gain", 84, 2, True, 0, 16383),
-        Item("feedforward_2nd_gain", 88, 2, True, 0, 16383),
-        Item("feedforward_1st_gain", 90, 2, True, 0, 16383),
-        Item("bus_watchdog", 98, 1, True, 0, 127),
-        Item("goal_pwm", 100, 2, True, -885, 885, signed=True),
-        Item("goal_velocity", 104, 4, True, -model.velocity_limit_max, model.velocity_limit_max, signed=True),
-        Item("profile_acceleration", 108, 4, True, 0, 32767),
-        Item("profile_velocity", 112, 4, True, 0, 32767),
-        Item("goal_position", 116, 4, True, -1_048_575, 1_048_575, signed=True),
-        Item("realtime_tick", 120, 2, False),
-        Item("moving", 122, 1, False),
-        Item("moving_status", 123, 1, False),
-        Item("present_pwm", 124, 2, False, signed=True),
-        Item("present_current", 126, 2, False, signed=True),
-        Item("present_velocity", 128, 4, False, signed=True),
-        Item("present_position", 132, 4, False, signed=True),
-        Item("velocity_trajectory", 136, 4, False, signed=True),
-        Item("position_trajectory", 140, 4, False, signed=True),
-        Item("present_input_voltage", 144, 2, False),
-        Item("present_temperature", 146, 1, False),
-        Item("backup_ready", 147, 1, False),
-    ]
-    if current is not None:
-        items.append(Item("current_limit", 38, 2, True, 0, current))
-        items.append(Item("goal_current", 102, 2, True, -current, current, signed=True))
-    if model.name == "XL330-M288":
-        items.append(Item("pwm_slope", 62, 1, True, 1, 255))
-    number = 1
-    for address_base, data_base, count in indirect_blocks(model):
-        for k in range(count):
-            items.append(
-                Item(f"indirect_address_{number + k}", address_base + 2 * k, 2, True, 64, MEMORY_SIZE - 1)
-            )
-            items.append(Item(f"indirect_data_{number + k}", data_base + k, 1, True, 0, 255))
-        number += count
-    return tuple(sorted(items, key=lambda item: item.address))
-
-
-def indirect_blocks(model: ModelSpec) -> tuple[tuple[int, int, int], ...]:
-    """``(first Indirect Address, first Indirect Data, count)`` blocks of ``model`` (reference section 3.1)."""
-    if model.name == "XL330-M288":
-        return (
-            (168, 208, 20),
-        )  # fw 52 table: Indirect Address 1-20 at 168-206, Indirect Data 1-20 at 208-227
-    return ((168, 224, 28), (578, 634, 28))
-
-
-def encode(item: Item, value: int) -> bytes:
-    """Little-endian bytes of ``value`` for ``item`` (two's complement when signed)."""
-    return (value % (1 << (8 * item.size))).to_bytes(item.size, "little")
-
-
-def decode(item: Item, data: bytes) -> int:
-    """The value of ``item`` held in ``data`` (``item.size`` bytes)."""
-    value = int.from_bytes(data, "little")
-    if item.signed and value >= 1 << (8 * item.size - 1):
-        value -= 1 << (8 * item.size)
-    return value
-
-
-def defaults_for(model: ModelSpec) -> dict[str, int]:
-    """Factory defaults of every writable and fixed item of ``model`` (RAM values as at power-on)."""
-    vel_i, vel_p = model.velocity_gains
-    pos_d, pos_i, pos_p = model.position_gains
-    values = {
-        "model_number": model.number,
-        "firmware_version": model.firmware,
-        "id": 1,
-        "baud_rate": 1,
-        "return_delay_time": 250,
-        "drive_mode": 0,
-        "operating_mode": 3,
-        "secondary_id": 255,
-        "protocol_type": 2,
-        "moving_threshold": 10,
-        "temperature_limit": model.temperature_limit,
-        "max_voltage_limit": model.max_voltage,
-        "min_voltage_limit": model.min_voltage,
-        "pwm_limit": 885,
-        "velocity_limit": model.velocity_limit,
-        "max_position_limit": 4095,
-        "min_position_limit": 0,
-        "shutdown": model.shutdown,
-        "status_return_level": 2,
-        "velocity_i_gain": vel_i,
-        "velocity_p_gain": vel_p,
-        "position_d_gain": pos_d,
-        "position_i_gain": pos_i,
-        "position_p_gain": pos_p,
-        "present_input_voltage": model.input_voltage,
-        "present_temperature": 25,
-    }
-    if model.current_limit is not None:
-        values["current_limit"] = model.current_limit
-    if model.name == "XL330-M288":
-        values["pwm_slope"] = 140
-    number = 1
-    for _, data_base, count in indirect_blocks(model):
-        for k in range(count):
-            values[f"indirect_address_{number + k}"] = data_base + k  # each points at its own data byte
-        number += count
-    return values

@@ -15,7 +15,8 @@ from sim.bus import packet as pk
 from sim.bus.arm import EmulatedArm
 from sim.bus.bus import Bus
 from sim.bus.faults import FaultInjector, parse_fault_spec
-from sim.bus.registers import HW_OVERHEATING, HW_OVERLOAD, MODELS
+from sim.bus.models import MODELS
+from sim.bus.registers import HW_OVERHEATING, HW_OVERLOAD, Reg
 from sim.bus.servo import Servo
 
 TORQUE_ENABLE = 64
@@ -67,14 +68,14 @@ def servo() -> Servo:
 def test_model_defaults(model: str) -> None:
     servo = Servo(7, model)
     spec = MODELS[model]
-    assert servo.value("model_number") == spec.number
-    assert servo.value("id") == 7
-    assert servo.value("return_delay_time") == 250  # 500 us factory default
+    assert servo.value(Reg.MODEL_NUMBER) == spec.number
+    assert servo.value(Reg.ID) == 7
+    assert servo.value(Reg.RETURN_DELAY_TIME) == 250  # 500 us factory default
     assert servo.return_delay_s == pytest.approx(500e-6)
-    assert servo.value("shutdown") == (53 if model == "XL330-M288" else 52)
-    assert servo.value("velocity_limit") == spec.velocity_limit
-    assert servo.value("operating_mode") == 3
-    assert servo.value("firmware_version") >= 45
+    assert servo.value(Reg.SHUTDOWN) == (53 if model == "XL330-M288" else 52)
+    assert servo.value(Reg.VELOCITY_LIMIT) == spec.velocity_limit
+    assert servo.value(Reg.OPERATING_MODE) == 3
+    assert servo.value(Reg.FIRMWARE_VERSION) >= 45
 
 
 def test_read_write_round_trip_and_access_rules(servo: Servo) -> None:
@@ -88,7 +89,7 @@ def test_read_write_round_trip_and_access_rules(servo: Servo) -> None:
     assert servo.write(TORQUE_ENABLE, b"\x02", 0.0) == pk.DATA_RANGE_ERROR
     assert servo.write(9, bytes([255]), 0.0) == pk.DATA_RANGE_ERROR  # RDT max 254
     assert servo.write(11, bytes([2]), 0.0) == pk.DATA_RANGE_ERROR  # no operating mode 2
-    assert servo.value("goal_position") == 1000  # refused writes change nothing
+    assert servo.value(Reg.GOAL_POSITION) == 1000  # refused writes change nothing
 
 
 def test_position_limits_give_data_limit_error(servo: Servo) -> None:
@@ -105,7 +106,7 @@ def test_eeprom_locked_while_torque_on(servo: Servo) -> None:
     assert servo.write(TORQUE_ENABLE, b"\x01", 0.0) == 0
     assert servo.write(9, b"\x05", 0.0) == pk.ACCESS_ERROR
     assert servo.write(11, b"\x05", 0.0) == pk.ACCESS_ERROR
-    assert servo.value("return_delay_time") == 0
+    assert servo.value(Reg.RETURN_DELAY_TIME) == 0
     assert servo.write(TORQUE_ENABLE, b"\x00", 0.0) == 0
     assert servo.write(9, b"\x05", 0.0) == 0
 
@@ -113,15 +114,15 @@ def test_eeprom_locked_while_torque_on(servo: Servo) -> None:
 def test_multi_item_write_is_all_or_nothing(servo: Servo) -> None:
     # Profile Acceleration, Profile Velocity, Goal Position in one 12-byte write.
     assert servo.write(108, _le(10) + _le(20) + _le(2100), 0.0) == 0
-    assert (servo.value("profile_acceleration"), servo.value("profile_velocity")) == (10, 20)
+    assert (servo.value(Reg.PROFILE_ACCELERATION), servo.value(Reg.PROFILE_VELOCITY)) == (10, 20)
     assert servo.write(108, _le(11) + _le(40000) + _le(2200), 0.0) == pk.DATA_RANGE_ERROR
-    assert servo.value("profile_acceleration") == 10 and servo.value("goal_position") == 2100
+    assert servo.value(Reg.PROFILE_ACCELERATION) == 10 and servo.value(Reg.GOAL_POSITION) == 2100
 
 
 def test_torque_on_holds_present_position(servo: Servo) -> None:
     servo.update(0.5, 0.0, 0.0, 0.0)
     servo.write(TORQUE_ENABLE, b"\x01", 0.0)
-    assert servo.value("goal_position") == round(2048 + 0.5 * 4096 / (2 * math.pi))
+    assert servo.value(Reg.GOAL_POSITION) == round(2048 + 0.5 * 4096 / (2 * math.pi))
     assert servo.target_shaft_rad() == pytest.approx(0.5, abs=2 * math.pi / 4096)
 
 
@@ -133,13 +134,13 @@ def test_watchdog_trip_and_recovery(servo: Servo) -> None:
     assert not servo.watchdog_tripped  # fed at 0.09
     servo.update(0.3, 0.0, 0.0, 0.0)
     servo.tick(0.20)
-    assert servo.watchdog_tripped and servo.value("bus_watchdog") == 0xFF
-    assert servo.value("goal_position") == servo.value("present_position")  # stopped where it was
+    assert servo.watchdog_tripped and servo.value(Reg.BUS_WATCHDOG) == 0xFF
+    assert servo.value(Reg.GOAL_POSITION) == servo.value(Reg.PRESENT_POSITION)  # stopped where it was
     assert servo.write(GOAL_POSITION, _le(2048), 0.3) == pk.DATA_RANGE_ERROR
     assert servo.write(104, _le(0), 0.3) == pk.DATA_RANGE_ERROR  # goal velocity too
     assert servo.write(98, bytes([5]), 0.3) == pk.DATA_RANGE_ERROR  # only 0 clears
     assert servo.write(98, b"\x00", 0.3) == 0
-    assert not servo.watchdog_tripped and servo.value("bus_watchdog") == 0
+    assert not servo.watchdog_tripped and servo.value(Reg.BUS_WATCHDOG) == 0
     assert servo.write(GOAL_POSITION, _le(2048), 0.3) == 0
 
 
@@ -153,7 +154,7 @@ def test_shutdown_error_forces_torque_off_until_reboot(servo: Servo) -> None:
     servo.write(TORQUE_ENABLE, b"\x01", 0.0)
     servo.raise_hardware_error(HW_OVERLOAD)
     assert not servo.torque_enabled and servo.target_shaft_rad() is None
-    assert servo.value("hardware_error_status") == HW_OVERLOAD
+    assert servo.value(Reg.HARDWARE_ERROR_STATUS) == HW_OVERLOAD
     assert servo.status_error(0) == pk.ALERT
     assert servo.write(TORQUE_ENABLE, b"\x01", 0.0) == 0 and not servo.torque_enabled
     servo.boot(1.0)
@@ -173,7 +174,7 @@ def test_overheating_from_thermal_model() -> None:
     for _ in range(100):
         servo.update(0.0, 0.0, 4.1, 10.0)  # stall torque for 1000 s
     assert servo.hardware_error & HW_OVERHEATING
-    assert servo.value("present_temperature") > 60
+    assert servo.value(Reg.PRESENT_TEMPERATURE) > 60
 
 
 def test_reboot_resets_ram_keeps_eeprom(servo: Servo) -> None:
@@ -181,20 +182,20 @@ def test_reboot_resets_ram_keeps_eeprom(servo: Servo) -> None:
     servo.write(68, b"\x01", 0.0)
     servo.write(TORQUE_ENABLE, b"\x01", 0.0)
     servo.boot(1.0)
-    assert servo.value("return_delay_time") == 0
-    assert servo.value("status_return_level") == 2
-    assert servo.value("torque_enable") == 0
+    assert servo.value(Reg.RETURN_DELAY_TIME) == 0
+    assert servo.value(Reg.STATUS_RETURN_LEVEL) == 2
+    assert servo.value(Reg.TORQUE_ENABLE) == 0
 
 
 def test_drive_mode_reverse_and_homing_offset(servo: Servo) -> None:
     servo.update(0.25, 0.1, 0.0, 0.0)
-    plain = servo.value("present_position")
+    plain = servo.value(Reg.PRESENT_POSITION)
     servo.write(10, b"\x01", 0.0)  # reverse
-    assert servo.value("present_position") - 2048 == -(plain - 2048)
+    assert servo.value(Reg.PRESENT_POSITION) - 2048 == -(plain - 2048)
     servo.write(10, b"\x00", 0.0)
     servo.write(20, _le(100), 0.0)  # Homing Offset: Present = actual + offset
-    assert servo.value("present_position") == plain + 100
-    assert servo.value("present_velocity") == round(0.1 / (0.229 * 2 * math.pi / 60))
+    assert servo.value(Reg.PRESENT_POSITION) == plain + 100
+    assert servo.value(Reg.PRESENT_VELOCITY) == round(0.1 / (0.229 * 2 * math.pi / 60))
 
 
 def test_profile_velocity_limits_trajectory(servo: Servo) -> None:
@@ -203,11 +204,11 @@ def test_profile_velocity_limits_trajectory(servo: Servo) -> None:
     servo.write(GOAL_POSITION, _le(3048), 0.0)
     servo.update(0.0, 0.0, 0.0, 0.1)
     expected_step = 100 * 0.229 / 60 * 4096 * 0.1
-    assert servo.value("position_trajectory") == pytest.approx(2048 + expected_step, abs=1)
-    assert servo.value("moving") == 1
+    assert servo.value(Reg.POSITION_TRAJECTORY) == pytest.approx(2048 + expected_step, abs=1)
+    assert servo.value(Reg.MOVING) == 1
     for _ in range(30):
         servo.update(0.0, 0.0, 0.0, 0.1)
-    assert servo.value("position_trajectory") == 3048
+    assert servo.value(Reg.POSITION_TRAJECTORY) == 3048
 
 
 def _bus(*ids: int) -> Bus:
@@ -237,7 +238,7 @@ def test_status_return_level() -> None:
 def test_broadcast_write_and_unknown_instruction() -> None:
     bus = _bus(1, 2)
     assert bus.handle(pk.Instruction(pk.BROADCAST_ID, pk.WRITE, bytes((65, 0, 1)), 13), 0.0) == []
-    assert all(s.value("led") == 1 for s in bus.servos)
+    assert all(s.value(Reg.LED) == 1 for s in bus.servos)
     (reply,) = bus.handle(pk.Instruction(1, 0x7F, b"", 10), 0.0)
     assert reply.data[8] == pk.INSTRUCTION_ERROR
     assert bus.handle(pk.Instruction(pk.BROADCAST_ID, 0x7F, b"", 10), 0.0) == []
@@ -249,9 +250,9 @@ def test_reg_write_and_action() -> None:
     assert reply.data[8] == pk.INSTRUCTION_ERROR
     bus.handle(pk.Instruction(1, pk.REG_WRITE, bytes((65, 0, 1)), 13), 0.0)
     servo = bus.servos[0]
-    assert servo.value("registered_instruction") == 1 and servo.value("led") == 0
+    assert servo.value(Reg.REGISTERED_INSTRUCTION) == 1 and servo.value(Reg.LED) == 0
     assert bus.handle(pk.Instruction(pk.BROADCAST_ID, pk.ACTION, b"", 10), 0.0) == []
-    assert servo.value("registered_instruction") == 0 and servo.value("led") == 1
+    assert servo.value(Reg.REGISTERED_INSTRUCTION) == 0 and servo.value(Reg.LED) == 1
 
 
 def test_sync_read_order_and_fast_sync_read_with_missing_servo() -> None:
@@ -271,7 +272,7 @@ def test_bulk_read_and_bulk_write() -> None:
     bus = _bus(1, 2)
     writes = bytes((1, 65, 0, 1, 0, 1, 2, 116, 0, 4, 0)) + _le(2100)
     assert bus.handle(pk.Instruction(pk.BROADCAST_ID, pk.BULK_WRITE, writes, 10 + len(writes)), 0.0) == []
-    assert bus.servos[0].value("led") == 1 and bus.servos[1].value("goal_position") == 2100
+    assert bus.servos[0].value(Reg.LED) == 1 and bus.servos[1].value(Reg.GOAL_POSITION) == 2100
     reads = bytes((2, 116, 0, 4, 0, 1, 65, 0, 1, 0))
     replies = bus.handle(pk.Instruction(pk.BROADCAST_ID, pk.BULK_READ, reads, 20), 0.0)
     assert [r.data for r in replies] == [pk.build_status(2, 0, _le(2100)), pk.build_status(1, 0, b"\x01")]
@@ -292,7 +293,7 @@ def test_arm_mapping_is_inverse_of_the_reading_formula() -> None:
     plant = FakePlant([0.3, -0.2, 0.4, 0.1, 0.0, -0.5])
     arm = EmulatedArm(robot, plant, now=0.0)
     for joint, servo, q in zip(robot.joints, arm.servos, plant.q, strict=True):
-        pulses = servo.value("present_position")
+        pulses = servo.value(Reg.PRESENT_POSITION)
         spec = joint.servo
         assert spec.direction * (pulses - 2048) * 2 * math.pi / 4096 + spec.offset_rad == pytest.approx(
             q, abs=1e-3
@@ -342,8 +343,8 @@ def test_indirect_addressing_reads_and_writes_through(servo: Servo) -> None:
     servo.update(0.25, 0.0, 0.0, 0.0)
     servo.raise_hardware_error(0x08)
     error, data = servo.read(224, 5, 0.0)
-    assert error == 0 and data == _le(servo.value("present_position")) + bytes((0x08,))
-    assert servo.write(229, _le(2500), 0.0) == 0 and servo.value("goal_position") == 2500
+    assert error == 0 and data == _le(servo.value(Reg.PRESENT_POSITION)) + bytes((0x08,))
+    assert servo.write(229, _le(2500), 0.0) == 0 and servo.value(Reg.GOAL_POSITION) == 2500
     assert servo.write(229, _le(2500, 2), 0.0) == pk.DATA_LENGTH_ERROR  # half of Goal Position
     assert servo.write(168, _le(9, 2), 0.0) == pk.DATA_RANGE_ERROR  # EEPROM is not a valid target
     assert servo.write(634, b"\x07", 0.0) == 0 and servo.read(634, 1, 0.0) == (0, b"\x07")  # default: itself
@@ -351,9 +352,9 @@ def test_indirect_addressing_reads_and_writes_through(servo: Servo) -> None:
 
 def test_xl330_indirect_block_differs() -> None:
     servo = Servo(1, "XL330-M288")
-    assert servo.value("indirect_address_1") == 208
+    assert servo.registers()["indirect_address_1"] == 208
     assert servo.write(168, _le(65, 2), 0.0) == 0  # -> LED
-    assert servo.write(208, b"\x01", 0.0) == 0 and servo.value("led") == 1
+    assert servo.write(208, b"\x01", 0.0) == 0 and servo.value(Reg.LED) == 1
     assert servo.write(634, b"\x01", 0.0) == pk.ACCESS_ERROR  # no second block on this model
 
 
@@ -387,9 +388,9 @@ def test_factory_reset_options() -> None:
     servo.write(9, b"\x00", 0.0)
     servo.write(8, b"\x03", 0.0)
     bus.handle(pk.Instruction(5, pk.FACTORY_RESET, b"\x02", 11), 0.0)  # all but ID and baud
-    assert (servo.id, servo.value("baud_rate"), servo.value("return_delay_time")) == (5, 3, 250)
+    assert (servo.id, servo.value(Reg.BAUD_RATE), servo.value(Reg.RETURN_DELAY_TIME)) == (5, 3, 250)
     bus.handle(pk.Instruction(5, pk.FACTORY_RESET, b"\x01", 11), 0.0)  # all but ID
-    assert (servo.id, servo.value("baud_rate")) == (5, 1)
+    assert (servo.id, servo.value(Reg.BAUD_RATE)) == (5, 1)
     assert bus.handle(pk.Instruction(pk.BROADCAST_ID, pk.FACTORY_RESET, b"\xff", 11), 0.0) == []
     assert servo.id == 5  # broadcast reset-everything is ignored
     (reply,) = bus.handle(pk.Instruction(5, pk.FACTORY_RESET, b"\xff", 11), 0.0)
@@ -400,11 +401,11 @@ def test_clear_multi_turn() -> None:
     bus = _bus(1)
     servo = bus.servos[0]
     servo.update(2 * math.pi * 2.25, 0.0, 0.0, 0.0)  # two and a quarter turns
-    assert servo.value("present_position") == 2048 + 2 * 4096 + 1024
+    assert servo.value(Reg.PRESENT_POSITION) == 2048 + 2 * 4096 + 1024
     key = bytes((0x01, 0x44, 0x58, 0x4C, 0x22))
     (reply,) = bus.handle(pk.Instruction(1, pk.CLEAR, key, 15), 0.0)
-    assert reply.data[8] == 0 and 0 <= servo.value("present_position") < 4096
-    assert servo.value("present_position") == (2048 + 1024) % 4096
+    assert reply.data[8] == 0 and 0 <= servo.value(Reg.PRESENT_POSITION) < 4096
+    assert servo.value(Reg.PRESENT_POSITION) == (2048 + 1024) % 4096
     (bad,) = bus.handle(pk.Instruction(1, pk.CLEAR, b"\x01", 11), 0.0)
     assert bad.data[8] == pk.RESULT_FAIL
 
@@ -440,7 +441,7 @@ def test_an_xl330_cannot_be_emulated_at_4_5_mbps() -> None:
     ):
         EmulatedArm(robot, plant, now=0.0, baud=4_500_000)
     arm = EmulatedArm(robot, plant, now=0.0, baud=4_000_000)
-    assert arm.servos[4].value("baud_rate") == 6
+    assert arm.servos[4].value(Reg.BAUD_RATE) == 6
 
 
 def test_packets_that_waited_out_an_emulator_stall_feed_the_watchdog_first() -> None:
@@ -462,11 +463,11 @@ def test_two_servos_with_the_same_id_garble_each_other() -> None:
     bus = _bus(1, 2, 2)
     read = pk.Instruction(2, pk.READ, bytes((PRESENT_POSITION, 0, 4, 0)), 14)
     (reply,) = bus.handle(read, 0.0)  # both answer at once: one packet the host cannot accept
-    clean = pk.build_status(2, 0, _le(bus.servos[1].value("present_position")))
+    clean = pk.build_status(2, 0, _le(bus.servos[1].value(Reg.PRESENT_POSITION)))
     assert len(reply.data) == len(clean) and reply.data != clean
     assert pk.crc16(reply.data[:-2]) != reply.data[-2] | reply.data[-1] << 8
     write = pk.Instruction(2, pk.WRITE, bytes((65, 0, 1)), 13)
-    assert len(bus.handle(write, 0.0)) == 1 and all(s.value("led") == 1 for s in bus.servos[1:])
+    assert len(bus.handle(write, 0.0)) == 1 and all(s.value(Reg.LED) == 1 for s in bus.servos[1:])
     pings = bus.handle(pk.Instruction(pk.BROADCAST_ID, pk.PING, b"", 10), 0.0)
     assert [r.servo_id for r in pings] == [1, 2]  # servo 1 clean, the two ID 2 replies garbled into one
     assert pings[0].data == pk.build_status(1, 0, bytes((0xFC, 0x03, 48)))
@@ -498,13 +499,13 @@ def test_a_goal_beyond_a_mechanical_stop_draws_stall_current_then_trips_overload
     assert servo.write(GOAL_POSITION, _le(inside), 0.0) == 0
     for k in range(1, 301):  # 3 s inside the range: no push, no trip
         arm.step(0.01 * k)
-    assert abs(servo.value("present_current")) <= 1 and servo.hardware_error == 0
+    assert abs(servo.value(Reg.PRESENT_CURRENT)) <= 1 and servo.hardware_error == 0
     beyond = 2048 + round(1.0 / (2 * math.pi / 4096))  # 0.5 rad past the stop, inside the 0..4095 limits
     assert servo.write(GOAL_POSITION, _le(beyond), 3.0) == 0
     arm.step(3.01)
     spec = MODELS["XM430-W350"]
     stall_units = round(spec.stall_current_a / spec.current_unit_a)
-    assert servo.value("present_current") == pytest.approx(stall_units, abs=2)  # pushing at stall current
+    assert servo.value(Reg.PRESENT_CURRENT) == pytest.approx(stall_units, abs=2)  # pushing at stall current
     assert servo.torque_enabled and servo.hardware_error == 0
     t = 3.01
     while servo.torque_enabled and t < 10.0:
