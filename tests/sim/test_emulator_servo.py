@@ -397,6 +397,17 @@ def test_factory_reset_options() -> None:
     assert reply.data[4] == 5 and servo.id == 1
 
 
+def test_factory_reset_restores_every_eeprom_item() -> None:
+    bus = _bus(5)
+    servo = bus.servos[0]
+    for address, value in ((60, 1), (20, 100), (24, 7), (12, 9)):  # Startup Configuration, Homing Offset, ...
+        item_size = 4 if address in (20, 24) else 1
+        assert servo.write(address, _le(value, item_size), 0.0) == 0
+    bus.handle(pk.Instruction(5, pk.FACTORY_RESET, b"\x02", 11), 0.0)
+    assert [servo.value(reg) for reg in (Reg.STARTUP_CONFIGURATION, Reg.HOMING_OFFSET)] == [0, 0]
+    assert [servo.value(reg) for reg in (Reg.MOVING_THRESHOLD, Reg.SECONDARY_ID)] == [10, 255]
+
+
 def test_clear_multi_turn() -> None:
     bus = _bus(1)
     servo = bus.servos[0]
