@@ -16,7 +16,7 @@ from types import MappingProxyType
 
 from sim.bus import packet as pk
 from sim.bus.models import ModelSpec, model_bounds, model_defaults, model_registers
-from sim.bus.registers import MEMORY_SIZE, ByModel, Reg
+from sim.bus.registers import MEMORY_SIZE, ByModel, Register
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,7 +47,7 @@ class Item:
     upper: int
     signed: bool
     default: int
-    reg: Reg | None = None
+    reg: Register | None = None
 
 
 def items_for(model: ModelSpec) -> tuple[Item, ...]:
@@ -56,14 +56,13 @@ def items_for(model: ModelSpec) -> tuple[Item, ...]:
     bounds = model_bounds(model)
     items = []
     for reg in model_registers(model):
-        register = reg.value
-        default = defaults[reg] if isinstance(register.default, ByModel) else register.default
-        if register.bounds is None:
+        default = defaults[reg] if isinstance(reg.default, ByModel) else reg.default
+        if reg.bounds is None:
             lower, upper = 0, 0
         else:
-            lower, upper = bounds[reg] if isinstance(register.bounds, ByModel) else register.bounds
+            lower, upper = bounds[reg] if isinstance(reg.bounds, ByModel) else reg.bounds
         items.append(
-            Item(reg.name.lower(), reg.address, reg.size, reg.writable, reg.eeprom, lower, upper, reg.signed,
+            Item(reg.name, reg.address, reg.size, reg.writable, reg.eeprom, lower, upper, reg.signed,
                  default, reg)
         )  # fmt: skip
     for block in model.indirect:
@@ -118,19 +117,19 @@ class ControlTable:
         self._memory = bytearray(MEMORY_SIZE)
         # Decoded values mirror the memory bytes (every change goes through store or set): a read is a dict
         # lookup. Named registers by register; the Indirect arrays by address.
-        self._named: dict[Reg, int] = {}
+        self._named: dict[Register, int] = {}
         self._indexed: dict[int, int] = {}
         #: Every named register's value, read-only (the per-step path reads it without a call).
-        self.values: Mapping[Reg, int] = MappingProxyType(self._named)
+        self.values: Mapping[Register, int] = MappingProxyType(self._named)
         for item in self.items:
             self.store(item, item.default)
 
     # ----------------------------------------------------------------------------------------- typed access
-    def has(self, reg: Reg) -> bool:
+    def has(self, reg: Register) -> bool:
         """Whether this model has register ``reg`` (an XL430 has no Current Limit)."""
         return reg in self._item_of
 
-    def item(self, reg: Reg) -> Item:
+    def item(self, reg: Register) -> Item:
         """The item of register ``reg``.
 
         Raises:
@@ -141,7 +140,7 @@ class ControlTable:
         except KeyError:
             raise LookupError(f"expected a register of the {self.model.name}, found {reg.name}") from None
 
-    def value(self, reg: Reg) -> int:
+    def value(self, reg: Register) -> int:
         """The value of register ``reg`` as stored (no side effects, no access rules).
 
         Raises:
@@ -152,7 +151,7 @@ class ControlTable:
         except KeyError:
             raise LookupError(f"expected a register of the {self.model.name}, found {reg.name}") from None
 
-    def set(self, reg: Reg, value: int) -> None:
+    def set(self, reg: Register, value: int) -> None:
         """Store ``value`` in register ``reg`` (no access rules).
 
         Raises:
@@ -192,7 +191,8 @@ class ControlTable:
 
         Reserved bytes inside the table read as 0; Indirect Data bytes read their targets.
         """
-        if self.through_indirect(address, end):
+        low, high = self._indirect_span
+        if address < high and end > low:  # through_indirect(), inline: this runs for every read
             memory = self._memory
             return bytes(memory[self._resolve(a)] for a in range(address, end))
         return bytes(self._memory[address:end])
@@ -219,7 +219,7 @@ class ControlTable:
             item is not None
             and item.address == address
             and item.size == len(data)
-            and not self.through_indirect(address, end)
+            and not (self._indirect_span[0] < end and address < self._indirect_span[1])
         ):
             # One whole item, no indirect byte involved (every Sync Write of goals): the same rules, directly.
             if not item.writable or (item.eeprom and eeprom_locked):

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from sim.bus.registers import X430_INDIRECT, XL330_INDIRECT, IndirectBlock, Reg
+from sim.bus.registers import REGISTERS, X430_INDIRECT, XL330_INDIRECT, IndirectBlock, Reg, Register
 
 
 @dataclass(frozen=True)
@@ -93,17 +93,17 @@ BAUD_RATES = {
 }
 
 
-def model_registers(model: ModelSpec) -> tuple[Reg, ...]:
+def model_registers(model: ModelSpec) -> tuple[Register, ...]:
     """The named registers ``model`` has, in address order."""
     missing = set()
     if model.current_limit is None:
         missing |= {Reg.CURRENT_LIMIT, Reg.GOAL_CURRENT}
     if model.pwm_slope is None:
         missing.add(Reg.PWM_SLOPE)
-    return tuple(reg for reg in Reg if reg not in missing)
+    return tuple(reg for reg in REGISTERS if reg not in missing)
 
 
-def model_defaults(model: ModelSpec) -> dict[Reg, int]:
+def model_defaults(model: ModelSpec) -> dict[Register, int]:
     """The factory values of ``model`` for the registers declared with a default by model."""
     vel_i, vel_p = model.velocity_gains
     pos_d, pos_i, pos_p = model.position_gains
@@ -129,7 +129,7 @@ def model_defaults(model: ModelSpec) -> dict[Reg, int]:
     return values
 
 
-def model_bounds(model: ModelSpec) -> dict[Reg, tuple[int, int]]:
+def model_bounds(model: ModelSpec) -> dict[Register, tuple[int, int]]:
     """The writable ranges of ``model`` for the registers declared with a range by model."""
     bounds = {
         Reg.BAUD_RATE: (0, model.baud_max),

@@ -85,9 +85,6 @@ class Motion:
         self._turn_offset = 0
         self._profile = TrapezoidProfile()
 
-    def _torque_enabled(self) -> bool:
-        return self._values[Reg.TORQUE_ENABLE] == 1
-
     def update(self, shaft_rad: float, shaft_velocity: float, effort_nm: float, dt: float) -> int:
         """Take the arm's new shaft state and advance the profile and the thermal model by ``dt`` seconds.
 
@@ -126,7 +123,7 @@ class Motion:
 
     def target_shaft_rad(self) -> float | None:
         """The shaft angle the servo drives to, or None when it exerts no torque (limp)."""
-        if not self._torque_enabled():
+        if not self._values[Reg.TORQUE_ENABLE] == 1:
             return None
         return self._shaft_from_register(self._profile.position)
 
@@ -135,7 +132,7 @@ class Motion:
         table = self.table
         mode = self._values[Reg.OPERATING_MODE]
         spec = self.spec
-        if not self._torque_enabled() or mode not in (MODE_CURRENT, MODE_PWM):
+        if not self._values[Reg.TORQUE_ENABLE] == 1 or mode not in (MODE_CURRENT, MODE_PWM):
             return None
         if mode == MODE_CURRENT:
             limit = self._values[Reg.CURRENT_LIMIT] if table.has(Reg.CURRENT_LIMIT) else 0
@@ -194,7 +191,7 @@ class Motion:
         )
         goal = self._values[Reg.GOAL_POSITION]
         moving = abs(present_velocity) > self._values[Reg.MOVING_THRESHOLD]
-        profiling = self._torque_enabled() and self._profile.position != goal
+        profiling = self._values[Reg.TORQUE_ENABLE] == 1 and self._profile.position != goal
         table.set(Reg.MOVING, int(moving or profiling))
         in_position = abs(goal - present) <= IN_POSITION_PULSES
         table.set(Reg.MOVING_STATUS, int(in_position) | (int(profiling) << 1))
@@ -213,7 +210,7 @@ class Motion:
 
     def _advance_profile(self, dt: float) -> None:
         values = self._values
-        if not self._torque_enabled():
+        if not self._values[Reg.TORQUE_ENABLE] == 1:
             self._profile.reset(float(values[Reg.GOAL_POSITION]))
             return
         mode = values[Reg.OPERATING_MODE]

@@ -6,14 +6,15 @@ its own table (``player/backends/dynamixel/control_table.py``); the emulator is 
 implementation. What differs between models (some defaults and ranges, which registers exist, the Indirect blocks)
 lives in :mod:`sim.bus.models`; one servo's memory is :mod:`sim.bus.control_table`.
 
-Registers are members of :class:`Reg` (``Reg.GOAL_POSITION``), so a misspelt register is an attribute error that
-mypy reports, not a missing key at run time. The Indirect Address and Indirect Data registers are numbered arrays
-(56 of each on most models), declared as :class:`IndirectBlock` ranges rather than one member each.
+Registers are :class:`Register` constants of the namespace :class:`Reg` (``Reg.GOAL_POSITION``), so a misspelt
+register is an attribute error that mypy reports, not a missing key at run time; :data:`REGISTERS` lists them.
+The Indirect Address and Indirect Data registers are numbered arrays (56 of each on most models), declared as
+:class:`IndirectBlock` ranges rather than one constant each.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import Enum
 from typing import NamedTuple
 
@@ -46,9 +47,12 @@ class ByModel(Enum):
 BY_MODEL = ByModel.BY_MODEL
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Register:
     """The facts of one register, as the e-manual's control table states them.
+
+    Compared and hashed by identity: each register is one constant of :class:`Reg`, and the servo looks its values
+    up by register on every packet and every physics step.
 
     Attributes:
         address: First byte.
@@ -59,6 +63,8 @@ class Register:
         default: Factory value at power-on, or :data:`BY_MODEL`.
         bounds: ``(lower, upper)`` a write may carry (the item's fixed range; configured limits such as Velocity
             Limit are the servo's rules), :data:`BY_MODEL`, or None for a read-only register.
+        name: Snake-case name (``goal_position``): the constant's name in :class:`Reg`, lower-cased; the
+            register's name on the emulator's control channel.
     """
 
     address: int
@@ -68,6 +74,20 @@ class Register:
     signed: bool = False
     default: int | ByModel = 0
     bounds: tuple[int, int] | ByModel | None = None
+    name: str = field(default="", init=False)
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        object.__setattr__(self, "name", name.lower())
+
+    @property
+    def writable(self) -> bool:
+        """False for read-only registers."""
+        return self.access is Access.RW
+
+    @property
+    def eeprom(self) -> bool:
+        """True for EEPROM registers (locked while torque is on)."""
+        return self.area is Area.EEPROM
 
 
 R, RW = Access.R, Access.RW
@@ -75,11 +95,11 @@ EEPROM, RAM = Area.EEPROM, Area.RAM
 _GAIN = (0, 16383)
 
 
-class Reg(Enum):
+class Reg:
     """The named registers of the X-series control table (reference section 3.1), in address order.
 
-    The member's name, lower-cased, is the register's name on the emulator's control channel
-    (``goal_position``).
+    A namespace of constants (``Reg.GOAL_POSITION``), not an Enum: on Python 3.11 an Enum member costs a slow
+    class-attribute lookup, and these are read on every packet and physics step.
     """
 
     # address, size, access, area; signedness, default, writable range.
@@ -138,34 +158,13 @@ class Reg(Enum):
     PRESENT_TEMPERATURE = Register(146, 1, R, RAM, default=25)
     BACKUP_READY = Register(147, 1, R, RAM)
 
-    # Members are singletons compared by identity: hash them as objects too (Enum hashes the member's name in
-    # Python code), since the servo looks registers up on every packet and every physics step.
-    __hash__ = object.__hash__
 
-    @property
-    def address(self) -> int:
-        """First byte."""
-        return self.value.address
-
-    @property
-    def size(self) -> int:
-        """Size in bytes."""
-        return self.value.size
-
-    @property
-    def writable(self) -> bool:
-        """False for read-only registers."""
-        return self.value.access is Access.RW
-
-    @property
-    def eeprom(self) -> bool:
-        """True for EEPROM registers (locked while torque is on)."""
-        return self.value.area is Area.EEPROM
-
-    @property
-    def signed(self) -> bool:
-        """Two's-complement value."""
-        return self.value.signed
+#: Every named register, in address order.
+REGISTERS: tuple[Register, ...] = tuple(
+    sorted(
+        (value for value in vars(Reg).values() if isinstance(value, Register)), key=lambda reg: reg.address
+    )
+)
 
 
 class IndirectBlock(NamedTuple):

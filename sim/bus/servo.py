@@ -26,7 +26,7 @@ from sim.bus import packet as pk
 from sim.bus.control_table import ControlTable, Item
 from sim.bus.models import BAUD_RATES, MODELS
 from sim.bus.motion import PRESENT_END, PRESENT_REGISTERS, PRESENT_START, Motion
-from sim.bus.registers import MEMORY_SIZE, Reg
+from sim.bus.registers import MEMORY_SIZE, Reg, Register
 
 WATCHDOG_UNIT_S = 0.020
 
@@ -60,6 +60,7 @@ class Servo:
         self.spec = MODELS[model]
         self.table = ControlTable(self.spec)
         self.motion = Motion(self.table)
+        self._values = self.table.values  # read on every packet: a mapping lookup, no call
         #: Called when the ID or Baud Rate register changes (the bus keeps an index of who hears which ID).
         self.on_identity_change: Callable[[], None] | None = None
         self.table.set(Reg.ID, servo_id)
@@ -75,12 +76,12 @@ class Servo:
     @property
     def id(self) -> int:
         """Current bus ID (the ID register)."""
-        return self.table.value(Reg.ID)
+        return self._values[Reg.ID]
 
     @property
     def torque_enabled(self) -> bool:
         """True while Torque Enable is 1."""
-        return self.table.value(Reg.TORQUE_ENABLE) == 1
+        return self._values[Reg.TORQUE_ENABLE] == 1
 
     @property
     def hardware_error(self) -> int:
@@ -95,14 +96,14 @@ class Servo:
     @property
     def baud(self) -> int | None:
         """The line speed (bit/s) of the Baud Rate register, or None for a value without one."""
-        return BAUD_RATES.get(self.table.value(Reg.BAUD_RATE))
+        return BAUD_RATES.get(self._values[Reg.BAUD_RATE])
 
     @property
     def return_delay_s(self) -> float:
         """Return Delay Time in seconds (register unit 2 us)."""
-        return self.table.value(Reg.RETURN_DELAY_TIME) * 2e-6
+        return self._values[Reg.RETURN_DELAY_TIME] * 2e-6
 
-    def value(self, reg: Reg) -> int:
+    def value(self, reg: Register) -> int:
         """Raw value of register ``reg`` as a read would see it now (no side effects, no access rules).
 
         Raises:
@@ -110,7 +111,10 @@ class Servo:
         """
         if self.motion.stale and reg in PRESENT_REGISTERS:
             self.motion.refresh_present()
-        return self.table.value(reg)
+        try:
+            return self._values[reg]
+        except KeyError:
+            raise LookupError(f"expected a register of the {self.spec.name}, found {reg.name}") from None
 
     def registers(self) -> dict[str, int]:
         """Every item's value by name (what the control channel reports and a test asserts on)."""
@@ -123,7 +127,7 @@ class Servo:
 
     def replies_to(self, instruction: int) -> bool:
         """Whether Status Return Level allows a reply to ``instruction`` (ping always; reads from level 1)."""
-        level = self.table.value(Reg.STATUS_RETURN_LEVEL)
+        level = self._values[Reg.STATUS_RETURN_LEVEL]
         if instruction == pk.PING:
             return True
         if instruction in (pk.READ, pk.SYNC_READ, pk.FAST_SYNC_READ, pk.BULK_READ, pk.FAST_BULK_READ):
@@ -173,12 +177,12 @@ class Servo:
         """Latch hardware error ``bits``; errors in the Shutdown mask switch torque off until reboot."""
         self._hardware_error |= bits & 0xFF
         self.table.set(Reg.HARDWARE_ERROR_STATUS, self._hardware_error)
-        if self._hardware_error & self.table.value(Reg.SHUTDOWN):
+        if self._hardware_error & self._values[Reg.SHUTDOWN]:
             self.table.set(Reg.TORQUE_ENABLE, 0)
 
     def tick(self, now: float) -> None:
         """Time passes: expire the Bus Watchdog."""
-        period = self.table.value(Reg.BUS_WATCHDOG)
+        period = self._values[Reg.BUS_WATCHDOG]
         if (
             not self._watchdog_tripped
             and 0 < period <= 127
@@ -287,7 +291,7 @@ class Servo:
         reg = item.reg
         if reg is Reg.TORQUE_ENABLE:
             was_on = self.torque_enabled
-            if value == 1 and self._hardware_error & self.table.value(Reg.SHUTDOWN):
+            if value == 1 and self._hardware_error & self._values[Reg.SHUTDOWN]:
                 return  # latched shutdown: only a reboot allows torque again
             self._store(item, value)
             if value == 1 and not was_on:

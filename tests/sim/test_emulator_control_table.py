@@ -17,7 +17,7 @@ from sim.bus import packet as pk
 from sim.bus.bus import Bus
 from sim.bus.control_table import Item, items_for
 from sim.bus.models import MODELS, ModelSpec, model_registers
-from sim.bus.registers import BY_MODEL, Access, Area, Reg
+from sim.bus.registers import BY_MODEL, REGISTERS, Access, Area, Reg
 from sim.bus.servo import Servo
 
 # name: (address, size, access), typed from the reference, section 3.1 (every item it lists but the numbered
@@ -134,17 +134,18 @@ SDK_NAMES = {"Secondary(Shadow) ID": "secondary_id", "Present Load": "present_cu
 
 
 def test_every_named_register_has_the_address_size_and_access_of_the_reference() -> None:
-    served = {reg.name.lower() for reg in Reg}
+    served = {reg.name for reg in REGISTERS}
+    assert len(served) == len(REGISTERS) == len([name for name in vars(Reg) if name.isupper()])
     assert served == set(REFERENCE) - NOT_EMULATED
-    for reg in Reg:
-        address, size, access = REFERENCE[reg.name.lower()]
-        register = reg.value
-        assert (register.address, register.size, register.access) == (address, size, Access[access]), reg
-        assert (register.area is Area.EEPROM) == (address < 64), reg  # EEPROM items are those below 64
-        assert register.bounds is None if access == "R" else register.bounds is not None, reg
-        if reg.name.lower() in SIGNED:
-            assert register.signed, reg
-    addresses = sorted((reg.address, reg.address + reg.size) for reg in Reg)
+    for reg in REGISTERS:
+        assert getattr(Reg, reg.name.upper()) is reg
+        address, size, access = REFERENCE[reg.name]
+        assert (reg.address, reg.size, reg.access) == (address, size, Access[access]), reg
+        assert (reg.area is Area.EEPROM) == (address < 64), reg  # EEPROM items are those below 64
+        assert reg.bounds is None if access == "R" else reg.bounds is not None, reg
+        if reg.name in SIGNED:
+            assert reg.signed, reg
+    addresses = sorted((reg.address, reg.address + reg.size) for reg in REGISTERS)
     assert all(end <= start for (_, end), (start, _) in zip(addresses, addresses[1:], strict=False))
 
 
@@ -205,12 +206,12 @@ def test_every_by_model_fact_is_given_by_every_model_that_has_the_register() -> 
         for reg in model_registers(spec):
             items = {item.reg: item for item in items_for(spec)}
             item = items[reg]
-            if reg.value.default is BY_MODEL:
+            if reg.default is BY_MODEL:
                 assert item.default != 0 or reg in (Reg.POSITION_D_GAIN, Reg.POSITION_I_GAIN), (
                     spec.name,
                     reg,
                 )
-            if reg.value.bounds is BY_MODEL:
+            if reg.bounds is BY_MODEL:
                 assert item.lower < item.upper, (spec.name, reg)
 
 
@@ -218,7 +219,7 @@ def test_a_misspelt_register_is_an_attribute_error_and_a_missing_one_is_named() 
     with pytest.raises(AttributeError):
         getattr(Reg, "GOAL_POSITON")  # noqa: B009 - the typo mypy would report in library code
     servo = Servo(1, "XL430-W250")
-    with pytest.raises(LookupError, match=r"expected a register of the XL430-W250, found CURRENT_LIMIT"):
+    with pytest.raises(LookupError, match=r"expected a register of the XL430-W250, found current_limit"):
         servo.value(Reg.CURRENT_LIMIT)
 
 
