@@ -5,7 +5,7 @@ registers (position, velocity, current, PWM, temperature, trajectory, Moving, Mo
 setpoint the servo aims for, by operating mode, from the goal registers. It raises no errors itself: an update
 returns the Hardware Error Status bits it found (overload, overheating, input voltage) and the servo latches them.
 
-Emulator choices (the e-manual is silent), also listed in :mod:`sim.bus.servo`:
+Emulator choices where the e-manual is silent (the register rules are in :mod:`sim.bus.servo`):
 
 - Operating modes 3 (position), 4 (extended position) and 5 (current-based position) all drive the joint to the
   goal position (mode 5 like mode 3 with the wider goal range; the Current Limit does not bound the simulated
