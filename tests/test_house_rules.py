@@ -16,10 +16,8 @@ MAX_FUNCTION_LINES = 80
 MAX_MODULE_LINES = 500
 REASON = "over 500 lines"
 
-# Being split in issue 19 (other branches).
-EXEMPT = {
-    "sim/bus/servo.py",
-}
+#: Functions ("path:name") or modules ("path") excused from the rules, each with its reason: none.
+EXEMPT: set[str] = set()
 
 
 def _sources() -> list[Path]:
