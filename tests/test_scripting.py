@@ -88,3 +88,33 @@ def test_the_puppet_script_runs_the_live_channels_on_the_loop(capsys):
     live, events = map(int, re.search(r"(\d+) live ticks, (\d+) tracking events", out).groups())
     # 1 s at 100 Hz (fewer when the host missed ticks), no input: the arm holds where it stood, nothing trips.
     assert 0 < live <= 101 and events == 0
+
+
+def test_the_render_script_writes_the_frames_it_says(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    exec(compile(readme_python_block("Rendering a preview"), "README.md", "exec"), {})
+    frames, width, height = map(
+        int, re.search(r"(\d+) frames, (\d+)x(\d+)", capsys.readouterr().out).groups()
+    )
+    written = sorted((tmp_path / "frames").glob("frame_*.png"))
+    assert frames == len(written) == 10  # 1 s at 10 fps
+    assert (width, height) == (640, 360)
+
+
+def test_the_doctor_script_checks_the_emulated_bus_and_passes(tmp_path):
+    from sim.bus.testing import start_emulator
+
+    script = tmp_path / "doctor.py"
+    script.write_text(readme_python_block("Checking a bus"))
+    with start_emulator() as emulator:
+        done = subprocess.run(
+            [sys.executable, str(script), str(load_robot().source), emulator.port],
+            capture_output=True,
+            text=True,
+            timeout=300,
+            env={**os.environ, "PYTHONPATH": str(ROOT)},
+        )
+    assert done.returncode == 0, (done.stdout, done.stderr)
+    lines = done.stdout.splitlines()
+    assert lines and all(line.split()[0] in ("ok", "warn", "info") for line in lines), done.stdout
+    assert any("servo" in line for line in lines)

@@ -26,7 +26,7 @@ from functools import partial
 from pathlib import Path
 
 from player.animation import Animation, load_animation
-from player.errors import InputError, UnknownNameError
+from player.errors import OptionError, UnknownOptionError
 from player.playback.clock import Clock
 from player.playback.motion import build_motion
 from player.playback.telemetry import Telemetry
@@ -76,7 +76,8 @@ def load_clips(paths: Sequence[str | os.PathLike[str]], robot: Robot, rate: floa
     """Load and prepare clips for ``robot`` at ``rate`` (Hz); the first one plays from the start.
 
     Raises:
-        InputError: A clip does not load, or two share a file stem (clips are named by it; field ``clips``).
+        InputError: A clip does not load.
+        OptionError: Two clips share a file stem (clips are named by it; field ``clips``).
     """
     motions = {}
     animations = []
@@ -85,7 +86,7 @@ def load_clips(paths: Sequence[str | os.PathLike[str]], robot: Robot, rate: floa
         animations.append(animation)
         name = Path(path).stem
         if name in motions:
-            raise InputError(f"expected clips with different file stems, found {name!r} twice", field="clips")
+            raise OptionError(f"expected clips with different file stems, found {name!r} twice", field="clips")
         motions[name] = build_motion(animation, robot, rate).motion
     deck = ClipDeck(motions, robot, 1.0 / rate) if motions else None
     if deck is not None:
@@ -98,9 +99,9 @@ def check_record_channels(rig: Rig, names: Sequence[str]) -> list[str]:
     valid = [c.joint for c in rig.channels]
     for name in names:
         if name not in valid:
-            raise UnknownNameError("channel", name, valid, field="record_channels")
+            raise UnknownOptionError("channel", name, valid, field="record_channels")
     if not names:
-        raise InputError("expected channel names, found none", field="record_channels")
+        raise OptionError("expected channel names, found none", field="record_channels")
     return list(names)
 
 

@@ -342,7 +342,7 @@ def test_a_watchdog_that_trips_while_the_host_kept_sending_is_a_fault_naming_the
     # A loaded machine may deschedule this process for a watchdog period in the middle: the backend then
     # measures the host's own silence and re-arms (not a fault, counted in host_stalls), and the cut is made
     # again, until one attempt had the host sending throughout.
-    from player.backends.dynamixel.backend import WATCHDOG_MARGIN_S
+    from player.backends.dynamixel.fault_guard import WATCHDOG_MARGIN_S
 
     b = backend(robot, emu, check_every=4, dt=0.01, give_up_s=5.0)
     fault: CommunicationError | None = None
