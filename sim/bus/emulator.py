@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -58,6 +59,26 @@ def create_emulator(
     )
 
 
+#: The nice value the emulator asks for (-20 is the highest priority, 0 the default).
+EMULATOR_NICE = -10
+
+
+def raise_priority() -> bool:
+    """Ask the scheduler for :data:`EMULATOR_NICE`, when this process may (root, or CAP_SYS_NICE); True if granted.
+
+    The emulator stands in for servos, which have processors of their own: a busy host does not make a real servo
+    answer late. At the default priority the emulator shares the cores with whatever keeps them busy, and its
+    replies (and the physics it steps in wall-clock time) fall behind as no servo's would; with a higher priority
+    it keeps its timing while the player, at its default priority, still sees the host's load. Not granted, it
+    runs as before.
+    """
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, EMULATOR_NICE)
+    except OSError:
+        return False
+    return True
+
+
 def serve(
     robot: Robot,
     *,
@@ -82,6 +103,7 @@ def serve(
     from player.signals import handled
     from sim.bus.control import ControlServer
 
+    raise_priority()
     server = create_emulator(robot, baud=baud, faults=faults, hand=hand)
     try:
         controller = ControlServer(control, server) if control else None

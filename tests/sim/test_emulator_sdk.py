@@ -391,3 +391,19 @@ def test_velocity_current_and_pwm_modes_move_the_simulated_arm(bus) -> None:
     finally:
         _mode(port, packets, 3)
         _ok(packets.write1ByteTxRx(port, 1, TORQUE_ENABLE, 0), packets)
+
+
+def test_the_emulator_asks_for_a_higher_priority_as_servos_have_processors_of_their_own():
+    """Granted (root or CAP_SYS_NICE), the process runs at EMULATOR_NICE; refused, it says so and runs as before."""
+    import os
+    import subprocess
+    import sys
+
+    code = "import os; from sim.bus.emulator import raise_priority; print(raise_priority(), os.getpriority(0, 0))"
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout.split()
+    from sim.bus.emulator import EMULATOR_NICE
+
+    granted, nice = out[0] == "True", int(out[1])
+    assert nice == (EMULATOR_NICE if granted else os.getpriority(os.PRIO_PROCESS, 0))
