@@ -170,7 +170,9 @@ def test_missing_ids_and_wrong_model_reported_in_one_error(emu: EmulatorHandle, 
 
 
 def test_transient_drops_are_retried_and_counted(emu: EmulatorHandle, robot: Robot) -> None:
-    with backend(robot, emu, dt=0.05) as b:  # a lost reply costs ~13 ms: a retry fits in the tick
+    with backend(robot, emu, dt=0.5) as b:
+        # A lost reply costs ~13 ms: a retry fits in a tick of 0.5 s even when a busy host stalls the read for
+        # hundreds of ms (the backend retries only while a read still fits in the tick, as measured).
         b.read()
         emu.drop_next(1)
         state = b.read()
@@ -179,6 +181,7 @@ def test_transient_drops_are_retried_and_counted(emu: EmulatorHandle, robot: Rob
         assert stats["read_retries"] >= 1
         assert stats["failed_ticks"] == 0
         # Failed ticks below the limit return the last state and do not stop playback.
+        b.set_tick_period(0.05)
         emu.set_faults("drop=1")
         b2_ticks = [b.read() for _ in range(robot.bus.max_consecutive_failures - 1)]
         emu.set_faults("drop=0")

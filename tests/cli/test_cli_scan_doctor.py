@@ -25,6 +25,13 @@ def _failures_but_the_round_trip(out: str) -> list[str]:
     return [line for line in out.splitlines() if "[FAIL]" in line and "round trip" not in line]
 
 
+#: A scan that expects servos to answer allows each reply 50 ms (the default on a pseudo-terminal is 10 ms): with
+#: both cores busy, the pty's own buffer pushes (kernel workers at normal priority) can take that long, and a reply
+#: that comes after its timeout is a servo reported absent. What the tests prove is unchanged: exactly the IDs that
+#: are there, each once, at the baud they answer at.
+PATIENT = ("--latency-ms", "50")
+
+
 @pytest.fixture(scope="module")
 def emu() -> Iterator[EmulatorHandle]:
     with start_emulator() as handle:
@@ -38,7 +45,7 @@ def all_servos_attached(emu: EmulatorHandle) -> Iterator[None]:
 
 
 def test_scan_lists_every_servo(emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["scan", "--port", emu.port, "--ids", "0-8"]) == 0
+    assert main(["scan", "--port", emu.port, "--ids", "0-8", *PATIENT]) == 0
     out = capsys.readouterr().out
     found = [line for line in out.splitlines() if " ID " in line]
     assert [int(line.split("ID")[1].split()[0]) for line in found] == [1, 2, 3, 4, 5, 6]
@@ -50,7 +57,7 @@ def test_scan_skips_missing_ids_and_fails_when_empty(
     emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]
 ) -> None:
     emu.remove_servo(3)
-    assert main(["scan", "--port", emu.port, "--ids", "2-4"]) == 0
+    assert main(["scan", "--port", emu.port, "--ids", "2-4", *PATIENT]) == 0
     out = capsys.readouterr().out
     assert "ID   2" in out and "ID   4" in out and "ID   3" not in out
     emu.remove_servo(1, 2, 3, 4, 5, 6)
@@ -59,7 +66,7 @@ def test_scan_skips_missing_ids_and_fails_when_empty(
 
 
 def test_scan_all_bauds(emu: EmulatorHandle, capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["scan", "--port", emu.port, "--ids", "1-6", "--all-bauds"]) == 0
+    assert main(["scan", "--port", emu.port, "--ids", "1-6", "--all-bauds", *PATIENT]) == 0
     out = capsys.readouterr().out
     found = [line for line in out.splitlines() if " ID " in line]
     # Each servo once, at the speed its Baud Rate register says (the emulator's 1 Mbps), as on a real bus.
@@ -233,7 +240,7 @@ def test_doctor_at_a_bad_baud_leaves_the_port_free(
 ) -> None:
     assert main(["doctor", "--port", emu.port, "--baud", "123"]) == 2
     assert "baud 123 is not supported" in capsys.readouterr().err
-    assert main(["scan", "--port", emu.port, "--ids", "1"]) == 0  # the lock was not left behind
+    assert main(["scan", "--port", emu.port, "--ids", "1", *PATIENT]) == 0  # the lock was not left behind
 
 
 @pytest.mark.parametrize(
@@ -262,7 +269,7 @@ def test_a_port_that_is_no_serial_device_is_bad_input_and_leaves_no_lock_file(
 def test_the_lock_file_of_a_port_goes_away_with_its_holder(emu: EmulatorHandle) -> None:
     from player.backends.dynamixel.lock import PortLock, lock_path
 
-    assert main(["scan", "--port", emu.port, "--ids", "1"]) == 0
+    assert main(["scan", "--port", emu.port, "--ids", "1", *PATIENT]) == 0
     assert not lock_path(emu.port).exists()  # emulator ptys come and go: their locks must not pile up
     first, second = PortLock(emu.port), PortLock(emu.port)
     first.acquire()
