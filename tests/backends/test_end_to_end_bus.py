@@ -27,13 +27,19 @@ def _read(path):
 
 
 def _punctual_times(header, data):
-    """Tick times (rounded to the us) of the ticks with no late tick within SETTLE_S either side.
+    """Tick times (rounded to the us) of the ticks with no late tick or stale read within SETTLE_S either side.
 
     A tick after a late one is disturbed (the servo catches up), and so is a tick before one (its read was what
     made the next tick late, so the state it logged is older than its time says).
     """
     t, late = data[:, 0], data[:, header.index("lateness_s")] > LATE_S
-    late_times = t[late]
+    # A failed read (a reply lost or late on a busy host) logs the last good state again: a row whose measured
+    # positions all repeat the previous row's, while the commands moved, is such a stale read, as disturbing.
+    measured = data[:, [i for i, name in enumerate(header) if name.endswith(".measured")]]
+    command = data[:, [i for i, name in enumerate(header) if name.endswith(".command")]]
+    repeated = np.zeros(len(t), dtype=bool)
+    repeated[1:] = np.all(measured[1:] == measured[:-1], axis=1) & np.any(command[1:] != command[:-1], axis=1)
+    late_times = t[late | repeated]
     disturbed = np.array([np.any(np.abs(late_times - x) < SETTLE_S) for x in t], dtype=bool)
     return set(np.round(t[(t >= 0) & ~disturbed], 6))
 

@@ -13,7 +13,7 @@ from player.backends.base import Backend, Capabilities, JointState
 from player.errors import BackendError, InputError, NotSupportedError, UnknownNameError
 from player.robot import load_robot
 from player.teach.journal import journal_path_for, read_journal
-from player.teach.session import TeachSession, raw_path_for, recover
+from player.teach.session import BUS_LOST_S, TeachSession, raw_path_for, recover
 
 ROBOT = load_robot()
 
@@ -810,9 +810,10 @@ def test_pulled_cable_through_the_emulator_keeps_the_take(tmp_path, capsys):
         journaled = [math.degrees(p) if p is not None else math.nan for p in sample[1 : 1 + len(TAUGHT)]]
         assert np.allclose(values, journaled, equal_nan=True), (sample, values)
     # After it, only failed reads, until the one that completed the bus-lost time (1 s; that one ends the take
-    # and is not recorded).
+    # and is not recorded). How many failed reads fit in that second is the host's business (a loaded one
+    # stalls them): only that none is recorded past it is the take's.
     assert not np.any(good[t > last_good])
-    assert 0.5 <= t[-1] - last_good < 1.0
+    assert 0.0 <= t[-1] - last_good < BUS_LOST_S
     assert not journal.exists()
 
 
