@@ -6,9 +6,12 @@ import argparse
 import math
 import sys
 import threading
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from player.errors import InputError, UnknownNameError
+
+if TYPE_CHECKING:
+    from player.playback.loop import PlaybackSummary
 
 DESCRIPTION = """\
 Measure each joint's servo lag (what `play --lead auto` sends ahead by) and its static gravity offset, one joint
@@ -157,6 +160,7 @@ def run(args: argparse.Namespace) -> int:
             result = calibrate(robot, backend, clock, joints, settings, stop=stop)
     signals = stop_request.signals
     _print_table(robot, result)
+    _print_disturbances(result.summary)
     if signals or not result.complete:
         print("player calibrate: stopped early; the robot file was not changed", file=sys.stderr)
         return 128 + signals[0] if signals else 1
@@ -171,6 +175,23 @@ def run(args: argparse.Namespace) -> int:
         )
         print(f"robot file not changed ({why})")
     return 0
+
+
+def _print_disturbances(summary: PlaybackSummary) -> None:
+    """Say when the run was disturbed (late or missed ticks, failed or late reads): the lag may be overstated."""
+    stats = summary.backend_stats
+    counts = {
+        "late ticks": summary.late_ticks,
+        "missed ticks": summary.missed_ticks,
+        "failed reads": int(stats.get("failed_ticks", 0)),
+        "late replies": int(stats.get("late_replies", 0)),
+    }
+    seen = [f"{n} {what}" for what, n in counts.items() if n]
+    if seen:
+        print(
+            f"note: the measurement was disturbed ({', '.join(seen)}): a busy host or bus adds to the lag "
+            "measured; measure again on a quiet machine if it looks high"
+        )
 
 
 def _same(a: str, b: object) -> bool:

@@ -86,7 +86,9 @@ def load_clips(paths: Sequence[str | os.PathLike[str]], robot: Robot, rate: floa
         animations.append(animation)
         name = Path(path).stem
         if name in motions:
-            raise OptionError(f"expected clips with different file stems, found {name!r} twice", field="clips")
+            raise OptionError(
+                f"expected clips with different file stems, found {name!r} twice", field="clips"
+            )
         motions[name] = build_motion(animation, robot, rate).motion
     deck = ClipDeck(motions, robot, 1.0 / rate) if motions else None
     if deck is not None:

@@ -87,7 +87,12 @@ def test_a_long_take_loads_in_time_linear_in_its_size(tmp_path):
     small, large = write(2_000), write(20_000)
     costs = []
     for path in (small, large):
-        start = time.process_time()
-        assert len(load_animation(path).tracks["base"].curve.keys) in (2_000, 20_000)
-        costs.append(time.process_time() - start)
+        # The least CPU time of three loads: another process sharing the cores (its cache, the clock it leaves)
+        # only ever adds to one.
+        runs = []
+        for _ in range(3):
+            start = time.process_time()
+            assert len(load_animation(path).tracks["base"].curve.keys) in (2_000, 20_000)
+            runs.append(time.process_time() - start)
+        costs.append(min(runs))
     assert costs[1] < 20 * costs[0] + 0.5  # 10x the keys: about 10x the CPU, not 100x

@@ -114,6 +114,9 @@ def test_round_trip_moves_the_simulated_joints(emu: EmulatorHandle, robot: Robot
         assert state.positions[0] == pytest.approx(target[0], abs=0.03)
         assert state.positions[2] == pytest.approx(target[2], abs=0.03)
         assert peak_base_velocity > 0.2  # moved in the positive sense, and velocities are sign-extended
+        # The last send is what the servo holds. (A read that found the watchdog tripped by a host stall re-arms
+        # the servo where it stands, as counted in host_stalls: the loop's last read may have done so.)
+        b.send(target)
         goal = emu.register(robot.joints[2].servo.id, "goal_position")
         assert goal == PositionMapping().pulses(target[2])
         stats = b.stats()

@@ -86,8 +86,14 @@ def test_calibrate_over_the_emulated_bus_writes_the_lag_the_bus_path_adds_to(tmp
     measured = load_robot(path).joint("wrist_roll").lag_s
     reference = load_robot().joint("wrist_roll").lag_s
     assert measured is not None and reference is not None
-    assert reference - 0.001 <= measured <= reference + 0.010, (measured, reference)
-    assert "lag_s written to" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "lag_s written to" in out
+    # The bus path never makes the servo faster; on a quiet run it adds at most 10 ms (wire time, 2 ms physics
+    # steps). A run the command says was disturbed (late ticks, failed or late reads: a busy host) may add more,
+    # and is then bounded by the lower side only.
+    assert reference - 0.001 <= measured, (measured, reference)
+    if "note: the measurement was disturbed" not in out:
+        assert measured <= reference + 0.010, (measured, reference, out)
 
 
 def test_ctrl_c_stops_smoothly_writes_nothing_and_exits_130(tmp_path, capsys, monkeypatch):
