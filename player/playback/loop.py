@@ -142,8 +142,6 @@ class Loop:
         self.recorder = recorder
         self.on_tick = on_tick
         self.stop = threading.Event() if stop is None else stop
-        #: The run's phases, once it started (for status lines: ``phases.phase``, ``phases.source_ticks``).
-        self.phases: RunPhases | None = None
 
     def request_stop(self) -> None:
         """Ask the loop to decelerate to rest and end (safe from a signal handler)."""
@@ -159,7 +157,7 @@ class Loop:
     def _run(self) -> PlaybackSummary:
         backend, telemetry, stop, dt = self.backend, self.telemetry, self.stop, self.dt
         present = backend.read().positions
-        phases = self.phases = RunPhases(self.source, self.robot, present, dt, self.duration)
+        phases = RunPhases(self.source, self.robot, present, dt, self.duration)
         safety = SafetyFilter(self.robot.joints, dt, present)
         watch = TrackingWatch(self.robot, dt, present)
         telemetry.begin(dt, phases.t_start)  # the soft-start ramp stays out of the tracking figures

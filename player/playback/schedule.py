@@ -20,8 +20,6 @@ from player.playback.phases import RunPhases, SourceStart, Step
 from player.playback.safety import SafetyFilter, ramp
 from player.robot import Robot
 
-PHASES = ("ramp", "animation", "hold", "home", "stop")
-
 Frame = Callable[[float], list[float]]
 
 
