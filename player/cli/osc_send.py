@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 
 from player.cli import common_options
@@ -63,6 +64,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 def run(args: argparse.Namespace) -> int:
     """Run ``player osc-send``."""
     from player.puppet.sine_sender import SineSender
+    from player.signals import handled
 
     low, high = args.range
     with SineSender(
@@ -79,10 +81,18 @@ def run(args: argparse.Namespace) -> int:
             f"{args.rate:g} messages/s for {args.seconds:g} s to {args.host}:{args.port} (Ctrl-C stops)",
             flush=True,
         )
+        received: list[int] = []
+
+        def interrupt(signum: int) -> None:
+            received.append(signum)
+            raise KeyboardInterrupt
+
         try:
-            sent = sender.run()
+            # Its own handlers: a sender started as a background job (SIGINT ignored) still stops when asked.
+            with handled(interrupt):
+                sent = sender.run()
         except KeyboardInterrupt:
             print(f"player osc-send: interrupted after {sender.sent} messages", file=sys.stderr)
-            return 130
+            return 128 + (received[0] if received else signal.SIGINT)
     print(f"sent {sent} messages")
     return 0

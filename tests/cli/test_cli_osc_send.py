@@ -89,8 +89,18 @@ def test_a_bad_address_is_one_line_exit_2(capsys):
     assert "expected an OSC address such as /arm/base" in err and len(err.strip().splitlines()) == 1
 
 
-def test_ctrl_c_ends_it_with_130_and_no_traceback(receiver):
+@pytest.mark.parametrize(
+    ("signum", "ignored_at_start"),
+    [(signal.SIGINT, False), (signal.SIGINT, True), (signal.SIGTERM, False)],
+    ids=["ctrl-c", "ctrl-c, started as a background job", "sigterm"],
+)
+def test_ctrl_c_ends_it_with_130_and_no_traceback(receiver, signum, ignored_at_start):
+    """Exit 128 + the signal, no traceback; also when started with SIGINT ignored, as a shell's background job is."""
     port = receiver.getsockname()[1]
+
+    def ignore_sigint() -> None:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
     process = subprocess.Popen(
         [
             sys.executable,
@@ -109,15 +119,16 @@ def test_ctrl_c_ends_it_with_130_and_no_traceback(receiver):
         stderr=subprocess.PIPE,
         text=True,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        preexec_fn=ignore_sigint if ignored_at_start else None,
     )
     try:
         receiver.settimeout(30.0)
         receiver.recv(64)  # it is sending
-        process.send_signal(signal.SIGINT)
+        process.send_signal(signum)
         out, err = process.communicate(timeout=30)
     finally:
         if process.poll() is None:
             process.kill()
-    assert process.returncode == 130, err
+    assert process.returncode == 128 + signum, err
     assert "Traceback" not in err and err.strip().startswith("player osc-send: interrupted after")
     assert len(err.strip().splitlines()) == 1
