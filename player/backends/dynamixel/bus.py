@@ -300,7 +300,7 @@ class ServoBus:
         wait_ms = self._late_wait_ms(wait_ms)
         if wait_ms <= 0.0:
             return None
-        sent_ms, allowance_ms = port.packet_start_time, port.allowance_ms
+        sent_ms, allowance_ms = port.request_sent_ms, port.allowance_ms
         port.setPacketTimeoutMillis(wait_ms)
         if length is not None:
             reply = self.sdk_call(self.packet_handler.readRx, port, servo_id, length)

@@ -100,6 +100,10 @@ class BusPort(PortHandler):  # type: ignore[misc]
         self.expected_reply_bytes: int | None = None
         #: When (monotonic ms) the bytes written so far will have left the wire at the baud rate.
         self._tx_done_ms = 0.0
+        #: When (monotonic ms) the last packet was handed to the OS: what a reply's delay is measured from. (The
+        #: SDK starts its timeout only after the write returns; a host stalled in between would make a late
+        #: reply look earlier than it was.)
+        self.request_sent_ms = 0.0
         #: When (monotonic ms) the expected reply can be complete at the earliest.
         self._reply_due_ms = 0.0
         #: Whether the next wait may poll before sleeping (once per request).
@@ -115,6 +119,7 @@ class BusPort(PortHandler):  # type: ignore[misc]
         Straight to the descriptor: pyserial's write loop (select for writability, timeouts) costs ~25 us.
         """
         now = self.getCurrentTime()
+        self.request_sent_ms = now
         self._tx_done_ms = max(now, self._tx_done_ms) + len(packet) * self.tx_time_per_byte
         if packet[_PKT_ID] == _BROADCAST_ID:
             if self.last_broadcast_ms and now - self.last_broadcast_ms > self.longest_broadcast_gap_ms:
