@@ -81,7 +81,6 @@ class LiveSource:
         #: names; later names count under ``"..."``).
         self.unknown_clips: dict[str, int] = {}
         self.layers: Layers | None = None
-        self._now = 0.0
 
     def _open_gate(self, rig: Rig) -> None:
         """Channels from a leader arm wait behind a start gate (off live until it opens)."""
